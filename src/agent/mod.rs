@@ -1,0 +1,45 @@
+//! Decision makers: one [`Policy`] trait for rule-based, learned and
+//! overridden agents alike.
+
+mod baseline;
+
+pub use baseline::{Baseline, BaselineKind};
+
+use crate::sim::Env;
+
+/// Chooses an action (0 = wait, `i` = empty container `i - 1`) from the
+/// facility's current state.
+///
+/// A policy may keep scratch buffers and a random generator, hence `&mut
+/// self`; evaluation gives every worker its own copy through
+/// [`Policy::clone_box`].
+pub trait Policy: Send + Sync {
+    /// The name reports use.
+    fn name(&self) -> String;
+
+    /// Called before each episode with that episode's policy seed, so that a
+    /// sampling policy's draws depend only on the episode.
+    fn begin_episode(&mut self, _seed: u64) {}
+
+    fn act(&mut self, env: &Env) -> usize;
+
+    /// One action per environment; the learners' rollouts use this form.
+    fn act_batch(&mut self, envs: &[Env], actions: &mut [usize]) {
+        for (env, action) in envs.iter().zip(actions.iter_mut()) {
+            *action = self.act(env);
+        }
+    }
+
+    /// Whether the last [`Policy::act`] was changed by an override.
+    fn last_overridden(&self) -> bool {
+        false
+    }
+
+    fn clone_box(&self) -> Box<dyn Policy>;
+}
+
+impl Clone for Box<dyn Policy> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}

@@ -1,0 +1,176 @@
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::Context;
+use serde_json::{json, Map, Value};
+
+use crate::agent::{Baseline, BaselineKind, Policy};
+use crate::evaluate::Evaluation;
+use crate::metrics::{summarize_all, EpisodeMetrics};
+use crate::sim::{Env, EnvConfig, Layout, Step};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scenario file (default: the embedded paper study).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Layout name, e.g. 12b1p.
+    #[arg(long)]
+    layout: String,
+    /// random, noop, greedy-high or greedy-dual.
+    #[arg(long)]
+    policy: String,
+    #[arg(long, default_value_t = 400)]
+    episodes: u64,
+    /// Root seed of the episodes (default: the scenario's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Initial volumes U(0, X) for every container, not clipped to the peaks.
+    #[arg(long, value_name = "X")]
+    init_max: Option<f64>,
+    /// Fill-rate variant of the scenario (default: its first).
+    #[arg(long)]
+    variant: Option<String>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Write the first episode step by step as CSV.
+    #[arg(long, value_name = "FILE.csv")]
+    trace: Option<PathBuf>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let scenario = super::load_scenario(args.scenario.as_ref())?;
+    let layout = Arc::new(scenario.layout(&args.layout)?);
+    let variant = scenario.variant(args.variant.as_deref())?;
+    let mut config = EnvConfig::from_scenario(&scenario, variant.clone());
+    if let Some(max) = args.init_max {
+        anyhow::ensure!(
+            max.is_finite() && max >= 0.0,
+            "--init-max {max}: must be a finite number >= 0"
+        );
+        config = config.with_init_max(max);
+    }
+    anyhow::ensure!(args.episodes >= 1, "--episodes must be at least 1");
+    let policy = make_policy(&args.policy)?;
+    let seed = args.seed.unwrap_or(scenario.file.seed);
+    let evaluation = Evaluation {
+        layout: layout.clone(),
+        config: Arc::new(config),
+        root_seed: seed,
+        safety_margin: scenario.file.evaluation.safety_margin,
+    };
+    let episodes = evaluation.run(policy.as_ref(), 0..args.episodes);
+    if let Some(path) = &args.trace {
+        write_trace(path, &evaluation, policy.as_ref())
+            .with_context(|| format!("writing trace {}", path.display()))?;
+    }
+    if args.json {
+        let report = json!({
+            "layout": layout.name,
+            "policy": policy.name(),
+            "variant": variant.name,
+            "episodes": args.episodes,
+            "seed": seed,
+            "metrics": metrics_json(&episodes),
+        });
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_table(&layout, &policy.name(), &variant.name, seed, &episodes);
+    }
+    Ok(())
+}
+
+pub(crate) fn make_policy(spec: &str) -> anyhow::Result<Box<dyn Policy>> {
+    match BaselineKind::from_name(spec) {
+        Some(kind) => Ok(Box::new(Baseline::new(kind))),
+        None => anyhow::bail!(
+            "unknown policy `{spec}`: use one of {}",
+            BaselineKind::ALL.map(|k| k.name()).join(", ")
+        ),
+    }
+}
+
+fn number(value: f64) -> Value {
+    serde_json::Number::from_f64(value).map_or(Value::Null, Value::Number)
+}
+
+fn metrics_json(episodes: &[EpisodeMetrics]) -> Value {
+    let mut map = Map::new();
+    for (metric, s) in summarize_all(episodes) {
+        map.insert(
+            metric.name().to_string(),
+            json!({"mean": number(s.mean), "std": number(s.std), "se": number(s.se), "n": s.n}),
+        );
+    }
+    Value::Object(map)
+}
+
+fn print_table(
+    layout: &Layout,
+    policy: &str,
+    variant: &str,
+    seed: u64,
+    episodes: &[EpisodeMetrics],
+) {
+    println!(
+        "{} containers ({}), policy {policy}, variant {variant}, {} episodes, seed {seed}",
+        layout.len(),
+        layout.name,
+        episodes.len()
+    );
+    println!("{:<30} {:>12} {:>12} {:>12}", "metric", "mean", "std", "se");
+    for (metric, s) in summarize_all(episodes) {
+        println!(
+            "{:<30} {:>12.4} {:>12.4} {:>12.4}",
+            metric.label(),
+            s.mean,
+            s.std,
+            s.se
+        );
+    }
+}
+
+/// Episode 0 step by step: the action, what it did, and the state after.
+fn write_trace(path: &PathBuf, evaluation: &Evaluation, policy: &dyn Policy) -> anyhow::Result<()> {
+    let layout = &evaluation.layout;
+    let mut out = String::from(
+        "step,action,emptied_container,emptied_volume,invalid_request,reward,press_free_before,collision_before,overflow",
+    );
+    for k in &layout.containers {
+        out.push_str(&format!(",volume_{}", k.name));
+    }
+    out.push_str(",press_remaining_s\n");
+    let mut env = Env::new(layout.clone(), evaluation.config.clone());
+    let mut policy = policy.clone_box();
+    evaluation.run_episode(
+        &mut env,
+        policy.as_mut(),
+        0,
+        |env: &Env, action, step: &Step| {
+            let e = &step.events;
+            let (container, volume) = match e.emptied {
+                Some((i, v)) => (layout.containers[i].name.clone(), format!("{v}")),
+                None => (String::new(), String::new()),
+            };
+            out.push_str(&format!(
+                "{},{action},{container},{volume},{},{},{},{},{}",
+                env.t(),
+                u8::from(e.invalid_request),
+                step.reward,
+                u8::from(e.idle),
+                u8::from(e.collision),
+                e.overflow
+                    .map_or(String::new(), |i| layout.containers[i].name.clone()),
+            ));
+            for v in env.volumes() {
+                out.push_str(&format!(",{v}"));
+            }
+            out.push_str(&format!(",{}\n", env.press_remaining()));
+        },
+    );
+    let mut file = std::fs::File::create(path)?;
+    file.write_all(out.as_bytes())?;
+    Ok(())
+}

@@ -1,0 +1,14 @@
+//! bunkerlab: design exploration for containers that share one baling press.
+//!
+//! The crate is organised by concern: [`scenario`] files, the [`sim`]ulator,
+//! [`reward`]s and [`metrics`], [`agent`]s, [`evaluate`] (running episodes),
+//! and the [`cli`].
+
+pub mod agent;
+pub mod cli;
+pub mod evaluate;
+pub mod metrics;
+pub mod reward;
+pub mod rng;
+pub mod scenario;
+pub mod sim;

@@ -1,0 +1,315 @@
+//! Scenario files: parsing, validation and the resolved study a run uses.
+
+pub mod schema;
+mod validate;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use sha2::{Digest, Sha256};
+
+pub use schema::*;
+pub use validate::Violation;
+
+use crate::sim::{ContainerSpec, Layout};
+
+/// The default study, embedded so the binary runs without any file.
+pub const EMBEDDED_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
+/// The facility roster the embedded study names.
+pub const EMBEDDED_ROSTER: &str = include_str!("../../scenarios/roster.toml");
+/// How the embedded study is named in messages and metadata.
+pub const EMBEDDED_NAME: &str = "<embedded>/paper.toml";
+
+/// Why a scenario could not be loaded.
+#[derive(Debug)]
+pub enum ScenarioError {
+    Io {
+        file: String,
+        source: std::io::Error,
+    },
+    /// Malformed TOML or a key of the wrong type or unknown: with line and column.
+    Parse {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    /// Well-formed but breaks one or more rules.
+    Invalid(Vec<Violation>),
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ScenarioError::Io { file, source } => write!(f, "{file}: cannot read: {source}"),
+            ScenarioError::Parse {
+                file,
+                line,
+                column,
+                message,
+            } => write!(f, "{file}:{line}:{column}: {message}"),
+            ScenarioError::Invalid(violations) => {
+                write!(f, "{} invalid setting(s):", violations.len())?;
+                for v in violations {
+                    write!(f, "\n  {v}")?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+/// A validated study with its layouts resolved against the roster.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Where the scenario came from (a path, or [`EMBEDDED_NAME`]).
+    pub source: String,
+    pub file: ScenarioFile,
+    pub roster: Vec<ContainerSpec>,
+    pub layouts: Vec<Layout>,
+    /// SHA-256 over the scenario text and the roster text: identifies the
+    /// study in model metadata and result stores.
+    pub hash: String,
+    /// The scenario text as read, stored with results.
+    pub text: String,
+}
+
+impl Scenario {
+    /// Loads and validates a scenario file and the roster it names.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let source = path.display().to_string();
+        let text = read(path)?;
+        let file: ScenarioFile = parse(&source, &text)?;
+        let roster_path: PathBuf = path
+            .parent()
+            .unwrap_or_else(|| Path::new("."))
+            .join(&file.roster);
+        let roster_text = read(&roster_path)?;
+        Self::assemble(
+            source,
+            text,
+            file,
+            &roster_path.display().to_string(),
+            &roster_text,
+        )
+    }
+
+    /// The default study compiled into the binary.
+    pub fn embedded() -> Self {
+        Self::from_texts(
+            EMBEDDED_NAME,
+            EMBEDDED_SCENARIO,
+            "<embedded>/roster.toml",
+            EMBEDDED_ROSTER,
+        )
+        .expect("the embedded scenario is validated by the test suite")
+    }
+
+    /// Builds a scenario from texts (used for the embedded study and tests).
+    pub fn from_texts(
+        source: &str,
+        text: &str,
+        roster_source: &str,
+        roster_text: &str,
+    ) -> Result<Self, ScenarioError> {
+        let file: ScenarioFile = parse(source, text)?;
+        Self::assemble(
+            source.to_string(),
+            text.to_string(),
+            file,
+            roster_source,
+            roster_text,
+        )
+    }
+
+    fn assemble(
+        source: String,
+        text: String,
+        file: ScenarioFile,
+        roster_source: &str,
+        roster_text: &str,
+    ) -> Result<Self, ScenarioError> {
+        let roster_file: RosterFile = parse(roster_source, roster_text)?;
+        let mut violations = validate::check_roster(roster_source, &roster_file);
+        violations.extend(validate::check_scenario(
+            &source,
+            &file,
+            roster_file.containers.len(),
+        ));
+        let roster: Vec<ContainerSpec> = roster_file
+            .containers
+            .iter()
+            .map(|k| ContainerSpec {
+                name: k.name.clone(),
+                capacity: k.capacity.unwrap_or(roster_file.capacity),
+                mu: k.fill_mu,
+                sigma: k.fill_sigma,
+                bale_size: k.bale_size,
+                press_slope: k.press_slope_s,
+                press_offset: k.press_offset_s,
+                hi: k.peaks[0],
+                lo: k.peaks[1],
+            })
+            .collect();
+        let mut layouts = Vec::new();
+        for (i, entry) in file.layouts.iter().enumerate() {
+            match resolve_layout(entry, &roster) {
+                Ok(layout) => layouts.push(layout),
+                Err(missing) => violations.push(Violation {
+                    file: source.clone(),
+                    key: format!("layouts[{i}].containers"),
+                    value: format!("\"{missing}\""),
+                    allowed: format!(
+                        "must name roster containers ({})",
+                        roster
+                            .iter()
+                            .map(|k| k.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                }),
+            }
+        }
+        if !violations.is_empty() {
+            return Err(ScenarioError::Invalid(violations));
+        }
+        let hash = {
+            let mut h = Sha256::new();
+            h.update(text.as_bytes());
+            h.update([0u8]);
+            h.update(roster_text.as_bytes());
+            h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+        };
+        Ok(Self {
+            source,
+            file,
+            roster,
+            layouts,
+            hash,
+            text,
+        })
+    }
+
+    /// A layout of the study by name, or any `Nb1p` / roster prefix layout.
+    pub fn layout(&self, name: &str) -> anyhow::Result<Layout> {
+        if let Some(layout) = self.layouts.iter().find(|l| l.name == name) {
+            return Ok(layout.clone());
+        }
+        match parse_prefix_layout(name) {
+            Some(n) if (1..=self.roster.len()).contains(&n) => Ok(Layout::new(
+                name.to_string(),
+                self.roster[..n].to_vec(),
+            )),
+            _ => anyhow::bail!(
+                "unknown layout `{name}`: the scenario defines {}; `Nb1p` with N in 1..={} also works",
+                self.layouts.iter().map(|l| l.name.as_str()).collect::<Vec<_>>().join(", "),
+                self.roster.len()
+            ),
+        }
+    }
+
+    /// A fill-rate variant by name; `None` gives the scenario's first.
+    pub fn variant(&self, name: Option<&str>) -> anyhow::Result<VariantSettings> {
+        let variants = &self.file.variants;
+        match name {
+            None => Ok(variants[0].clone()),
+            Some(name) => variants
+                .iter()
+                .find(|v| v.name == name)
+                .cloned()
+                .ok_or_else(|| {
+                    anyhow::anyhow!(
+                        "unknown variant `{name}`: the scenario defines {}",
+                        variants
+                            .iter()
+                            .map(|v| v.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                }),
+        }
+    }
+}
+
+/// `"12b1p"` → 12.
+pub(crate) fn parse_prefix_layout(text: &str) -> Option<usize> {
+    text.strip_suffix("b1p")?.parse().ok()
+}
+
+fn resolve_layout(entry: &LayoutEntry, roster: &[ContainerSpec]) -> Result<Layout, String> {
+    match entry {
+        LayoutEntry::Prefix(text) => {
+            let n = parse_prefix_layout(text).unwrap_or(0).min(roster.len());
+            Ok(Layout::new(text.clone(), roster[..n].to_vec()))
+        }
+        LayoutEntry::Explicit(layout) => {
+            let containers = layout
+                .containers
+                .iter()
+                .map(|name| {
+                    roster
+                        .iter()
+                        .find(|k| &k.name == name)
+                        .cloned()
+                        .ok_or_else(|| name.clone())
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(Layout::new(layout.name.clone(), containers))
+        }
+    }
+}
+
+fn read(path: &Path) -> Result<String, ScenarioError> {
+    std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        file: path.display().to_string(),
+        source,
+    })
+}
+
+fn parse<T: serde::de::DeserializeOwned>(file: &str, text: &str) -> Result<T, ScenarioError> {
+    toml::from_str(text).map_err(|e| {
+        let (line, column) = e
+            .span()
+            .map(|span| line_column(text, span.start))
+            .unwrap_or((1, 1));
+        ScenarioError::Parse {
+            file: file.to_string(),
+            line,
+            column,
+            message: e.message().trim().to_string(),
+        }
+    })
+}
+
+/// 1-based line and column of a byte offset.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before
+        .rfind('\n')
+        .map_or(before.len(), |nl| before.len() - nl - 1)
+        + 1;
+    (line, column)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_column_counts_from_one() {
+        assert_eq!(line_column("ab\ncd", 0), (1, 1));
+        assert_eq!(line_column("ab\ncd", 4), (2, 2));
+    }
+
+    #[test]
+    fn embedded_scenario_is_valid() {
+        let s = Scenario::embedded();
+        assert_eq!(s.roster.len(), 12);
+        assert_eq!(s.layouts.first().map(|l| l.containers.len()), Some(7));
+        assert_eq!(s.layouts.last().map(|l| l.containers.len()), Some(12));
+        assert_eq!(s.hash.len(), 64);
+    }
+}

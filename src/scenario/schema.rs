@@ -1,0 +1,296 @@
+//! The TOML schema of scenario and roster files, as serde types.
+//!
+//! Every table rejects unknown keys, so a typo (`dt_s = 60`) is an error and
+//! never a silently ignored setting. Defaults follow MODEL.md.
+
+use serde::{Deserialize, Serialize};
+
+/// The facility's container data (`roster.toml`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RosterFile {
+    /// Capacity of every container that does not give its own.
+    pub capacity: f64,
+    #[serde(rename = "container")]
+    pub containers: Vec<RosterContainer>,
+}
+
+/// One container of the roster, in the roster's own units.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RosterContainer {
+    pub name: String,
+    /// Drift of the fill random walk, volume units per second.
+    pub fill_mu: f64,
+    /// Noise of the fill random walk, volume units per sqrt(second).
+    pub fill_sigma: f64,
+    /// Volume of one bale.
+    pub bale_size: f64,
+    /// Press seconds per bale.
+    pub press_slope_s: f64,
+    /// Constant press seconds per emptying (conveyor transport).
+    pub press_offset_s: f64,
+    /// Ideal emptying volumes `[higher, lower]`.
+    pub peaks: [f64; 2],
+    /// Overrides the roster-wide capacity.
+    #[serde(default)]
+    pub capacity: Option<f64>,
+}
+
+/// A study: which layouts, which dynamics, which rewards, which evaluation.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Short name, used for report folders.
+    pub name: String,
+    /// Path of the roster, relative to the scenario file.
+    pub roster: String,
+    /// Root of every random stream of the study.
+    pub seed: u64,
+    /// `Nb1p` (first N roster containers) or a table with explicit names.
+    pub layouts: Vec<LayoutEntry>,
+    pub episode: EpisodeSettings,
+    #[serde(default)]
+    pub init: InitSettings,
+    #[serde(default)]
+    pub reward: RewardSettings,
+    #[serde(default)]
+    pub collision: CollisionSettings,
+    #[serde(default)]
+    pub evaluation: EvaluationSettings,
+    /// Fill-rate variants; the first is the default of `simulate`.
+    #[serde(rename = "variant", default = "default_variants")]
+    pub variants: Vec<VariantSettings>,
+}
+
+/// A layout is either `"Nb1p"` or `{ name = "...", containers = [...] }`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum LayoutEntry {
+    Prefix(String),
+    Explicit(ExplicitLayout),
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExplicitLayout {
+    pub name: String,
+    pub containers: Vec<String>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EpisodeSettings {
+    /// Seconds per decision step.
+    pub dt: f64,
+    /// Steps after which an episode is truncated.
+    pub steps: usize,
+}
+
+/// Initial volumes are `U(0, max)`, optionally clipped to each lower peak.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitSettings {
+    #[serde(default = "default_init_max")]
+    pub max: f64,
+    #[serde(default = "default_true")]
+    pub clip_to_lower_peak: bool,
+}
+
+impl Default for InitSettings {
+    fn default() -> Self {
+        Self {
+            max: default_init_max(),
+            clip_to_lower_peak: true,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardSettings {
+    #[serde(default = "default_r_pen")]
+    pub r_pen: f64,
+    #[serde(default = "default_r_overflow")]
+    pub r_overflow: f64,
+    #[serde(default)]
+    pub phase1: Phase1Settings,
+    #[serde(default)]
+    pub phase2: Phase2Settings,
+    #[serde(default)]
+    pub phase3: Phase3Settings,
+}
+
+impl Default for RewardSettings {
+    fn default() -> Self {
+        Self {
+            r_pen: default_r_pen(),
+            r_overflow: default_r_overflow(),
+            phase1: Phase1Settings::default(),
+            phase2: Phase2Settings::default(),
+            phase3: Phase3Settings::default(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Phase1Settings {
+    pub h: f64,
+    pub w: f64,
+}
+
+impl Default for Phase1Settings {
+    fn default() -> Self {
+        Self { h: 1.0, w: 2.0 }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Phase2Settings {
+    pub h_hi: f64,
+    pub h_lo: f64,
+    pub w_hi: f64,
+    pub w_lo: f64,
+}
+
+impl Default for Phase2Settings {
+    fn default() -> Self {
+        Self {
+            h_hi: 1.0,
+            h_lo: 0.5,
+            w_hi: 2.0,
+            w_lo: 1.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Phase3Settings {
+    /// An empty within this distance of a peak earns 1 (and counts as a hit).
+    pub tolerance: f64,
+}
+
+impl Default for Phase3Settings {
+    fn default() -> Self {
+        Self { tolerance: 1.0 }
+    }
+}
+
+/// Collision definition (metrics) and the collision model's settings.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CollisionSettings {
+    /// A container is "waiting" at or above its higher peak minus `delta`.
+    #[serde(default = "default_delta")]
+    pub delta: f64,
+    /// A busy step is a collision step when at least this many others wait.
+    #[serde(default = "default_min_waiting")]
+    pub min_waiting: usize,
+    /// Override thresholds swept by the study.
+    #[serde(default = "default_theta_grid")]
+    pub theta_grid: Vec<f64>,
+}
+
+impl Default for CollisionSettings {
+    fn default() -> Self {
+        Self {
+            delta: default_delta(),
+            min_waiting: default_min_waiting(),
+            theta_grid: default_theta_grid(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvaluationSettings {
+    /// Training seeds per agent and layout.
+    #[serde(default = "default_policy_seeds")]
+    pub policy_seeds: usize,
+    /// Evaluation episodes per policy seed.
+    #[serde(default = "default_rollouts")]
+    pub rollouts: usize,
+    /// An empty above `hi + safety_margin` violates the critical limit.
+    #[serde(default = "default_safety_margin")]
+    pub safety_margin: f64,
+}
+
+impl Default for EvaluationSettings {
+    fn default() -> Self {
+        Self {
+            policy_seeds: default_policy_seeds(),
+            rollouts: default_rollouts(),
+            safety_margin: default_safety_margin(),
+        }
+    }
+}
+
+/// A fill-rate variant, applied per episode: scale factors first, then an
+/// optional lognormal draw around the scaled value.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VariantSettings {
+    pub name: String,
+    #[serde(default = "default_one")]
+    pub mu_scale: f64,
+    #[serde(default = "default_one")]
+    pub sigma_scale: f64,
+    /// Coefficient of variation of a per-episode lognormal `mu` (0 = fixed).
+    #[serde(default)]
+    pub mu_cv: f64,
+    /// Coefficient of variation of a per-episode lognormal `sigma` (0 = fixed).
+    #[serde(default)]
+    pub sigma_cv: f64,
+}
+
+impl VariantSettings {
+    pub fn nominal() -> Self {
+        Self {
+            name: "nominal".into(),
+            mu_scale: 1.0,
+            sigma_scale: 1.0,
+            mu_cv: 0.0,
+            sigma_cv: 0.0,
+        }
+    }
+}
+
+fn default_variants() -> Vec<VariantSettings> {
+    vec![VariantSettings::nominal()]
+}
+fn default_init_max() -> f64 {
+    30.0
+}
+fn default_true() -> bool {
+    true
+}
+fn default_r_pen() -> f64 {
+    -0.1
+}
+fn default_r_overflow() -> f64 {
+    -10.0
+}
+fn default_delta() -> f64 {
+    1.0
+}
+fn default_min_waiting() -> usize {
+    1
+}
+fn default_theta_grid() -> Vec<f64> {
+    vec![0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 0.9]
+}
+fn default_policy_seeds() -> usize {
+    15
+}
+fn default_rollouts() -> usize {
+    5
+}
+fn default_safety_margin() -> f64 {
+    5.0
+}
+fn default_one() -> f64 {
+    1.0
+}

@@ -1,0 +1,231 @@
+//! Validation of parsed scenario and roster files.
+//!
+//! Every rule is checked and every violation is reported, so a user fixes a
+//! file in one pass. A violation names the file, the key path, the bad value
+//! and what is allowed.
+
+use std::fmt;
+
+use super::schema::{LayoutEntry, RosterFile, ScenarioFile};
+
+/// One broken rule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Violation {
+    pub file: String,
+    pub key: String,
+    pub value: String,
+    pub allowed: String,
+}
+
+impl fmt::Display for Violation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}: `{}` = {}: {}",
+            self.file, self.key, self.value, self.allowed
+        )
+    }
+}
+
+/// Collects violations for one file.
+pub(crate) struct Checker<'a> {
+    file: &'a str,
+    pub(crate) violations: Vec<Violation>,
+}
+
+impl<'a> Checker<'a> {
+    pub(crate) fn new(file: &'a str) -> Self {
+        Self {
+            file,
+            violations: Vec::new(),
+        }
+    }
+
+    pub(crate) fn fail(&mut self, key: impl Into<String>, value: impl fmt::Display, allowed: &str) {
+        self.violations.push(Violation {
+            file: self.file.to_string(),
+            key: key.into(),
+            value: value.to_string(),
+            allowed: allowed.to_string(),
+        });
+    }
+
+    pub(crate) fn positive(&mut self, key: impl Into<String>, value: f64) {
+        if !(value.is_finite() && value > 0.0) {
+            self.fail(key, value, "must be a finite number > 0");
+        }
+    }
+
+    pub(crate) fn non_negative(&mut self, key: impl Into<String>, value: f64) {
+        if !(value.is_finite() && value >= 0.0) {
+            self.fail(key, value, "must be a finite number >= 0");
+        }
+    }
+
+    pub(crate) fn finite(&mut self, key: impl Into<String>, value: f64) {
+        if !value.is_finite() {
+            self.fail(key, value, "must be a finite number");
+        }
+    }
+
+    pub(crate) fn unit_interval(&mut self, key: impl Into<String>, value: f64) {
+        if !(0.0..=1.0).contains(&value) {
+            self.fail(key, value, "must lie in [0, 1]");
+        }
+    }
+
+    pub(crate) fn at_least(&mut self, key: impl Into<String>, value: usize, min: usize) {
+        if value < min {
+            self.fail(key, value, &format!("must be an integer >= {min}"));
+        }
+    }
+}
+
+pub(crate) fn check_roster(file: &str, roster: &RosterFile) -> Vec<Violation> {
+    let mut c = Checker::new(file);
+    c.positive("capacity", roster.capacity);
+    if roster.containers.is_empty() {
+        c.fail("container", "[]", "must list at least one [[container]]");
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    for (i, k) in roster.containers.iter().enumerate() {
+        let key = |field: &str| format!("container[{i}].{field}");
+        if k.name.trim().is_empty() {
+            c.fail(key("name"), "\"\"", "must be a non-empty name");
+        } else if !seen.insert(k.name.as_str()) {
+            c.fail(
+                key("name"),
+                format!("\"{}\"", k.name),
+                "must be unique (another container has this name)",
+            );
+        }
+        let capacity = k.capacity.unwrap_or(roster.capacity);
+        if let Some(own) = k.capacity {
+            c.positive(key("capacity"), own);
+        }
+        c.non_negative(key("fill_mu"), k.fill_mu);
+        c.non_negative(key("fill_sigma"), k.fill_sigma);
+        c.positive(key("bale_size"), k.bale_size);
+        c.non_negative(key("press_slope_s"), k.press_slope_s);
+        c.non_negative(key("press_offset_s"), k.press_offset_s);
+        let [hi, lo] = k.peaks;
+        if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi && hi <= capacity) {
+            c.fail(
+                key("peaks"),
+                format!("[{hi}, {lo}]"),
+                &format!(
+                    "must be [higher, lower] with 0 < lower < higher <= capacity ({capacity})"
+                ),
+            );
+        }
+    }
+    c.violations
+}
+
+pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) -> Vec<Violation> {
+    let mut c = Checker::new(file);
+    if s.name.trim().is_empty() || s.name.contains(['/', '\\']) {
+        c.fail(
+            "name",
+            format!("\"{}\"", s.name),
+            "must be a non-empty name without path separators",
+        );
+    }
+    c.positive("episode.dt", s.episode.dt);
+    c.at_least("episode.steps", s.episode.steps, 1);
+    c.non_negative("init.max", s.init.max);
+
+    c.finite("reward.r_pen", s.reward.r_pen);
+    c.finite("reward.r_overflow", s.reward.r_overflow);
+    c.finite("reward.phase1.h", s.reward.phase1.h);
+    c.positive("reward.phase1.w", s.reward.phase1.w);
+    c.finite("reward.phase2.h_hi", s.reward.phase2.h_hi);
+    c.finite("reward.phase2.h_lo", s.reward.phase2.h_lo);
+    c.positive("reward.phase2.w_hi", s.reward.phase2.w_hi);
+    c.positive("reward.phase2.w_lo", s.reward.phase2.w_lo);
+    c.non_negative("reward.phase3.tolerance", s.reward.phase3.tolerance);
+
+    c.non_negative("collision.delta", s.collision.delta);
+    c.at_least("collision.min_waiting", s.collision.min_waiting, 1);
+    for (i, theta) in s.collision.theta_grid.iter().enumerate() {
+        c.unit_interval(format!("collision.theta_grid[{i}]"), *theta);
+    }
+
+    c.at_least("evaluation.policy_seeds", s.evaluation.policy_seeds, 1);
+    c.at_least("evaluation.rollouts", s.evaluation.rollouts, 1);
+    c.non_negative("evaluation.safety_margin", s.evaluation.safety_margin);
+
+    if s.layouts.is_empty() {
+        c.fail("layouts", "[]", "must list at least one layout");
+    }
+    let mut layout_names = std::collections::BTreeSet::new();
+    for (i, entry) in s.layouts.iter().enumerate() {
+        let name = match entry {
+            LayoutEntry::Prefix(text) => {
+                match super::parse_prefix_layout(text) {
+                    Some(n) if (1..=roster_len).contains(&n) => {}
+                    Some(n) => c.fail(
+                        format!("layouts[{i}]"),
+                        format!("\"{text}\""),
+                        &format!(
+                            "uses {n} containers, but the roster has {roster_len} (allowed: 1b1p ..= {roster_len}b1p)"
+                        ),
+                    ),
+                    None => c.fail(
+                        format!("layouts[{i}]"),
+                        format!("\"{text}\""),
+                        "must be \"Nb1p\" (the first N roster containers) or { name = ..., containers = [...] }",
+                    ),
+                }
+                text.clone()
+            }
+            LayoutEntry::Explicit(layout) => {
+                if layout.containers.is_empty() {
+                    c.fail(
+                        format!("layouts[{i}].containers"),
+                        "[]",
+                        "must name at least one roster container",
+                    );
+                }
+                let mut seen = std::collections::BTreeSet::new();
+                for (j, name) in layout.containers.iter().enumerate() {
+                    if !seen.insert(name) {
+                        c.fail(
+                            format!("layouts[{i}].containers[{j}]"),
+                            format!("\"{name}\""),
+                            "must not repeat a container",
+                        );
+                    }
+                }
+                layout.name.clone()
+            }
+        };
+        if !layout_names.insert(name.clone()) {
+            c.fail(
+                format!("layouts[{i}]"),
+                format!("\"{name}\""),
+                "must be unique (another layout has this name)",
+            );
+        }
+    }
+
+    if s.variants.is_empty() {
+        c.fail("variant", "[]", "must list at least one [[variant]]");
+    }
+    let mut variant_names = std::collections::BTreeSet::new();
+    for (i, v) in s.variants.iter().enumerate() {
+        let key = |field: &str| format!("variant[{i}].{field}");
+        if !variant_names.insert(v.name.as_str()) {
+            c.fail(
+                key("name"),
+                format!("\"{}\"", v.name),
+                "must be unique (another variant has this name)",
+            );
+        }
+        c.positive(key("mu_scale"), v.mu_scale);
+        c.positive(key("sigma_scale"), v.sigma_scale);
+        c.non_negative(key("mu_cv"), v.mu_cv);
+        c.non_negative(key("sigma_cv"), v.sigma_cv);
+    }
+    c.violations
+}

@@ -1,0 +1,381 @@
+//! The facility: containers that fill as random walks and share one press.
+//!
+//! [`Env`] follows Gymnasium's contract: [`Env::reset`] with a seed starts an
+//! episode, [`Env::step`] applies one action and reports the reward, whether
+//! the episode `terminated` (overflow) or was `truncated` (time limit), and
+//! what happened. A step allocates nothing.
+
+mod vec_env;
+
+use std::sync::Arc;
+
+use rand::Rng;
+use rand_distr::{Distribution, LogNormal, StandardNormal};
+
+use crate::reward::{RewardParams, RewardPhase};
+use crate::rng::{seeded, SimRng};
+use crate::scenario::{Scenario, VariantSettings};
+
+pub use vec_env::{FinishedEpisode, VecEnv};
+
+/// One container's physical data.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ContainerSpec {
+    pub name: String,
+    pub capacity: f64,
+    /// Fill drift, volume per second.
+    pub mu: f64,
+    /// Fill noise, volume per sqrt(second).
+    pub sigma: f64,
+    pub bale_size: f64,
+    /// Press seconds per bale.
+    pub press_slope: f64,
+    /// Press seconds per emptying, whatever the volume.
+    pub press_offset: f64,
+    /// Higher ideal emptying volume.
+    pub hi: f64,
+    /// Lower ideal emptying volume.
+    pub lo: f64,
+}
+
+impl ContainerSpec {
+    /// Seconds the press is busy after emptying volume `e`: `o + s·e/b`.
+    pub fn press_time(&self, e: f64) -> f64 {
+        self.press_offset + self.press_slope * e / self.bale_size
+    }
+}
+
+/// A set of containers that share one press.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    pub name: String,
+    pub containers: Vec<ContainerSpec>,
+    /// The longest press time of any container emptied at capacity; the
+    /// observation divides the press timer by it.
+    pub max_press_time: f64,
+}
+
+impl Layout {
+    pub fn new(name: String, containers: Vec<ContainerSpec>) -> Self {
+        let max_press_time = containers
+            .iter()
+            .map(|k| k.press_time(k.capacity))
+            .fold(f64::MIN_POSITIVE, f64::max);
+        Self {
+            name,
+            containers,
+            max_press_time,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.containers.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.containers.is_empty()
+    }
+
+    /// Length of the observation vector the networks see.
+    pub fn observation_size(&self) -> usize {
+        3 * self.len() + 1
+    }
+}
+
+/// Everything about an episode's rules that is not the layout.
+#[derive(Debug, Clone)]
+pub struct EnvConfig {
+    pub dt: f64,
+    pub steps: usize,
+    pub init_max: f64,
+    /// Clip each initial volume's upper bound to the container's lower peak.
+    pub init_clip_to_lower_peak: bool,
+    pub reward: RewardParams,
+    pub phase: RewardPhase,
+    /// Waiting threshold: at or above `hi - delta`.
+    pub delta: f64,
+    pub collision_min_waiting: usize,
+    pub variant: VariantSettings,
+}
+
+impl EnvConfig {
+    /// The scenario's episode rules with the given fill-rate variant.
+    pub fn from_scenario(scenario: &Scenario, variant: VariantSettings) -> Self {
+        let f = &scenario.file;
+        Self {
+            dt: f.episode.dt,
+            steps: f.episode.steps,
+            init_max: f.init.max,
+            init_clip_to_lower_peak: f.init.clip_to_lower_peak,
+            reward: RewardParams::from_settings(&f.reward),
+            phase: RewardPhase::Three,
+            delta: f.collision.delta,
+            collision_min_waiting: f.collision.min_waiting,
+            variant,
+        }
+    }
+
+    /// `U(0, max)` initial volumes for every container, not clipped to peaks.
+    pub fn with_init_max(mut self, max: f64) -> Self {
+        self.init_max = max;
+        self.init_clip_to_lower_peak = false;
+        self
+    }
+}
+
+/// What happened in one step, besides the state change.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepEvents {
+    /// Container index and volume of a valid emptying.
+    pub emptied: Option<(usize, f64)>,
+    /// The request was lost: press busy, or the container was empty.
+    pub invalid_request: bool,
+    /// The press was free at the start of the step.
+    pub idle: bool,
+    /// The press was busy at the start of the step while enough other
+    /// containers waited at their higher peak (MODEL.md §6).
+    pub collision: bool,
+    /// The first container found above capacity after the step.
+    pub overflow: Option<usize>,
+}
+
+/// The outcome of [`Env::step`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    pub events: StepEvents,
+}
+
+impl Step {
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+/// One facility in one episode.
+#[derive(Debug, Clone)]
+pub struct Env {
+    layout: Arc<Layout>,
+    config: Arc<EnvConfig>,
+    volumes: Vec<f64>,
+    previous_volumes: Vec<f64>,
+    /// This episode's fill drift per step (`mu·dt`), after the variant.
+    drift_per_step: Vec<f64>,
+    /// This episode's fill noise per step (`sigma·sqrt(dt)`), after the variant.
+    noise_per_step: Vec<f64>,
+    press_remaining: f64,
+    /// The container the press works on, while it is busy.
+    pressing: Option<usize>,
+    t: usize,
+    rng: SimRng,
+}
+
+impl Env {
+    pub fn new(layout: Arc<Layout>, config: Arc<EnvConfig>) -> Self {
+        let n = layout.len();
+        let mut env = Self {
+            layout,
+            config,
+            volumes: vec![0.0; n],
+            previous_volumes: vec![0.0; n],
+            drift_per_step: vec![0.0; n],
+            noise_per_step: vec![0.0; n],
+            press_remaining: 0.0,
+            pressing: None,
+            t: 0,
+            rng: seeded(0),
+        };
+        env.reset(0);
+        env
+    }
+
+    /// Starts an episode: draws this episode's fill rates (per the variant)
+    /// and the initial volumes from `seed` alone.
+    pub fn reset(&mut self, seed: u64) {
+        self.rng = seeded(seed);
+        let config = &self.config;
+        let dt = config.dt;
+        let variant = &config.variant;
+        for (i, k) in self.layout.containers.iter().enumerate() {
+            let mu = draw_around(k.mu * variant.mu_scale, variant.mu_cv, &mut self.rng);
+            let sigma = draw_around(
+                k.sigma * variant.sigma_scale,
+                variant.sigma_cv,
+                &mut self.rng,
+            );
+            self.drift_per_step[i] = mu * dt;
+            self.noise_per_step[i] = sigma * dt.sqrt();
+            let upper = if config.init_clip_to_lower_peak {
+                config.init_max.min(k.lo)
+            } else {
+                config.init_max
+            };
+            self.volumes[i] = upper * self.rng.gen::<f64>();
+        }
+        self.previous_volumes.copy_from_slice(&self.volumes);
+        self.press_remaining = 0.0;
+        self.pressing = None;
+        self.t = 0;
+    }
+
+    /// Applies `action` (0 = wait, `i` = empty container `i - 1`).
+    pub fn step(&mut self, action: usize) -> Step {
+        debug_assert!(action <= self.layout.len(), "action {action} out of range");
+        let config = &*self.config;
+        let mut events = StepEvents {
+            idle: self.press_is_free(),
+            collision: self.in_collision(),
+            ..StepEvents::default()
+        };
+        self.previous_volumes.copy_from_slice(&self.volumes);
+
+        let mut reward = 0.0;
+        if action > 0 {
+            let i = action - 1;
+            let volume = self.volumes[i];
+            if self.press_is_free() && volume > 0.0 {
+                let k = &self.layout.containers[i];
+                self.press_remaining = k.press_time(volume);
+                self.pressing = Some(i);
+                self.volumes[i] = 0.0;
+                events.emptied = Some((i, volume));
+                reward = config.reward.empty_reward(config.phase, volume, k.hi, k.lo);
+            } else {
+                events.invalid_request = true;
+                reward = config.reward.r_pen;
+            }
+        }
+
+        let emptied = events.emptied.map(|(i, _)| i);
+        for i in 0..self.volumes.len() {
+            if Some(i) == emptied {
+                continue;
+            }
+            let z: f64 = StandardNormal.sample(&mut self.rng);
+            let v = self.volumes[i] + self.drift_per_step[i] + self.noise_per_step[i] * z;
+            self.volumes[i] = v.max(0.0);
+        }
+
+        self.press_remaining = (self.press_remaining - config.dt).max(0.0);
+        if self.press_remaining == 0.0 {
+            self.pressing = None;
+        }
+        self.t += 1;
+
+        events.overflow = self
+            .volumes
+            .iter()
+            .zip(&self.layout.containers)
+            .position(|(v, k)| *v > k.capacity);
+        let terminated = events.overflow.is_some();
+        if terminated {
+            reward += config.reward.r_overflow;
+        }
+        Step {
+            reward,
+            terminated,
+            truncated: !terminated && self.t >= config.steps,
+            events,
+        }
+    }
+
+    /// Writes the observation of MODEL.md §3: volumes / capacity, press timer
+    /// / the layout's longest press time, higher peaks / capacity, lower
+    /// peaks / capacity.
+    pub fn observe(&self, out: &mut [f32]) {
+        let n = self.layout.len();
+        assert_eq!(out.len(), 3 * n + 1, "observation buffer size");
+        for (i, k) in self.layout.containers.iter().enumerate() {
+            out[i] = (self.volumes[i] / k.capacity) as f32;
+            out[n + 1 + i] = (k.hi / k.capacity) as f32;
+            out[2 * n + 1 + i] = (k.lo / k.capacity) as f32;
+        }
+        out[n] = (self.press_remaining / self.layout.max_press_time) as f32;
+    }
+
+    /// Number of containers waiting at or above `hi - delta`, not counting
+    /// the one the press works on.
+    pub fn waiting_count(&self) -> usize {
+        let delta = self.config.delta;
+        self.volumes
+            .iter()
+            .zip(&self.layout.containers)
+            .enumerate()
+            .filter(|(i, (v, k))| Some(*i) != self.pressing && **v >= k.hi - delta)
+            .count()
+    }
+
+    /// The collision state of MODEL.md §6, on the current state.
+    pub fn in_collision(&self) -> bool {
+        !self.press_is_free() && self.waiting_count() >= self.config.collision_min_waiting
+    }
+
+    pub fn press_is_free(&self) -> bool {
+        self.press_remaining <= 0.0
+    }
+
+    pub fn volumes(&self) -> &[f64] {
+        &self.volumes
+    }
+
+    /// Volumes before the last step (equal to the current ones after reset).
+    pub fn previous_volumes(&self) -> &[f64] {
+        &self.previous_volumes
+    }
+
+    pub fn press_remaining(&self) -> f64 {
+        self.press_remaining
+    }
+
+    pub fn pressing(&self) -> Option<usize> {
+        self.pressing
+    }
+
+    /// Steps taken in this episode.
+    pub fn t(&self) -> usize {
+        self.t
+    }
+
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// Sets the reward phase used from the next step on (the curriculum).
+    pub fn set_phase(&mut self, phase: RewardPhase) {
+        if self.config.phase != phase {
+            let mut config = (*self.config).clone();
+            config.phase = phase;
+            self.config = Arc::new(config);
+        }
+    }
+
+    /// Puts the facility in a given state (tests and constructed cases).
+    pub fn set_state(&mut self, volumes: &[f64], press_remaining: f64, pressing: Option<usize>) {
+        self.volumes.copy_from_slice(volumes);
+        self.previous_volumes.copy_from_slice(volumes);
+        self.press_remaining = press_remaining;
+        self.pressing = if press_remaining > 0.0 {
+            pressing
+        } else {
+            None
+        };
+    }
+}
+
+/// `nominal` itself when `cv` is 0, else a lognormal draw with that mean and
+/// coefficient of variation.
+fn draw_around(nominal: f64, cv: f64, rng: &mut SimRng) -> f64 {
+    if cv == 0.0 || nominal == 0.0 {
+        return nominal;
+    }
+    let log_var = (1.0 + cv * cv).ln();
+    let distribution = LogNormal::new(nominal.ln() - 0.5 * log_var, log_var.sqrt())
+        .expect("a finite positive mean and cv give a valid lognormal");
+    distribution.sample(rng)
+}

@@ -1,0 +1,121 @@
+//! Many environments stepped together, for the learners' rollouts.
+
+use std::sync::Arc;
+
+use super::{Env, EnvConfig, Layout};
+use crate::reward::RewardPhase;
+use crate::rng::derive_seed;
+
+/// An episode that ended during [`VecEnv::step`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FinishedEpisode {
+    pub env: usize,
+    pub total_reward: f64,
+    pub length: usize,
+    pub overflowed: bool,
+}
+
+/// `count` environments of one layout. An environment whose episode ends is
+/// reset at once with the next seed of its own stream, so a rollout never
+/// waits; episode `k` of environment `e` always has the same seed.
+pub struct VecEnv {
+    envs: Vec<Env>,
+    episodes_started: Vec<u64>,
+    returns: Vec<f64>,
+    root_seed: u64,
+    purpose: String,
+    finished: Vec<FinishedEpisode>,
+}
+
+impl VecEnv {
+    pub fn new(
+        layout: Arc<Layout>,
+        config: Arc<EnvConfig>,
+        count: usize,
+        root_seed: u64,
+        purpose: &str,
+    ) -> Self {
+        let mut vec_env = Self {
+            envs: (0..count)
+                .map(|_| Env::new(layout.clone(), config.clone()))
+                .collect(),
+            episodes_started: vec![0; count],
+            returns: vec![0.0; count],
+            root_seed,
+            purpose: purpose.to_string(),
+            finished: Vec::with_capacity(count),
+        };
+        for e in 0..count {
+            vec_env.start_episode(e);
+        }
+        vec_env
+    }
+
+    fn start_episode(&mut self, e: usize) {
+        let index = (e as u64) << 32 | self.episodes_started[e];
+        self.envs[e].reset(derive_seed(self.root_seed, &self.purpose, index));
+        self.episodes_started[e] += 1;
+        self.returns[e] = 0.0;
+    }
+
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    pub fn envs(&self) -> &[Env] {
+        &self.envs
+    }
+
+    pub fn set_phase(&mut self, phase: RewardPhase) {
+        for env in &mut self.envs {
+            env.set_phase(phase);
+        }
+    }
+
+    /// Writes every environment's observation, row after row.
+    pub fn observe(&self, out: &mut [f32]) {
+        let width = out.len() / self.envs.len().max(1);
+        for (env, row) in self.envs.iter().zip(out.chunks_exact_mut(width)) {
+            env.observe(row);
+        }
+    }
+
+    /// Steps every environment. `rewards` gets each step's reward, `dones`
+    /// whether that step ended its episode and `terminated` whether by
+    /// overflow (a truncated episode's value is bootstrapped, an overflow's
+    /// is not). Ended episodes are listed by [`VecEnv::finished`] until the
+    /// next step.
+    pub fn step(
+        &mut self,
+        actions: &[usize],
+        rewards: &mut [f32],
+        dones: &mut [bool],
+        terminated: &mut [bool],
+    ) {
+        self.finished.clear();
+        for e in 0..self.envs.len() {
+            let step = self.envs[e].step(actions[e]);
+            rewards[e] = step.reward as f32;
+            dones[e] = step.done();
+            terminated[e] = step.terminated;
+            self.returns[e] += step.reward;
+            if step.done() {
+                self.finished.push(FinishedEpisode {
+                    env: e,
+                    total_reward: self.returns[e],
+                    length: self.envs[e].t(),
+                    overflowed: step.terminated,
+                });
+                self.start_episode(e);
+            }
+        }
+    }
+
+    pub fn finished(&self) -> &[FinishedEpisode] {
+        &self.finished
+    }
+}
