@@ -48,7 +48,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 /// Steps/s of `threads` independent workers, each stepping `steps` times.
-pub(crate) fn steps_per_second(
+pub fn steps_per_second(
     layout: &Arc<Layout>,
     config: &Arc<EnvConfig>,
     kind: BaselineKind,

@@ -2,6 +2,7 @@
 //! library.
 
 mod bench;
+pub use bench::steps_per_second;
 mod simulate;
 mod validate;
 

@@ -1,0 +1,210 @@
+//! The command line end to end, through the built binary.
+
+use std::process::{Command, Output};
+
+fn bunkerlab(args: &[&str], threads: Option<&str>) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_bunkerlab"));
+    cmd.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
+    if let Some(n) = threads {
+        cmd.env("RAYON_NUM_THREADS", n);
+    }
+    cmd.output().expect("the binary runs")
+}
+
+fn stdout(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
+const SIMULATE: &[&str] = &[
+    "simulate",
+    "--scenario",
+    "scenarios/paper.toml",
+    "--layout",
+    "9b1p",
+    "--policy",
+    "greedy-dual",
+    "--episodes",
+    "60",
+    "--seed",
+    "1",
+    "--json",
+];
+
+#[test]
+fn simulate_json_has_every_metric_and_is_byte_identical_across_runs_and_threads() {
+    let one = stdout(&bunkerlab(SIMULATE, Some("1")));
+    let two = stdout(&bunkerlab(SIMULATE, Some("2")));
+    let again = stdout(&bunkerlab(SIMULATE, Some("2")));
+    assert_eq!(one, two, "1 thread and 2 threads must agree");
+    assert_eq!(two, again, "same seed, same output");
+    let v: serde_json::Value = serde_json::from_str(&one).unwrap();
+    assert_eq!(v["layout"], "9b1p");
+    assert_eq!(v["policy"], "greedy-dual");
+    assert_eq!(v["episodes"], 60);
+    assert_eq!(v["seed"], 1);
+    for name in [
+        "steps",
+        "idle",
+        "collisions",
+        "empties",
+        "volume",
+        "dev_pct",
+        "hits_hi",
+        "hits_lo",
+        "safety_pct",
+        "overflow",
+        "reward_per_action",
+        "invalid_requests",
+    ] {
+        let m = &v["metrics"][name];
+        assert!(
+            m["mean"].is_number() && m["std"].is_number() && m["se"].is_number(),
+            "{name}: {m}"
+        );
+    }
+    let steps = v["metrics"]["steps"]["mean"].as_f64().unwrap();
+    assert!(steps > 0.0 && steps <= 600.0);
+    let overflow = v["metrics"]["overflow"]["mean"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&overflow));
+
+    let other_seed: Vec<&str> = SIMULATE
+        .iter()
+        .map(|a| if *a == "1" { "2" } else { a })
+        .collect();
+    assert_ne!(one, stdout(&bunkerlab(&other_seed, None)));
+}
+
+#[test]
+fn init_max_changes_the_start_and_noop_never_empties() {
+    let args = [
+        "simulate",
+        "--layout",
+        "7b1p",
+        "--policy",
+        "noop",
+        "--episodes",
+        "40",
+        "--init-max",
+        "12",
+        "--json",
+    ];
+    let v: serde_json::Value = serde_json::from_str(&stdout(&bunkerlab(&args, None))).unwrap();
+    assert_eq!(v["metrics"]["empties"]["mean"], 0.0);
+    // Waiting forever, every episode overflows before the shift ends.
+    assert_eq!(v["metrics"]["overflow"]["mean"], 1.0);
+    assert!(
+        v["metrics"]["dev_pct"]["mean"].is_null(),
+        "undefined without empties"
+    );
+}
+
+#[test]
+fn the_table_and_the_trace() {
+    let dir = std::env::temp_dir().join(format!("bunkerlab-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = dir.join("trace.csv");
+    let args = [
+        "simulate",
+        "--layout",
+        "3b1p",
+        "--policy",
+        "greedy-high",
+        "--episodes",
+        "1",
+        "--trace",
+        trace.to_str().unwrap(),
+    ];
+    let table = stdout(&bunkerlab(&args, None));
+    assert!(
+        table.contains("overflow rate") && table.contains("volume processed"),
+        "{table}"
+    );
+    let csv = std::fs::read_to_string(&trace).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    assert!(header.starts_with("step,action,emptied_container"));
+    assert!(header.contains("volume_C1-20") && header.ends_with("press_remaining_s"));
+    let rows: Vec<&str> = lines.collect();
+    let steps_line = table
+        .lines()
+        .find(|l| l.starts_with("steps survived"))
+        .unwrap();
+    let steps: f64 = steps_line
+        .split_whitespace()
+        .nth(2)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert_eq!(rows.len() as f64, steps, "one row per step");
+    assert!(rows
+        .iter()
+        .all(|r| r.split(',').count() == header.split(',').count()));
+    assert!(
+        rows.iter()
+            .any(|r| !r.split(',').nth(2).unwrap().is_empty()),
+        "some empties"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn validate_reports_a_good_file_and_refuses_a_bad_one() {
+    let good = stdout(&bunkerlab(&["validate", "scenarios/paper.toml"], None));
+    assert!(
+        good.contains("valid scenario `paper`") && good.contains("12b1p"),
+        "{good}"
+    );
+
+    let dir = std::env::temp_dir().join(format!("bunkerlab-validate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy("scenarios/roster.toml", dir.join("roster.toml")).unwrap();
+    let bad = std::fs::read_to_string("scenarios/paper.toml")
+        .unwrap()
+        .replace("rollouts = 5", "rollouts = 0");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, bad).unwrap();
+    let out = bunkerlab(&["validate", path.to_str().unwrap()], None);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("evaluation.rollouts"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn unknown_names_are_clear_errors() {
+    for (args, needle) in [
+        (
+            vec!["simulate", "--layout", "12b1p", "--policy", "smart"],
+            "unknown policy `smart`",
+        ),
+        (
+            vec!["simulate", "--layout", "99b1p", "--policy", "noop"],
+            "unknown layout `99b1p`",
+        ),
+        (
+            vec![
+                "simulate",
+                "--layout",
+                "7b1p",
+                "--policy",
+                "noop",
+                "--variant",
+                "x",
+            ],
+            "unknown variant `x`",
+        ),
+    ] {
+        let out = bunkerlab(&args, None);
+        assert_eq!(out.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{err}");
+    }
+}

@@ -1,0 +1,223 @@
+//! Bad scenario and roster files: each is refused with a message that names
+//! the key (and, for parse errors, the line).
+
+use bunkerlab::scenario::{Scenario, ScenarioError, EMBEDDED_ROSTER, EMBEDDED_SCENARIO};
+
+fn load(scenario: &str, roster: &str) -> Result<Scenario, ScenarioError> {
+    Scenario::from_texts("bad.toml", scenario, "roster.toml", roster)
+}
+
+/// The paper scenario with `from` replaced by `to` (which must occur).
+fn scenario_with(from: &str, to: &str) -> String {
+    assert!(
+        EMBEDDED_SCENARIO.contains(from),
+        "fixture: `{from}` not in paper.toml"
+    );
+    EMBEDDED_SCENARIO.replacen(from, to, 1)
+}
+
+fn roster_with(from: &str, to: &str) -> String {
+    assert!(
+        EMBEDDED_ROSTER.contains(from),
+        "fixture: `{from}` not in roster.toml"
+    );
+    EMBEDDED_ROSTER.replacen(from, to, 1)
+}
+
+fn message(result: Result<Scenario, ScenarioError>) -> String {
+    match result {
+        Ok(_) => panic!("a bad scenario was accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn invalid_scenario_settings_name_file_key_value_and_rule() {
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "dt = 60.0",
+            "dt = 0.0",
+            &["bad.toml", "episode.dt", "= 0", "> 0"],
+        ),
+        ("dt = 60.0", "dt = -5.0", &["episode.dt", "-5"]),
+        ("steps = 600", "steps = 0", &["episode.steps", ">= 1"]),
+        ("max = 30.0", "max = -1.0", &["init.max", ">= 0"]),
+        ("w = 2.0", "w = 0.0", &["reward.phase1.w", "> 0"]),
+        ("w_lo = 1.0", "w_lo = -1.0", &["reward.phase2.w_lo"]),
+        (
+            "tolerance = 1.0",
+            "tolerance = -0.5",
+            &["reward.phase3.tolerance"],
+        ),
+        ("delta = 1.0", "delta = -1.0", &["collision.delta"]),
+        (
+            "min_waiting = 1",
+            "min_waiting = 0",
+            &["collision.min_waiting", ">= 1"],
+        ),
+        (
+            "0.05, 0.1,",
+            "1.5, 0.1,",
+            &["collision.theta_grid[0]", "1.5", "[0, 1]"],
+        ),
+        (
+            "policy_seeds = 15",
+            "policy_seeds = 0",
+            &["evaluation.policy_seeds"],
+        ),
+        ("rollouts = 5", "rollouts = 0", &["evaluation.rollouts"]),
+        (
+            "\"12b1p\"]",
+            "\"13b1p\"]",
+            &["layouts[5]", "13b1p", "roster has 12"],
+        ),
+        ("\"7b1p\",", "\"seven\",", &["layouts[0]", "Nb1p"]),
+        ("\"8b1p\",", "\"7b1p\",", &["layouts[1]", "unique"]),
+        (
+            "mu_scale = 1.2",
+            "mu_scale = 0.0",
+            &["variant[1].mu_scale", "> 0"],
+        ),
+        (
+            "mu_cv = 0.15",
+            "mu_cv = -0.15",
+            &["variant[2].mu_cv", ">= 0"],
+        ),
+        (
+            "name = \"mu-x1.2\"",
+            "name = \"nominal\"",
+            &["variant[1].name", "unique"],
+        ),
+        (
+            "name = \"paper\"",
+            "name = \"a/b\"",
+            &["`name`", "path separators"],
+        ),
+        (
+            "layouts = [",
+            "layouts = [{ name = \"mix\", containers = [\"C1-20\", \"C9-99\"] }, ",
+            &["layouts[0].containers", "C9-99", "roster containers"],
+        ),
+        (
+            "layouts = [",
+            "layouts = [{ name = \"dup\", containers = [\"C1-20\", \"C1-20\"] }, ",
+            &["layouts[0].containers[1]", "repeat"],
+        ),
+    ];
+    for (from, to, needles) in cases {
+        let text = message(load(&scenario_with(from, to), EMBEDDED_ROSTER));
+        for needle in *needles {
+            assert!(
+                text.contains(needle),
+                "`{to}`: message lacks `{needle}`:\n{text}"
+            );
+        }
+    }
+}
+
+#[test]
+fn invalid_roster_data_names_the_container_key() {
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "capacity = 40.0",
+            "capacity = 0.0",
+            &["roster.toml", "`capacity`", "> 0"],
+        ),
+        (
+            "fill_sigma = 0.055559018416836935",
+            "fill_sigma = -0.1",
+            &["container[0].fill_sigma", ">= 0"],
+        ),
+        (
+            "fill_mu = 0.005767754387396311",
+            "fill_mu = -1.0",
+            &["container[0].fill_mu"],
+        ),
+        (
+            "bale_size = 27.0",
+            "bale_size = 0.0",
+            &["container[0].bale_size", "> 0"],
+        ),
+        (
+            "peaks = [26.71, 13.36]",
+            "peaks = [13.36, 26.71]",
+            &["container[0].peaks", "0 < lower < higher <= capacity"],
+        ),
+        (
+            "peaks = [26.71, 13.36]",
+            "peaks = [41.0, 13.36]",
+            &["container[0].peaks", "capacity (40)"],
+        ),
+        (
+            "name = \"C1-30\"",
+            "name = \"C1-20\"",
+            &["container[1].name", "unique"],
+        ),
+    ];
+    for (from, to, needles) in cases {
+        let text = message(load(EMBEDDED_SCENARIO, &roster_with(from, to)));
+        for needle in *needles {
+            assert!(
+                text.contains(needle),
+                "`{to}`: message lacks `{needle}`:\n{text}"
+            );
+        }
+    }
+}
+
+#[test]
+fn every_violation_is_reported_at_once() {
+    let text = scenario_with("dt = 60.0", "dt = 0.0").replacen("steps = 600", "steps = 0", 1);
+    let msg = message(load(&text, EMBEDDED_ROSTER));
+    assert!(msg.contains("2 invalid setting(s)"), "{msg}");
+    assert!(
+        msg.contains("episode.dt") && msg.contains("episode.steps"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn unknown_keys_are_parse_errors_with_line_numbers() {
+    let text = scenario_with("dt = 60.0", "dt_s = 60.0");
+    let msg = message(load(&text, EMBEDDED_ROSTER));
+    let line = EMBEDDED_SCENARIO
+        .lines()
+        .position(|l| l.starts_with("dt = 60.0"))
+        .unwrap()
+        + 1;
+    assert!(msg.contains("dt_s"), "{msg}");
+    assert!(msg.starts_with(&format!("bad.toml:{line}:")), "{msg}");
+}
+
+#[test]
+fn malformed_toml_and_wrong_types_give_the_line() {
+    let msg = message(load(
+        &scenario_with("steps = 600", "steps = \"many\""),
+        EMBEDDED_ROSTER,
+    ));
+    let line = EMBEDDED_SCENARIO
+        .lines()
+        .position(|l| l.starts_with("steps = 600"))
+        .unwrap()
+        + 1;
+    assert!(msg.starts_with(&format!("bad.toml:{line}:")), "{msg}");
+    let msg = message(load(
+        &scenario_with("seed = ", "seed = = "),
+        EMBEDDED_ROSTER,
+    ));
+    assert!(msg.starts_with("bad.toml:"), "{msg}");
+    let msg = message(load(
+        EMBEDDED_SCENARIO,
+        &roster_with("bale_size = 27.0", "bale_sise = 27.0"),
+    ));
+    assert!(
+        msg.starts_with("roster.toml:") && msg.contains("bale_sise"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_missing_file_names_the_path() {
+    let err = Scenario::load(std::path::Path::new("no/such/scenario.toml")).unwrap_err();
+    assert!(err.to_string().contains("no/such/scenario.toml"), "{err}");
+}
