@@ -6,8 +6,11 @@
 
 pub mod agent;
 pub mod cli;
+pub mod collision;
 pub mod evaluate;
+pub mod io;
 pub mod metrics;
+pub mod nn;
 pub mod reward;
 pub mod rng;
 pub mod scenario;

@@ -2,8 +2,10 @@
 //! overridden agents alike.
 
 mod baseline;
+mod collision_override;
 
 pub use baseline::{Baseline, BaselineKind};
+pub use collision_override::{CollisionOverride, OverrideSettings};
 
 use crate::sim::Env;
 

@@ -58,6 +58,10 @@ pub struct ScenarioFile {
     pub collision: CollisionSettings,
     #[serde(default)]
     pub evaluation: EvaluationSettings,
+    #[serde(default)]
+    pub ppo: PpoSettings,
+    #[serde(default)]
+    pub curriculum: CurriculumSettings,
     /// Fill-rate variants; the first is the default of `simulate`.
     #[serde(rename = "variant", default = "default_variants")]
     pub variants: Vec<VariantSettings>,
@@ -192,6 +196,12 @@ pub struct CollisionSettings {
     /// Override thresholds swept by the study.
     #[serde(default = "default_theta_grid")]
     pub theta_grid: Vec<f64>,
+    /// How a candidate's pairwise risks combine.
+    #[serde(default)]
+    pub risk: RiskScore,
+    /// The offline pairwise model's data and training settings.
+    #[serde(default)]
+    pub model: CollisionModelSettings,
 }
 
 impl Default for CollisionSettings {
@@ -200,6 +210,64 @@ impl Default for CollisionSettings {
             delta: default_delta(),
             min_waiting: default_min_waiting(),
             theta_grid: default_theta_grid(),
+            risk: RiskScore::default(),
+            model: CollisionModelSettings::default(),
+        }
+    }
+}
+
+/// `max`: the riskiest pair decides; `noisy_or`: `1 − Π (1 − P)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RiskScore {
+    #[default]
+    Max,
+    NoisyOr,
+}
+
+/// Monte Carlo pair data (MODEL.md §4) and the boosted trees fitted on it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CollisionModelSettings {
+    /// Pair simulations, one labelled row each.
+    #[serde(default = "default_repetitions")]
+    pub repetitions: u64,
+    /// Look-ahead of the label, in steps.
+    #[serde(default = "default_horizon")]
+    pub horizon: usize,
+    /// Steps a pair simulation runs beyond the horizon; the row is sampled
+    /// among them so that its look-ahead is whole.
+    #[serde(default = "default_lead_steps")]
+    pub lead_steps: usize,
+    /// `mu` and `sigma` are drawn uniformly within ± this fraction of the roster.
+    #[serde(default = "default_rate_spread")]
+    pub rate_spread: f64,
+    /// Include the press's remaining busy time as a feature.
+    #[serde(default = "default_true")]
+    pub use_press_time: bool,
+    /// Share of rows held out for evaluation.
+    #[serde(default = "default_holdout")]
+    pub holdout: f64,
+    #[serde(default = "default_gbt_iterations")]
+    pub iterations: usize,
+    #[serde(default = "default_gbt_learning_rate")]
+    pub learning_rate: f64,
+    #[serde(default = "default_gbt_max_depth")]
+    pub max_depth: usize,
+}
+
+impl Default for CollisionModelSettings {
+    fn default() -> Self {
+        Self {
+            repetitions: default_repetitions(),
+            horizon: default_horizon(),
+            lead_steps: default_lead_steps(),
+            rate_spread: default_rate_spread(),
+            use_press_time: true,
+            holdout: default_holdout(),
+            iterations: default_gbt_iterations(),
+            learning_rate: default_gbt_learning_rate(),
+            max_depth: default_gbt_max_depth(),
         }
     }
 }
@@ -282,6 +350,30 @@ fn default_min_waiting() -> usize {
 fn default_theta_grid() -> Vec<f64> {
     vec![0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 0.9]
 }
+fn default_repetitions() -> u64 {
+    2_000_000
+}
+fn default_horizon() -> usize {
+    120
+}
+fn default_lead_steps() -> usize {
+    40
+}
+fn default_rate_spread() -> f64 {
+    0.3
+}
+fn default_holdout() -> f64 {
+    0.1
+}
+fn default_gbt_iterations() -> usize {
+    100
+}
+fn default_gbt_learning_rate() -> f64 {
+    0.3
+}
+fn default_gbt_max_depth() -> usize {
+    5
+}
 fn default_policy_seeds() -> usize {
     15
 }
@@ -293,4 +385,103 @@ fn default_safety_margin() -> f64 {
 }
 fn default_one() -> f64 {
     1.0
+}
+
+/// PPO hyperparameters, CleanRL's names and meanings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PpoSettings {
+    /// Environments stepped together in a rollout.
+    pub num_envs: usize,
+    /// Steps per environment per rollout; batch = num_envs · num_steps.
+    pub num_steps: usize,
+    pub num_minibatches: usize,
+    pub update_epochs: usize,
+    pub gamma: f64,
+    pub gae_lambda: f64,
+    pub norm_adv: bool,
+    pub clip_vloss: bool,
+    pub ent_coef: f64,
+    pub vf_coef: f64,
+    pub max_grad_norm: f64,
+    /// Decay the learning rate linearly to 0 within each phase.
+    pub anneal_lr: bool,
+    pub adam_eps: f64,
+    /// Hidden layer sizes of both the policy and the value network.
+    pub hidden: Vec<usize>,
+    /// Episodes of the final evaluation stored with each trained policy.
+    pub eval_episodes: u64,
+}
+
+impl Default for PpoSettings {
+    fn default() -> Self {
+        Self {
+            num_envs: 16,
+            num_steps: 128,
+            num_minibatches: 32,
+            update_epochs: 4,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            norm_adv: true,
+            clip_vloss: true,
+            ent_coef: 0.01,
+            vf_coef: 0.5,
+            max_grad_norm: 0.5,
+            anneal_lr: true,
+            adam_eps: 1e-5,
+            hidden: vec![64, 64],
+            eval_episodes: 50,
+        }
+    }
+}
+
+/// One phase of a training schedule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhaseSettings {
+    /// Reward phase 1, 2 or 3.
+    pub reward: u8,
+    /// Environment steps of this phase.
+    pub budget: u64,
+    /// Share of the phase, from its start, in which only the value net learns.
+    #[serde(default)]
+    pub frozen_fraction: f64,
+    pub learning_rate: f64,
+    pub clip_coef: f64,
+    /// Stop an update's epochs once the approximate KL exceeds this.
+    #[serde(default)]
+    pub target_kl: Option<f64>,
+}
+
+/// The schedules of the learned agents.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurriculumSettings {
+    #[serde(rename = "ppo-cl")]
+    pub ppo_cl: Vec<PhaseSettings>,
+    /// A single phase-3 schedule with the same total budget as `ppo-cl`.
+    #[serde(rename = "naive-ppo")]
+    pub naive_ppo: Vec<PhaseSettings>,
+}
+
+impl Default for CurriculumSettings {
+    fn default() -> Self {
+        let phase =
+            |reward, budget, frozen_fraction, learning_rate, clip_coef, target_kl| PhaseSettings {
+                reward,
+                budget,
+                frozen_fraction,
+                learning_rate,
+                clip_coef,
+                target_kl,
+            };
+        Self {
+            ppo_cl: vec![
+                phase(1, 400_000, 0.0, 3e-4, 0.2, None),
+                phase(2, 400_000, 0.25, 3e-4, 0.2, None),
+                phase(3, 800_000, 0.0, 1e-4, 0.1, Some(0.01)),
+            ],
+            naive_ppo: vec![phase(3, 1_600_000, 0.0, 3e-4, 0.2, None)],
+        }
+    }
 }

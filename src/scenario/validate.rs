@@ -6,7 +6,7 @@
 
 use std::fmt;
 
-use super::schema::{LayoutEntry, RosterFile, ScenarioFile};
+use super::schema::{LayoutEntry, PhaseSettings, RosterFile, ScenarioFile};
 
 /// One broken rule.
 #[derive(Debug, Clone, PartialEq)]
@@ -151,6 +151,32 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) ->
         c.unit_interval(format!("collision.theta_grid[{i}]"), *theta);
     }
 
+    let m = &s.collision.model;
+    if m.repetitions < 10 {
+        c.fail(
+            "collision.model.repetitions",
+            m.repetitions,
+            "must be an integer >= 10",
+        );
+    }
+    c.at_least("collision.model.horizon", m.horizon, 1);
+    c.at_least("collision.model.lead_steps", m.lead_steps, 1);
+    if !(0.0..1.0).contains(&m.rate_spread) {
+        c.fail(
+            "collision.model.rate_spread",
+            m.rate_spread,
+            "must lie in [0, 1)",
+        );
+    }
+    if !(m.holdout > 0.0 && m.holdout < 1.0) {
+        c.fail("collision.model.holdout", m.holdout, "must lie in (0, 1)");
+    }
+    c.at_least("collision.model.iterations", m.iterations, 1);
+    c.positive("collision.model.learning_rate", m.learning_rate);
+    c.at_least("collision.model.max_depth", m.max_depth, 1);
+
+    check_ppo(&mut c, s);
+
     c.at_least("evaluation.policy_seeds", s.evaluation.policy_seeds, 1);
     c.at_least("evaluation.rollouts", s.evaluation.rollouts, 1);
     c.non_negative("evaluation.safety_margin", s.evaluation.safety_margin);
@@ -228,4 +254,82 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) ->
         c.non_negative(key("sigma_cv"), v.sigma_cv);
     }
     c.violations
+}
+
+fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
+    let p = &s.ppo;
+    c.at_least("ppo.num_envs", p.num_envs, 1);
+    c.at_least("ppo.num_steps", p.num_steps, 1);
+    c.at_least("ppo.num_minibatches", p.num_minibatches, 1);
+    if p.num_minibatches > p.num_envs * p.num_steps {
+        c.fail(
+            "ppo.num_minibatches",
+            p.num_minibatches,
+            &format!(
+                "must be at most the batch size num_envs · num_steps = {}",
+                p.num_envs * p.num_steps
+            ),
+        );
+    }
+    c.at_least("ppo.update_epochs", p.update_epochs, 1);
+    c.unit_interval("ppo.gamma", p.gamma);
+    c.unit_interval("ppo.gae_lambda", p.gae_lambda);
+    c.non_negative("ppo.ent_coef", p.ent_coef);
+    c.non_negative("ppo.vf_coef", p.vf_coef);
+    c.positive("ppo.max_grad_norm", p.max_grad_norm);
+    c.positive("ppo.adam_eps", p.adam_eps);
+    if p.hidden.is_empty() || p.hidden.contains(&0) {
+        c.fail(
+            "ppo.hidden",
+            format!("{:?}", p.hidden),
+            "must list one or more layer sizes >= 1",
+        );
+    }
+    c.at_least("ppo.eval_episodes", p.eval_episodes as usize, 1);
+    let schedules = [
+        ("curriculum.ppo-cl", &s.curriculum.ppo_cl),
+        ("curriculum.naive-ppo", &s.curriculum.naive_ppo),
+    ];
+    for (name, phases) in schedules {
+        if phases.is_empty() {
+            c.fail(name, "[]", "must list at least one phase");
+        }
+        for (i, phase) in phases.iter().enumerate() {
+            let key = |field: &str| format!("{name}[{i}].{field}");
+            if !(1..=3).contains(&phase.reward) {
+                c.fail(key("reward"), phase.reward, "must be 1, 2 or 3");
+            }
+            if phase.budget < 1 {
+                c.fail(key("budget"), phase.budget, "must be an integer >= 1");
+            }
+            if !(0.0..1.0).contains(&phase.frozen_fraction) {
+                c.fail(
+                    key("frozen_fraction"),
+                    phase.frozen_fraction,
+                    "must lie in [0, 1)",
+                );
+            }
+            c.positive(key("learning_rate"), phase.learning_rate);
+            c.positive(key("clip_coef"), phase.clip_coef);
+            if let Some(kl) = phase.target_kl {
+                c.positive(key("target_kl"), kl);
+            }
+        }
+    }
+    let total = |phases: &[PhaseSettings]| phases.iter().map(|p| p.budget).sum::<u64>();
+    let (cl, naive) = (total(&s.curriculum.ppo_cl), total(&s.curriculum.naive_ppo));
+    if cl != naive {
+        c.fail(
+            "curriculum.naive-ppo",
+            format!("total budget {naive}"),
+            &format!("must equal the ppo-cl total budget {cl}, so the comparison is fair"),
+        );
+    }
+    if s.curriculum.naive_ppo.iter().any(|p| p.reward != 3) {
+        c.fail(
+            "curriculum.naive-ppo",
+            "a phase with reward != 3",
+            "naive PPO trains on the phase-3 reward only",
+        );
+    }
 }

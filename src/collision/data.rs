@@ -1,0 +1,335 @@
+//! Monte Carlo pair data (MODEL.md §4): short simulations of two containers
+//! sharing a press under a greedy operator, one labelled row per repetition.
+
+use std::io::{Read, Write};
+use std::path::Path;
+
+use anyhow::{bail, ensure, Context};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::features::{feature_count, feature_names, write_features, PairSide, MAX_FEATURES};
+use crate::rng::{derive_seed, seeded, SimRng};
+use crate::scenario::{CollisionModelSettings, Scenario};
+use crate::sim::{ContainerSpec, Layout};
+
+/// How a data set was made; stored in the file and in the model fitted on it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GenerationSettings {
+    pub layout: String,
+    pub scenario_hash: String,
+    pub seed: u64,
+    pub repetitions: u64,
+    pub horizon: usize,
+    pub lead_steps: usize,
+    pub rate_spread: f64,
+    pub delta: f64,
+    pub dt: f64,
+    pub use_press_time: bool,
+    pub features: Vec<String>,
+}
+
+impl GenerationSettings {
+    pub fn new(scenario: &Scenario, layout: &Layout, model: &CollisionModelSettings) -> Self {
+        Self {
+            layout: layout.name.clone(),
+            scenario_hash: scenario.hash.clone(),
+            seed: scenario.file.seed,
+            repetitions: model.repetitions,
+            horizon: model.horizon,
+            lead_steps: model.lead_steps,
+            rate_spread: model.rate_spread,
+            delta: scenario.file.collision.delta,
+            dt: scenario.file.episode.dt,
+            use_press_time: model.use_press_time,
+            features: feature_names(model.use_press_time),
+        }
+    }
+
+    pub fn feature_count(&self) -> usize {
+        feature_count(self.use_press_time)
+    }
+}
+
+/// Rows of features (row-major) and their 0/1 labels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    pub settings: GenerationSettings,
+    pub features: Vec<f32>,
+    pub labels: Vec<u8>,
+}
+
+impl Dataset {
+    pub fn rows(&self) -> usize {
+        self.labels.len()
+    }
+
+    pub fn positive_rate(&self) -> f64 {
+        self.labels.iter().map(|&l| f64::from(l)).sum::<f64>() / self.rows().max(1) as f64
+    }
+
+    pub fn row(&self, r: usize) -> &[f32] {
+        let n = self.settings.feature_count();
+        &self.features[r * n..(r + 1) * n]
+    }
+}
+
+/// One pair simulation's row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairRow {
+    pub features: [f32; MAX_FEATURES],
+    pub label: u8,
+}
+
+/// The state of a simulated pair; `pressing` is `None` when the press works
+/// for a container outside the pair (as at the start of a repetition).
+#[derive(Debug, Clone, Copy)]
+pub struct PairState {
+    pub volumes: [f64; 2],
+    pub previous: [f64; 2],
+    pub press_remaining: f64,
+    pub pressing: Option<usize>,
+}
+
+impl PairState {
+    /// The pair's collision state: the press is busy and a container of the
+    /// pair that it does not work on waits at or above `hi − delta`.
+    pub fn in_collision(&self, pair: [&ContainerSpec; 2], delta: f64) -> bool {
+        self.press_remaining > 0.0
+            && (0..2).any(|k| Some(k) != self.pressing && self.volumes[k] >= pair[k].hi - delta)
+    }
+}
+
+/// Steps and labels pair trajectories. Rates are per second.
+pub struct PairSimulator<'a> {
+    pub pair: [&'a ContainerSpec; 2],
+    pub mu: [f64; 2],
+    pub sigma: [f64; 2],
+    pub delta: f64,
+    pub dt: f64,
+}
+
+impl PairSimulator<'_> {
+    /// One step under the greedy pair operator: when the press is free,
+    /// empty the container further past its `hi − delta` (if any), then fill
+    /// the other, then count the press down.
+    pub fn step(&self, s: &mut PairState, noise: [f64; 2]) {
+        s.previous = s.volumes;
+        let mut emptied = None;
+        if s.press_remaining <= 0.0 {
+            let over = |k: usize| s.volumes[k] - (self.pair[k].hi - self.delta);
+            let pick = if over(0) >= over(1) { 0 } else { 1 };
+            if over(pick) >= 0.0 && s.volumes[pick] > 0.0 {
+                s.press_remaining = self.pair[pick].press_time(s.volumes[pick]);
+                s.pressing = Some(pick);
+                s.volumes[pick] = 0.0;
+                emptied = Some(pick);
+            }
+        }
+        for k in 0..2 {
+            if Some(k) != emptied {
+                let v =
+                    s.volumes[k] + self.mu[k] * self.dt + self.sigma[k] * self.dt.sqrt() * noise[k];
+                s.volumes[k] = v.max(0.0);
+            }
+        }
+        s.press_remaining = (s.press_remaining - self.dt).max(0.0);
+        if s.press_remaining == 0.0 {
+            s.pressing = None;
+        }
+    }
+
+    /// 1 if the pair is in its collision state at any of the `horizon` states
+    /// after `from`, driven by `noise(step)`; the trajectory is not changed.
+    pub fn label(
+        &self,
+        from: &PairState,
+        horizon: usize,
+        mut noise: impl FnMut() -> [f64; 2],
+    ) -> u8 {
+        let mut s = *from;
+        for _ in 0..horizon {
+            self.step(&mut s, noise());
+            if s.in_collision(self.pair, self.delta) {
+                return 1;
+            }
+        }
+        0
+    }
+
+    pub fn features(&self, s: &PairState, use_press_time: bool, out: &mut [f32]) {
+        let side = |k: usize| PairSide {
+            volume: s.volumes[k],
+            previous_volume: s.previous[k],
+            hi: self.pair[k].hi,
+            mu: self.mu[k],
+            sigma: self.sigma[k],
+        };
+        write_features(&side(0), &side(1), s.press_remaining, use_press_time, out);
+    }
+}
+
+fn normals(rng: &mut SimRng) -> [f64; 2] {
+    [StandardNormal.sample(rng), StandardNormal.sample(rng)]
+}
+
+/// Repetition `index`: a random ordered pair with rates within ±spread of
+/// the roster, random volumes below the higher peaks and a random press
+/// time, run for a random `1..=lead_steps` steps, then labelled.
+pub fn repetition(layout: &Layout, settings: &GenerationSettings, index: u64) -> PairRow {
+    let mut rng = seeded(derive_seed(settings.seed, "collision-data", index));
+    let n = layout.len();
+    let first = rng.gen_range(0..n);
+    let second = (first + rng.gen_range(1..n)) % n;
+    let pair = [&layout.containers[first], &layout.containers[second]];
+    let spread = settings.rate_spread;
+    let jitter = |x: f64, rng: &mut SimRng| x * (1.0 + spread * (2.0 * rng.gen::<f64>() - 1.0));
+    let sim = PairSimulator {
+        pair,
+        mu: [jitter(pair[0].mu, &mut rng), jitter(pair[1].mu, &mut rng)],
+        sigma: [
+            jitter(pair[0].sigma, &mut rng),
+            jitter(pair[1].sigma, &mut rng),
+        ],
+        delta: settings.delta,
+        dt: settings.dt,
+    };
+    let volumes = [pair[0].hi * rng.gen::<f64>(), pair[1].hi * rng.gen::<f64>()];
+    let longest = pair[0]
+        .press_time(pair[0].hi)
+        .max(pair[1].press_time(pair[1].hi));
+    let mut state = PairState {
+        volumes,
+        previous: volumes,
+        press_remaining: longest * rng.gen::<f64>(),
+        pressing: None,
+    };
+    let lead = rng.gen_range(1..=settings.lead_steps);
+    for _ in 0..lead {
+        sim.step(&mut state, normals(&mut rng));
+    }
+    let mut features = [0.0f32; MAX_FEATURES];
+    sim.features(&state, settings.use_press_time, &mut features);
+    let label = sim.label(&state, settings.horizon, || normals(&mut rng));
+    PairRow { features, label }
+}
+
+/// All repetitions, in parallel; the output depends only on the settings.
+pub fn generate(
+    layout: &Layout,
+    settings: &GenerationSettings,
+    progress: impl Fn(u64) + Sync,
+) -> anyhow::Result<Dataset> {
+    ensure!(
+        layout.len() >= 2,
+        "layout `{}` has fewer than two containers: no pairs",
+        layout.name
+    );
+    const CHUNK: u64 = 16_384;
+    let n_features = settings.feature_count();
+    let chunks: Vec<(Vec<f32>, Vec<u8>)> = (0..settings.repetitions.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let range = c * CHUNK..((c + 1) * CHUNK).min(settings.repetitions);
+            let mut features = Vec::with_capacity((range.end - range.start) as usize * n_features);
+            let mut labels = Vec::with_capacity((range.end - range.start) as usize);
+            for index in range.clone() {
+                let row = repetition(layout, settings, index);
+                features.extend_from_slice(&row.features[..n_features]);
+                labels.push(row.label);
+            }
+            progress(range.end - range.start);
+            (features, labels)
+        })
+        .collect();
+    let mut data = Dataset {
+        settings: settings.clone(),
+        features: Vec::with_capacity(settings.repetitions as usize * n_features),
+        labels: Vec::with_capacity(settings.repetitions as usize),
+    };
+    for (features, labels) in chunks {
+        data.features.extend(features);
+        data.labels.extend(labels);
+    }
+    Ok(data)
+}
+
+const MAGIC: &[u8; 8] = b"BLCMDATA";
+const FORMAT_VERSION: u32 = 1;
+
+/// Writes the compact binary form: magic, version, settings as JSON, then
+/// little-endian f32 features and u8 labels. Written to a temporary file and
+/// renamed, so a crash never leaves a half file under the final name.
+pub fn save(data: &Dataset, path: &Path) -> anyhow::Result<()> {
+    let meta = serde_json::to_vec(&data.settings)?;
+    let mut bytes = Vec::with_capacity(32 + meta.len() + data.features.len() * 4 + data.rows());
+    bytes.extend_from_slice(MAGIC);
+    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&(meta.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&meta);
+    bytes.extend_from_slice(&(data.rows() as u64).to_le_bytes());
+    for x in &data.features {
+        bytes.extend_from_slice(&x.to_le_bytes());
+    }
+    bytes.extend_from_slice(&data.labels);
+    crate::io::write_atomic(path, &bytes)
+}
+
+pub fn load(path: &Path) -> anyhow::Result<Dataset> {
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_to_end(&mut bytes))
+        .with_context(|| format!("reading {}", path.display()))?;
+    parse(&bytes).with_context(|| {
+        format!(
+            "{}: not a valid bunkerlab collision data file",
+            path.display()
+        )
+    })
+}
+
+fn parse(bytes: &[u8]) -> anyhow::Result<Dataset> {
+    let mut at = 0usize;
+    let mut take = |n: usize| -> anyhow::Result<&[u8]> {
+        let slice = bytes.get(at..at + n).context("the file is truncated")?;
+        at += n;
+        Ok(slice)
+    };
+    ensure!(take(8)? == MAGIC, "wrong magic bytes");
+    let version = u32::from_le_bytes(take(4)?.try_into()?);
+    ensure!(
+        version == FORMAT_VERSION,
+        "format version {version}, expected {FORMAT_VERSION}"
+    );
+    let meta_len = u64::from_le_bytes(take(8)?.try_into()?) as usize;
+    let settings: GenerationSettings =
+        serde_json::from_slice(take(meta_len)?).context("bad settings header")?;
+    let rows = u64::from_le_bytes(take(8)?.try_into()?) as usize;
+    let n_features = settings.feature_count();
+    let features = take(rows * n_features * 4)?
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes(b.try_into().expect("chunks of 4")))
+        .collect();
+    let labels = take(rows)?.to_vec();
+    if labels.iter().any(|&l| l > 1) {
+        bail!("labels must be 0 or 1");
+    }
+    ensure!(at == bytes.len(), "{} trailing bytes", bytes.len() - at);
+    Ok(Dataset {
+        settings,
+        features,
+        labels,
+    })
+}
+
+/// Writes the rows as CSV with a header of feature names and `label`.
+pub fn write_csv(data: &Dataset, out: &mut impl Write) -> anyhow::Result<()> {
+    writeln!(out, "{},label", data.settings.features.join(","))?;
+    for r in 0..data.rows() {
+        let row: Vec<String> = data.row(r).iter().map(|x| x.to_string()).collect();
+        writeln!(out, "{},{}", row.join(","), data.labels[r])?;
+    }
+    Ok(())
+}

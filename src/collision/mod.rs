@@ -1,0 +1,15 @@
+//! The offline pairwise collision model (MODEL.md §4): Monte Carlo data,
+//! features, the boosted-tree classifier and its evaluation.
+
+pub mod data;
+pub mod features;
+
+/// Anything that gives the probability that a pair will collide, from the
+/// features of [`features::write_features`].
+pub trait PairRisk: Send + Sync {
+    fn probability(&self, features: &[f32]) -> f32;
+    fn uses_press_time(&self) -> bool;
+    fn feature_count(&self) -> usize {
+        features::feature_count(self.uses_press_time())
+    }
+}
