@@ -11,6 +11,7 @@ pub mod evaluate;
 pub mod io;
 pub mod metrics;
 pub mod nn;
+pub mod ppo;
 pub mod reward;
 pub mod rng;
 pub mod scenario;

@@ -3,9 +3,11 @@
 
 mod baseline;
 mod collision_override;
+mod ppo_policy;
 
 pub use baseline::{Baseline, BaselineKind};
 pub use collision_override::{CollisionOverride, OverrideSettings};
+pub use ppo_policy::PpoPolicy;
 
 use crate::sim::Env;
 

@@ -4,6 +4,7 @@
 mod bench;
 pub use bench::steps_per_second;
 mod simulate;
+mod train;
 mod validate;
 
 use std::path::PathBuf;
@@ -35,6 +36,8 @@ enum Command {
     Validate(validate::Args),
     /// Measure simulator throughput (environment steps per second).
     Bench(bench::Args),
+    /// Train PPO policies (naive-ppo or ppo-cl) for one layout, one per seed.
+    Train(train::Args),
 }
 
 /// Runs the command line and maps errors to exit code 2 with a message.
@@ -44,6 +47,7 @@ pub fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(args),
         Command::Validate(args) => validate::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Train(args) => train::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

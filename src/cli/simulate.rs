@@ -1,5 +1,5 @@
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::Context;
@@ -8,6 +8,7 @@ use serde_json::{json, Map, Value};
 use crate::agent::{Baseline, BaselineKind, Policy};
 use crate::evaluate::Evaluation;
 use crate::metrics::{summarize_all, EpisodeMetrics};
+use crate::ppo::artifacts::load_policy;
 use crate::sim::{Env, EnvConfig, Layout, Step};
 
 #[derive(clap::Args)]
@@ -18,9 +19,13 @@ pub struct Args {
     /// Layout name, e.g. 12b1p.
     #[arg(long)]
     layout: String,
-    /// random, noop, greedy-high or greedy-dual.
+    /// random, noop, greedy-high, greedy-dual, or a trained policy file
+    /// (`models/12b1p/ppo-cl/seed3.safetensors`).
     #[arg(long)]
     policy: String,
+    /// Sample a trained policy's actions instead of taking the most likely.
+    #[arg(long)]
+    sample: bool,
     #[arg(long, default_value_t = 400)]
     episodes: u64,
     /// Root seed of the episodes (default: the scenario's).
@@ -53,7 +58,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         config = config.with_init_max(max);
     }
     anyhow::ensure!(args.episodes >= 1, "--episodes must be at least 1");
-    let policy = make_policy(&args.policy)?;
+    let policy = make_policy(&args.policy, &layout, args.sample)?;
     let seed = args.seed.unwrap_or(scenario.file.seed);
     let evaluation = Evaluation {
         layout: layout.clone(),
@@ -82,14 +87,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub(crate) fn make_policy(spec: &str) -> anyhow::Result<Box<dyn Policy>> {
-    match BaselineKind::from_name(spec) {
-        Some(kind) => Ok(Box::new(Baseline::new(kind))),
-        None => anyhow::bail!(
-            "unknown policy `{spec}`: use one of {}",
-            BaselineKind::ALL.map(|k| k.name()).join(", ")
-        ),
+pub(crate) fn make_policy(spec: &str, layout: &Layout, sample: bool) -> anyhow::Result<Box<dyn Policy>> {
+    if let Some(kind) = BaselineKind::from_name(spec) {
+        return Ok(Box::new(Baseline::new(kind)));
     }
+    if spec.ends_with(".safetensors") {
+        return Ok(Box::new(load_policy(Path::new(spec), layout, sample)?));
+    }
+    anyhow::bail!(
+        "unknown policy `{spec}`: use one of {}, or a trained policy file (*.safetensors)",
+        BaselineKind::ALL.map(|k| k.name()).join(", ")
+    )
 }
 
 fn number(value: f64) -> Value {

@@ -15,6 +15,14 @@ pub struct FinishedEpisode {
     pub overflowed: bool,
 }
 
+impl FinishedEpisode {
+    /// Ended by the time limit rather than an overflow: its value after the
+    /// last step is not zero, and a learner should bootstrap it.
+    pub fn truncated(&self) -> bool {
+        !self.overflowed
+    }
+}
+
 /// `count` environments of one layout. An environment whose episode ends is
 /// reset at once with the next seed of its own stream, so a rollout never
 /// waits; episode `k` of environment `e` always has the same seed.
@@ -25,6 +33,9 @@ pub struct VecEnv {
     root_seed: u64,
     purpose: String,
     finished: Vec<FinishedEpisode>,
+    /// Last observation of each environment whose episode just ended,
+    /// taken before the automatic reset.
+    final_observations: Vec<f32>,
 }
 
 impl VecEnv {
@@ -35,6 +46,7 @@ impl VecEnv {
         root_seed: u64,
         purpose: &str,
     ) -> Self {
+        let observation_size = layout.observation_size();
         let mut vec_env = Self {
             envs: (0..count)
                 .map(|_| Env::new(layout.clone(), config.clone()))
@@ -44,6 +56,7 @@ impl VecEnv {
             root_seed,
             purpose: purpose.to_string(),
             finished: Vec::with_capacity(count),
+            final_observations: vec![0.0; count * observation_size],
         };
         for e in 0..count {
             vec_env.start_episode(e);
@@ -104,6 +117,8 @@ impl VecEnv {
             terminated[e] = step.terminated;
             self.returns[e] += step.reward;
             if step.done() {
+                let width = self.envs[e].layout().observation_size();
+                self.envs[e].observe(&mut self.final_observations[e * width..(e + 1) * width]);
                 self.finished.push(FinishedEpisode {
                     env: e,
                     total_reward: self.returns[e],
@@ -117,5 +132,11 @@ impl VecEnv {
 
     pub fn finished(&self) -> &[FinishedEpisode] {
         &self.finished
+    }
+
+    /// The observation environment `e` ended its last episode on.
+    pub fn final_observation(&self, e: usize) -> &[f32] {
+        let width = self.final_observations.len() / self.envs.len();
+        &self.final_observations[e * width..(e + 1) * width]
     }
 }

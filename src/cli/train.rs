@@ -1,0 +1,127 @@
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+use anyhow::Context;
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::ppo::artifacts::SeedFiles;
+use crate::ppo::job::TrainJob;
+use crate::ppo::LearnedAgent;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scenario file (default: the embedded paper study).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    #[arg(long)]
+    layout: String,
+    /// naive-ppo or ppo-cl.
+    #[arg(long)]
+    agent: String,
+    /// Training seeds: a range `A..B` (B excluded) or a list `1,4,7`.
+    #[arg(long, default_value = "0..15")]
+    seeds: String,
+    /// Total environment steps per seed (default: the schedule's); the
+    /// phases keep their proportions.
+    #[arg(long)]
+    budget: Option<u64>,
+    /// Output folder (default: models/<layout>/<agent>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let scenario = super::load_scenario(args.scenario.as_ref())?;
+    let layout = scenario.layout(&args.layout)?;
+    let agent = LearnedAgent::from_name(&args.agent).with_context(|| {
+        format!("unknown agent `{}`: use naive-ppo or ppo-cl", args.agent)
+    })?;
+    let seeds = parse_seeds(&args.seeds)?;
+    let mut schedule = agent.schedule(&scenario);
+    if let Some(budget) = args.budget {
+        anyhow::ensure!(budget >= 1, "--budget must be at least 1");
+        schedule = schedule.with_total_budget(budget);
+    }
+    let dir = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("models").join(&layout.name).join(agent.name()));
+    let (done, pending): (Vec<u64>, Vec<u64>) =
+        seeds.iter().partition(|&&seed| SeedFiles::new(&dir, seed).is_complete());
+    if !done.is_empty() {
+        eprintln!("{}: seeds {done:?} are complete, skipping them", dir.display());
+    }
+    let budget = schedule.total_budget();
+    let bars = MultiProgress::new();
+    let overall = bars.add(ProgressBar::new(budget * pending.len() as u64));
+    overall.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {human_pos}/{human_len} steps, {per_sec}, ETA {eta}")?
+            .progress_chars("=> "),
+    );
+    overall.set_prefix(format!("{} {} ({} seeds)", layout.name, agent.name(), pending.len()));
+    overall.enable_steady_tick(Duration::from_millis(500));
+    let seed_style = ProgressStyle::with_template("  seed {prefix:>3} [{bar:30}] {percent:>3}% {msg}")?;
+    let finished = AtomicUsize::new(0);
+    pending
+        .par_iter()
+        .map(|&seed| {
+            let bar = bars.add(ProgressBar::new(budget));
+            bar.set_style(seed_style.clone());
+            bar.set_prefix(seed.to_string());
+            let mut last = 0;
+            let job = TrainJob {
+                scenario: &scenario,
+                layout: &layout,
+                agent,
+                schedule: schedule.clone(),
+                seed,
+            };
+            let meta = job.run(&dir, |steps| {
+                bar.set_position(steps);
+                overall.inc(steps - last);
+                last = steps;
+            })?;
+            let overflow = meta.evaluation["overflow"]["mean"].as_f64().unwrap_or(f64::NAN);
+            let volume = meta.evaluation["volume"]["mean"].as_f64().unwrap_or(f64::NAN);
+            bar.finish_with_message(format!("overflow {overflow:.2}, volume {volume:.0}, {:.0} s", meta.wall_time_s));
+            finished.fetch_add(1, Ordering::Relaxed);
+            Ok(())
+        })
+        .collect::<anyhow::Result<Vec<()>>>()?;
+    overall.finish();
+    eprintln!(
+        "{}: trained {} seed(s) of {} on {}",
+        dir.display(),
+        finished.load(Ordering::Relaxed),
+        agent.name(),
+        layout.name
+    );
+    Ok(())
+}
+
+/// `"0..15"` → 0, 1, …, 14; `"1,4,7"` → 1, 4, 7.
+pub(crate) fn parse_seeds(text: &str) -> anyhow::Result<Vec<u64>> {
+    let bad = || format!("--seeds `{text}`: use a range A..B (B excluded) or a list 1,4,7");
+    let seeds: Vec<u64> = if let Some((a, b)) = text.split_once("..") {
+        let (a, b): (u64, u64) = (a.trim().parse().with_context(bad)?, b.trim().parse().with_context(bad)?);
+        (a..b).collect()
+    } else {
+        text.split(',').map(|s| s.trim().parse()).collect::<Result<_, _>>().with_context(bad)?
+    };
+    anyhow::ensure!(!seeds.is_empty(), "{}", bad());
+    Ok(seeds)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_seeds;
+
+    #[test]
+    fn seeds_parse_as_ranges_and_lists() {
+        assert_eq!(parse_seeds("0..3").unwrap(), vec![0, 1, 2]);
+        assert_eq!(parse_seeds("4, 9").unwrap(), vec![4, 9]);
+        assert!(parse_seeds("3..3").is_err());
+        assert!(parse_seeds("x").is_err());
+    }
+}

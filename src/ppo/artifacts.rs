@@ -1,0 +1,161 @@
+//! A trained seed on disk: `seedK.safetensors` (weights, with the facts
+//! needed to refuse a wrong layout in its own metadata), `seedK.json`
+//! (everything about the run), `seedK.log.csv` (one row per update) and
+//! `seedK.curve.svg` (learning curves).
+//!
+//! Each file is written atomically and the JSON last, so a seed counts as
+//! complete only when its JSON exists: an interrupted run never leaves a
+//! half seed that looks finished.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{bail, Context};
+use serde::{Deserialize, Serialize};
+
+use super::trainer::UpdateLog;
+use crate::agent::PpoPolicy;
+use crate::nn::{load_safetensors, save_safetensors, Mlp};
+use crate::sim::Layout;
+
+/// The files of seed `seed` in `dir`.
+#[derive(Debug, Clone)]
+pub struct SeedFiles {
+    pub weights: PathBuf,
+    pub meta: PathBuf,
+    pub log: PathBuf,
+    pub curve: PathBuf,
+}
+
+impl SeedFiles {
+    pub fn new(dir: &Path, seed: u64) -> Self {
+        let file = |suffix: &str| dir.join(format!("seed{seed}{suffix}"));
+        Self {
+            weights: file(".safetensors"),
+            meta: file(".json"),
+            log: file(".log.csv"),
+            curve: file(".curve.svg"),
+        }
+    }
+
+    /// Whether a previous run finished this seed.
+    pub fn is_complete(&self) -> bool {
+        self.weights.is_file()
+            && std::fs::read_to_string(&self.meta)
+                .ok()
+                .and_then(|text| serde_json::from_str::<PolicyMeta>(&text).ok())
+                .is_some()
+    }
+}
+
+/// Everything recorded about a trained seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolicyMeta {
+    pub format: String,
+    pub crate_version: String,
+    pub scenario: String,
+    pub scenario_hash: String,
+    pub layout: String,
+    pub containers: Vec<String>,
+    pub observation_size: usize,
+    pub agent: String,
+    pub seed: u64,
+    pub schedule: serde_json::Value,
+    pub hyperparameters: serde_json::Value,
+    pub env_steps: u64,
+    pub wall_time_s: f64,
+    /// Final deterministic evaluation: metric name → mean, std, se, n.
+    pub evaluation: serde_json::Value,
+}
+
+pub const POLICY_FORMAT: &str = "bunkerlab-policy-v1";
+
+/// Writes the weights (policy and value) with the layout facts in the
+/// safetensors metadata.
+pub fn save_weights(path: &Path, policy: &Mlp, value: &Mlp, meta: &PolicyMeta) -> anyhow::Result<()> {
+    let mut metadata = BTreeMap::new();
+    metadata.insert("format".to_string(), POLICY_FORMAT.to_string());
+    metadata.insert("layout".to_string(), meta.layout.clone());
+    metadata.insert("containers".to_string(), meta.containers.join(","));
+    metadata.insert("observation_size".to_string(), meta.observation_size.to_string());
+    metadata.insert("agent".to_string(), meta.agent.clone());
+    metadata.insert("seed".to_string(), meta.seed.to_string());
+    metadata.insert("scenario_hash".to_string(), meta.scenario_hash.clone());
+    save_safetensors(path, &[("policy", policy), ("value", value)], &metadata)
+}
+
+/// Writes the training log as CSV.
+pub fn write_log(path: &Path, log: &[UpdateLog]) -> anyhow::Result<()> {
+    let mut out = String::from(
+        "env_steps,phase,reward_phase,policy_frozen,episode_return,episode_length,overflow_rate,approx_kl,clip_frac,value_loss,entropy,explained_variance,epochs,learning_rate\n",
+    );
+    for r in log {
+        out.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.env_steps,
+            r.phase,
+            r.reward_phase,
+            u8::from(r.policy_frozen),
+            r.episode_return,
+            r.episode_length,
+            r.overflow_rate,
+            r.approx_kl,
+            r.clip_frac,
+            r.value_loss,
+            r.entropy,
+            r.explained_variance,
+            r.epochs,
+            r.learning_rate
+        ));
+    }
+    crate::io::write_atomic(path, out.as_bytes())
+}
+
+pub fn write_meta(path: &Path, meta: &PolicyMeta) -> anyhow::Result<()> {
+    crate::io::write_atomic(path, serde_json::to_string_pretty(meta)?.as_bytes())
+}
+
+/// Loads a policy network for `layout`, refusing one trained for another
+/// layout (different observation size or containers).
+pub fn load_policy(path: &Path, layout: &Layout, sample: bool) -> anyhow::Result<PpoPolicy> {
+    let (nets, metadata) = load_safetensors(path)?;
+    let network = nets
+        .into_iter()
+        .find(|(name, _)| name == "policy")
+        .map(|(_, net)| net)
+        .with_context(|| format!("{}: no `policy` network in the file", path.display()))?;
+    let trained_for = metadata.get("layout").map_or("an unknown layout", String::as_str);
+    let expected = layout.observation_size();
+    if network.input_size() != expected || network.output_size() != layout.len() + 1 {
+        bail!(
+            "{} was trained for {trained_for} (observation size {}, {} actions), but layout `{}` has {} containers (observation size {expected}, {} actions)",
+            path.display(),
+            network.input_size(),
+            network.output_size(),
+            layout.name,
+            layout.len(),
+            layout.len() + 1
+        );
+    }
+    let names: Vec<&str> = layout.containers.iter().map(|k| k.name.as_str()).collect();
+    if let Some(containers) = metadata.get("containers") {
+        if containers != &names.join(",") {
+            bail!(
+                "{} was trained for {trained_for} with containers [{containers}], but layout `{}` has [{}]",
+                path.display(),
+                layout.name,
+                names.join(",")
+            );
+        }
+    }
+    let agent = metadata.get("agent").cloned().unwrap_or_else(|| "ppo".to_string());
+    let seed = metadata.get("seed").map_or(String::new(), |s| format!("/seed{s}"));
+    Ok(PpoPolicy::new(format!("{agent}{seed}"), Arc::new(network), sample))
+}
+
+/// Reads a seed's metadata JSON.
+pub fn read_meta(path: &Path) -> anyhow::Result<PolicyMeta> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not a bunkerlab policy metadata file", path.display()))
+}

@@ -1,0 +1,139 @@
+//! Training schedules: a list of phases, each with its reward, budget and
+//! optimiser settings (MODEL.md §3).
+
+use serde::Serialize;
+
+use crate::reward::RewardPhase;
+use crate::scenario::{PhaseSettings, Scenario};
+
+/// The learned agents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum LearnedAgent {
+    /// PPO on the phase-3 reward for the whole budget.
+    #[serde(rename = "naive-ppo")]
+    NaivePpo,
+    /// PPO with the three-phase reward curriculum.
+    #[serde(rename = "ppo-cl")]
+    PpoCl,
+}
+
+impl LearnedAgent {
+    pub const ALL: [LearnedAgent; 2] = [LearnedAgent::NaivePpo, LearnedAgent::PpoCl];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            LearnedAgent::NaivePpo => "naive-ppo",
+            LearnedAgent::PpoCl => "ppo-cl",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|a| a.name() == name)
+    }
+
+    /// This agent's schedule in the scenario.
+    pub fn schedule(self, scenario: &Scenario) -> Schedule {
+        let phases = match self {
+            LearnedAgent::NaivePpo => &scenario.file.curriculum.naive_ppo,
+            LearnedAgent::PpoCl => &scenario.file.curriculum.ppo_cl,
+        };
+        Schedule::from_settings(phases)
+    }
+}
+
+/// One phase, validated.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Phase {
+    pub reward: RewardPhase,
+    pub budget: u64,
+    pub frozen_fraction: f64,
+    pub learning_rate: f64,
+    pub clip_coef: f64,
+    pub target_kl: Option<f64>,
+}
+
+impl Phase {
+    /// Environment steps, from the phase's start, during which the policy is
+    /// frozen and only the value network learns.
+    pub fn frozen_steps(&self) -> u64 {
+        (self.frozen_fraction * self.budget as f64).round() as u64
+    }
+}
+
+/// Phases in order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Schedule {
+    pub phases: Vec<Phase>,
+}
+
+impl Schedule {
+    pub fn from_settings(phases: &[PhaseSettings]) -> Self {
+        Self {
+            phases: phases
+                .iter()
+                .map(|p| Phase {
+                    reward: match p.reward {
+                        1 => RewardPhase::One,
+                        2 => RewardPhase::Two,
+                        _ => RewardPhase::Three,
+                    },
+                    budget: p.budget,
+                    frozen_fraction: p.frozen_fraction,
+                    learning_rate: p.learning_rate,
+                    clip_coef: p.clip_coef,
+                    target_kl: p.target_kl,
+                })
+                .collect(),
+        }
+    }
+
+    pub fn total_budget(&self) -> u64 {
+        self.phases.iter().map(|p| p.budget).sum()
+    }
+
+    /// The same phases with every budget scaled so the total is `budget`
+    /// (`--budget`: shorter studies keep the schedule's proportions).
+    pub fn with_total_budget(&self, budget: u64) -> Self {
+        let total = self.total_budget().max(1) as f64;
+        let mut phases = self.phases.clone();
+        let mut assigned = 0;
+        let last = phases.len() - 1;
+        for (i, phase) in phases.iter_mut().enumerate() {
+            phase.budget = if i == last {
+                budget.saturating_sub(assigned)
+            } else {
+                (phase.budget as f64 * budget as f64 / total).round() as u64
+            };
+            assigned += phase.budget;
+        }
+        Self { phases }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_schedules_have_equal_budgets_and_the_curriculum_shape() {
+        let s = Scenario::embedded();
+        let cl = LearnedAgent::PpoCl.schedule(&s);
+        let naive = LearnedAgent::NaivePpo.schedule(&s);
+        assert_eq!(cl.total_budget(), naive.total_budget());
+        let rewards: Vec<u8> = cl.phases.iter().map(|p| p.reward.number()).collect();
+        assert_eq!(rewards, [1, 2, 3]);
+        assert_eq!(cl.phases[1].frozen_fraction, 0.25);
+        assert!(cl.phases[2].clip_coef < cl.phases[0].clip_coef);
+        assert!(cl.phases[2].target_kl.is_some());
+        assert_eq!(naive.phases.len(), 1);
+        assert_eq!(naive.phases[0].reward, RewardPhase::Three);
+    }
+
+    #[test]
+    fn rescaling_keeps_the_total_exact() {
+        let s = Scenario::embedded();
+        let cl = LearnedAgent::PpoCl.schedule(&s).with_total_budget(100_001);
+        assert_eq!(cl.total_budget(), 100_001);
+        assert!(cl.phases[0].budget > 0 && cl.phases[1].budget > 0);
+    }
+}

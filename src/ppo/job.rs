@@ -1,0 +1,80 @@
+//! Training one seed end to end: train, evaluate, write its artifacts.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde_json::json;
+
+use super::artifacts::{save_weights, write_log, write_meta, PolicyMeta, SeedFiles, POLICY_FORMAT};
+use super::{LearnedAgent, Schedule, Trainer};
+use crate::agent::PpoPolicy;
+use crate::evaluate::Evaluation;
+use crate::metrics::summarize_all;
+use crate::rng::derive_seed;
+use crate::scenario::Scenario;
+use crate::sim::{EnvConfig, Layout};
+
+/// What to train.
+pub struct TrainJob<'a> {
+    pub scenario: &'a Scenario,
+    pub layout: &'a Layout,
+    pub agent: LearnedAgent,
+    pub schedule: Schedule,
+    pub seed: u64,
+}
+
+impl TrainJob<'_> {
+    /// Trains, evaluates deterministically on the scenario's evaluation
+    /// episodes, and writes the seed's files into `dir` (JSON last).
+    pub fn run(&self, dir: &Path, progress: impl FnMut(u64)) -> anyhow::Result<PolicyMeta> {
+        let start = Instant::now();
+        let s = self.scenario;
+        let layout = Arc::new(self.layout.clone());
+        let variant = s.variant(None)?;
+        let config = Arc::new(EnvConfig::from_scenario(s, variant));
+        let root = derive_seed(s.file.seed, &format!("train-{}", self.agent.name()), self.seed);
+        let trained = Trainer::new(layout.clone(), config.clone(), &s.file.ppo, root).train(&self.schedule, progress);
+
+        let network = Arc::new(trained.policy.clone());
+        let policy = PpoPolicy::new(self.agent.name().to_string(), network, false);
+        let evaluation = Evaluation {
+            layout: layout.clone(),
+            config,
+            root_seed: derive_seed(s.file.seed, "train-evaluation", 0),
+            safety_margin: s.file.evaluation.safety_margin,
+        };
+        let episodes = evaluation.run(&policy, 0..s.file.ppo.eval_episodes);
+        let metrics: serde_json::Map<String, serde_json::Value> = summarize_all(&episodes)
+            .into_iter()
+            .map(|(m, sum)| (m.name().to_string(), json!({"mean": finite(sum.mean), "std": finite(sum.std), "se": finite(sum.se), "n": sum.n})))
+            .collect();
+
+        let meta = PolicyMeta {
+            format: POLICY_FORMAT.to_string(),
+            crate_version: env!("CARGO_PKG_VERSION").to_string(),
+            scenario: s.file.name.clone(),
+            scenario_hash: s.hash.clone(),
+            layout: layout.name.clone(),
+            containers: layout.containers.iter().map(|k| k.name.clone()).collect(),
+            observation_size: layout.observation_size(),
+            agent: self.agent.name().to_string(),
+            seed: self.seed,
+            schedule: serde_json::to_value(&self.schedule)?,
+            hyperparameters: serde_json::to_value(&s.file.ppo)?,
+            env_steps: trained.log.last().map_or(0, |r| r.env_steps),
+            wall_time_s: start.elapsed().as_secs_f64(),
+            evaluation: serde_json::Value::Object(metrics),
+        };
+        let files = SeedFiles::new(dir, self.seed);
+        write_log(&files.log, &trained.log)?;
+        crate::io::write_atomic(&files.curve, super::curve::learning_curve_svg(&meta, &trained.log)?.as_bytes())?;
+        save_weights(&files.weights, &trained.policy, &trained.value, &meta)?;
+        write_meta(&files.meta, &meta)?;
+        Ok(meta)
+    }
+}
+
+fn finite(x: f64) -> serde_json::Value {
+    serde_json::Number::from_f64(x).map_or(serde_json::Value::Null, serde_json::Value::Number)
+}

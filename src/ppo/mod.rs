@@ -1,0 +1,12 @@
+//! Proximal policy optimisation with a reward curriculum (MODEL.md §2–3):
+//! the [`trainer`], the [`curriculum`] schedules, and the trained
+//! [`artifacts`] on disk.
+
+pub mod artifacts;
+pub mod curriculum;
+mod curve;
+pub mod job;
+pub mod trainer;
+
+pub use curriculum::{LearnedAgent, Phase, Schedule};
+pub use trainer::{Trained, Trainer, UpdateLog};
