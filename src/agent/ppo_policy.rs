@@ -45,7 +45,9 @@ impl Policy for PpoPolicy {
 
     fn act(&mut self, env: &Env) -> usize {
         env.observe(&mut self.observation);
-        let logits = self.network.forward_one(&self.observation, &mut self.scratch);
+        let logits = self
+            .network
+            .forward_one(&self.observation, &mut self.scratch);
         let action = if self.sample {
             sample(logits, self.rng.gen::<f32>())
         } else {

@@ -87,7 +87,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub(crate) fn make_policy(spec: &str, layout: &Layout, sample: bool) -> anyhow::Result<Box<dyn Policy>> {
+pub(crate) fn make_policy(
+    spec: &str,
+    layout: &Layout,
+    sample: bool,
+) -> anyhow::Result<Box<dyn Policy>> {
     if let Some(kind) = BaselineKind::from_name(spec) {
         return Ok(Box::new(Baseline::new(kind)));
     }

@@ -35,33 +35,46 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     let layout = scenario.layout(&args.layout)?;
-    let agent = LearnedAgent::from_name(&args.agent).with_context(|| {
-        format!("unknown agent `{}`: use naive-ppo or ppo-cl", args.agent)
-    })?;
+    let agent = LearnedAgent::from_name(&args.agent)
+        .with_context(|| format!("unknown agent `{}`: use naive-ppo or ppo-cl", args.agent))?;
     let seeds = parse_seeds(&args.seeds)?;
     let mut schedule = agent.schedule(&scenario);
     if let Some(budget) = args.budget {
         anyhow::ensure!(budget >= 1, "--budget must be at least 1");
         schedule = schedule.with_total_budget(budget);
     }
-    let dir = args
-        .out
-        .unwrap_or_else(|| PathBuf::from("models").join(&layout.name).join(agent.name()));
-    let (done, pending): (Vec<u64>, Vec<u64>) =
-        seeds.iter().partition(|&&seed| SeedFiles::new(&dir, seed).is_complete());
+    let dir = args.out.unwrap_or_else(|| {
+        PathBuf::from("models")
+            .join(&layout.name)
+            .join(agent.name())
+    });
+    let (done, pending): (Vec<u64>, Vec<u64>) = seeds
+        .iter()
+        .partition(|&&seed| SeedFiles::new(&dir, seed).is_complete());
     if !done.is_empty() {
-        eprintln!("{}: seeds {done:?} are complete, skipping them", dir.display());
+        eprintln!(
+            "{}: seeds {done:?} are complete, skipping them",
+            dir.display()
+        );
     }
     let budget = schedule.total_budget();
     let bars = MultiProgress::new();
     let overall = bars.add(ProgressBar::new(budget * pending.len() as u64));
     overall.set_style(
-        ProgressStyle::with_template("{prefix} [{bar:30}] {human_pos}/{human_len} steps, {per_sec}, ETA {eta}")?
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {human_pos}/{human_len} steps, {per_sec}, ETA {eta}",
+        )?
+        .progress_chars("=> "),
     );
-    overall.set_prefix(format!("{} {} ({} seeds)", layout.name, agent.name(), pending.len()));
+    overall.set_prefix(format!(
+        "{} {} ({} seeds)",
+        layout.name,
+        agent.name(),
+        pending.len()
+    ));
     overall.enable_steady_tick(Duration::from_millis(500));
-    let seed_style = ProgressStyle::with_template("  seed {prefix:>3} [{bar:30}] {percent:>3}% {msg}")?;
+    let seed_style =
+        ProgressStyle::with_template("  seed {prefix:>3} [{bar:30}] {percent:>3}% {msg}")?;
     let finished = AtomicUsize::new(0);
     pending
         .par_iter()
@@ -82,9 +95,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 overall.inc(steps - last);
                 last = steps;
             })?;
-            let overflow = meta.evaluation["overflow"]["mean"].as_f64().unwrap_or(f64::NAN);
-            let volume = meta.evaluation["volume"]["mean"].as_f64().unwrap_or(f64::NAN);
-            bar.finish_with_message(format!("overflow {overflow:.2}, volume {volume:.0}, {:.0} s", meta.wall_time_s));
+            let overflow = meta.evaluation["overflow"]["mean"]
+                .as_f64()
+                .unwrap_or(f64::NAN);
+            let volume = meta.evaluation["volume"]["mean"]
+                .as_f64()
+                .unwrap_or(f64::NAN);
+            bar.finish_with_message(format!(
+                "overflow {overflow:.2}, volume {volume:.0}, {:.0} s",
+                meta.wall_time_s
+            ));
             finished.fetch_add(1, Ordering::Relaxed);
             Ok(())
         })
@@ -104,10 +124,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 pub(crate) fn parse_seeds(text: &str) -> anyhow::Result<Vec<u64>> {
     let bad = || format!("--seeds `{text}`: use a range A..B (B excluded) or a list 1,4,7");
     let seeds: Vec<u64> = if let Some((a, b)) = text.split_once("..") {
-        let (a, b): (u64, u64) = (a.trim().parse().with_context(bad)?, b.trim().parse().with_context(bad)?);
+        let (a, b): (u64, u64) = (
+            a.trim().parse().with_context(bad)?,
+            b.trim().parse().with_context(bad)?,
+        );
         (a..b).collect()
     } else {
-        text.split(',').map(|s| s.trim().parse()).collect::<Result<_, _>>().with_context(bad)?
+        text.split(',')
+            .map(|s| s.trim().parse())
+            .collect::<Result<_, _>>()
+            .with_context(bad)?
     };
     anyhow::ensure!(!seeds.is_empty(), "{}", bad());
     Ok(seeds)

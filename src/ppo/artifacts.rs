@@ -73,12 +73,20 @@ pub const POLICY_FORMAT: &str = "bunkerlab-policy-v1";
 
 /// Writes the weights (policy and value) with the layout facts in the
 /// safetensors metadata.
-pub fn save_weights(path: &Path, policy: &Mlp, value: &Mlp, meta: &PolicyMeta) -> anyhow::Result<()> {
+pub fn save_weights(
+    path: &Path,
+    policy: &Mlp,
+    value: &Mlp,
+    meta: &PolicyMeta,
+) -> anyhow::Result<()> {
     let mut metadata = BTreeMap::new();
     metadata.insert("format".to_string(), POLICY_FORMAT.to_string());
     metadata.insert("layout".to_string(), meta.layout.clone());
     metadata.insert("containers".to_string(), meta.containers.join(","));
-    metadata.insert("observation_size".to_string(), meta.observation_size.to_string());
+    metadata.insert(
+        "observation_size".to_string(),
+        meta.observation_size.to_string(),
+    );
     metadata.insert("agent".to_string(), meta.agent.clone());
     metadata.insert("seed".to_string(), meta.seed.to_string());
     metadata.insert("scenario_hash".to_string(), meta.scenario_hash.clone());
@@ -125,7 +133,9 @@ pub fn load_policy(path: &Path, layout: &Layout, sample: bool) -> anyhow::Result
         .find(|(name, _)| name == "policy")
         .map(|(_, net)| net)
         .with_context(|| format!("{}: no `policy` network in the file", path.display()))?;
-    let trained_for = metadata.get("layout").map_or("an unknown layout", String::as_str);
+    let trained_for = metadata
+        .get("layout")
+        .map_or("an unknown layout", String::as_str);
     let expected = layout.observation_size();
     if network.input_size() != expected || network.output_size() != layout.len() + 1 {
         bail!(
@@ -149,13 +159,24 @@ pub fn load_policy(path: &Path, layout: &Layout, sample: bool) -> anyhow::Result
             );
         }
     }
-    let agent = metadata.get("agent").cloned().unwrap_or_else(|| "ppo".to_string());
-    let seed = metadata.get("seed").map_or(String::new(), |s| format!("/seed{s}"));
-    Ok(PpoPolicy::new(format!("{agent}{seed}"), Arc::new(network), sample))
+    let agent = metadata
+        .get("agent")
+        .cloned()
+        .unwrap_or_else(|| "ppo".to_string());
+    let seed = metadata
+        .get("seed")
+        .map_or(String::new(), |s| format!("/seed{s}"));
+    Ok(PpoPolicy::new(
+        format!("{agent}{seed}"),
+        Arc::new(network),
+        sample,
+    ))
 }
 
 /// Reads a seed's metadata JSON.
 pub fn read_meta(path: &Path) -> anyhow::Result<PolicyMeta> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{}: not a bunkerlab policy metadata file", path.display()))
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a bunkerlab policy metadata file", path.display()))
 }

@@ -2,9 +2,44 @@
 
 use super::artifacts::PolicyMeta;
 use super::trainer::UpdateLog;
+use crate::report::plot::{lines, LineSeries};
 
-/// Episode return and overflow rate against environment steps.
+/// Updates averaged in each point of the curve, to see the trend through
+/// the noise of single rollouts.
+const SMOOTHING: usize = 10;
+
+/// Mean episode return against environment steps, one series per phase
+/// (each phase has its own reward, so their levels differ).
 pub fn learning_curve_svg(meta: &PolicyMeta, log: &[UpdateLog]) -> anyhow::Result<String> {
-    let _ = (meta, log);
-    Ok(String::from("<svg xmlns=\"http://www.w3.org/2000/svg\"/>"))
+    let mut series: Vec<LineSeries> = Vec::new();
+    for phase in 1..=log.iter().map(|r| r.phase).max().unwrap_or(0) {
+        let rows: Vec<&UpdateLog> = log.iter().filter(|r| r.phase == phase).collect();
+        let points = rows
+            .chunks(SMOOTHING)
+            .map(|chunk| {
+                let returns: Vec<f64> = chunk
+                    .iter()
+                    .map(|r| r.episode_return)
+                    .filter(|x| x.is_finite())
+                    .collect();
+                let mean = returns.iter().sum::<f64>() / returns.len() as f64;
+                (chunk[chunk.len() - 1].env_steps as f64, mean)
+            })
+            .collect();
+        series.push(LineSeries {
+            name: format!("phase {phase} (reward {})", rows[0].reward_phase),
+            points,
+            err: None,
+        });
+    }
+    lines(
+        &format!(
+            "{} {} seed {} on {}: learning curve",
+            meta.agent, meta.layout, meta.seed, meta.scenario
+        ),
+        "environment steps",
+        &format!("mean episode return (mean of {SMOOTHING} rollouts)"),
+        &series,
+        &[],
+    )
 }

@@ -33,8 +33,13 @@ impl TrainJob<'_> {
         let layout = Arc::new(self.layout.clone());
         let variant = s.variant(None)?;
         let config = Arc::new(EnvConfig::from_scenario(s, variant));
-        let root = derive_seed(s.file.seed, &format!("train-{}", self.agent.name()), self.seed);
-        let trained = Trainer::new(layout.clone(), config.clone(), &s.file.ppo, root).train(&self.schedule, progress);
+        let root = derive_seed(
+            s.file.seed,
+            &format!("train-{}", self.agent.name()),
+            self.seed,
+        );
+        let trained = Trainer::new(layout.clone(), config.clone(), &s.file.ppo, root)
+            .train(&self.schedule, progress);
 
         let network = Arc::new(trained.policy.clone());
         let policy = PpoPolicy::new(self.agent.name().to_string(), network, false);
@@ -68,7 +73,10 @@ impl TrainJob<'_> {
         };
         let files = SeedFiles::new(dir, self.seed);
         write_log(&files.log, &trained.log)?;
-        crate::io::write_atomic(&files.curve, super::curve::learning_curve_svg(&meta, &trained.log)?.as_bytes())?;
+        crate::io::write_atomic(
+            &files.curve,
+            super::curve::learning_curve_svg(&meta, &trained.log)?.as_bytes(),
+        )?;
         save_weights(&files.weights, &trained.policy, &trained.value, &meta)?;
         write_meta(&files.meta, &meta)?;
         Ok(meta)

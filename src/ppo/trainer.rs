@@ -102,7 +102,12 @@ pub struct Trainer {
 impl Trainer {
     /// Networks are initialised, environments seeded and minibatches
     /// shuffled from `seed` alone, so the same seed gives the same weights.
-    pub fn new(layout: Arc<Layout>, config: Arc<EnvConfig>, settings: &PpoSettings, seed: u64) -> Self {
+    pub fn new(
+        layout: Arc<Layout>,
+        config: Arc<EnvConfig>,
+        settings: &PpoSettings,
+        seed: u64,
+    ) -> Self {
         let observation_size = layout.observation_size();
         let n_actions = layout.len() + 1;
         let mut init_rng = seeded(derive_seed(seed, "ppo-init", 0));
@@ -117,7 +122,13 @@ impl Trainer {
         let value = Mlp::new(&sizes(1), 1.0, &mut init_rng);
         let eps = settings.adam_eps as f32;
         Self {
-            envs: VecEnv::new(layout, config, settings.num_envs, derive_seed(seed, "ppo-env", 0), "train"),
+            envs: VecEnv::new(
+                layout,
+                config,
+                settings.num_envs,
+                derive_seed(seed, "ppo-env", 0),
+                "train",
+            ),
             policy_adam: Adam::new(policy.n_params(), 0.9, 0.999, eps),
             value_adam: Adam::new(value.n_params(), 0.9, 0.999, eps),
             policy,
@@ -197,9 +208,12 @@ impl Trainer {
         let mut stats = EpisodeStats::default();
         for t in 0..self.settings.num_steps {
             let rows = t * num_envs..(t + 1) * num_envs;
-            let observations = &mut rollout.observations[rows.start * obs_size..rows.end * obs_size];
+            let observations =
+                &mut rollout.observations[rows.start * obs_size..rows.end * obs_size];
             self.envs.observe(observations);
-            let logits = self.policy.forward(observations, num_envs, &mut policy_cache);
+            let logits = self
+                .policy
+                .forward(observations, num_envs, &mut policy_cache);
             for (e, row) in logits.chunks_exact(self.n_actions).enumerate() {
                 let action = sample(row, self.rng.gen::<f32>());
                 actions[e] = action as usize;
@@ -219,14 +233,19 @@ impl Trainer {
                 if finished.truncated() {
                     // The time limit is not part of the task: bootstrap the
                     // value the episode would have gone on to earn.
-                    let tail = self.value.forward_one(self.envs.final_observation(finished.env), &mut scratch)[0];
+                    let tail = self
+                        .value
+                        .forward_one(self.envs.final_observation(finished.env), &mut scratch)[0];
                     rollout.rewards[rows.start + finished.env] += gamma * tail;
                 }
             }
         }
         let mut next_observations = vec![0.0; num_envs * obs_size];
         self.envs.observe(&mut next_observations);
-        let next_values = self.value.forward(&next_observations, num_envs, &mut value_cache).to_vec();
+        let next_values = self
+            .value
+            .forward(&next_observations, num_envs, &mut value_cache)
+            .to_vec();
         self.compute_advantages(rollout, &next_values);
         stats
     }
@@ -256,7 +275,13 @@ impl Trainer {
 
     /// Epochs of shuffled minibatch updates. While `frozen`, only the value
     /// network learns: the policy's weights stay bit-identical.
-    fn update(&mut self, rollout: &Rollout, phase: &Phase, frozen: bool, learning_rate: f32) -> UpdateStats {
+    fn update(
+        &mut self,
+        rollout: &Rollout,
+        phase: &Phase,
+        frozen: bool,
+        learning_rate: f32,
+    ) -> UpdateStats {
         let s = &self.settings;
         let batch = s.num_envs * s.num_steps;
         let size = batch / s.num_minibatches;
@@ -293,7 +318,9 @@ impl Trainer {
                 if s.norm_adv {
                     normalise(&mut mb.advantages);
                 }
-                let logits = self.policy.forward(&mb.observations, size, &mut policy_cache);
+                let logits = self
+                    .policy
+                    .forward(&mb.observations, size, &mut policy_cache);
                 let policy_out = policy_loss(
                     &PolicyLossInput {
                         logits,
@@ -320,17 +347,37 @@ impl Trainer {
                     &mut mb.d_values,
                 );
                 value_grad.fill(0.0);
-                self.value.backward(&mb.observations, &mut value_cache, &mb.d_values, &mut value_grad);
+                self.value.backward(
+                    &mb.observations,
+                    &mut value_cache,
+                    &mb.d_values,
+                    &mut value_grad,
+                );
                 if frozen {
                     clip_grad_norm_joint(&mut [&mut value_grad], s.max_grad_norm as f32);
                 } else {
                     policy_grad.fill(0.0);
-                    self.policy.backward(&mb.observations, &mut policy_cache, &mb.d_logits, &mut policy_grad);
-                    clip_grad_norm_joint(&mut [&mut policy_grad, &mut value_grad], s.max_grad_norm as f32);
-                    self.policy_adam.step(self.policy.params_mut(), &policy_grad, learning_rate);
+                    self.policy.backward(
+                        &mb.observations,
+                        &mut policy_cache,
+                        &mb.d_logits,
+                        &mut policy_grad,
+                    );
+                    clip_grad_norm_joint(
+                        &mut [&mut policy_grad, &mut value_grad],
+                        s.max_grad_norm as f32,
+                    );
+                    self.policy_adam
+                        .step(self.policy.params_mut(), &policy_grad, learning_rate);
                 }
-                self.value_adam.step(self.value.params_mut(), &value_grad, learning_rate);
-                epoch_stats.add(policy_out.approx_kl, policy_out.clip_frac, v_loss, policy_out.entropy);
+                self.value_adam
+                    .step(self.value.params_mut(), &value_grad, learning_rate);
+                epoch_stats.add(
+                    policy_out.approx_kl,
+                    policy_out.clip_frac,
+                    v_loss,
+                    policy_out.entropy,
+                );
             }
             stats = epoch_stats.mean();
             stats.epochs = epoch + 1;
