@@ -55,7 +55,8 @@ pub struct PolicyMeta {
     pub format: String,
     pub crate_version: String,
     pub scenario: String,
-    pub scenario_hash: String,
+    /// [`crate::scenario::Scenario::training_hash`] of the scenario trained on.
+    pub training_hash: String,
     pub layout: String,
     pub containers: Vec<String>,
     pub observation_size: usize,
@@ -89,7 +90,7 @@ pub fn save_weights(
     );
     metadata.insert("agent".to_string(), meta.agent.clone());
     metadata.insert("seed".to_string(), meta.seed.to_string());
-    metadata.insert("scenario_hash".to_string(), meta.scenario_hash.clone());
+    metadata.insert("training_hash".to_string(), meta.training_hash.clone());
     save_safetensors(path, &[("policy", policy), ("value", value)], &metadata)
 }
 

@@ -59,7 +59,7 @@ impl TrainJob<'_> {
             format: POLICY_FORMAT.to_string(),
             crate_version: env!("CARGO_PKG_VERSION").to_string(),
             scenario: s.file.name.clone(),
-            scenario_hash: s.hash.clone(),
+            training_hash: s.training_hash(),
             layout: layout.name.clone(),
             containers: layout.containers.iter().map(|k| k.name.clone()).collect(),
             observation_size: layout.observation_size(),

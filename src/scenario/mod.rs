@@ -175,13 +175,7 @@ impl Scenario {
         if !violations.is_empty() {
             return Err(ScenarioError::Invalid(violations));
         }
-        let hash = {
-            let mut h = Sha256::new();
-            h.update(text.as_bytes());
-            h.update([0u8]);
-            h.update(roster_text.as_bytes());
-            h.finalize().iter().map(|b| format!("{b:02x}")).collect()
-        };
+        let hash = sha256_hex(format!("{text}\0{roster_text}").as_bytes());
         Ok(Self {
             source,
             file,
@@ -190,6 +184,25 @@ impl Scenario {
             hash,
             text,
         })
+    }
+
+    /// SHA-256 over what decides a trained policy: the seed, the roster, the
+    /// episode rules, the rewards, the PPO settings and schedules, and the
+    /// training variant. Trained models record it, so that editing a
+    /// scenario's sweep or report settings does not orphan them.
+    pub fn training_hash(&self) -> String {
+        let f = &self.file;
+        let relevant = serde_json::json!({
+            "seed": f.seed,
+            "roster": self.roster,
+            "episode": f.episode,
+            "init": f.init,
+            "reward": f.reward,
+            "ppo": f.ppo,
+            "curriculum": f.curriculum,
+            "variant": f.variants[0],
+        });
+        sha256_hex(relevant.to_string().as_bytes())
     }
 
     /// A layout of the study by name, or any `Nb1p` / roster prefix layout.
@@ -231,6 +244,13 @@ impl Scenario {
                 }),
         }
     }
+}
+
+pub(crate) fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// `"12b1p"` → 12.

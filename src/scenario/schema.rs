@@ -59,6 +59,10 @@ pub struct ScenarioFile {
     #[serde(default)]
     pub evaluation: EvaluationSettings,
     #[serde(default)]
+    pub sweep: SweepSettings,
+    #[serde(default)]
+    pub sizing: SizingSettings,
+    #[serde(default)]
     pub ppo: PpoSettings,
     #[serde(default)]
     pub curriculum: CurriculumSettings,
@@ -484,4 +488,84 @@ impl Default for CurriculumSettings {
             naive_ppo: vec![phase(3, 3_000_000, 0.0, 3e-4, 0.2, None)],
         }
     }
+}
+
+/// What `bunkerlab sweep` runs by default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSettings {
+    /// Agents of the grid: greedy-high, greedy-dual, naive-ppo, ppo-cl,
+    /// ppo-cl-cm, and any rule-based `NAME+cm`.
+    #[serde(default = "default_sweep_agents")]
+    pub agents: Vec<String>,
+    /// Fill-rate variants of the grid (names of `[[variant]]`); empty = all.
+    #[serde(default = "default_sweep_variants")]
+    pub variants: Vec<String>,
+    /// Resamples of the bootstrap confidence intervals.
+    #[serde(default = "default_bootstrap_resamples")]
+    pub bootstrap_resamples: usize,
+}
+
+impl Default for SweepSettings {
+    fn default() -> Self {
+        Self {
+            agents: default_sweep_agents(),
+            variants: default_sweep_variants(),
+            bootstrap_resamples: default_bootstrap_resamples(),
+        }
+    }
+}
+
+/// Targets of the sizing recommendation: the largest layout whose 95%
+/// confidence interval meets every one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SizingSettings {
+    /// Share of shifts that end in an overflow.
+    #[serde(default = "default_max_overflow_rate")]
+    pub max_overflow_rate: f64,
+    /// Share of empties above the critical limit, in %.
+    #[serde(default = "default_max_safety_pct")]
+    pub max_safety_pct: f64,
+    /// Collision steps per shift.
+    #[serde(default = "default_max_collisions")]
+    pub max_collisions_per_shift: f64,
+}
+
+impl Default for SizingSettings {
+    fn default() -> Self {
+        Self {
+            max_overflow_rate: default_max_overflow_rate(),
+            max_safety_pct: default_max_safety_pct(),
+            max_collisions_per_shift: default_max_collisions(),
+        }
+    }
+}
+
+fn default_sweep_agents() -> Vec<String> {
+    [
+        "greedy-high",
+        "greedy-dual",
+        "naive-ppo",
+        "ppo-cl",
+        "ppo-cl-cm",
+        "greedy-dual+cm",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+fn default_sweep_variants() -> Vec<String> {
+    vec!["nominal".to_string()]
+}
+fn default_bootstrap_resamples() -> usize {
+    2000
+}
+fn default_max_overflow_rate() -> f64 {
+    0.05
+}
+fn default_max_safety_pct() -> f64 {
+    5.0
+}
+fn default_max_collisions() -> f64 {
+    120.0
 }

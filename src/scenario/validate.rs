@@ -176,6 +176,7 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) ->
     c.at_least("collision.model.max_depth", m.max_depth, 1);
 
     check_ppo(&mut c, s);
+    check_sweep(&mut c, s);
 
     c.at_least("evaluation.policy_seeds", s.evaluation.policy_seeds, 1);
     c.at_least("evaluation.rollouts", s.evaluation.rollouts, 1);
@@ -332,4 +333,50 @@ fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
             "naive PPO trains on the phase-3 reward only",
         );
     }
+}
+
+/// Agents the sweep knows.
+pub const SWEEP_AGENTS: [&str; 7] = [
+    "greedy-high",
+    "greedy-dual",
+    "naive-ppo",
+    "ppo-cl",
+    "ppo-cl-cm",
+    "greedy-high+cm",
+    "greedy-dual+cm",
+];
+
+fn check_sweep(c: &mut Checker, s: &ScenarioFile) {
+    if s.sweep.agents.is_empty() {
+        c.fail("sweep.agents", "[]", "must list at least one agent");
+    }
+    for (i, agent) in s.sweep.agents.iter().enumerate() {
+        if !SWEEP_AGENTS.contains(&agent.as_str()) {
+            c.fail(
+                format!("sweep.agents[{i}]"),
+                format!("\"{agent}\""),
+                &format!("must be one of {}", SWEEP_AGENTS.join(", ")),
+            );
+        }
+    }
+    for (i, name) in s.sweep.variants.iter().enumerate() {
+        if !s.variants.iter().any(|v| &v.name == name) {
+            c.fail(
+                format!("sweep.variants[{i}]"),
+                format!("\"{name}\""),
+                "must name a [[variant]] of this scenario",
+            );
+        }
+    }
+    c.at_least(
+        "sweep.bootstrap_resamples",
+        s.sweep.bootstrap_resamples,
+        100,
+    );
+    c.unit_interval("sizing.max_overflow_rate", s.sizing.max_overflow_rate);
+    c.non_negative("sizing.max_safety_pct", s.sizing.max_safety_pct);
+    c.non_negative(
+        "sizing.max_collisions_per_shift",
+        s.sizing.max_collisions_per_shift,
+    );
 }
