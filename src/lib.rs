@@ -17,3 +17,4 @@ pub mod reward;
 pub mod rng;
 pub mod scenario;
 pub mod sim;
+pub mod sweep;
