@@ -47,29 +47,13 @@ impl CollisionOverride {
     /// The risk score of container `i` against every other container.
     /// Only pairs that involve a candidate are ever queried.
     fn risk(&self, env: &Env, i: usize, features: &mut [f32; MAX_FEATURES]) -> f64 {
-        let containers = &env.layout().containers;
-        let side = |k: usize| PairSide {
-            volume: env.volumes()[k],
-            previous_volume: env.previous_volumes()[k],
-            hi: containers[k].hi,
-            mu: containers[k].mu,
-            sigma: containers[k].sigma,
-        };
-        let me = side(i);
+        let use_press_time = self.model.uses_press_time();
+        let count = self.model.feature_count();
         let mut max = 0.0f64;
         let mut none = 1.0f64;
-        for j in (0..containers.len()).filter(|&j| j != i) {
-            write_features(
-                &me,
-                &side(j),
-                env.press_remaining(),
-                self.model.uses_press_time(),
-                features,
-            );
-            let p = f64::from(
-                self.model
-                    .probability(&features[..self.model.feature_count()]),
-            );
+        for j in (0..env.layout().len()).filter(|&j| j != i) {
+            pair_features(env, i, j, use_press_time, features);
+            let p = f64::from(self.model.probability(&features[..count]));
             max = max.max(p);
             none *= 1.0 - p;
         }
@@ -78,6 +62,26 @@ impl CollisionOverride {
             RiskScore::NoisyOr => 1.0 - none,
         }
     }
+}
+
+/// The features of pair `(i, j)` in the facility's current state, with the
+/// roster's nominal rates (an operator knows those, not an episode's draw).
+pub fn pair_features(env: &Env, i: usize, j: usize, use_press_time: bool, out: &mut [f32]) {
+    let containers = &env.layout().containers;
+    let side = |k: usize| PairSide {
+        volume: env.volumes()[k],
+        previous_volume: env.previous_volumes()[k],
+        hi: containers[k].hi,
+        mu: containers[k].mu,
+        sigma: containers[k].sigma,
+    };
+    write_features(
+        &side(i),
+        &side(j),
+        env.press_remaining(),
+        use_press_time,
+        out,
+    );
 }
 
 impl Policy for CollisionOverride {

@@ -6,7 +6,7 @@ mod collision_override;
 mod ppo_policy;
 
 pub use baseline::{Baseline, BaselineKind};
-pub use collision_override::{CollisionOverride, OverrideSettings};
+pub use collision_override::{pair_features, CollisionOverride, OverrideSettings};
 pub use ppo_policy::PpoPolicy;
 
 use crate::sim::Env;

@@ -2,6 +2,7 @@
 //! library.
 
 mod bench;
+mod collision;
 pub use bench::steps_per_second;
 mod simulate;
 mod train;
@@ -36,6 +37,9 @@ enum Command {
     Validate(validate::Args),
     /// Measure simulator throughput (environment steps per second).
     Bench(bench::Args),
+    /// The pairwise collision model: generate data, fit, evaluate.
+    #[command(subcommand)]
+    Collision(collision::Command),
     /// Train PPO policies (naive-ppo or ppo-cl) for one layout, one per seed.
     Train(train::Args),
 }
@@ -48,6 +52,7 @@ pub fn main() -> ExitCode {
         Command::Validate(args) => validate::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Train(args) => train::run(args),
+        Command::Collision(command) => collision::run(command),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -5,10 +5,12 @@ use std::sync::Arc;
 use anyhow::Context;
 use serde_json::{json, Map, Value};
 
-use crate::agent::{Baseline, BaselineKind, Policy};
+use crate::agent::{Baseline, BaselineKind, CollisionOverride, OverrideSettings, Policy};
+use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::metrics::{summarize_all, EpisodeMetrics};
 use crate::ppo::artifacts::load_policy;
+use crate::scenario::RiskScore;
 use crate::sim::{Env, EnvConfig, Layout, Step};
 
 #[derive(clap::Args)]
@@ -37,6 +39,15 @@ pub struct Args {
     /// Fill-rate variant of the scenario (default: its first).
     #[arg(long)]
     variant: Option<String>,
+    /// Wrap the policy in the collision-model override with this model file.
+    #[arg(long = "override", value_name = "MODEL.json")]
+    override_model: Option<PathBuf>,
+    /// Override threshold θ in [0, 1] (default 0.5); 1 disables the override.
+    #[arg(long, requires = "override_model")]
+    theta: Option<f64>,
+    /// How a candidate's pair risks combine (default: the scenario's).
+    #[arg(long, value_enum, requires = "override_model")]
+    risk: Option<RiskArg>,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -58,7 +69,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         config = config.with_init_max(max);
     }
     anyhow::ensure!(args.episodes >= 1, "--episodes must be at least 1");
-    let policy = make_policy(&args.policy, &layout, args.sample)?;
+    let mut policy = make_policy(&args.policy, &layout, args.sample)?;
+    if let Some(path) = &args.override_model {
+        let theta = args.theta.unwrap_or(0.5);
+        anyhow::ensure!(
+            (0.0..=1.0).contains(&theta),
+            "--theta {theta}: must lie in [0, 1]"
+        );
+        let model = CollisionModel::load(path)?;
+        let settings = OverrideSettings {
+            theta,
+            delta: scenario.file.collision.delta,
+            risk: args
+                .risk
+                .map_or(scenario.file.collision.risk, RiskArg::into),
+        };
+        policy = Box::new(CollisionOverride::new(policy, Arc::new(model), settings));
+    }
     let seed = args.seed.unwrap_or(scenario.file.seed);
     let evaluation = Evaluation {
         layout: layout.clone(),
@@ -85,6 +112,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         print_table(&layout, &policy.name(), &variant.name, seed, &episodes);
     }
     Ok(())
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum RiskArg {
+    Max,
+    NoisyOr,
+}
+
+impl From<RiskArg> for RiskScore {
+    fn from(risk: RiskArg) -> Self {
+        match risk {
+            RiskArg::Max => RiskScore::Max,
+            RiskArg::NoisyOr => RiskScore::NoisyOr,
+        }
+    }
 }
 
 pub(crate) fn make_policy(

@@ -1,8 +1,12 @@
 //! The offline pairwise collision model (MODEL.md §4): Monte Carlo data,
 //! features, the boosted-tree classifier and its evaluation.
 
+pub mod classifier;
 pub mod data;
 pub mod features;
+pub mod model;
+
+pub use model::CollisionModel;
 
 /// Anything that gives the probability that a pair will collide, from the
 /// features of [`features::write_features`].

@@ -74,6 +74,8 @@ pub struct Scenario {
     pub hash: String,
     /// The scenario text as read, stored with results.
     pub text: String,
+    /// The roster text as read, stored with results.
+    pub roster_text: String,
 }
 
 impl Scenario {
@@ -183,6 +185,7 @@ impl Scenario {
             layouts,
             hash,
             text,
+            roster_text: roster_text.to_string(),
         })
     }
 

@@ -370,7 +370,7 @@ fn default_holdout() -> f64 {
     0.1
 }
 fn default_gbt_iterations() -> usize {
-    100
+    40
 }
 fn default_gbt_learning_rate() -> f64 {
     0.3

@@ -27,7 +27,10 @@ impl CellKey {
     /// A stable text key, e.g. `12b1p/nominal/ppo-cl-cm/theta=0.05/seed=3`.
     pub fn id(&self) -> String {
         let theta = self.theta.map_or(String::new(), |t| format!("/theta={t}"));
-        format!("{}/{}/{}{theta}/seed={}", self.layout, self.variant, self.agent, self.seed)
+        format!(
+            "{}/{}/{}{theta}/seed={}",
+            self.layout, self.variant, self.agent, self.seed
+        )
     }
 }
 
@@ -47,7 +50,10 @@ pub struct EpisodeRecord {
 
 impl EpisodeRecord {
     pub fn metric(&self, metric: Metric) -> f64 {
-        let index = Metric::ALL.iter().position(|&m| m == metric).expect("every metric is in ALL");
+        let index = Metric::ALL
+            .iter()
+            .position(|&m| m == metric)
+            .expect("every metric is in ALL");
         self.metrics[index]
     }
 }

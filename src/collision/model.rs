@@ -1,0 +1,171 @@
+//! A fitted pairwise collision model on disk: the classifier plus how its
+//! data were made, checked on load so that a model never meets features it
+//! was not trained on.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{ensure, Context};
+use serde::Serialize;
+
+use super::classifier::{fit, Classifier, Evaluation, GbtParams};
+use super::data::{Dataset, GenerationSettings};
+use super::features::{feature_names, MAX_FEATURES};
+use super::PairRisk;
+use crate::report::plot::{lines, LineSeries};
+use crate::scenario::CollisionModelSettings;
+
+/// A classifier and the generation settings of its training data.
+#[derive(Debug)]
+pub struct CollisionModel {
+    pub classifier: Classifier,
+    pub generation: GenerationSettings,
+}
+
+impl PairRisk for CollisionModel {
+    fn probability(&self, features: &[f32]) -> f32 {
+        self.classifier.predict_proba_one(features)
+    }
+
+    fn uses_press_time(&self) -> bool {
+        self.generation.use_press_time
+    }
+}
+
+/// What `collision fit` reports beside the model.
+#[derive(Debug, Serialize)]
+pub struct FitReport {
+    pub layout: String,
+    pub training_rows: usize,
+    pub holdout_rows: usize,
+    pub fit_seconds: f64,
+    pub holdout: Evaluation,
+    pub feature_importance: Vec<(String, f64)>,
+    pub generation: GenerationSettings,
+}
+
+/// The boosted-tree settings of a scenario.
+pub fn gbt_params(settings: &CollisionModelSettings, seed: u64) -> GbtParams {
+    GbtParams {
+        iterations: settings.iterations,
+        learning_rate: settings.learning_rate as f32,
+        max_depth: settings.max_depth,
+        seed,
+        ..GbtParams::default()
+    }
+}
+
+/// Fits on all but the last `holdout` share of the rows and evaluates on
+/// those. Repetitions are independent draws, so the last rows are as random
+/// a sample as any.
+pub fn fit_with_holdout(
+    data: &Dataset,
+    params: &GbtParams,
+    holdout: f64,
+) -> anyhow::Result<(CollisionModel, FitReport)> {
+    let rows = data.rows();
+    let held = ((rows as f64) * holdout).round() as usize;
+    ensure!(
+        held >= 1 && held < rows,
+        "holdout {holdout} of {rows} rows leaves no training or no evaluation rows"
+    );
+    let train_rows = rows - held;
+    let n = data.settings.feature_count();
+    let labels: Vec<f32> = data.labels.iter().map(|&l| f32::from(l)).collect();
+    let start = Instant::now();
+    let classifier = fit(
+        &data.features[..train_rows * n],
+        &labels[..train_rows],
+        n,
+        params,
+    )?;
+    let fit_seconds = start.elapsed().as_secs_f64();
+    let holdout = classifier.evaluate(&data.features[train_rows * n..], &labels[train_rows..])?;
+    let feature_importance = classifier.feature_importance(&data.settings.features)?;
+    let report = FitReport {
+        layout: data.settings.layout.clone(),
+        training_rows: train_rows,
+        holdout_rows: held,
+        fit_seconds,
+        holdout,
+        feature_importance,
+        generation: data.settings.clone(),
+    };
+    Ok((
+        CollisionModel {
+            classifier,
+            generation: data.settings.clone(),
+        },
+        report,
+    ))
+}
+
+impl CollisionModel {
+    pub fn save(&self, path: &Path) -> anyhow::Result<()> {
+        let meta = serde_json::to_value(&self.generation)?;
+        crate::io::write_atomic(path, self.classifier.to_json(&meta)?.as_bytes())
+    }
+
+    /// Loads a model, refusing one whose recorded features are not the ones
+    /// this build computes.
+    pub fn load(path: &Path) -> anyhow::Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let what = || format!("{}: not a usable collision model", path.display());
+        let (classifier, meta) = Classifier::from_json(&text).with_context(what)?;
+        let generation: GenerationSettings = serde_json::from_value(meta)
+            .context("its metadata lacks the generation settings")
+            .with_context(what)?;
+        let expected = feature_names(generation.use_press_time);
+        ensure!(
+            generation.features == expected,
+            "{}: the model's features {:?} differ from this version's {:?}; regenerate it with `bunkerlab collision generate` and `bunkerlab collision fit`",
+            path.display(),
+            generation.features,
+            expected
+        );
+        ensure!(
+            classifier.n_features() == expected.len() && expected.len() <= MAX_FEATURES,
+            "{}: the classifier takes {} features, its metadata names {}",
+            path.display(),
+            classifier.n_features(),
+            expected.len()
+        );
+        Ok(Self {
+            classifier,
+            generation,
+        })
+    }
+}
+
+/// The reliability curve: observed collision rate against predicted
+/// probability, per bin, with the diagonal of perfect calibration.
+pub fn reliability_svg(report: &FitReport) -> anyhow::Result<String> {
+    let points = report
+        .holdout
+        .reliability
+        .iter()
+        .filter_map(|bin| Some((bin.mean_predicted?, bin.observed_rate?)))
+        .collect();
+    lines(
+        &format!(
+            "Collision model {}: reliability on {} held-out rows",
+            report.layout, report.holdout_rows
+        ),
+        "predicted collision probability",
+        "observed collision rate",
+        &[
+            LineSeries {
+                name: "model".into(),
+                points,
+                err: None,
+            },
+            LineSeries {
+                name: "perfect calibration".into(),
+                points: vec![(0.0, 0.0), (1.0, 1.0)],
+                err: None,
+            },
+        ],
+        &[],
+    )
+}
