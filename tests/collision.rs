@@ -1,0 +1,304 @@
+//! The collision model: labels, features, classifier quality, the override.
+
+mod common;
+
+use std::sync::{Arc, OnceLock};
+
+use bunkerlab::agent::{
+    pair_features, Baseline, BaselineKind, CollisionOverride, OverrideSettings, Policy,
+};
+use bunkerlab::collision::data::{self, GenerationSettings, PairSimulator, PairState};
+use bunkerlab::collision::features::MAX_FEATURES;
+use bunkerlab::collision::model::{fit_with_holdout, gbt_params, FitReport};
+use bunkerlab::collision::{CollisionModel, PairRisk};
+use bunkerlab::evaluate::Evaluation;
+use bunkerlab::scenario::{RiskScore, Scenario};
+use bunkerlab::sim::{EnvConfig, Layout};
+use common::*;
+
+fn settings(repetitions: u64) -> (Layout, GenerationSettings) {
+    let s = Scenario::embedded();
+    let layout = s.layout("12b1p").unwrap();
+    let mut model = s.file.collision.model.clone();
+    model.repetitions = repetitions;
+    let settings = GenerationSettings::new(&s, &layout, &model);
+    (layout, settings)
+}
+
+/// One model for the tests that need a real one: 200k repetitions of 12b1p.
+fn fitted() -> &'static (Arc<CollisionModel>, FitReport) {
+    static MODEL: OnceLock<(Arc<CollisionModel>, FitReport)> = OnceLock::new();
+    MODEL.get_or_init(|| {
+        let (layout, settings) = settings(200_000);
+        let data = data::generate(&layout, &settings, |_| {}).unwrap();
+        let s = Scenario::embedded();
+        let (model, report) =
+            fit_with_holdout(&data, &gbt_params(&s.file.collision.model, 1), 0.1).unwrap();
+        (Arc::new(model), report)
+    })
+}
+
+#[test]
+fn labels_of_hand_built_pair_trajectories() {
+    // Noise-free pair: a (hi 20) is 0.5 past its hi − δ and is emptied at
+    // once, holding the press 100 + 100·19.5/10 = 295 s (4.9 steps of 60 s).
+    // b fills 0.05/s = 3 per step.
+    let (a, b) = (container("a", 0.0, 0.0), container("b", 0.05, 0.0));
+    let sim = PairSimulator {
+        pair: [&a, &b],
+        mu: [0.0, 0.05],
+        sigma: [0.0, 0.0],
+        delta: 1.0,
+        dt: 60.0,
+    };
+    let start = |vb: f64| PairState {
+        volumes: [19.5, vb],
+        previous: [19.5, vb],
+        press_remaining: 0.0,
+        pressing: None,
+    };
+    let quiet = || [0.0, 0.0];
+    // b at 10: after step 1 it is at 13, 16, 19 after step 3 while the
+    // press (295 s) is still busy with a: a collision within 3 steps.
+    assert_eq!(sim.label(&start(10.0), 3, quiet), 1);
+    // Two steps are not enough to get b to 19 (= hi − δ).
+    assert_eq!(sim.label(&start(10.0), 2, quiet), 0);
+    // b far below: 1 → 19 takes 6 steps, the press is free after 5.
+    assert_eq!(sim.label(&start(1.0), 20, quiet), 0);
+    // The press busy for an outside container counts too: both wait.
+    let busy = PairState {
+        volumes: [19.5, 1.0],
+        previous: [19.5, 1.0],
+        press_remaining: 600.0,
+        pressing: None,
+    };
+    assert!(busy.in_collision([&a, &b], 1.0));
+    assert_eq!(sim.label(&busy, 1, quiet), 1);
+}
+
+#[test]
+fn inference_features_equal_training_features_on_the_same_state() {
+    let mut env = paper_env("12b1p");
+    env.reset(4);
+    for _ in 0..30 {
+        env.step(0);
+    }
+    let layout = env.layout().clone();
+    let (i, j) = (3, 8);
+    let sim = PairSimulator {
+        pair: [&layout.containers[i], &layout.containers[j]],
+        mu: [layout.containers[i].mu, layout.containers[j].mu],
+        sigma: [layout.containers[i].sigma, layout.containers[j].sigma],
+        delta: 1.0,
+        dt: 60.0,
+    };
+    let state = PairState {
+        volumes: [env.volumes()[i], env.volumes()[j]],
+        previous: [env.previous_volumes()[i], env.previous_volumes()[j]],
+        press_remaining: env.press_remaining(),
+        pressing: None,
+    };
+    for use_press_time in [true, false] {
+        let (mut training, mut inference) = ([0.0f32; MAX_FEATURES], [0.0f32; MAX_FEATURES]);
+        sim.features(&state, use_press_time, &mut training);
+        pair_features(&env, i, j, use_press_time, &mut inference);
+        assert_eq!(training, inference);
+    }
+    assert_ne!(
+        env.volumes()[i],
+        env.previous_volumes()[i],
+        "the lag feature is exercised"
+    );
+}
+
+#[test]
+fn held_out_auc_is_well_above_chance() {
+    let (_, report) = fitted();
+    let auc = report.holdout.auc.unwrap();
+    // 0.5 is chance. 0.75 means a random colliding row outranks a random
+    // safe one 3 times in 4; the default 2M-row model measures ≈ 0.87.
+    assert!(auc > 0.75, "held-out AUC {auc}");
+    assert!(report.holdout.base_rate > 0.05 && report.holdout.base_rate < 0.5);
+    assert_eq!(
+        report
+            .holdout
+            .reliability
+            .iter()
+            .map(|b| b.count)
+            .sum::<usize>(),
+        report.holdout_rows
+    );
+}
+
+/// A model with a fixed answer.
+struct Constant(f32);
+
+impl PairRisk for Constant {
+    fn probability(&self, _: &[f32]) -> f32 {
+        self.0
+    }
+    fn uses_press_time(&self) -> bool {
+        true
+    }
+}
+
+fn evaluation() -> Evaluation {
+    let s = Scenario::embedded();
+    let config = EnvConfig::from_scenario(&s, s.variant(None).unwrap());
+    Evaluation {
+        layout: Arc::new(s.layout("12b1p").unwrap()),
+        config: Arc::new(config),
+        root_seed: 5,
+        safety_margin: 5.0,
+    }
+}
+
+fn wrap(model: Arc<dyn PairRisk>, theta: f64) -> CollisionOverride {
+    let settings = OverrideSettings {
+        theta,
+        delta: 1.0,
+        risk: RiskScore::Max,
+    };
+    CollisionOverride::new(
+        Box::new(Baseline::new(BaselineKind::GreedyHigh)),
+        model,
+        settings,
+    )
+}
+
+#[test]
+fn the_override_never_fires_while_the_press_is_busy() {
+    let eval = evaluation();
+    let mut policy = wrap(Arc::new(Constant(1.0)), 0.05);
+    let mut env = bunkerlab::sim::Env::new(eval.layout.clone(), eval.config.clone());
+    let (mut fired, mut busy_steps) = (0, 0);
+    for k in 0..20 {
+        env.reset(eval.episode_seed(k));
+        loop {
+            let busy = !env.press_is_free();
+            let action = policy.act(&env);
+            if busy {
+                busy_steps += 1;
+                assert!(!policy.last_overridden(), "fired with the press busy");
+                assert_eq!(action, 0);
+            }
+            fired += usize::from(policy.last_overridden());
+            if env.step(action).done() {
+                break;
+            }
+        }
+    }
+    assert!(
+        fired > 50 && busy_steps > 1000,
+        "fired {fired}, busy steps {busy_steps}"
+    );
+}
+
+#[test]
+fn the_override_fires_before_an_imminent_collision() {
+    let (model, _) = fitted();
+    let model: Arc<dyn PairRisk> = model.clone();
+    let mut env = paper_env("12b1p");
+    let layout = env.layout().clone();
+    // Press free; C1-20 (index 0) and C2-20 (index 7, ten minutes of press
+    // time per emptying) both sit 0.8 below their higher peaks: inside the
+    // override's candidate band (δ = 1), not yet at greedy-high's trigger
+    // (0.5). Whichever is emptied second will wait for the press.
+    let mut volumes: Vec<f64> = layout.containers.iter().map(|k| k.lo * 0.3).collect();
+    volumes[0] = layout.containers[0].hi - 0.8;
+    volumes[7] = layout.containers[7].hi - 0.8;
+    env.set_state(&volumes, 0.0, None);
+    assert_eq!(
+        Baseline::new(BaselineKind::GreedyHigh).act(&env),
+        0,
+        "the base policy waits"
+    );
+    let mut policy = wrap(model.clone(), 0.3);
+    let action = policy.act(&env);
+    let mut features = [0.0f32; MAX_FEATURES];
+    pair_features(&env, 0, 7, true, &mut features);
+    let risk = model.probability(&features);
+    assert!(policy.last_overridden(), "risk {risk} was below 0.3");
+    assert!(
+        action == 1 || action == 8,
+        "one of the two waiting containers is emptied, not {action}"
+    );
+    // All containers low and far from any peak: no candidate, no override.
+    let low: Vec<f64> = layout.containers.iter().map(|k| k.lo * 0.3).collect();
+    env.set_state(&low, 0.0, None);
+    assert_eq!(policy.act(&env), 0);
+    assert!(!policy.last_overridden());
+}
+
+#[test]
+fn theta_one_and_a_zero_model_give_the_base_policy_bit_for_bit() {
+    let (model, _) = fitted();
+    let eval = evaluation();
+    let base = eval.run(&Baseline::new(BaselineKind::GreedyHigh), 0..30);
+    let real: Arc<dyn PairRisk> = model.clone();
+    assert_eq!(eval.run(&wrap(real.clone(), 1.0), 0..30), base);
+    assert_eq!(eval.run(&wrap(Arc::new(Constant(0.0)), 0.05), 0..30), base);
+    // And the override does change things at a low threshold.
+    let overridden = eval.run(&wrap(real, 0.1), 0..30);
+    assert_ne!(overridden, base);
+    assert!(overridden.iter().map(|m| m.overrides).sum::<usize>() > 0);
+}
+
+#[test]
+fn corrupted_or_truncated_model_files_are_clear_errors() {
+    let (model, _) = fitted();
+    let dir = std::env::temp_dir().join(format!("bunkerlab-cm-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("good.json");
+    model.save(&good).unwrap();
+    let reloaded = CollisionModel::load(&good).unwrap();
+    let row = [
+        10.0f32, 20.0, 1.0, 2.0, 0.005, 0.05, 0.004, 0.03, 9.8, 19.7, 120.0,
+    ];
+    assert_eq!(
+        reloaded.classifier.predict_proba_one(&row),
+        model.classifier.predict_proba_one(&row)
+    );
+
+    let text = std::fs::read_to_string(&good).unwrap();
+    let cases = [
+        ("truncated.json", text[..text.len() / 2].to_string()),
+        ("garbage.json", "\u{0}\u{1}not json".to_string()),
+        ("wrong.json", "{\"format\": \"something-else\"}".to_string()),
+        ("features.json", text.replacen("\"v_i\"", "\"volume_i\"", 1)),
+    ];
+    for (name, content) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, content).unwrap();
+        let err = format!("{:#}", CollisionModel::load(&path).unwrap_err());
+        assert!(err.contains(name), "{name}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn generation_is_identical_across_thread_counts_and_survives_a_round_trip() {
+    let (layout, settings) = settings(30_000);
+    let with_threads = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+            .install(|| data::generate(&layout, &settings, |_| {}).unwrap())
+    };
+    let one = with_threads(1);
+    assert_eq!(one, with_threads(2));
+    assert_eq!(one.rows(), 30_000);
+    let rate = one.positive_rate();
+    assert!(rate > 0.05 && rate < 0.5, "positive rate {rate}");
+
+    let dir = std::env::temp_dir().join(format!("bunkerlab-data-{}", std::process::id()));
+    let path = dir.join("pairs.bin");
+    data::save(&one, &path).unwrap();
+    assert_eq!(data::load(&path).unwrap(), one);
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() - 7]).unwrap();
+    let err = format!("{:#}", data::load(&path).unwrap_err());
+    assert!(err.contains("truncated"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
