@@ -4,8 +4,12 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::agent::{Baseline, BaselineKind, Policy};
+use crate::agent::{Baseline, BaselineKind, CollisionOverride, OverrideSettings, Policy};
+use crate::collision::CollisionModel;
+use crate::evaluate::Evaluation;
+use crate::ppo::{LearnedAgent, Trainer};
 use crate::rng::derive_seed;
+use crate::scenario::Scenario;
 use crate::sim::{Env, EnvConfig, Layout};
 
 #[derive(clap::Args)]
@@ -16,10 +20,34 @@ pub struct Args {
     /// Environment steps per measurement and thread.
     #[arg(long, default_value_t = 5_000_000)]
     steps: u64,
+    /// Measure PPO training instead: env steps/s (rollout + update) on
+    /// `--layout` with the scenario's hyperparameters, one seed and two in
+    /// parallel.
+    #[arg(long, conflicts_with = "override_model")]
+    train: bool,
+    /// Measure the collision override's cost instead: evaluation episodes/s
+    /// of `--policy` with and without the override in one run.
+    #[arg(long = "override", value_name = "MODEL.json")]
+    override_model: Option<PathBuf>,
+    /// Layout of `--train` and `--override`.
+    #[arg(long, default_value = "12b1p")]
+    layout: String,
+    /// Base policy of `--override` (a baseline name or a *.safetensors file).
+    #[arg(long, default_value = "greedy-high")]
+    policy: String,
+    /// Threshold of `--override`.
+    #[arg(long, default_value_t = 0.3)]
+    theta: f64,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
+    if args.train {
+        return bench_training(&scenario, &args.layout);
+    }
+    if let Some(model) = &args.override_model {
+        return bench_override(&scenario, &args, model);
+    }
     let config = Arc::new(EnvConfig::from_scenario(&scenario, scenario.variant(None)?));
     let threads = rayon::current_num_threads();
     println!(
@@ -81,4 +109,81 @@ pub fn steps_per_second(
         .sum();
     std::hint::black_box(checksum);
     (threads as u64 * steps) as f64 / start.elapsed().as_secs_f64()
+}
+
+/// Training throughput: env steps/s of full PPO updates, for one process
+/// and for two seeds trained at once.
+fn bench_training(scenario: &Scenario, layout: &str) -> anyhow::Result<()> {
+    let layout = Arc::new(scenario.layout(layout)?);
+    let config = Arc::new(EnvConfig::from_scenario(scenario, scenario.variant(None)?));
+    let settings = &scenario.file.ppo;
+    let budget = 40 * (settings.num_envs * settings.num_steps) as u64;
+    let schedule = LearnedAgent::PpoCl
+        .schedule(scenario)
+        .with_total_budget(budget);
+    let train = |seed: u64| {
+        Trainer::new(layout.clone(), config.clone(), settings, seed).train(&schedule, |_| {});
+    };
+    println!(
+        "PPO-CL training on {} ({budget} env steps per seed, default hyperparameters)",
+        layout.name
+    );
+    for seeds in [1u64, 2] {
+        let start = Instant::now();
+        (0..seeds).into_par_iter().for_each(train);
+        let rate = (seeds * budget) as f64 / start.elapsed().as_secs_f64();
+        println!("  {seeds} seed(s) at once: {rate:>10.0} env steps/s in aggregate");
+    }
+    Ok(())
+}
+
+/// Evaluation episodes/s of a policy with and without the override.
+fn bench_override(scenario: &Scenario, args: &Args, model: &std::path::Path) -> anyhow::Result<()> {
+    let layout = Arc::new(scenario.layout(&args.layout)?);
+    let config = Arc::new(EnvConfig::from_scenario(scenario, scenario.variant(None)?));
+    let base = super::simulate::make_policy(&args.policy, &layout, false)?;
+    let settings = OverrideSettings {
+        theta: args.theta,
+        delta: scenario.file.collision.delta,
+        risk: scenario.file.collision.risk,
+    };
+    let wrapped = CollisionOverride::new(
+        base.clone(),
+        Arc::new(CollisionModel::load(model)?),
+        settings,
+    );
+    let evaluation = Evaluation {
+        layout: layout.clone(),
+        config,
+        root_seed: scenario.file.seed,
+        safety_margin: scenario.file.evaluation.safety_margin,
+    };
+    let episodes = 400;
+    let rate = |policy: &dyn Policy| {
+        let start = Instant::now();
+        let steps: usize = evaluation
+            .run(policy, 0..episodes)
+            .iter()
+            .map(|m| m.steps)
+            .sum();
+        (
+            episodes as f64 / start.elapsed().as_secs_f64(),
+            steps as f64 / episodes as f64,
+        )
+    };
+    let (plain, plain_steps) = rate(base.as_ref());
+    let (overridden, overridden_steps) = rate(&wrapped);
+    println!(
+        "{} on {}, {episodes} episodes on {} threads:",
+        args.policy,
+        layout.name,
+        rayon::current_num_threads()
+    );
+    println!("  without override: {plain:>9.1} episodes/s ({plain_steps:.0} steps/episode)");
+    println!(
+        "  with override θ={}: {overridden:>9.1} episodes/s ({overridden_steps:.0} steps/episode)",
+        args.theta
+    );
+    println!("  ratio: {:.2}x", overridden / plain);
+    Ok(())
 }
