@@ -3,8 +3,10 @@
 
 mod bench;
 mod collision;
+mod models;
 pub use bench::steps_per_second;
 mod simulate;
+mod sweep;
 mod train;
 mod validate;
 
@@ -31,12 +33,20 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The main job: evaluate a scenario's grid and write the report.
+    Sweep(sweep::SweepArgs),
+    /// Rebuild a sweep's report from its result store, without simulating.
+    Report(sweep::ReportArgs),
+    /// Combine the result stores of sweep shards.
+    Merge(sweep::MergeArgs),
     /// Run a policy on one layout and print its metrics.
     Simulate(simulate::Args),
     /// Check a scenario file and print what it defines.
     Validate(validate::Args),
     /// Measure simulator throughput (environment steps per second).
     Bench(bench::Args),
+    /// Tabulate trained seeds (best, median, worst) against the rule-based agents.
+    Models(models::Args),
     /// The pairwise collision model: generate data, fit, evaluate.
     #[command(subcommand)]
     Collision(collision::Command),
@@ -48,11 +58,15 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Sweep(args) => sweep::sweep(args),
+        Command::Report(args) => sweep::report(args),
+        Command::Merge(args) => sweep::merge(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Validate(args) => validate::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Train(args) => train::run(args),
         Command::Collision(command) => collision::run(command),
+        Command::Models(args) => models::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,7 +7,7 @@ use crate::reward::RewardPhase;
 use crate::scenario::{PhaseSettings, Scenario};
 
 /// The learned agents.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 pub enum LearnedAgent {
     /// PPO on the phase-3 reward for the whole budget.
     #[serde(rename = "naive-ppo")]

@@ -1,4 +1,133 @@
-//! Report output: charts ([`plot`]) and the paginated PDF ([`pdf`]).
+//! Report output: the sweep's statistics ([`analysis`]), charts ([`plot`]),
+//! the paginated PDF ([`pdf`]) and [`write_report`], which writes every
+//! report file of a sweep.
+//!
+//! Each output format has its own module: `markdown` (`report.md`), `csv`
+//! (`cells.csv`, `summary.csv`), `json` (`summary.json`), `charts` (the
+//! SVGs) and `pdf_report` (`report.pdf`). The Markdown and the PDF render
+//! the same `content`.
 
+pub mod analysis;
+mod charts;
+mod content;
+mod csv;
+mod format;
+mod json;
+mod markdown;
 pub mod pdf;
+mod pdf_report;
 pub mod plot;
+mod tables;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use crate::io::write_atomic;
+use crate::scenario::Scenario;
+use crate::sweep::{EpisodeRecord, TraceRecord};
+use analysis::{Analysis, SizingVerdict};
+
+/// Everything a report is built from (read from the sweep's SQLite store by
+/// other code).
+#[derive(Debug, Clone)]
+pub struct SweepResults {
+    pub scenario: Scenario,
+    pub episodes: Vec<EpisodeRecord>,
+    pub traces: Vec<TraceRecord>,
+}
+
+/// What a command prints once the report is written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReportSummary {
+    /// Per variant (main first) and agent.
+    pub sizing: Vec<SizingAnswer>,
+    /// Every file written, in writing order.
+    pub files: Vec<PathBuf>,
+}
+
+/// The sizing recommendation of one agent in one variant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SizingAnswer {
+    pub variant: String,
+    pub agent: String,
+    pub verdict: SizingVerdict,
+}
+
+impl fmt::Display for ReportSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "Sizing recommendation (largest N; binding target):")?;
+        for answer in &self.sizing {
+            writeln!(
+                f,
+                "  {} / {}: {}; {}",
+                answer.variant,
+                answer.agent,
+                answer.verdict.largest_text(),
+                answer.verdict.binding_text()
+            )?;
+        }
+        writeln!(f, "Wrote {} files:", self.files.len())?;
+        for file in &self.files {
+            writeln!(f, "  {}", file.display())?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes every report file into `dir` (created if needed): `report.md`,
+/// `cells.csv`, `summary.csv`, `summary.json`, the SVG charts and
+/// `report.pdf`. The same input gives byte-identical files.
+///
+/// Charts of the main (first) variant are named `idle.svg`, `sizing.svg`,
+/// `trace-<agent>.svg`, …; those of another variant carry its name, as in
+/// `idle-mu-x1.2.svg`.
+pub fn write_report(results: &SweepResults, dir: &Path) -> anyhow::Result<ReportSummary> {
+    let scenario = &results.scenario;
+    let analysis = Analysis::new(scenario, &results.episodes);
+    let variant_charts = analysis
+        .variants
+        .iter()
+        .enumerate()
+        .map(|(index, variant)| {
+            let suffix = if index == 0 {
+                String::new()
+            } else {
+                format!("-{}", charts::file_safe(&variant.name))
+            };
+            charts::variant_charts(variant, &suffix, scenario, &results.traces)
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let document = content::document(scenario, &analysis, &variant_charts);
+
+    let mut files = Vec::new();
+    let mut write = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
+        let path = dir.join(name);
+        write_atomic(&path, bytes)?;
+        files.push(path);
+        Ok(())
+    };
+    write("report.md", markdown::render(&document).as_bytes())?;
+    write("cells.csv", csv::cells(&analysis).as_bytes())?;
+    write("summary.csv", csv::summary(&analysis).as_bytes())?;
+    write(
+        "summary.json",
+        json::summary(scenario, &analysis)?.as_bytes(),
+    )?;
+    for chart in variant_charts.iter().flat_map(charts::VariantCharts::all) {
+        write(&chart.file_name, chart.svg.as_bytes())?;
+    }
+    write("report.pdf", &pdf_report::render(&document)?)?;
+
+    let sizing = analysis
+        .variants
+        .iter()
+        .flat_map(|variant| {
+            variant.sizing.iter().map(|s| SizingAnswer {
+                variant: variant.name.clone(),
+                agent: s.agent.clone(),
+                verdict: s.verdict.clone(),
+            })
+        })
+        .collect();
+    Ok(ReportSummary { sizing, files })
+}

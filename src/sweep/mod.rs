@@ -1,5 +1,11 @@
 //! Sweeps: grid expansion, parallel execution and a resumable result store.
 
+pub mod grid;
 pub mod record;
+pub mod run;
+pub mod store;
 
+pub use grid::{Grid, Shard, SweepAgent};
 pub use record::{CellKey, EpisodeRecord, TraceContainer, TraceRecord};
+pub use run::{run_sweep, SweepOptions, SweepOutcome};
+pub use store::{store_path, Store, StoreContents};

@@ -1,0 +1,441 @@
+//! The report's SVG charts, drawn with [`crate::report::plot`]. Error bars
+//! are 95% bootstrap confidence intervals of the mean; override agents are
+//! shown at their θ\* on every layout.
+
+use anyhow::Context;
+
+use crate::metrics::Metric;
+use crate::report::analysis::{ConfigAnalysis, SizingTarget, VariantAnalysis};
+use crate::report::plot::{self, LineSeries, Series};
+use crate::scenario::Scenario;
+use crate::sweep::TraceRecord;
+
+/// Steps of a sample trace that are drawn: two hours show several fill
+/// cycles per container while the per-step markers stay apart.
+pub(crate) const TRACE_WINDOW_STEPS: usize = 120;
+
+/// One chart file of the report.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Chart {
+    pub file_name: String,
+    pub title: String,
+    pub svg: String,
+}
+
+/// The charts of one variant, grouped by the report section showing them.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(crate) struct VariantCharts {
+    pub sizing: Option<Chart>,
+    /// Idle time, volume, safety and collisions.
+    pub throughput: Vec<Chart>,
+    pub cv_theta: Option<Chart>,
+    pub traces: Vec<Chart>,
+}
+
+impl VariantCharts {
+    pub fn all(&self) -> impl Iterator<Item = &Chart> {
+        self.sizing
+            .iter()
+            .chain(&self.throughput)
+            .chain(&self.cv_theta)
+            .chain(&self.traces)
+    }
+}
+
+/// Draws every chart of `variant`; `file_suffix` tells its files from other
+/// variants' (empty for the main variant).
+pub(crate) fn variant_charts(
+    variant: &VariantAnalysis,
+    file_suffix: &str,
+    scenario: &Scenario,
+    traces: &[TraceRecord],
+) -> anyhow::Result<VariantCharts> {
+    let namer = ChartNamer {
+        variant: &variant.name,
+        file_suffix,
+    };
+    let bars = [
+        (
+            "idle",
+            Metric::Idle,
+            "Press idle time",
+            "press idle time (steps per shift)",
+        ),
+        (
+            "volume",
+            Metric::Volume,
+            "Total volume processed",
+            "volume processed per shift (volume units)",
+        ),
+        (
+            "safety",
+            Metric::SafetyPct,
+            "Safety-limit violations",
+            "empties above the critical limit (%)",
+        ),
+    ];
+    let mut throughput = Vec::new();
+    for (stem, metric, title, y_label) in bars {
+        throughput.extend(layout_bars(variant, &namer, stem, metric, title, y_label)?);
+    }
+    throughput.extend(collisions_by_size(variant, &namer)?);
+    Ok(VariantCharts {
+        sizing: sizing_chart(variant, &namer, scenario)?,
+        throughput,
+        cv_theta: cv_theta_chart(variant, &namer)?,
+        traces: trace_charts(variant, &namer, scenario, traces)?,
+    })
+}
+
+/// Gives every chart of a variant its file name and a title naming the variant.
+struct ChartNamer<'a> {
+    variant: &'a str,
+    file_suffix: &'a str,
+}
+
+impl ChartNamer<'_> {
+    fn chart(&self, stem: &str, title: &str, svg: String) -> Chart {
+        Chart {
+            file_name: format!("{stem}{}.svg", self.file_suffix),
+            title: title.to_string(),
+            svg,
+        }
+    }
+
+    fn title(&self, text: &str) -> String {
+        format!("{text} (variant {})", self.variant)
+    }
+}
+
+const LAYOUT_AXIS: &str = "layout";
+const SIZE_AXIS: &str = "layout size N (containers)";
+
+/// The configuration standing for each agent on each layout, agents with
+/// no data dropped.
+fn reported_by_layout(variant: &VariantAnalysis) -> Vec<(&str, Vec<Option<&ConfigAnalysis>>)> {
+    variant
+        .agents
+        .iter()
+        .map(|agent| {
+            let configs = variant
+                .layouts
+                .iter()
+                .map(|layout| variant.reported(&layout.name, agent))
+                .collect::<Vec<_>>();
+            (agent.as_str(), configs)
+        })
+        .filter(|(_, configs)| configs.iter().any(Option::is_some))
+        .collect()
+}
+
+fn layout_bars(
+    variant: &VariantAnalysis,
+    namer: &ChartNamer,
+    stem: &str,
+    metric: Metric,
+    title: &str,
+    y_label: &str,
+) -> anyhow::Result<Option<Chart>> {
+    let series: Vec<Series> = reported_by_layout(variant)
+        .into_iter()
+        .map(|(agent, configs)| {
+            let values = |value: fn(&ConfigAnalysis, Metric) -> f64| {
+                configs
+                    .iter()
+                    .map(|c| c.map_or(f64::NAN, |c| value(c, metric)))
+                    .collect::<Vec<f64>>()
+            };
+            Series {
+                name: agent.to_string(),
+                values: values(|c, m| c.metric(m).summary.mean),
+                err_lo: Some(values(|c, m| c.metric(m).ci.lo)),
+                err_hi: Some(values(|c, m| c.metric(m).ci.hi)),
+            }
+        })
+        .collect();
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let categories: Vec<String> = variant.layouts.iter().map(|l| l.name.clone()).collect();
+    let title = namer.title(&format!("{title}, mean and 95% CI"));
+    let svg = plot::grouped_bars(&title, LAYOUT_AXIS, y_label, &categories, &series)?;
+    Ok(Some(namer.chart(stem, &title, svg)))
+}
+
+/// A line per agent through `(N, value)` of every layout it ran on.
+fn line_by_size(
+    agent: &str,
+    configs: &[Option<&ConfigAnalysis>],
+    value: impl Fn(&ConfigAnalysis) -> (f64, Option<(f64, f64)>),
+) -> LineSeries {
+    let (points, err): (Vec<_>, Vec<_>) = configs
+        .iter()
+        .flatten()
+        .map(|c| {
+            let (y, err) = value(c);
+            (
+                (c.containers as f64, y),
+                err.unwrap_or((f64::NAN, f64::NAN)),
+            )
+        })
+        .unzip();
+    LineSeries {
+        name: agent.to_string(),
+        points,
+        err: Some(err),
+    }
+}
+
+fn collisions_by_size(
+    variant: &VariantAnalysis,
+    namer: &ChartNamer,
+) -> anyhow::Result<Option<Chart>> {
+    let series: Vec<LineSeries> = reported_by_layout(variant)
+        .iter()
+        .map(|(agent, configs)| {
+            line_by_size(agent, configs, |c| {
+                let collisions = c.metric(Metric::Collisions);
+                (
+                    collisions.summary.mean,
+                    Some((collisions.ci.lo, collisions.ci.hi)),
+                )
+            })
+        })
+        .collect();
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let title = namer.title("Collision steps by layout size, mean and 95% CI");
+    let svg = plot::lines(&title, SIZE_AXIS, "collision steps per shift", &series, &[])?;
+    Ok(Some(namer.chart("collisions", &title, svg)))
+}
+
+fn cv_theta_chart(variant: &VariantAnalysis, namer: &ChartNamer) -> anyhow::Result<Option<Chart>> {
+    let agents = variant.override_agents();
+    let panels: Vec<(String, Vec<LineSeries>)> = variant
+        .layouts
+        .iter()
+        .map(|layout| {
+            let series = agents
+                .iter()
+                .map(|agent| LineSeries {
+                    name: agent.to_string(),
+                    points: variant
+                        .theta_curve(&layout.name, agent)
+                        .filter_map(|c| {
+                            Some((c.theta?, c.metric(Metric::Collisions).summary.cv_pct))
+                        })
+                        .collect(),
+                    err: None,
+                })
+                .filter(|s| !s.points.is_empty())
+                .collect::<Vec<_>>();
+            (layout.name.clone(), series)
+        })
+        .filter(|(_, series)| !series.is_empty())
+        .collect();
+    if panels.is_empty() {
+        return Ok(None);
+    }
+    let title = namer.title("CV of collision steps against the override threshold θ");
+    let columns = if panels.len() <= 4 { 2 } else { 3 };
+    let svg = plot::small_multiples(
+        &title,
+        "override threshold θ",
+        "CV of collision steps (%)",
+        &panels,
+        columns,
+    )?;
+    Ok(Some(namer.chart("cv_theta", &title, svg)))
+}
+
+/// One chart per target, stacked: each metric keeps its own unit and axis,
+/// with its target as a dashed line.
+fn sizing_chart(
+    variant: &VariantAnalysis,
+    namer: &ChartNamer,
+    scenario: &Scenario,
+) -> anyhow::Result<Option<Chart>> {
+    let sized: Vec<_> = variant
+        .sizing
+        .iter()
+        .filter(|s| !s.points.is_empty())
+        .collect();
+    if sized.is_empty() {
+        return Ok(None);
+    }
+    let targets = &scenario.file.sizing;
+    let mut charts = Vec::new();
+    for target in SizingTarget::ALL {
+        let metric = target.metric();
+        let series: Vec<LineSeries> = sized
+            .iter()
+            .map(|s| LineSeries {
+                name: s.agent.clone(),
+                points: s
+                    .points
+                    .iter()
+                    .map(|p| (p.containers as f64, p.upper(target)))
+                    .collect(),
+                err: None,
+            })
+            .collect();
+        let title = namer.title(&format!(
+            "Sizing: {}, upper end of the 95% CI",
+            metric.label()
+        ));
+        let target_line = (target.describe(targets), target.limit(targets));
+        charts.push(plot::lines(
+            &title,
+            SIZE_AXIS,
+            &format!("{} (CI upper bound)", metric.label()),
+            &series,
+            &[target_line],
+        )?);
+    }
+    let title = namer.title("Sizing: CI upper bounds against the targets");
+    Ok(Some(namer.chart(
+        "sizing",
+        &title,
+        stack_vertically(&charts)?,
+    )))
+}
+
+/// Nests complete SVG documents one below the other in a new document.
+fn stack_vertically(documents: &[String]) -> anyhow::Result<String> {
+    let mut width = 0.0f64;
+    let mut height = 0.0;
+    let mut body = String::new();
+    for document in documents {
+        let (w, h) = svg_size(document).context("a chart SVG states its width and height")?;
+        let rest = document
+            .strip_prefix("<svg ")
+            .context("a chart SVG starts with its <svg> element")?;
+        body.push_str(&format!("<svg x=\"0\" y=\"{height}\" {rest}"));
+        width = width.max(w);
+        height += h;
+    }
+    Ok(format!(
+        "<svg width=\"{width}\" height=\"{height}\" viewBox=\"0 0 {width} {height}\" xmlns=\"http://www.w3.org/2000/svg\">\n{body}</svg>\n"
+    ))
+}
+
+/// `width` and `height` of the root element.
+fn svg_size(document: &str) -> Option<(f64, f64)> {
+    let open_tag = &document[..document.find('>')?];
+    let attribute = |name: &str| -> Option<f64> {
+        let start = open_tag.find(&format!(" {name}=\""))? + name.len() + 3;
+        let length = open_tag[start..].find('"')?;
+        open_tag[start..start + length].parse().ok()
+    };
+    Some((attribute("width")?, attribute("height")?))
+}
+
+/// One chart per agent: an episode on the largest layout, every container
+/// as its volume minus its higher peak (peaks differ between containers),
+/// with the higher peak at 0 and the critical limit above it.
+fn trace_charts(
+    variant: &VariantAnalysis,
+    namer: &ChartNamer,
+    scenario: &Scenario,
+    traces: &[TraceRecord],
+) -> anyhow::Result<Vec<Chart>> {
+    let Some(largest) = variant.layouts.iter().max_by_key(|l| l.containers) else {
+        return Ok(Vec::new());
+    };
+    let margin = scenario.file.evaluation.safety_margin;
+    let mut charts = Vec::new();
+    for agent in &variant.agents {
+        let Some(config) = variant.reported(&largest.name, agent) else {
+            continue;
+        };
+        let Some(trace) = traces
+            .iter()
+            .filter(|t| {
+                let cell = &t.cell;
+                cell.variant == variant.name
+                    && cell.layout == largest.name
+                    && cell.agent == *agent
+                    && cell.theta == config.theta
+            })
+            .min_by_key(|t| t.cell.seed)
+        else {
+            continue;
+        };
+        let series: Vec<LineSeries> = trace
+            .containers
+            .iter()
+            .enumerate()
+            .map(|(i, container)| LineSeries {
+                name: container.name.clone(),
+                points: trace
+                    .volumes
+                    .iter()
+                    .take(TRACE_WINDOW_STEPS)
+                    .enumerate()
+                    .map(|(t, volumes)| {
+                        let volume = volumes.get(i).copied().unwrap_or(f64::NAN);
+                        ((t + 1) as f64, volume - container.hi)
+                    })
+                    .collect(),
+                err: None,
+            })
+            .collect();
+        let theta = config.theta.map_or(String::new(), |t| {
+            format!(", θ* = {}", crate::report::format::theta(t))
+        });
+        let title = namer.title(&format!(
+            "Volume trace: {agent} on {}{theta}, seed {}",
+            largest.name, trace.cell.seed
+        ));
+        let reference = [
+            ("higher peak".to_string(), 0.0),
+            ("critical limit".to_string(), margin),
+        ];
+        let x_label = format!("decision step ({} s each)", scenario.file.episode.dt);
+        let svg = plot::lines(
+            &title,
+            &x_label,
+            "volume − higher peak (volume units)",
+            &series,
+            &reference,
+        )?;
+        charts.push(namer.chart(&format!("trace-{}", file_safe(agent)), &title, svg));
+    }
+    Ok(charts)
+}
+
+/// Keeps letters, digits and `._+-` (so `greedy-dual+cm` stays as it is)
+/// and replaces anything else, which could be a path separator.
+pub(crate) fn file_safe(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._+-".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn file_safe_names_are_portable() {
+        assert_eq!(file_safe("greedy-dual+cm"), "greedy-dual+cm");
+        assert_eq!(file_safe("mu x1.2/a"), "mu_x1.2_a");
+    }
+
+    #[test]
+    fn stacked_documents_keep_their_sizes() {
+        let chart = |h| {
+            format!("<svg width=\"800\" height=\"{h}\" viewBox=\"0 0 800 {h}\" xmlns=\"http://www.w3.org/2000/svg\">\n</svg>\n")
+        };
+        let stacked = stack_vertically(&[chart(480), chart(300)]).unwrap();
+        assert_eq!(svg_size(&stacked), Some((800.0, 780.0)));
+        assert!(stacked.contains("<svg x=\"0\" y=\"480\" width=\"800\" height=\"300\""));
+    }
+}

@@ -1,0 +1,110 @@
+//! `cells.csv` (one row per cell) and `summary.csv` (one row per variant,
+//! layout, agent and θ). Floats have six decimals; undefined values are
+//! empty fields.
+
+use crate::metrics::Metric;
+use crate::report::analysis::{Analysis, ConfigAnalysis, VariantAnalysis};
+use crate::report::format::csv_float;
+
+/// Statistics `summary.csv` gives for every metric, as column suffixes.
+const STATISTICS: [&str; 6] = ["mean", "std", "se", "cv_pct", "ci_lo", "ci_hi"];
+
+/// Keys of a configuration: variant, layout, containers, agent, theta.
+const CONFIG_COLUMNS: [&str; 5] = ["variant", "layout", "containers", "agent", "theta"];
+
+fn config_fields(variant: &VariantAnalysis, config: &ConfigAnalysis) -> Vec<String> {
+    vec![
+        variant.name.clone(),
+        config.layout.clone(),
+        config.containers.to_string(),
+        config.agent.clone(),
+        config.theta.map_or_else(String::new, |t| t.to_string()),
+    ]
+}
+
+fn configs(analysis: &Analysis) -> impl Iterator<Item = (&VariantAnalysis, &ConfigAnalysis)> {
+    analysis
+        .variants
+        .iter()
+        .flat_map(|variant| variant.configs.iter().map(move |config| (variant, config)))
+}
+
+/// Cell keys, rollouts and the mean of every metric over the rollouts.
+pub(crate) fn cells(analysis: &Analysis) -> String {
+    let header = CONFIG_COLUMNS
+        .iter()
+        .chain(&["seed", "rollouts"])
+        .map(|s| s.to_string())
+        .chain(Metric::ALL.iter().map(|m| m.name().to_string()));
+    let rows = configs(analysis).flat_map(|(variant, config)| {
+        config.cells.iter().map(move |cell| {
+            let mut fields = config_fields(variant, config);
+            fields.push(cell.seed.to_string());
+            fields.push(cell.rollouts.to_string());
+            fields.extend(cell.metrics.iter().map(|s| csv_float(s.mean)));
+            fields
+        })
+    });
+    document(header.collect(), rows)
+}
+
+/// Per configuration: episodes, θ\* flag and every metric's statistics.
+pub(crate) fn summary(analysis: &Analysis) -> String {
+    let header = CONFIG_COLUMNS
+        .iter()
+        .chain(&["episodes", "theta_star"])
+        .map(|s| s.to_string())
+        .chain(Metric::ALL.iter().flat_map(|m| {
+            STATISTICS
+                .iter()
+                .map(move |statistic| format!("{}_{statistic}", m.name()))
+        }));
+    let rows = configs(analysis).map(|(variant, config)| {
+        let mut fields = config_fields(variant, config);
+        fields.push(config.episodes.to_string());
+        fields.push(config.theta_star.to_string());
+        for metric in &config.metrics {
+            let s = &metric.summary;
+            fields
+                .extend([s.mean, s.std, s.se, s.cv_pct, metric.ci.lo, metric.ci.hi].map(csv_float));
+        }
+        fields
+    });
+    document(header.collect(), rows)
+}
+
+fn document(header: Vec<String>, rows: impl Iterator<Item = Vec<String>>) -> String {
+    std::iter::once(header)
+        .chain(rows)
+        .map(|fields| {
+            let mut line = fields
+                .iter()
+                .map(|f| quote(f))
+                .collect::<Vec<_>>()
+                .join(",");
+            line.push('\n');
+            line
+        })
+        .collect()
+}
+
+/// RFC 4180: a field with a comma, quote or line break is quoted.
+fn quote(field: &str) -> String {
+    if field.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", field.replace('"', "\"\""))
+    } else {
+        field.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fields_with_separators_are_quoted() {
+        assert_eq!(quote("plain"), "plain");
+        assert_eq!(quote("a,b"), "\"a,b\"");
+        assert_eq!(quote("say \"hi\""), "\"say \"\"hi\"\"\"");
+    }
+}

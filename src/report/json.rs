@@ -1,0 +1,157 @@
+//! `summary.json`: the summary rows of `summary.csv` plus θ\* and the sizing
+//! answers, for programs. Undefined values are `null`.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::metrics::Metric;
+use crate::report::analysis::{Analysis, SizingPoint, SizingVerdict, CONFIDENCE_LEVEL};
+use crate::scenario::{Scenario, SizingSettings};
+
+#[derive(Serialize)]
+struct SummaryFile<'a> {
+    scenario: ScenarioInfo<'a>,
+    protocol: Protocol<'a>,
+    targets: &'a SizingSettings,
+    /// The selected θ per variant, layout and override agent.
+    theta_star: Vec<ThetaStar<'a>>,
+    sizing: Vec<Sizing<'a>>,
+    /// One object per variant, layout, agent and θ.
+    summary: Vec<ConfigSummary<'a>>,
+}
+
+#[derive(Serialize)]
+struct ScenarioInfo<'a> {
+    name: &'a str,
+    source: &'a str,
+    hash: &'a str,
+}
+
+#[derive(Serialize)]
+struct Protocol<'a> {
+    policy_seeds: usize,
+    rollouts: usize,
+    theta_grid: &'a [f64],
+    bootstrap_resamples: usize,
+    confidence_level: f64,
+    safety_margin: f64,
+}
+
+#[derive(Serialize)]
+struct ThetaStar<'a> {
+    variant: &'a str,
+    layout: &'a str,
+    agent: &'a str,
+    theta: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct Sizing<'a> {
+    variant: &'a str,
+    agent: &'a str,
+    #[serde(flatten)]
+    verdict: &'a SizingVerdict,
+    binding_text: String,
+    points: &'a [SizingPoint],
+}
+
+#[derive(Serialize)]
+struct ConfigSummary<'a> {
+    variant: &'a str,
+    layout: &'a str,
+    containers: usize,
+    agent: &'a str,
+    theta: Option<f64>,
+    episodes: usize,
+    /// True only for an override agent's selected θ.
+    theta_star: bool,
+    metrics: BTreeMap<&'static str, MetricSummary>,
+}
+
+#[derive(Serialize)]
+struct MetricSummary {
+    n: usize,
+    mean: f64,
+    std: f64,
+    se: f64,
+    cv_pct: f64,
+    ci_lo: f64,
+    ci_hi: f64,
+}
+
+/// The pretty-printed JSON document.
+pub(crate) fn summary(scenario: &Scenario, analysis: &Analysis) -> anyhow::Result<String> {
+    let file = &scenario.file;
+    let mut theta_star = Vec::new();
+    let mut sizing = Vec::new();
+    let mut summary = Vec::new();
+    for variant in &analysis.variants {
+        for config in &variant.configs {
+            if config.theta_star {
+                theta_star.push(ThetaStar {
+                    variant: &variant.name,
+                    layout: &config.layout,
+                    agent: &config.agent,
+                    theta: config.theta,
+                });
+            }
+            let metrics = Metric::ALL
+                .iter()
+                .map(|&m| {
+                    let metric = config.metric(m);
+                    let s = &metric.summary;
+                    let summary = MetricSummary {
+                        n: s.n,
+                        mean: s.mean,
+                        std: s.std,
+                        se: s.se,
+                        cv_pct: s.cv_pct,
+                        ci_lo: metric.ci.lo,
+                        ci_hi: metric.ci.hi,
+                    };
+                    (m.name(), summary)
+                })
+                .collect();
+            summary.push(ConfigSummary {
+                variant: &variant.name,
+                layout: &config.layout,
+                containers: config.containers,
+                agent: &config.agent,
+                theta: config.theta,
+                episodes: config.episodes,
+                theta_star: config.theta_star,
+                metrics,
+            });
+        }
+        sizing.extend(variant.sizing.iter().map(|s| Sizing {
+            variant: &variant.name,
+            agent: &s.agent,
+            verdict: &s.verdict,
+            binding_text: s.verdict.binding_text(),
+            points: &s.points,
+        }));
+    }
+    let document = SummaryFile {
+        scenario: ScenarioInfo {
+            name: &file.name,
+            source: &scenario.source,
+            hash: &scenario.hash,
+        },
+        protocol: Protocol {
+            policy_seeds: file.evaluation.policy_seeds,
+            rollouts: file.evaluation.rollouts,
+            theta_grid: &file.collision.theta_grid,
+            bootstrap_resamples: file.sweep.bootstrap_resamples,
+            confidence_level: CONFIDENCE_LEVEL,
+            safety_margin: file.evaluation.safety_margin,
+        },
+        targets: &file.sizing,
+        theta_star,
+        sizing,
+        summary,
+    };
+    let mut text = serde_json::to_string_pretty(&document)?;
+    text.push('\n');
+    Ok(text)
+}

@@ -1,0 +1,364 @@
+//! The result store: one SQLite file per sweep output folder, with the
+//! scenario it was made from, one row per finished cell and per episode,
+//! and sample traces. A cell and its episodes commit in one transaction, so
+//! a sweep killed at any moment loses no finished cell and keeps no half one.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, ensure, Context};
+use rusqlite::{params, Connection, OptionalExtension};
+
+use super::record::{CellKey, EpisodeRecord, TraceRecord};
+use crate::metrics::Metric;
+use crate::scenario::Scenario;
+
+pub const STORE_FILE: &str = "results.sqlite";
+
+/// The store of `dir`.
+pub fn store_path(dir: &Path) -> PathBuf {
+    dir.join(STORE_FILE)
+}
+
+pub struct Store {
+    connection: Connection,
+    path: PathBuf,
+}
+
+/// What a store holds, read back whole.
+pub struct StoreContents {
+    pub scenario: Scenario,
+    pub episodes: Vec<EpisodeRecord>,
+    pub traces: Vec<TraceRecord>,
+}
+
+fn metric_columns() -> String {
+    Metric::ALL
+        .iter()
+        .map(|m| format!("{} REAL", m.name()))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl Store {
+    /// Creates a new store for `scenario`; refuses to overwrite one.
+    pub fn create(path: &Path, scenario: &Scenario) -> anyhow::Result<Self> {
+        ensure!(
+            !path.exists(),
+            "{} already exists: add --resume to continue that sweep, or remove it to start over",
+            path.display()
+        );
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        let connection =
+            Connection::open(path).with_context(|| format!("creating {}", path.display()))?;
+        connection.execute_batch(&format!(
+            "PRAGMA journal_mode = WAL;
+             CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+             CREATE TABLE cells (id TEXT PRIMARY KEY, layout TEXT NOT NULL, containers INTEGER NOT NULL,
+                 variant TEXT NOT NULL, agent TEXT NOT NULL, theta REAL, seed INTEGER NOT NULL);
+             CREATE TABLE episodes (cell TEXT NOT NULL REFERENCES cells(id), rollout INTEGER NOT NULL,
+                 episode INTEGER NOT NULL, {}, valid_per_container TEXT NOT NULL,
+                 invalid_per_container TEXT NOT NULL, PRIMARY KEY (cell, rollout));
+             CREATE TABLE traces (cell TEXT PRIMARY KEY REFERENCES cells(id), containers TEXT NOT NULL,
+                 volumes TEXT NOT NULL);",
+            metric_columns()
+        ))?;
+        let insert = "INSERT INTO meta (key, value) VALUES (?1, ?2)";
+        connection.execute(insert, params!["scenario_hash", scenario.hash])?;
+        connection.execute(insert, params!["scenario_source", scenario.source])?;
+        connection.execute(insert, params!["scenario_text", scenario.text])?;
+        connection.execute(insert, params!["roster_text", scenario.roster_text])?;
+        connection.execute(insert, params!["crate_version", env!("CARGO_PKG_VERSION")])?;
+        Ok(Self {
+            connection,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Opens an existing store to resume it; refuses one made from another scenario.
+    pub fn resume(path: &Path, scenario: &Scenario) -> anyhow::Result<Self> {
+        let store = Self::open(path)?;
+        let stored = store.meta("scenario_hash")?;
+        ensure!(
+            stored == scenario.hash,
+            "{} was made from a different scenario (sha256 {} there, {} in {}): resuming would mix results; start a new sweep in another folder",
+            path.display(),
+            &stored[..16.min(stored.len())],
+            &scenario.hash[..16],
+            scenario.source
+        );
+        Ok(store)
+    }
+
+    /// Opens an existing store for reading.
+    pub fn open(path: &Path) -> anyhow::Result<Self> {
+        ensure!(
+            path.is_file(),
+            "{}: no result store there (run `bunkerlab sweep` first)",
+            path.display()
+        );
+        let connection =
+            Connection::open(path).with_context(|| format!("opening {}", path.display()))?;
+        let store = Self {
+            connection,
+            path: path.to_path_buf(),
+        };
+        store
+            .meta("scenario_hash")
+            .with_context(|| format!("{}: not a bunkerlab result store", path.display()))?;
+        Ok(store)
+    }
+
+    fn meta(&self, key: &str) -> anyhow::Result<String> {
+        self.connection
+            .query_row("SELECT value FROM meta WHERE key = ?1", [key], |row| {
+                row.get(0)
+            })
+            .optional()?
+            .with_context(|| format!("{}: missing `{key}`", self.path.display()))
+    }
+
+    /// Ids of the cells already committed.
+    pub fn finished_cells(&self) -> anyhow::Result<BTreeSet<String>> {
+        let mut statement = self.connection.prepare("SELECT id FROM cells")?;
+        let ids = statement
+            .query_map([], |row| row.get(0))?
+            .collect::<Result<_, _>>()?;
+        Ok(ids)
+    }
+
+    /// Commits a cell with its episodes (and a trace) atomically.
+    pub fn commit_cell(
+        &mut self,
+        cell: &CellKey,
+        episodes: &[EpisodeRecord],
+        trace: Option<&TraceRecord>,
+    ) -> anyhow::Result<()> {
+        let tx = self.connection.transaction()?;
+        insert_cell(&tx, cell)?;
+        for episode in episodes {
+            insert_episode(&tx, episode)?;
+        }
+        if let Some(trace) = trace {
+            insert_trace(&tx, trace)?;
+        }
+        tx.commit()?;
+        Ok(())
+    }
+
+    /// Everything in the store, in canonical order (by cell id, then rollout).
+    pub fn contents(&self) -> anyhow::Result<StoreContents> {
+        let scenario = Scenario::from_texts(
+            &self.meta("scenario_source")?,
+            &self.meta("scenario_text")?,
+            "<stored roster>",
+            &self.meta("roster_text")?,
+        )
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "{}: the stored scenario no longer validates: {e}",
+                self.path.display()
+            )
+        })?;
+        let cells = self.cells()?;
+        let metrics = Metric::ALL
+            .iter()
+            .map(|m| m.name())
+            .collect::<Vec<_>>()
+            .join(", ");
+        let mut statement = self.connection.prepare(&format!(
+            "SELECT cell, rollout, episode, {metrics}, valid_per_container, invalid_per_container
+             FROM episodes ORDER BY cell, rollout"
+        ))?;
+        let n = Metric::ALL.len();
+        let mut episodes = Vec::new();
+        let mut rows = statement.query([])?;
+        while let Some(row) = rows.next()? {
+            let id: String = row.get(0)?;
+            let cell = cells
+                .iter()
+                .find(|(key, _)| *key == id)
+                .map(|(_, c)| c.clone())
+                .with_context(|| format!("episode of unknown cell {id}"))?;
+            let metrics = (0..n)
+                .map(|i| {
+                    row.get::<_, Option<f64>>(3 + i)
+                        .map(|v| v.unwrap_or(f64::NAN))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            episodes.push(EpisodeRecord {
+                cell,
+                rollout: row.get::<_, i64>(1)? as usize,
+                episode: row.get::<_, i64>(2)? as u64,
+                metrics,
+                valid_per_container: serde_json::from_str(&row.get::<_, String>(3 + n)?)?,
+                invalid_per_container: serde_json::from_str(&row.get::<_, String>(4 + n)?)?,
+            });
+        }
+        let mut statement = self
+            .connection
+            .prepare("SELECT cell, containers, volumes FROM traces ORDER BY cell")?;
+        let mut traces = Vec::new();
+        let mut rows = statement.query([])?;
+        while let Some(row) = rows.next()? {
+            let id: String = row.get(0)?;
+            let cell = cells
+                .iter()
+                .find(|(key, _)| *key == id)
+                .map(|(_, c)| c.clone())
+                .with_context(|| format!("trace of unknown cell {id}"))?;
+            traces.push(TraceRecord {
+                cell,
+                containers: serde_json::from_str(&row.get::<_, String>(1)?)?,
+                volumes: serde_json::from_str(&row.get::<_, String>(2)?)?,
+            });
+        }
+        Ok(StoreContents {
+            scenario,
+            episodes,
+            traces,
+        })
+    }
+
+    fn cells(&self) -> anyhow::Result<Vec<(String, CellKey)>> {
+        let mut statement = self.connection.prepare(
+            "SELECT id, layout, containers, variant, agent, theta, seed FROM cells ORDER BY id",
+        )?;
+        let cells = statement
+            .query_map([], |row| {
+                Ok((
+                    row.get::<_, String>(0)?,
+                    CellKey {
+                        layout: row.get(1)?,
+                        containers: row.get::<_, i64>(2)? as usize,
+                        variant: row.get(3)?,
+                        agent: row.get(4)?,
+                        theta: row.get(5)?,
+                        seed: row.get::<_, i64>(6)? as u64,
+                    },
+                ))
+            })?
+            .collect::<Result<_, _>>()?;
+        Ok(cells)
+    }
+
+    /// Every row of every table as text, sorted: two stores with the same
+    /// dump hold the same results, whatever their page layout.
+    pub fn dump(&self) -> anyhow::Result<Vec<String>> {
+        let mut lines = Vec::new();
+        for table in ["meta", "cells", "episodes", "traces"] {
+            let mut statement = self.connection.prepare(&format!("SELECT * FROM {table}"))?;
+            let columns = statement.column_count();
+            let mut rows = statement.query([])?;
+            while let Some(row) = rows.next()? {
+                let values: Vec<String> = (0..columns)
+                    .map(|i| row.get_ref(i).map(|v| format!("{v:?}")))
+                    .collect::<Result<_, _>>()?;
+                lines.push(format!("{table}: {}", values.join(" | ")));
+            }
+        }
+        lines.sort();
+        Ok(lines)
+    }
+
+    /// Copies every cell of `other` (a shard's store of the same scenario)
+    /// that this store lacks.
+    pub fn merge_from(&mut self, other: &Store) -> anyhow::Result<usize> {
+        let (mine, theirs) = (self.meta("scenario_hash")?, other.meta("scenario_hash")?);
+        if mine != theirs {
+            bail!(
+                "{} was made from a different scenario than {} (sha256 {} vs {}): refusing to merge",
+                other.path.display(),
+                self.path.display(),
+                &theirs[..16.min(theirs.len())],
+                &mine[..16.min(mine.len())]
+            );
+        }
+        let have = self.finished_cells()?;
+        let contents = other.contents()?;
+        let mut added = 0;
+        let tx = self.connection.transaction()?;
+        let mut inserted = BTreeSet::new();
+        for episode in &contents.episodes {
+            let id = episode.cell.id();
+            if have.contains(&id) {
+                continue;
+            }
+            if inserted.insert(id) {
+                insert_cell(&tx, &episode.cell)?;
+                added += 1;
+            }
+            insert_episode(&tx, episode)?;
+        }
+        for trace in &contents.traces {
+            if !have.contains(&trace.cell.id()) {
+                insert_trace(&tx, trace)?;
+            }
+        }
+        tx.commit()?;
+        Ok(added)
+    }
+
+    /// A new store with `from`'s scenario metadata (for `merge`).
+    pub fn create_like(path: &Path, from: &Store) -> anyhow::Result<Self> {
+        let contents = from.contents()?;
+        let mut scenario = contents.scenario;
+        scenario.source = from.meta("scenario_source")?;
+        Self::create(path, &scenario)
+    }
+}
+
+fn insert_cell(tx: &rusqlite::Transaction, cell: &CellKey) -> anyhow::Result<()> {
+    tx.execute(
+        "INSERT INTO cells (id, layout, containers, variant, agent, theta, seed) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+        params![cell.id(), cell.layout, cell.containers as i64, cell.variant, cell.agent, cell.theta, cell.seed as i64],
+    )?;
+    Ok(())
+}
+
+fn insert_episode(tx: &rusqlite::Transaction, e: &EpisodeRecord) -> anyhow::Result<()> {
+    let n = Metric::ALL.len();
+    let names = Metric::ALL
+        .iter()
+        .map(|m| m.name())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let placeholders = (1..=n + 5)
+        .map(|i| format!("?{i}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let sql = format!(
+        "INSERT INTO episodes (cell, rollout, episode, {names}, valid_per_container, invalid_per_container) VALUES ({placeholders})"
+    );
+    let mut values: Vec<rusqlite::types::Value> = vec![
+        e.cell.id().into(),
+        (e.rollout as i64).into(),
+        (e.episode as i64).into(),
+    ];
+    values.extend(e.metrics.iter().map(|&v| {
+        if v.is_finite() {
+            v.into()
+        } else {
+            rusqlite::types::Value::Null
+        }
+    }));
+    values.push(serde_json::to_string(&e.valid_per_container)?.into());
+    values.push(serde_json::to_string(&e.invalid_per_container)?.into());
+    tx.prepare_cached(&sql)?
+        .execute(rusqlite::params_from_iter(values))?;
+    Ok(())
+}
+
+fn insert_trace(tx: &rusqlite::Transaction, t: &TraceRecord) -> anyhow::Result<()> {
+    tx.execute(
+        "INSERT INTO traces (cell, containers, volumes) VALUES (?1, ?2, ?3)",
+        params![
+            t.cell.id(),
+            serde_json::to_string(&t.containers)?,
+            serde_json::to_string(&t.volumes)?
+        ],
+    )?;
+    Ok(())
+}

@@ -1,0 +1,295 @@
+//! The sweep end to end on a small study: grid, shards, crash and resume,
+//! merge, and report regeneration.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use bunkerlab::scenario::Scenario;
+use bunkerlab::sweep::{store_path, Grid, Shard, Store};
+
+fn bunkerlab(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bunkerlab"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(out: Output) -> String {
+    assert!(
+        out.status.success(),
+        "failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout)
+}
+
+/// A small study: 2 layouts, 3 agents (one with the override at 2 θ),
+/// 2 seeds × 2 rollouts, tiny training budgets.
+fn small_scenario(seed: u64) -> String {
+    let paper =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/paper.toml"))
+            .unwrap();
+    let replace = |text: String, from: &str, to: &str| {
+        assert!(text.contains(from), "fixture: `{from}` not in paper.toml");
+        text.replacen(from, to, 1)
+    };
+    let mut s = paper;
+    s = replace(s, "seed = 20240917", &format!("seed = {seed}"));
+    s = replace(
+        s,
+        "layouts = [\"7b1p\", \"8b1p\", \"9b1p\", \"10b1p\", \"11b1p\", \"12b1p\"]",
+        "layouts = [\"2b1p\", \"3b1p\"]",
+    );
+    s = replace(
+        s,
+        "theta_grid = [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 0.9]",
+        "theta_grid = [0.1, 0.5]",
+    );
+    s = replace(s, "repetitions = 2_000_000", "repetitions = 20_000");
+    s = replace(s, "policy_seeds = 15", "policy_seeds = 2");
+    s = replace(s, "rollouts = 5 ", "rollouts = 2 ");
+    s = replace(
+        s,
+        "agents = [\"greedy-high\", \"greedy-dual\", \"naive-ppo\", \"ppo-cl\", \"ppo-cl-cm\", \"greedy-dual+cm\"]",
+        "agents = [\"greedy-high\", \"ppo-cl\", \"ppo-cl-cm\"]",
+    );
+    s = replace(s, "num_envs = 16", "num_envs = 4");
+    s = replace(s, "num_steps = 128", "num_steps = 64");
+    s = replace(s, "num_minibatches = 32", "num_minibatches = 4");
+    s = replace(s, "eval_episodes = 50", "eval_episodes = 2");
+    s = s
+        .replace("budget = 750_000", "budget = 512")
+        .replace("budget = 1_500_000", "budget = 1024")
+        .replace("budget = 3_000_000", "budget = 2048");
+    s
+}
+
+fn study_dir(name: &str, seed: u64) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bunkerlab-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/roster.toml"),
+        dir.join("roster.toml"),
+    )
+    .unwrap();
+    std::fs::write(dir.join("small.toml"), small_scenario(seed)).unwrap();
+    dir
+}
+
+/// The study with its inputs made once (`--train-missing`) and a full run in `full/`.
+fn prepared() -> &'static PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = study_dir("main", 7);
+        let log = ok(bunkerlab(
+            &dir,
+            &["sweep", "small.toml", "--out", "full", "--train-missing"],
+        ));
+        assert!(log.contains("16 cells"), "{log}");
+        dir
+    })
+}
+
+fn dump(dir: &Path) -> Vec<String> {
+    Store::open(&store_path(dir)).unwrap().dump().unwrap()
+}
+
+#[test]
+fn grid_expansion_counts_every_cell() {
+    let paper = Scenario::embedded();
+    let grid = Grid::from_scenario(&paper, None, None, None).unwrap();
+    // 6 layouts × 1 variant × (4 plain agents + 2 override agents × 9 θ) × 15 seeds.
+    assert_eq!(grid.cells().len(), 6 * (4 + 2 * 9) * 15);
+    let all_variants = Grid::from_scenario(
+        &paper,
+        Some("7b1p,12b1p"),
+        Some("all"),
+        Some("greedy-high,ppo-cl-cm"),
+    )
+    .unwrap();
+    assert_eq!(all_variants.cells().len(), 2 * 3 * (1 + 9) * 15);
+    let ids: BTreeSet<String> = grid.cells().iter().map(|c| c.id()).collect();
+    assert_eq!(ids.len(), grid.cells().len(), "cell ids are unique");
+    assert!(Grid::from_scenario(&paper, None, None, Some("smart")).is_err());
+}
+
+#[test]
+fn shards_partition_the_grid() {
+    let grid = Grid::from_scenario(&Scenario::embedded(), None, None, None).unwrap();
+    let all: Vec<String> = grid.cells().iter().map(|c| c.id()).collect();
+    for count in [1, 3, 7] {
+        let mut seen = BTreeSet::new();
+        for index in 0..count {
+            let shard: Shard = format!("{index}/{count}").parse().unwrap();
+            for cell in shard.select(grid.cells()) {
+                assert!(seen.insert(cell.id()), "{} in two shards", cell.id());
+            }
+        }
+        assert_eq!(
+            seen,
+            all.iter().cloned().collect::<BTreeSet<_>>(),
+            "no gap with {count} shards"
+        );
+    }
+    assert!("3/3".parse::<Shard>().is_err() && "x".parse::<Shard>().is_err());
+}
+
+#[test]
+fn a_crashed_sweep_resumes_to_the_same_store() {
+    let dir = prepared();
+    let crashed = bunkerlab(
+        dir,
+        &[
+            "sweep",
+            "small.toml",
+            "--out",
+            "crashed",
+            "--fail-after",
+            "5",
+        ],
+    );
+    assert!(!crashed.status.success(), "the fault injection aborts");
+    let partial = Store::open(&store_path(&dir.join("crashed")))
+        .unwrap()
+        .finished_cells()
+        .unwrap();
+    assert!(
+        partial.len() >= 5 && partial.len() < 16,
+        "{} cells survived the crash",
+        partial.len()
+    );
+    let again = bunkerlab(dir, &["sweep", "small.toml", "--out", "crashed"]);
+    assert!(
+        String::from_utf8_lossy(&again.stderr).contains("--resume"),
+        "a second run without --resume is refused"
+    );
+    let log = ok(bunkerlab(
+        dir,
+        &["sweep", "small.toml", "--out", "crashed", "--resume"],
+    ));
+    assert!(
+        log.contains(&format!("kept {} finished", partial.len())),
+        "{log}"
+    );
+    assert_eq!(dump(&dir.join("crashed")), dump(&dir.join("full")));
+}
+
+#[test]
+fn shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused() {
+    let dir = prepared();
+    for k in 0..2 {
+        ok(bunkerlab(
+            dir,
+            &[
+                "sweep",
+                "small.toml",
+                "--out",
+                &format!("shard{k}"),
+                "--shard",
+                &format!("{k}/2"),
+            ],
+        ));
+    }
+    ok(bunkerlab(dir, &["merge", "merged", "shard0", "shard1"]));
+    assert_eq!(dump(&dir.join("merged")), dump(&dir.join("full")));
+
+    std::fs::write(dir.join("other.toml"), small_scenario(8)).unwrap();
+    ok(bunkerlab(
+        dir,
+        &[
+            "sweep",
+            "other.toml",
+            "--out",
+            "other",
+            "--agents",
+            "greedy-high",
+        ],
+    ));
+    let refused = bunkerlab(dir, &["merge", "mixed", "shard0", "other"]);
+    assert!(!refused.status.success());
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("different scenario"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
+    let resume_other = bunkerlab(dir, &["sweep", "other.toml", "--out", "full", "--resume"]);
+    assert!(String::from_utf8_lossy(&resume_other.stderr).contains("different scenario"));
+}
+
+#[test]
+fn the_report_is_rebuilt_byte_for_byte_from_the_store() {
+    let dir = prepared();
+    let full = dir.join("full");
+    let read_all = || {
+        let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(&full)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| !p.to_string_lossy().contains("results.sqlite"))
+            .map(|p| {
+                (
+                    p.file_name().unwrap().to_string_lossy().into_owned(),
+                    std::fs::read(&p).unwrap(),
+                )
+            })
+            .collect();
+        files.sort();
+        files
+    };
+    let first = read_all();
+    let names: Vec<&str> = first.iter().map(|(n, _)| n.as_str()).collect();
+    for expected in [
+        "report.md",
+        "report.pdf",
+        "cells.csv",
+        "summary.csv",
+        "summary.json",
+        "idle.svg",
+        "volume.svg",
+        "sizing.svg",
+    ] {
+        assert!(
+            names.contains(&expected),
+            "{expected} missing from {names:?}"
+        );
+    }
+    ok(bunkerlab(dir, &["report", "full"]));
+    assert_eq!(read_all(), first);
+    let cells = String::from_utf8(
+        first
+            .iter()
+            .find(|(n, _)| n == "cells.csv")
+            .unwrap()
+            .1
+            .clone(),
+    )
+    .unwrap();
+    assert_eq!(
+        cells.lines().count(),
+        1 + 16,
+        "a header and one row per cell"
+    );
+}
+
+#[test]
+fn missing_inputs_name_the_command_that_makes_them() {
+    let dir = study_dir("missing", 7);
+    let out = bunkerlab(
+        &dir,
+        &["sweep", "small.toml", "--out", "x", "--models", "nowhere"],
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bunkerlab train") && err.contains("--agent ppo-cl"),
+        "{err}"
+    );
+    assert!(
+        err.contains("bunkerlab collision generate") && err.contains("--train-missing"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
