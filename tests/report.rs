@@ -15,7 +15,7 @@ use bunkerlab::report::analysis::{
 use bunkerlab::report::pdf::page_count;
 use bunkerlab::report::{write_report, SweepResults};
 use bunkerlab::rng::{derive_seed, seeded};
-use bunkerlab::scenario::{Scenario, SizingSettings};
+use bunkerlab::scenario::{Scenario, SizingSettings, ThetaCriterion};
 use bunkerlab::sweep::{CellKey, EpisodeRecord, TraceContainer, TraceRecord};
 
 const AGENTS: [&str; 7] = [
@@ -327,24 +327,39 @@ fn sizing_takes_the_largest_size_that_passes_with_every_smaller_one() {
 
 #[test]
 fn theta_star_is_the_lowest_cv_with_ties_to_the_smaller_theta() {
-    let candidate = |theta, cv_pct| ThetaCandidate { theta, cv_pct };
+    let candidate = |theta, cv_pct| ThetaCandidate {
+        theta,
+        cv_pct,
+        mean_collisions: 100.0 - theta,
+    };
     let lowest = [
         candidate(0.1, 30.0),
         candidate(0.3, 12.0),
         candidate(0.5, 20.0),
     ];
-    assert_eq!(select_theta_star(&lowest), Some(0.3));
+    assert_eq!(select_theta_star(&lowest, ThetaCriterion::MinCv), Some(0.3));
     let tie = [
         candidate(0.5, 12.0),
         candidate(0.2, 12.0),
         candidate(0.7, 40.0),
     ];
-    assert_eq!(select_theta_star(&tie), Some(0.2));
+    assert_eq!(select_theta_star(&tie, ThetaCriterion::MinCv), Some(0.2));
     let undefined = [candidate(0.05, f64::NAN), candidate(0.9, 80.0)];
-    assert_eq!(select_theta_star(&undefined), Some(0.9));
+    assert_eq!(
+        select_theta_star(&undefined, ThetaCriterion::MinCv),
+        Some(0.9)
+    );
     let all_undefined = [candidate(0.4, f64::NAN), candidate(0.2, f64::NAN)];
-    assert_eq!(select_theta_star(&all_undefined), Some(0.2));
-    assert_eq!(select_theta_star(&[]), None);
+    assert_eq!(
+        select_theta_star(&all_undefined, ThetaCriterion::MinCv),
+        Some(0.2)
+    );
+    assert_eq!(select_theta_star(&[], ThetaCriterion::MinCv), None);
+    // The fewest collisions: here the largest θ, whatever the CVs.
+    assert_eq!(
+        select_theta_star(&lowest, ThetaCriterion::MinCollisions),
+        Some(0.5)
+    );
 }
 
 #[test]

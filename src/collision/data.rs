@@ -128,10 +128,9 @@ impl PairSimulator<'_> {
                 emptied = Some(pick);
             }
         }
-        for k in 0..2 {
+        for (k, z) in noise.into_iter().enumerate() {
             if Some(k) != emptied {
-                let v =
-                    s.volumes[k] + self.mu[k] * self.dt + self.sigma[k] * self.dt.sqrt() * noise[k];
+                let v = s.volumes[k] + self.mu[k] * self.dt + self.sigma[k] * self.dt.sqrt() * z;
                 s.volumes[k] = v.max(0.0);
             }
         }

@@ -255,12 +255,12 @@ impl Trainer {
     fn compute_advantages(&self, rollout: &mut Rollout, next_values: &[f32]) {
         let num_envs = self.settings.num_envs;
         let (gamma, lambda) = (self.settings.gamma as f32, self.settings.gae_lambda as f32);
-        for e in 0..num_envs {
+        for (e, &last_next_value) in next_values.iter().enumerate() {
             let mut running = 0.0f32;
             for t in (0..self.settings.num_steps).rev() {
                 let i = t * num_envs + e;
                 let next_value = if t + 1 == self.settings.num_steps {
-                    next_values[e]
+                    last_next_value
                 } else {
                     rollout.values[i + num_envs]
                 };

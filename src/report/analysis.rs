@@ -3,8 +3,9 @@
 //! protocol and the sizing recommendation.
 //!
 //! Rules the report states and tests pin down:
-//! - **θ\***: the θ with the lowest CV% of per-episode collision steps; ties
-//!   go to the smaller θ. A θ whose CV is undefined (no collision step in any
+//! - **θ\***: the θ with the lowest CV% of per-episode collision steps (or,
+//!   with `sweep.theta_star = "min_collisions"`, the fewest mean collision
+//!   steps); ties go to the smaller θ. A θ whose CV is undefined (no collision step in any
 //!   episode, so mean 0) ranks after every defined CV; among several such,
 //!   the smaller θ again.
 //! - **Seeds**: each seed is scored by its mean collision steps over its
@@ -27,7 +28,7 @@ use serde::Serialize;
 use crate::metrics::{summarize, Metric, Summary};
 use crate::report::format;
 use crate::rng::{derive_seed, seeded};
-use crate::scenario::{Scenario, SizingSettings};
+use crate::scenario::{Scenario, SizingSettings, ThetaCriterion};
 use crate::sweep::{CellKey, EpisodeRecord};
 
 /// Agents in the order tables and legends list them; any other agent
@@ -46,7 +47,7 @@ pub const AGENT_ORDER: [&str; 7] = [
 pub const CONFIDENCE_LEVEL: f64 = 0.95;
 
 /// A two-sided confidence interval; both ends `NaN` when undefined.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ConfidenceInterval {
     pub lo: f64,
     pub hi: f64,
@@ -104,13 +105,19 @@ fn nan_last(a: f64, b: f64) -> Ordering {
 pub struct ThetaCandidate {
     pub theta: f64,
     pub cv_pct: f64,
+    pub mean_collisions: f64,
 }
 
-/// θ\*: the lowest CV%, ties to the smaller θ, undefined CVs last.
-pub fn select_theta_star(candidates: &[ThetaCandidate]) -> Option<f64> {
+/// θ\*: by `criterion` (MODEL.md's lowest CV%, or the fewest mean collision
+/// steps), ties to the smaller θ, undefined figures last.
+pub fn select_theta_star(candidates: &[ThetaCandidate], criterion: ThetaCriterion) -> Option<f64> {
+    let figure = |c: &ThetaCandidate| match criterion {
+        ThetaCriterion::MinCv => c.cv_pct,
+        ThetaCriterion::MinCollisions => c.mean_collisions,
+    };
     candidates
         .iter()
-        .min_by(|a, b| nan_last(a.cv_pct, b.cv_pct).then(a.theta.total_cmp(&b.theta)))
+        .min_by(|a, b| nan_last(figure(a), figure(b)).then(a.theta.total_cmp(&b.theta)))
         .map(|c| c.theta)
 }
 
@@ -122,7 +129,7 @@ pub struct SeedScore {
 }
 
 /// The seeds the tables report.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SeedChoice {
     pub best: u64,
     /// `None` with a single seed.
@@ -322,8 +329,12 @@ fn target_misses(group: &[&SizingPoint], targets: &SizingSettings) -> Vec<Target
                 .map(|p| p.upper(target))
                 .max_by(|a, b| nan_last(*a, *b))?;
             let limit = target.limit(targets);
-            // `!(≤)` so that an undefined bound fails.
-            (!(worst <= limit)).then_some(TargetMiss {
+            // An undefined bound compares as neither, so it fails.
+            let meets = matches!(
+                worst.partial_cmp(&limit),
+                Some(Ordering::Less | Ordering::Equal)
+            );
+            (!meets).then_some(TargetMiss {
                 target,
                 upper: worst,
                 limit,
@@ -511,7 +522,7 @@ fn analyse_variant(
         .chunk_by(|a, b| order.config(&a.cell, &b.cell).is_eq())
         .map(|episodes| analyse_config(scenario, episodes))
         .collect();
-    mark_theta_stars(&mut configs);
+    mark_theta_stars(&mut configs, scenario.file.sweep.theta_star);
 
     let mut layouts: Vec<LayoutSize> = Vec::new();
     let mut agents: Vec<String> = Vec::new();
@@ -562,7 +573,7 @@ fn analyse_variant(
 }
 
 /// Flags θ\* within each (layout, agent) run of override configurations.
-fn mark_theta_stars(configs: &mut [ConfigAnalysis]) {
+fn mark_theta_stars(configs: &mut [ConfigAnalysis], criterion: ThetaCriterion) {
     for group in configs.chunk_by_mut(|a, b| a.layout == b.layout && a.agent == b.agent) {
         let candidates: Vec<ThetaCandidate> = group
             .iter()
@@ -570,10 +581,11 @@ fn mark_theta_stars(configs: &mut [ConfigAnalysis]) {
                 Some(ThetaCandidate {
                     theta: c.theta?,
                     cv_pct: c.metric(Metric::Collisions).summary.cv_pct,
+                    mean_collisions: c.metric(Metric::Collisions).summary.mean,
                 })
             })
             .collect();
-        let star = select_theta_star(&candidates);
+        let star = select_theta_star(&candidates, criterion);
         for config in group {
             config.theta_star = config.theta.is_some() && config.theta == star;
         }

@@ -162,44 +162,30 @@ fn layout_bars(
     Ok(Some(namer.chart(stem, &title, svg)))
 }
 
-/// A line per agent through `(N, value)` of every layout it ran on.
-fn line_by_size(
-    agent: &str,
-    configs: &[Option<&ConfigAnalysis>],
-    value: impl Fn(&ConfigAnalysis) -> (f64, Option<(f64, f64)>),
-) -> LineSeries {
-    let (points, err): (Vec<_>, Vec<_>) = configs
-        .iter()
-        .flatten()
-        .map(|c| {
-            let (y, err) = value(c);
-            (
-                (c.containers as f64, y),
-                err.unwrap_or((f64::NAN, f64::NAN)),
-            )
-        })
-        .unzip();
-    LineSeries {
-        name: agent.to_string(),
-        points,
-        err: Some(err),
-    }
-}
-
 fn collisions_by_size(
     variant: &VariantAnalysis,
     namer: &ChartNamer,
 ) -> anyhow::Result<Option<Chart>> {
     let series: Vec<LineSeries> = reported_by_layout(variant)
-        .iter()
+        .into_iter()
         .map(|(agent, configs)| {
-            line_by_size(agent, configs, |c| {
-                let collisions = c.metric(Metric::Collisions);
-                (
-                    collisions.summary.mean,
-                    Some((collisions.ci.lo, collisions.ci.hi)),
-                )
-            })
+            let (points, err) = configs
+                .into_iter()
+                .flatten()
+                .map(|c| {
+                    let collisions = c.metric(Metric::Collisions);
+                    let n = c.containers as f64;
+                    (
+                        (n, collisions.summary.mean),
+                        (collisions.ci.lo, collisions.ci.hi),
+                    )
+                })
+                .unzip();
+            LineSeries {
+                name: agent.to_string(),
+                points,
+                err: Some(err),
+            }
         })
         .collect();
     if series.is_empty() {

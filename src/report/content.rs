@@ -5,7 +5,7 @@ use crate::report::analysis::{Analysis, SizingTarget, VariantAnalysis, CONFIDENC
 use crate::report::charts::{Chart, VariantCharts, TRACE_WINDOW_STEPS};
 use crate::report::format;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ThetaCriterion};
 
 /// One piece of report content.
 #[derive(Debug, Clone, PartialEq)]
@@ -181,12 +181,20 @@ fn variant_part<'a>(
     push_table(elements, tables::throughput(variant), "No results.");
     elements.extend(charts.throughput.iter().map(Element::Chart));
 
+    let criterion = match scenario.file.sweep.theta_star {
+        ThetaCriterion::MinCv => "the lowest CV (MODEL.md's rule, `sweep.theta_star = \"min_cv\"`)",
+        ThetaCriterion::MinCollisions => {
+            "the fewest mean collision steps (`sweep.theta_star = \"min_collisions\"`)"
+        }
+    };
     section(
         elements,
         headings::THETA,
-        "CV is the coefficient of variation of collision steps over all episodes; θ* (✓) is the \
-         θ with the lowest CV (ties: the smaller θ; a θ without any collision step has an \
-         undefined CV and ranks last). Other columns are means per shift.",
+        &format!(
+            "CV is the coefficient of variation of collision steps over all episodes; θ* (✓) is \
+             the θ with {criterion}; ties go to the smaller θ and an undefined figure (a θ \
+             without any collision step has no CV) ranks last. Other columns are means per shift."
+        ),
     );
     push_table(
         elements,

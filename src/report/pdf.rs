@@ -25,6 +25,11 @@ use std::sync::{Arc, OnceLock};
 use pdf_writer::{Content, Name, Pdf, Rect, Ref, TextStr};
 use svg2pdf::usvg::{self, fontdb};
 
+/// Text measured this close to a limit still fits: column widths are
+/// computed from the same measurements, and float rounding must not wrap
+/// the widest cell of a column.
+const WIDTH_TOLERANCE: f64 = 1e-6;
+
 /// One unit of report content; blocks flow top to bottom across pages.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Block {
@@ -367,7 +372,7 @@ impl<'f> Measure<'f> {
                 } else {
                     format!("{line} {word}")
                 };
-                if self.width(&candidate, size, weight) <= max_width {
+                if self.width(&candidate, size, weight) <= max_width + WIDTH_TOLERANCE {
                     line = candidate;
                     continue;
                 }
@@ -396,7 +401,9 @@ impl<'f> Measure<'f> {
         let mut piece = String::new();
         for c in word.chars() {
             piece.push(c);
-            if self.width(&piece, size, weight) > max_width && piece.chars().count() > 1 {
+            if self.width(&piece, size, weight) > max_width + WIDTH_TOLERANCE
+                && piece.chars().count() > 1
+            {
                 piece.pop();
                 lines.push(std::mem::take(&mut piece));
                 piece.push(c);

@@ -504,6 +504,20 @@ pub struct SweepSettings {
     /// Resamples of the bootstrap confidence intervals.
     #[serde(default = "default_bootstrap_resamples")]
     pub bootstrap_resamples: usize,
+    /// How θ\* is chosen per layout and override agent.
+    #[serde(default)]
+    pub theta_star: ThetaCriterion,
+}
+
+/// `min_cv`: MODEL.md's lowest CV% of collision steps. `min_collisions`: the
+/// fewest mean collision steps (CV% = std/mean favours θ values with many
+/// collisions, whose mean is large).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ThetaCriterion {
+    #[default]
+    MinCv,
+    MinCollisions,
 }
 
 impl Default for SweepSettings {
@@ -512,6 +526,7 @@ impl Default for SweepSettings {
             agents: default_sweep_agents(),
             variants: default_sweep_variants(),
             bootstrap_resamples: default_bootstrap_resamples(),
+            theta_star: ThetaCriterion::default(),
         }
     }
 }
