@@ -18,15 +18,7 @@ use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::scenario::{Scenario, SizingSettings, ThetaCriterion};
 use bunkerlab::sweep::{CellKey, EpisodeRecord, TraceContainer, TraceRecord};
 
-const AGENTS: [&str; 7] = [
-    "greedy-high",
-    "greedy-dual",
-    "naive-ppo",
-    "ppo-cl",
-    "ppo-cl-cm",
-    "greedy-high+cm",
-    "greedy-dual+cm",
-];
+const AGENTS: [&str; 7] = bunkerlab::scenario::SWEEP_AGENTS;
 const LAYOUTS: [(&str, usize); 3] = [("7b1p", 7), ("9b1p", 9), ("12b1p", 12)];
 const THETAS: [f64; 2] = [0.1, 0.3];
 const SEEDS: u64 = 3;

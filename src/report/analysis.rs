@@ -33,15 +33,7 @@ use crate::sweep::{CellKey, EpisodeRecord};
 
 /// Agents in the order tables and legends list them; any other agent
 /// follows, alphabetically.
-pub const AGENT_ORDER: [&str; 7] = [
-    "greedy-high",
-    "greedy-dual",
-    "naive-ppo",
-    "ppo-cl",
-    "ppo-cl-cm",
-    "greedy-high+cm",
-    "greedy-dual+cm",
-];
+pub const AGENT_ORDER: [&str; 7] = crate::scenario::SWEEP_AGENTS;
 
 /// Coverage of every confidence interval of the report.
 pub const CONFIDENCE_LEVEL: f64 = 0.95;

@@ -490,6 +490,17 @@ impl Default for CurriculumSettings {
     }
 }
 
+/// Agents the sweep knows, in the order tables and legends list them.
+pub const SWEEP_AGENTS: [&str; 7] = [
+    "greedy-high",
+    "greedy-dual",
+    "naive-ppo",
+    "ppo-cl",
+    "ppo-cl-cm",
+    "greedy-high+cm",
+    "greedy-dual+cm",
+];
+
 /// What `bunkerlab sweep` runs by default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -6,7 +6,7 @@
 
 use std::fmt;
 
-use super::schema::{LayoutEntry, PhaseSettings, RosterFile, ScenarioFile};
+use super::schema::{LayoutEntry, PhaseSettings, RosterFile, ScenarioFile, SWEEP_AGENTS};
 
 /// One broken rule.
 #[derive(Debug, Clone, PartialEq)]
@@ -334,17 +334,6 @@ fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
         );
     }
 }
-
-/// Agents the sweep knows.
-pub const SWEEP_AGENTS: [&str; 7] = [
-    "greedy-high",
-    "greedy-dual",
-    "naive-ppo",
-    "ppo-cl",
-    "ppo-cl-cm",
-    "greedy-high+cm",
-    "greedy-dual+cm",
-];
 
 fn check_sweep(c: &mut Checker, s: &ScenarioFile) {
     if s.sweep.agents.is_empty() {

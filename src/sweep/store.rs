@@ -3,7 +3,7 @@
 //! and sample traces. A cell and its episodes commit in one transaction, so
 //! a sweep killed at any moment loses no finished cell and keeps no half one.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, ensure, Context};
@@ -176,12 +176,7 @@ impl Store {
         let mut episodes = Vec::new();
         let mut rows = statement.query([])?;
         while let Some(row) = rows.next()? {
-            let id: String = row.get(0)?;
-            let cell = cells
-                .iter()
-                .find(|(key, _)| *key == id)
-                .map(|(_, c)| c.clone())
-                .with_context(|| format!("episode of unknown cell {id}"))?;
+            let cell = cell_of(&cells, row.get(0)?)?;
             let metrics = (0..n)
                 .map(|i| {
                     row.get::<_, Option<f64>>(3 + i)
@@ -203,12 +198,7 @@ impl Store {
         let mut traces = Vec::new();
         let mut rows = statement.query([])?;
         while let Some(row) = rows.next()? {
-            let id: String = row.get(0)?;
-            let cell = cells
-                .iter()
-                .find(|(key, _)| *key == id)
-                .map(|(_, c)| c.clone())
-                .with_context(|| format!("trace of unknown cell {id}"))?;
+            let cell = cell_of(&cells, row.get(0)?)?;
             traces.push(TraceRecord {
                 cell,
                 containers: serde_json::from_str(&row.get::<_, String>(1)?)?,
@@ -222,7 +212,7 @@ impl Store {
         })
     }
 
-    fn cells(&self) -> anyhow::Result<Vec<(String, CellKey)>> {
+    fn cells(&self) -> anyhow::Result<BTreeMap<String, CellKey>> {
         let mut statement = self.connection.prepare(
             "SELECT id, layout, containers, variant, agent, theta, seed FROM cells ORDER BY id",
         )?;
@@ -308,6 +298,13 @@ impl Store {
         scenario.source = from.meta("scenario_source")?;
         Self::create(path, &scenario)
     }
+}
+
+fn cell_of(cells: &BTreeMap<String, CellKey>, id: String) -> anyhow::Result<CellKey> {
+    cells
+        .get(&id)
+        .cloned()
+        .with_context(|| format!("a row refers to unknown cell {id}"))
 }
 
 fn insert_cell(tx: &rusqlite::Transaction, cell: &CellKey) -> anyhow::Result<()> {
