@@ -208,3 +208,93 @@ fn unknown_names_are_clear_errors() {
         assert!(err.contains(needle), "{err}");
     }
 }
+
+#[test]
+fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
+    let dir = std::env::temp_dir().join(format!("bunkerlab-policy-{}", std::process::id()));
+    let out = dir.to_str().unwrap();
+    let log = bunkerlab(
+        &[
+            "train", "--layout", "3b1p", "--agent", "ppo-cl", "--seeds", "0", "--budget", "4096",
+            "--out", out,
+        ],
+        None,
+    );
+    assert!(
+        log.status.success(),
+        "{}",
+        String::from_utf8_lossy(&log.stderr)
+    );
+    for file in [
+        "seed0.safetensors",
+        "seed0.json",
+        "seed0.log.csv",
+        "seed0.curve.svg",
+    ] {
+        assert!(dir.join(file).is_file(), "{file} written");
+    }
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("seed0.json")).unwrap()).unwrap();
+    assert_eq!(meta["layout"], "3b1p");
+    // 4096 steps over three phases (1024, 1024, 2048): a phase runs whole
+    // rollouts of 16 × 128 = 2048 steps, so one each.
+    assert_eq!(meta["env_steps"], 3 * 2048);
+    assert!(meta["hyperparameters"]["gamma"].is_number() && meta["schedule"]["phases"].is_array());
+    // One CSV row per update.
+    assert_eq!(
+        std::fs::read_to_string(dir.join("seed0.log.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        1 + 3
+    );
+
+    // Re-running skips the finished seed.
+    let again = bunkerlab(
+        &[
+            "train", "--layout", "3b1p", "--agent", "ppo-cl", "--seeds", "0", "--budget", "4096",
+            "--out", out,
+        ],
+        None,
+    );
+    assert!(String::from_utf8_lossy(&again.stderr).contains("complete, skipping"));
+
+    let policy = dir.join("seed0.safetensors");
+    let policy = policy.to_str().unwrap();
+    let ok = bunkerlab(
+        &[
+            "simulate",
+            "--layout",
+            "3b1p",
+            "--policy",
+            policy,
+            "--episodes",
+            "5",
+            "--json",
+        ],
+        None,
+    );
+    let v: serde_json::Value = serde_json::from_str(&stdout(&ok)).unwrap();
+    assert_eq!(v["policy"], "ppo-cl/seed0");
+    let wrong = bunkerlab(
+        &[
+            "simulate",
+            "--layout",
+            "4b1p",
+            "--policy",
+            policy,
+            "--episodes",
+            "5",
+        ],
+        None,
+    );
+    assert_eq!(wrong.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&wrong.stderr);
+    assert!(
+        err.contains("trained for 3b1p")
+            && err.contains("observation size 10")
+            && err.contains("observation size 13"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
