@@ -48,12 +48,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .join(&layout.name)
             .join(agent.name())
     });
-    let (done, pending): (Vec<u64>, Vec<u64>) = seeds
-        .iter()
-        .partition(|&&seed| SeedFiles::new(&dir, seed).is_complete());
+    // A finished seed counts only if it was trained with these settings and
+    // this schedule; one from other settings is retrained, not silently kept.
+    let training_hash = scenario.training_hash();
+    let schedule_json = serde_json::to_value(&schedule)?;
+    let mut done = Vec::new();
+    let mut stale = Vec::new();
+    let mut pending = Vec::new();
+    for &seed in &seeds {
+        match SeedFiles::new(&dir, seed).finished_meta() {
+            Some(meta) if meta.training_hash == training_hash && meta.schedule == schedule_json => done.push(seed),
+            Some(_) => {
+                stale.push(seed);
+                pending.push(seed);
+            }
+            None => pending.push(seed),
+        }
+    }
     if !done.is_empty() {
+        eprintln!("{}: seeds {done:?} are complete, skipping them", dir.display());
+    }
+    if !stale.is_empty() {
         eprintln!(
-            "{}: seeds {done:?} are complete, skipping them",
+            "{}: seeds {stale:?} were trained with other settings or another budget; retraining them",
             dir.display()
         );
     }

@@ -39,13 +39,18 @@ impl SeedFiles {
         }
     }
 
-    /// Whether a previous run finished this seed.
+    /// Whether a previous run finished this seed (for any scenario).
     pub fn is_complete(&self) -> bool {
-        self.weights.is_file()
-            && std::fs::read_to_string(&self.meta)
-                .ok()
-                .and_then(|text| serde_json::from_str::<PolicyMeta>(&text).ok())
-                .is_some()
+        self.finished_meta().is_some()
+    }
+
+    /// The metadata of a finished seed.
+    pub fn finished_meta(&self) -> Option<PolicyMeta> {
+        if !self.weights.is_file() {
+            return None;
+        }
+        let text = std::fs::read_to_string(&self.meta).ok()?;
+        serde_json::from_str(&text).ok()
     }
 }
 
