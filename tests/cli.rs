@@ -259,9 +259,20 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
     );
     assert!(String::from_utf8_lossy(&again.stderr).contains("complete, skipping"));
     // Another budget is another training: the seed is retrained, not kept.
-    let longer = bunkerlab(&["train", "--layout", "3b1p", "--agent", "ppo-cl", "--seeds", "0", "--budget", "8192", "--out", out], None);
-    assert!(String::from_utf8_lossy(&longer.stderr).contains("retraining"), "{}", String::from_utf8_lossy(&longer.stderr));
-    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("seed0.json")).unwrap()).unwrap();
+    let longer = bunkerlab(
+        &[
+            "train", "--layout", "3b1p", "--agent", "ppo-cl", "--seeds", "0", "--budget", "8192",
+            "--out", out,
+        ],
+        None,
+    );
+    assert!(
+        String::from_utf8_lossy(&longer.stderr).contains("retraining"),
+        "{}",
+        String::from_utf8_lossy(&longer.stderr)
+    );
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("seed0.json")).unwrap()).unwrap();
     assert_eq!(meta["env_steps"], 4 * 2048);
 
     let policy = dir.join("seed0.safetensors");

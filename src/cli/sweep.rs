@@ -4,12 +4,10 @@ use std::time::Instant;
 use anyhow::Context;
 
 use crate::collision::data::GenerationSettings;
-use crate::ppo::artifacts::SeedFiles;
 use crate::ppo::job::TrainJob;
-use crate::ppo::LearnedAgent;
 use crate::report::{write_report, SweepResults};
 use crate::scenario::Scenario;
-use crate::sweep::run::{collision_model_path, policy_dir};
+use crate::sweep::run::{collision_model_path, missing_seeds, policy_dir};
 use crate::sweep::{run_sweep, store_path, Grid, Shard, Store, SweepOptions};
 
 #[derive(clap::Args)]
@@ -113,14 +111,9 @@ fn make_missing_inputs(
 ) -> anyhow::Result<()> {
     for (layout_name, _) in &grid.layouts {
         let layout = scenario.layout(layout_name)?;
-        for agent in LearnedAgent::ALL {
-            if !grid.agents.iter().any(|a| a.learned() == Some(agent)) {
-                continue;
-            }
+        for agent in grid.learned_agents() {
             let dir = policy_dir(models, layout_name, agent);
-            let missing: Vec<u64> = (0..grid.seeds)
-                .filter(|&s| !SeedFiles::new(&dir, s).is_complete())
-                .collect();
+            let missing = missing_seeds(models, layout_name, agent, grid.seeds);
             if !missing.is_empty() {
                 eprintln!(
                     "training {} on {layout_name}, seeds {missing:?}",
@@ -140,7 +133,7 @@ fn make_missing_inputs(
             })?;
         }
         let model_path = collision_model_path(models, layout_name);
-        if grid.agents.iter().any(|a| a.uses_override()) && !model_path.is_file() {
+        if grid.uses_override() && !model_path.is_file() {
             eprintln!("fitting the collision model of {layout_name}");
             let settings =
                 GenerationSettings::new(scenario, &layout, &scenario.file.collision.model);

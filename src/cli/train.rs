@@ -57,7 +57,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut pending = Vec::new();
     for &seed in &seeds {
         match SeedFiles::new(&dir, seed).finished_meta() {
-            Some(meta) if meta.training_hash == training_hash && meta.schedule == schedule_json => done.push(seed),
+            Some(meta) if meta.training_hash == training_hash && meta.schedule == schedule_json => {
+                done.push(seed)
+            }
             Some(_) => {
                 stale.push(seed);
                 pending.push(seed);
@@ -66,7 +68,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     if !done.is_empty() {
-        eprintln!("{}: seeds {done:?} are complete, skipping them", dir.display());
+        eprintln!(
+            "{}: seeds {done:?} are complete, skipping them",
+            dir.display()
+        );
     }
     if !stale.is_empty() {
         eprintln!(

@@ -124,6 +124,18 @@ impl Grid {
         })
     }
 
+    /// The learned agents whose policies the grid needs.
+    pub fn learned_agents(&self) -> Vec<LearnedAgent> {
+        LearnedAgent::ALL
+            .into_iter()
+            .filter(|&agent| self.agents.iter().any(|a| a.learned() == Some(agent)))
+            .collect()
+    }
+
+    pub fn uses_override(&self) -> bool {
+        self.agents.iter().any(|a| a.uses_override())
+    }
+
     /// Every cell, in canonical order: layout, variant, agent, θ, seed.
     pub fn cells(&self) -> Vec<CellKey> {
         let mut cells = Vec::new();

@@ -52,19 +52,22 @@ pub fn collision_model_path(models: &Path, layout: &str) -> PathBuf {
     models.join(format!("cm-{layout}.json"))
 }
 
+/// Seeds `0..seeds` of `agent` on `layout` without a finished policy.
+pub fn missing_seeds(models: &Path, layout: &str, agent: LearnedAgent, seeds: u64) -> Vec<u64> {
+    let dir = policy_dir(models, layout, agent);
+    (0..seeds)
+        .filter(|&s| !SeedFiles::new(&dir, s).is_complete())
+        .collect()
+}
+
 /// Every input the grid needs that is missing, with the command that makes it.
 pub fn missing_inputs(scenario: &Scenario, grid: &Grid, models: &Path) -> Vec<(String, String)> {
     let mut missing = Vec::new();
     let source = &scenario.source;
     for (layout, _) in &grid.layouts {
-        for agent in LearnedAgent::ALL {
-            if !grid.agents.iter().any(|a| a.learned() == Some(agent)) {
-                continue;
-            }
+        for agent in grid.learned_agents() {
             let dir = policy_dir(models, layout, agent);
-            let absent: Vec<u64> = (0..grid.seeds)
-                .filter(|&s| !SeedFiles::new(&dir, s).is_complete())
-                .collect();
+            let absent = missing_seeds(models, layout, agent, grid.seeds);
             if !absent.is_empty() {
                 missing.push((
                     format!("{} seeds {absent:?}", dir.display()),
@@ -78,7 +81,7 @@ pub fn missing_inputs(scenario: &Scenario, grid: &Grid, models: &Path) -> Vec<(S
             }
         }
         let path = collision_model_path(models, layout);
-        if grid.agents.iter().any(|a| a.uses_override()) && !path.is_file() {
+        if grid.uses_override() && !path.is_file() {
             missing.push((
                 path.display().to_string(),
                 format!(
@@ -107,17 +110,15 @@ fn load_inputs(
     for (name, _) in &grid.layouts {
         let layout = Arc::new(scenario.layout(name)?);
         let mut policies = BTreeMap::new();
-        for agent in LearnedAgent::ALL {
-            if grid.agents.iter().any(|a| a.learned() == Some(agent)) {
-                let dir = policy_dir(models, name, agent);
-                for seed in 0..grid.seeds {
-                    let files = SeedFiles::new(&dir, seed);
-                    let policy = load_policy(&files.weights, &layout, false)?;
-                    policies.insert((agent, seed), Box::new(policy) as Box<dyn Policy>);
-                }
+        for agent in grid.learned_agents() {
+            let dir = policy_dir(models, name, agent);
+            for seed in 0..grid.seeds {
+                let files = SeedFiles::new(&dir, seed);
+                let policy = load_policy(&files.weights, &layout, false)?;
+                policies.insert((agent, seed), Box::new(policy) as Box<dyn Policy>);
             }
         }
-        let collision = if grid.agents.iter().any(|a| a.uses_override()) {
+        let collision = if grid.uses_override() {
             Some(Arc::new(CollisionModel::load(&collision_model_path(
                 models, name,
             ))?))
