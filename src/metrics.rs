@@ -194,10 +194,6 @@ impl Metric {
             Metric::Overrides => "overrides",
         }
     }
-
-    pub fn from_name(name: &str) -> Option<Metric> {
-        Metric::ALL.into_iter().find(|m| m.name() == name)
-    }
 }
 
 /// Mean, spread and precision of a metric over episodes.

@@ -232,6 +232,31 @@ mod tests {
     }
 
     #[test]
+    fn the_batched_form_acts_as_one_call_per_environment() {
+        let envs: Vec<Env> = (0..6)
+            .map(|seed| {
+                let mut e = env("5b1p");
+                e.reset(seed);
+                for _ in 0..40 {
+                    e.step(0);
+                }
+                e
+            })
+            .collect();
+        let mut batched = vec![0; envs.len()];
+        Baseline::new(BaselineKind::GreedyDual).act_batch(&envs, &mut batched);
+        let single: Vec<usize> = envs
+            .iter()
+            .map(|e| Baseline::new(BaselineKind::GreedyDual).act(e))
+            .collect();
+        assert_eq!(batched, single);
+        assert!(
+            single.iter().any(|&a| a != 0),
+            "some environment asks for an empty: {single:?}"
+        );
+    }
+
+    #[test]
     fn random_covers_every_action() {
         let e = env("3b1p");
         let mut p = Baseline::new(BaselineKind::Random);

@@ -79,10 +79,6 @@ impl VecEnv {
         self.envs.is_empty()
     }
 
-    pub fn envs(&self) -> &[Env] {
-        &self.envs
-    }
-
     pub fn set_phase(&mut self, phase: RewardPhase) {
         for env in &mut self.envs {
             env.set_phase(phase);
