@@ -1,4 +1,3 @@
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -224,7 +223,5 @@ fn write_trace(path: &PathBuf, evaluation: &Evaluation, policy: &dyn Policy) -> 
             out.push_str(&format!(",{}\n", env.press_remaining()));
         },
     );
-    let mut file = std::fs::File::create(path)?;
-    file.write_all(out.as_bytes())?;
-    Ok(())
+    crate::io::write_atomic(path, out.as_bytes())
 }
