@@ -186,7 +186,7 @@ fn print_table(
 }
 
 /// Episode 0 step by step: the action, what it did, and the state after.
-fn write_trace(path: &PathBuf, evaluation: &Evaluation, policy: &dyn Policy) -> anyhow::Result<()> {
+fn write_trace(path: &Path, evaluation: &Evaluation, policy: &dyn Policy) -> anyhow::Result<()> {
     let layout = &evaluation.layout;
     let mut out = String::from(
         "step,action,emptied_container,emptied_volume,invalid_request,reward,press_free_before,collision_before,overflow",
