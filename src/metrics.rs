@@ -249,3 +249,26 @@ pub fn summarize_all(episodes: &[EpisodeMetrics]) -> Vec<(Metric, Summary)> {
         .map(|&m| (m, summarize(episodes.iter().map(|e| e.value(m)))))
         .collect()
 }
+
+/// A number for JSON; undefined values (NaN) become `null`.
+pub fn json_number(value: f64) -> serde_json::Value {
+    serde_json::Number::from_f64(value).map_or(serde_json::Value::Null, serde_json::Value::Number)
+}
+
+/// `{NAME: {"mean", "std", "se", "n"}}` for every metric, as `simulate
+/// --json` prints and trained seeds record.
+pub fn summaries_json(episodes: &[EpisodeMetrics]) -> serde_json::Value {
+    let map = summarize_all(episodes)
+        .into_iter()
+        .map(|(metric, s)| {
+            let summary = serde_json::json!({
+                "mean": json_number(s.mean),
+                "std": json_number(s.std),
+                "se": json_number(s.se),
+                "n": s.n,
+            });
+            (metric.name().to_string(), summary)
+        })
+        .collect();
+    serde_json::Value::Object(map)
+}

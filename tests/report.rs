@@ -142,12 +142,7 @@ fn cell_keys(variants: &[&str]) -> Vec<CellKey> {
 fn trace(cell: CellKey, scenario: &Scenario) -> TraceRecord {
     let containers: Vec<TraceContainer> = scenario.roster[..cell.containers]
         .iter()
-        .map(|k| TraceContainer {
-            name: k.name.clone(),
-            hi: k.hi,
-            lo: k.lo,
-            capacity: k.capacity,
-        })
+        .map(TraceContainer::from)
         .collect();
     let volumes = (0..STEPS)
         .map(|t| {

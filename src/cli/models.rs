@@ -3,11 +3,10 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::agent::{Baseline, BaselineKind};
-use crate::evaluate::Evaluation;
 use crate::metrics::{summarize, EpisodeMetrics, Metric};
 use crate::ppo::artifacts::{read_meta, SeedFiles};
+use crate::ppo::job::final_evaluation;
 use crate::ppo::LearnedAgent;
-use crate::rng::derive_seed;
 use crate::sim::EnvConfig;
 use crate::sweep::run::policy_dir;
 
@@ -40,12 +39,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let episodes = scenario.file.ppo.eval_episodes;
     let mut out = String::new();
     for layout in &scenario.layouts {
-        let evaluation = Evaluation {
-            layout: Arc::new(layout.clone()),
-            config: config.clone(),
-            root_seed: derive_seed(scenario.file.seed, "train-evaluation", 0),
-            safety_margin: scenario.file.evaluation.safety_margin,
-        };
+        let evaluation = final_evaluation(&scenario, Arc::new(layout.clone()), config.clone());
         let mut rows: Vec<(String, Vec<f64>)> = Vec::new();
         for kind in [BaselineKind::GreedyHigh, BaselineKind::GreedyDual] {
             let metrics = evaluation.run(&Baseline::new(kind), 0..episodes);

@@ -2,12 +2,12 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::Context;
-use serde_json::{json, Map, Value};
+use serde_json::json;
 
 use crate::agent::{Baseline, BaselineKind, CollisionOverride, OverrideSettings, Policy};
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
-use crate::metrics::{summarize_all, EpisodeMetrics};
+use crate::metrics::{summaries_json, summarize_all, EpisodeMetrics};
 use crate::ppo::artifacts::load_policy;
 use crate::scenario::RiskScore;
 use crate::sim::{Env, EnvConfig, Layout, Step};
@@ -104,7 +104,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "variant": variant.name,
             "episodes": args.episodes,
             "seed": seed,
-            "metrics": metrics_json(&episodes),
+            "metrics": summaries_json(&episodes),
         });
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -143,21 +143,6 @@ pub(crate) fn make_policy(
         "unknown policy `{spec}`: use one of {}, or a trained policy file (*.safetensors)",
         BaselineKind::ALL.map(|k| k.name()).join(", ")
     )
-}
-
-fn number(value: f64) -> Value {
-    serde_json::Number::from_f64(value).map_or(Value::Null, Value::Number)
-}
-
-fn metrics_json(episodes: &[EpisodeMetrics]) -> Value {
-    let mut map = Map::new();
-    for (metric, s) in summarize_all(episodes) {
-        map.insert(
-            metric.name().to_string(),
-            json!({"mean": number(s.mean), "std": number(s.std), "se": number(s.se), "n": s.n}),
-        );
-    }
-    Value::Object(map)
 }
 
 fn print_table(

@@ -5,7 +5,7 @@ use anyhow::Context;
 
 use crate::collision::data::GenerationSettings;
 use crate::ppo::job::TrainJob;
-use crate::report::{write_report, SweepResults};
+use crate::report::write_report;
 use crate::scenario::Scenario;
 use crate::sweep::run::{collision_model_path, missing_seeds, policy_dir};
 use crate::sweep::{run_sweep, store_path, Grid, Shard, Store, SweepOptions};
@@ -156,12 +156,7 @@ pub fn report(args: ReportArgs) -> anyhow::Result<()> {
 
 fn report_dir(dir: &std::path::Path) -> anyhow::Result<()> {
     let store = Store::open(&store_path(dir))?;
-    let contents = store.contents()?;
-    let results = SweepResults {
-        scenario: contents.scenario,
-        episodes: contents.episodes,
-        traces: contents.traces,
-    };
+    let results = store.contents()?;
     let summary = write_report(&results, dir)
         .with_context(|| format!("writing the report in {}", dir.display()))?;
     print!("{summary}");

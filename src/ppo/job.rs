@@ -4,13 +4,11 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
-use serde_json::json;
-
 use super::artifacts::{save_weights, write_log, write_meta, PolicyMeta, SeedFiles, POLICY_FORMAT};
 use super::{LearnedAgent, Schedule, Trainer};
 use crate::agent::PpoPolicy;
 use crate::evaluate::Evaluation;
-use crate::metrics::summarize_all;
+use crate::metrics::summaries_json;
 use crate::rng::derive_seed;
 use crate::scenario::Scenario;
 use crate::sim::{EnvConfig, Layout};
@@ -22,6 +20,21 @@ pub struct TrainJob<'a> {
     pub agent: LearnedAgent,
     pub schedule: Schedule,
     pub seed: u64,
+}
+
+/// The episodes every trained seed is scored on (its metadata's
+/// `evaluation`); `bunkerlab models` runs the rule-based agents on the same.
+pub fn final_evaluation(
+    scenario: &Scenario,
+    layout: Arc<Layout>,
+    config: Arc<EnvConfig>,
+) -> Evaluation {
+    Evaluation {
+        layout,
+        config,
+        root_seed: derive_seed(scenario.file.seed, "train-evaluation", 0),
+        safety_margin: scenario.file.evaluation.safety_margin,
+    }
 }
 
 impl TrainJob<'_> {
@@ -43,18 +56,8 @@ impl TrainJob<'_> {
 
         let network = Arc::new(trained.policy.clone());
         let policy = PpoPolicy::new(self.agent.name().to_string(), network, false);
-        let evaluation = Evaluation {
-            layout: layout.clone(),
-            config,
-            root_seed: derive_seed(s.file.seed, "train-evaluation", 0),
-            safety_margin: s.file.evaluation.safety_margin,
-        };
+        let evaluation = final_evaluation(s, layout.clone(), config);
         let episodes = evaluation.run(&policy, 0..s.file.ppo.eval_episodes);
-        let metrics: serde_json::Map<String, serde_json::Value> = summarize_all(&episodes)
-            .into_iter()
-            .map(|(m, sum)| (m.name().to_string(), json!({"mean": finite(sum.mean), "std": finite(sum.std), "se": finite(sum.se), "n": sum.n})))
-            .collect();
-
         let meta = PolicyMeta {
             format: POLICY_FORMAT.to_string(),
             crate_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -69,7 +72,7 @@ impl TrainJob<'_> {
             hyperparameters: serde_json::to_value(&s.file.ppo)?,
             env_steps: trained.log.last().map_or(0, |r| r.env_steps),
             wall_time_s: start.elapsed().as_secs_f64(),
-            evaluation: serde_json::Value::Object(metrics),
+            evaluation: summaries_json(&episodes),
         };
         let files = SeedFiles::new(dir, self.seed);
         write_log(&files.log, &trained.log)?;
@@ -81,8 +84,4 @@ impl TrainJob<'_> {
         write_meta(&files.meta, &meta)?;
         Ok(meta)
     }
-}
-
-fn finite(x: f64) -> serde_json::Value {
-    serde_json::Number::from_f64(x).map_or(serde_json::Value::Null, serde_json::Value::Number)
 }

@@ -23,18 +23,9 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::io::write_atomic;
-use crate::scenario::Scenario;
-use crate::sweep::{EpisodeRecord, TraceRecord};
 use analysis::{Analysis, SizingVerdict};
 
-/// Everything a report is built from (read from the sweep's SQLite store by
-/// other code).
-#[derive(Debug, Clone)]
-pub struct SweepResults {
-    pub scenario: Scenario,
-    pub episodes: Vec<EpisodeRecord>,
-    pub traces: Vec<TraceRecord>,
-}
+pub use crate::sweep::SweepResults;
 
 /// What a command prints once the report is written.
 #[derive(Debug, Clone, PartialEq)]

@@ -6,6 +6,6 @@ pub mod run;
 pub mod store;
 
 pub use grid::{Grid, Shard, SweepAgent};
-pub use record::{CellKey, EpisodeRecord, TraceContainer, TraceRecord};
+pub use record::{CellKey, EpisodeRecord, SweepResults, TraceContainer, TraceRecord};
 pub use run::{run_sweep, SweepOptions, SweepOutcome};
-pub use store::{store_path, Store, StoreContents};
+pub use store::{store_path, Store};

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::metrics::Metric;
+use crate::sim::ContainerSpec;
 
 /// One cell of the grid: an agent (at a threshold, for override agents) and
 /// a policy seed, on a layout under a fill-rate variant. A cell runs the
@@ -67,6 +68,17 @@ pub struct TraceContainer {
     pub capacity: f64,
 }
 
+impl From<&ContainerSpec> for TraceContainer {
+    fn from(k: &ContainerSpec) -> Self {
+        Self {
+            name: k.name.clone(),
+            hi: k.hi,
+            lo: k.lo,
+            capacity: k.capacity,
+        }
+    }
+}
+
 /// The volumes of one episode, step by step (state after each step).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TraceRecord {
@@ -74,4 +86,13 @@ pub struct TraceRecord {
     pub containers: Vec<TraceContainer>,
     /// `volumes[t][i]`: container `i` after step `t + 1`.
     pub volumes: Vec<Vec<f64>>,
+}
+
+/// Everything a report is built from: what a result store holds, read back
+/// whole (episodes in canonical order, by cell id, then rollout).
+#[derive(Debug, Clone)]
+pub struct SweepResults {
+    pub scenario: crate::scenario::Scenario,
+    pub episodes: Vec<EpisodeRecord>,
+    pub traces: Vec<TraceRecord>,
 }

@@ -291,12 +291,7 @@ fn run_cell(
                     .layout
                     .containers
                     .iter()
-                    .map(|k| TraceContainer {
-                        name: k.name.clone(),
-                        hi: k.hi,
-                        lo: k.lo,
-                        capacity: k.capacity,
-                    })
+                    .map(TraceContainer::from)
                     .collect(),
                 volumes,
             });

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, ensure, Context};
 use rusqlite::{params, Connection, OptionalExtension};
 
-use super::record::{CellKey, EpisodeRecord, TraceRecord};
+use super::record::{CellKey, EpisodeRecord, SweepResults, TraceRecord};
 use crate::metrics::Metric;
 use crate::scenario::Scenario;
 
@@ -23,13 +23,6 @@ pub fn store_path(dir: &Path) -> PathBuf {
 pub struct Store {
     connection: Connection,
     path: PathBuf,
-}
-
-/// What a store holds, read back whole.
-pub struct StoreContents {
-    pub scenario: Scenario,
-    pub episodes: Vec<EpisodeRecord>,
-    pub traces: Vec<TraceRecord>,
 }
 
 fn metric_columns() -> String {
@@ -149,7 +142,7 @@ impl Store {
     }
 
     /// Everything in the store, in canonical order (by cell id, then rollout).
-    pub fn contents(&self) -> anyhow::Result<StoreContents> {
+    pub fn contents(&self) -> anyhow::Result<SweepResults> {
         let scenario = Scenario::from_texts(
             &self.meta("scenario_source")?,
             &self.meta("scenario_text")?,
@@ -205,7 +198,7 @@ impl Store {
                 volumes: serde_json::from_str(&row.get::<_, String>(2)?)?,
             });
         }
-        Ok(StoreContents {
+        Ok(SweepResults {
             scenario,
             episodes,
             traces,
