@@ -94,6 +94,17 @@ impl EpisodeMetrics {
         }
     }
 
+    /// The episode's return under the phase-3 (task) reward: every
+    /// request's reward plus the overflow penalty if it overflowed.
+    pub fn task_return(&self, reward: &crate::reward::RewardParams) -> f64 {
+        let overflow = if self.overflow_step.is_some() {
+            reward.r_overflow
+        } else {
+            0.0
+        };
+        self.request_reward + overflow
+    }
+
     /// The value of one named metric; `NaN` where it is undefined (a ratio
     /// over no empties).
     pub fn value(&self, metric: Metric) -> f64 {

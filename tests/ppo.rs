@@ -140,8 +140,20 @@ fn ppo_cl_learns_a_two_container_layout() {
     let s = Scenario::embedded();
     let (layout, config) = setup("2b1p");
     let schedule = LearnedAgent::PpoCl.schedule(&s).with_total_budget(400_000);
-    let trained =
-        Trainer::new(layout.clone(), config.clone(), &s.file.ppo, 3).train(&schedule, |_| {});
+    let evaluation = Evaluation {
+        layout: layout.clone(),
+        config: config.clone(),
+        root_seed: 99,
+        safety_margin: 5.0,
+    };
+    let settings = PpoSettings {
+        checkpoint_every: 100_000,
+        checkpoint_episodes: 20,
+        ..s.file.ppo.clone()
+    };
+    let trained = Trainer::new(layout.clone(), config.clone(), &settings, 3)
+        .with_checkpoints(evaluation.clone())
+        .train(&schedule, |_| {});
 
     // Training return rises: the last tenth of the log against the first.
     let log = &trained.log;
@@ -157,13 +169,27 @@ fn ppo_cl_learns_a_two_container_layout() {
     let (early, late) = (mean(&log[..tenth]), mean(&log[log.len() - tenth..]));
     assert!(late > early + 2.0, "training return {early:.2} → {late:.2}");
 
-    let evaluation = Evaluation {
-        layout,
-        config,
-        root_seed: 99,
-        safety_margin: 5.0,
-    };
     let learned = PpoPolicy::new("ppo-cl".into(), Arc::new(trained.policy), false);
+
+    // Checkpoints: before training, at every 100k steps and at the end,
+    // each scoring the argmax policy's task return on the same episodes.
+    let steps: Vec<u64> = trained.checkpoints.iter().map(|c| c.env_steps).collect();
+    let end = log.last().unwrap().env_steps;
+    let mut expected = vec![0];
+    expected.extend((1..=end / 100_000).map(|k| (k * 100_000).div_ceil(2048) * 2048));
+    if expected.last() != Some(&end) {
+        expected.push(end);
+    }
+    assert_eq!(steps, expected);
+    let last = trained.checkpoints.last().unwrap();
+    let final_return = phase3_return(&evaluation, &learned, 20);
+    assert!(
+        (last.task_return - final_return).abs() < 1e-9,
+        "last checkpoint {} against the final policy's {final_return}",
+        last.task_return
+    );
+    assert!(last.task_return > trained.checkpoints[0].task_return + 5.0);
+
     let episodes = 100;
     let ppo = phase3_return(&evaluation, &learned, episodes);
     let random = phase3_return(&evaluation, &Baseline::new(BaselineKind::Random), episodes);

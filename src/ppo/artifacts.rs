@@ -14,7 +14,7 @@ use std::sync::Arc;
 use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
-use super::trainer::UpdateLog;
+use super::trainer::{Checkpoint, UpdateLog};
 use crate::agent::PpoPolicy;
 use crate::nn::{load_safetensors, save_safetensors, Mlp};
 use crate::sim::Layout;
@@ -73,6 +73,9 @@ pub struct PolicyMeta {
     pub wall_time_s: f64,
     /// Final deterministic evaluation: metric name → mean, std, se, n.
     pub evaluation: serde_json::Value,
+    /// The convergence curve (absent in seeds trained before it existed).
+    #[serde(default)]
+    pub checkpoints: Vec<Checkpoint>,
 }
 
 pub const POLICY_FORMAT: &str = "bunkerlab-policy-v1";

@@ -9,7 +9,8 @@ use crate::report::plot::{lines, LineSeries};
 const SMOOTHING: usize = 10;
 
 /// Mean episode return against environment steps, one series per phase
-/// (each phase has its own reward, so their levels differ).
+/// (each phase has its own reward, so their levels differ), and the
+/// checkpoints' deterministic task return across all phases.
 pub fn learning_curve_svg(meta: &PolicyMeta, log: &[UpdateLog]) -> anyhow::Result<String> {
     let mut series: Vec<LineSeries> = Vec::new();
     for phase in 1..=log.iter().map(|r| r.phase).max().unwrap_or(0) {
@@ -29,6 +30,17 @@ pub fn learning_curve_svg(meta: &PolicyMeta, log: &[UpdateLog]) -> anyhow::Resul
         series.push(LineSeries {
             name: format!("phase {phase} (reward {})", rows[0].reward_phase),
             points,
+            err: None,
+        });
+    }
+    if !meta.checkpoints.is_empty() {
+        series.push(LineSeries {
+            name: "argmax policy, task (phase-3) reward, checkpoints".into(),
+            points: meta
+                .checkpoints
+                .iter()
+                .map(|c| (c.env_steps as f64, c.task_return))
+                .collect(),
             err: None,
         });
     }

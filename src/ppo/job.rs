@@ -51,7 +51,12 @@ impl TrainJob<'_> {
             &format!("train-{}", self.agent.name()),
             self.seed,
         );
+        let checkpoints = Evaluation {
+            root_seed: derive_seed(s.file.seed, "train-checkpoint", 0),
+            ..final_evaluation(s, layout.clone(), config.clone())
+        };
         let trained = Trainer::new(layout.clone(), config.clone(), &s.file.ppo, root)
+            .with_checkpoints(checkpoints)
             .train(&self.schedule, progress);
 
         let network = Arc::new(trained.policy.clone());
@@ -73,6 +78,7 @@ impl TrainJob<'_> {
             env_steps: trained.log.last().map_or(0, |r| r.env_steps),
             wall_time_s: start.elapsed().as_secs_f64(),
             evaluation: summaries_json(&episodes),
+            checkpoints: trained.checkpoints.clone(),
         };
         let files = SeedFiles::new(dir, self.seed);
         write_log(&files.log, &trained.log)?;

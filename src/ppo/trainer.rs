@@ -8,9 +8,12 @@ use std::sync::Arc;
 
 use rand::seq::SliceRandom;
 use rand::Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::curriculum::{Phase, Schedule};
+use crate::agent::PpoPolicy;
+use crate::evaluate::Evaluation;
+use crate::metrics::{summarize, Metric};
 use crate::nn::{
     clip_grad_norm_joint, log_prob, policy_loss, sample, value_loss, Adam, Mlp, MlpCache,
     PolicyLossInput, ValueClip, ValueLossInput,
@@ -40,11 +43,28 @@ pub struct UpdateLog {
     pub learning_rate: f64,
 }
 
-/// The trained networks and their log.
+/// The deterministic (argmax) policy scored on fixed episodes under the
+/// task (phase-3) reward, whatever phase is training: unlike the training
+/// return, which is that of a sampling policy under the phase's own
+/// reward, these points are comparable across the whole run, so they show
+/// whether learning has levelled off.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    pub env_steps: u64,
+    pub phase: usize,
+    /// Mean phase-3 return per episode.
+    pub task_return: f64,
+    pub overflow_rate: f64,
+    pub hits_hi: f64,
+    pub hits_lo: f64,
+}
+
+/// The trained networks, their log and their checkpoints.
 pub struct Trained {
     pub policy: Mlp,
     pub value: Mlp,
     pub log: Vec<UpdateLog>,
+    pub checkpoints: Vec<Checkpoint>,
 }
 
 /// Buffers of one rollout, `[num_steps, num_envs, ...]` row-major.
@@ -97,6 +117,7 @@ pub struct Trainer {
     rng: SimRng,
     observation_size: usize,
     n_actions: usize,
+    checkpoint_evaluation: Option<Evaluation>,
 }
 
 impl Trainer {
@@ -137,7 +158,39 @@ impl Trainer {
             settings: settings.clone(),
             observation_size,
             n_actions,
+            checkpoint_evaluation: None,
         }
+    }
+
+    /// Scores the policy on `evaluation`'s first `ppo.checkpoint_episodes`
+    /// episodes before training and every `ppo.checkpoint_every` env steps.
+    pub fn with_checkpoints(mut self, evaluation: Evaluation) -> Self {
+        self.checkpoint_evaluation = Some(evaluation);
+        self
+    }
+
+    fn checkpoint(&self, env_steps: u64, phase: usize) -> Option<Checkpoint> {
+        if self.settings.checkpoint_every == 0 {
+            return None;
+        }
+        let evaluation = self.checkpoint_evaluation.as_ref()?;
+        let policy = PpoPolicy::new("checkpoint".into(), Arc::new(self.policy.clone()), false);
+        let episodes = evaluation.run(&policy, 0..self.settings.checkpoint_episodes);
+        let reward = &evaluation.config.reward;
+        let mean = |metric: Metric| summarize(episodes.iter().map(|e| e.value(metric))).mean;
+        Some(Checkpoint {
+            env_steps,
+            phase,
+            task_return: summarize(episodes.iter().map(|e| e.task_return(reward))).mean,
+            overflow_rate: mean(Metric::Overflow),
+            hits_hi: mean(Metric::HitsHi),
+            hits_lo: mean(Metric::HitsLo),
+        })
+    }
+
+    fn checkpoint_due(&self, env_steps: u64, batch: u64) -> bool {
+        let every = self.settings.checkpoint_every.max(1);
+        env_steps / every > (env_steps - batch) / every
     }
 
     pub fn policy(&self) -> &Mlp {
@@ -154,6 +207,7 @@ impl Trainer {
         let batch = self.settings.num_envs * self.settings.num_steps;
         let mut rollout = Rollout::new(batch, self.observation_size);
         let mut log = Vec::new();
+        let mut checkpoints: Vec<Checkpoint> = self.checkpoint(0, 1).into_iter().collect();
         let mut env_steps = 0u64;
         for (index, phase) in schedule.phases.iter().enumerate() {
             self.envs.set_phase(phase.reward);
@@ -185,6 +239,10 @@ impl Trainer {
                     epochs: update.epochs,
                     learning_rate,
                 });
+                let last = index + 1 == schedule.phases.len() && phase_steps >= phase.budget;
+                if last || self.checkpoint_due(env_steps, batch as u64) {
+                    checkpoints.extend(self.checkpoint(env_steps, index + 1));
+                }
                 progress(env_steps);
             }
         }
@@ -192,6 +250,7 @@ impl Trainer {
             policy: self.policy,
             value: self.value,
             log,
+            checkpoints,
         }
     }
 

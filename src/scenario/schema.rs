@@ -415,6 +415,11 @@ pub struct PpoSettings {
     pub hidden: Vec<usize>,
     /// Episodes of the final evaluation stored with each trained policy.
     pub eval_episodes: u64,
+    /// Env steps between deterministic checkpoint evaluations during
+    /// training (the convergence curve); 0 = none.
+    pub checkpoint_every: u64,
+    /// Episodes of each checkpoint evaluation (the same ones every time).
+    pub checkpoint_episodes: u64,
 }
 
 impl Default for PpoSettings {
@@ -435,6 +440,8 @@ impl Default for PpoSettings {
             adam_eps: 1e-5,
             hidden: vec![64, 64],
             eval_episodes: 50,
+            checkpoint_every: 250_000,
+            checkpoint_episodes: 16,
         }
     }
 }

@@ -287,6 +287,9 @@ fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
         );
     }
     c.at_least("ppo.eval_episodes", p.eval_episodes as usize, 1);
+    if p.checkpoint_every > 0 {
+        c.at_least("ppo.checkpoint_episodes", p.checkpoint_episodes as usize, 1);
+    }
     let schedules = [
         ("curriculum.ppo-cl", &s.curriculum.ppo_cl),
         ("curriculum.naive-ppo", &s.curriculum.naive_ppo),
