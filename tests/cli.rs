@@ -240,6 +240,10 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
     // rollouts of 16 × 128 = 2048 steps, so one each.
     assert_eq!(meta["env_steps"], 3 * 2048);
     assert!(meta["hyperparameters"]["gamma"].is_number() && meta["schedule"]["phases"].is_array());
+    // Checkpoints: before training and at the end (250k steps never came).
+    let checkpoints = meta["checkpoints"].as_array().unwrap();
+    assert_eq!(checkpoints.len(), 2);
+    assert_eq!(checkpoints[1]["env_steps"], 3 * 2048);
     // One CSV row per update.
     assert_eq!(
         std::fs::read_to_string(dir.join("seed0.log.csv"))
@@ -311,6 +315,103 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
             && err.contains("observation size 10")
             && err.contains("observation size 13"),
         "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn models_tabulates_the_seeds_and_charts_their_convergence() {
+    let dir = std::env::temp_dir().join(format!("bunkerlab-models-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    std::fs::copy(
+        format!("{root}/scenarios/roster.toml"),
+        dir.join("roster.toml"),
+    )
+    .unwrap();
+    let scenario = std::fs::read_to_string(format!("{root}/scenarios/paper.toml"))
+        .unwrap()
+        .replace(
+            "layouts = [\"7b1p\", \"8b1p\", \"9b1p\", \"10b1p\", \"11b1p\", \"12b1p\"]",
+            "layouts = [\"3b1p\"]",
+        )
+        .replace("checkpoint_every = 250_000", "checkpoint_every = 2048")
+        .replace("checkpoint_episodes = 16", "checkpoint_episodes = 4")
+        .replace("eval_episodes = 50", "eval_episodes = 4");
+    let scenario_path = dir.join("small.toml");
+    std::fs::write(&scenario_path, scenario).unwrap();
+    let s = scenario_path.to_str().unwrap();
+    for agent in ["ppo-cl", "naive-ppo"] {
+        let out = dir.join("3b1p").join(agent);
+        let trained = bunkerlab(
+            &[
+                "train",
+                "--scenario",
+                s,
+                "--layout",
+                "3b1p",
+                "--agent",
+                agent,
+                "--seeds",
+                "0..3",
+                "--budget",
+                "8192",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            None,
+        );
+        assert!(
+            trained.status.success(),
+            "{}",
+            String::from_utf8_lossy(&trained.stderr)
+        );
+    }
+    let agent_dir = dir.join("3b1p").join("ppo-cl");
+
+    // A checkpoint before training and one per 2048-step update.
+    let last_returns: Vec<f64> = (0..3)
+        .map(|seed| {
+            let text = std::fs::read_to_string(agent_dir.join(format!("seed{seed}.json"))).unwrap();
+            let meta: serde_json::Value = serde_json::from_str(&text).unwrap();
+            let checkpoints = meta["checkpoints"].as_array().unwrap();
+            let steps: Vec<u64> = checkpoints
+                .iter()
+                .map(|c| c["env_steps"].as_u64().unwrap())
+                .collect();
+            assert_eq!(steps, [0, 2048, 4096, 6144, 8192]);
+            checkpoints[4]["task_return"].as_f64().unwrap()
+        })
+        .collect();
+
+    let table = stdout(&bunkerlab(
+        &["models", "--scenario", s, "--models", dir.to_str().unwrap()],
+        None,
+    ));
+    assert!(table.contains("| greedy-dual |") && table.contains("ppo-cl median (seed "));
+    assert!(
+        table.contains(" of 3) |") && table.contains("| naive-ppo (3 seeds) |"),
+        "{table}"
+    );
+    let row = table
+        .lines()
+        .find(|l| l.starts_with("| ppo-cl (3 seeds) |"))
+        .unwrap_or_else(|| panic!("no convergence row in\n{table}"));
+    let cells: Vec<&str> = row.trim_matches('|').split('|').map(str::trim).collect();
+    assert_eq!(cells.len(), 1 + 5, "{row}");
+    let mean_at_end = last_returns.iter().sum::<f64>() / 3.0;
+    assert!(
+        cells[5].starts_with(&format!("{mean_at_end:.1} ± ")),
+        "{row} against {mean_at_end}"
+    );
+    let svg = std::fs::read_to_string(dir.join("3b1p").join("convergence.svg")).unwrap();
+    assert!(
+        svg.starts_with("<svg")
+            && svg.contains("ppo-cl (mean ± SE of 3 seeds)")
+            && svg.contains("naive-ppo (mean ± SE of 3 seeds)")
+            && svg.contains("greedy-high"),
+        "{svg}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -60,10 +60,11 @@ fn small_scenario(seed: u64) -> String {
     s = replace(s, "num_steps = 128", "num_steps = 64");
     s = replace(s, "num_minibatches = 32", "num_minibatches = 4");
     s = replace(s, "eval_episodes = 50", "eval_episodes = 2");
+    s = replace(s, "checkpoint_episodes = 16", "checkpoint_episodes = 2");
     s = s
-        .replace("budget = 750_000", "budget = 512")
         .replace("budget = 1_500_000", "budget = 1024")
-        .replace("budget = 3_000_000", "budget = 2048");
+        .replace("budget = 3_000_000", "budget = 2048")
+        .replace("budget = 6_000_000", "budget = 4096");
     s
 }
 

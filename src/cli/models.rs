@@ -3,10 +3,12 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::agent::{Baseline, BaselineKind};
+use crate::evaluate::Evaluation;
 use crate::metrics::{summarize, EpisodeMetrics, Metric};
-use crate::ppo::artifacts::{read_meta, SeedFiles};
-use crate::ppo::job::final_evaluation;
+use crate::ppo::artifacts::{read_meta, PolicyMeta, SeedFiles};
+use crate::ppo::job::{checkpoint_evaluation, final_evaluation};
 use crate::ppo::LearnedAgent;
+use crate::report::plot::{lines, LineSeries};
 use crate::sim::EnvConfig;
 use crate::sweep::run::policy_dir;
 
@@ -30,52 +32,48 @@ const COLUMNS: [(Metric, &str, usize); 6] = [
     (Metric::HitsLo, "lower-peak hits", 1),
 ];
 
+/// Shares of the budget at which the convergence table reads the
+/// checkpoint curve; the last quarter is where a converged run is flat.
+const CONVERGENCE_AT: [f64; 5] = [0.25, 0.5, 0.75, 0.875, 1.0];
+
 /// Prints, per layout, the best, median and worst seed of each learned
 /// agent (ranked by overflow rate, then volume) next to the rule-based
-/// agents on the same evaluation episodes the seeds were scored on.
+/// agents on the same evaluation episodes the seeds were scored on; then
+/// the convergence table, and writes `<models>/<layout>/convergence.svg`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     let config = Arc::new(EnvConfig::from_scenario(&scenario, scenario.variant(None)?));
     let episodes = scenario.file.ppo.eval_episodes;
     let mut out = String::new();
     for layout in &scenario.layouts {
-        let evaluation = final_evaluation(&scenario, Arc::new(layout.clone()), config.clone());
+        let layout_arc = Arc::new(layout.clone());
+        let evaluation = final_evaluation(&scenario, layout_arc.clone(), config.clone());
+        let checkpoints = checkpoint_evaluation(&scenario, layout_arc, config.clone());
         let mut rows: Vec<(String, Vec<f64>)> = Vec::new();
+        let mut references: Vec<(String, f64)> = Vec::new();
         for kind in [BaselineKind::GreedyHigh, BaselineKind::GreedyDual] {
-            let metrics = evaluation.run(&Baseline::new(kind), 0..episodes);
-            rows.push((kind.name().to_string(), means(&metrics)));
+            let baseline = Baseline::new(kind);
+            rows.push((
+                kind.name().to_string(),
+                means(&evaluation.run(&baseline, 0..episodes)),
+            ));
+            references.push((
+                kind.name().to_string(),
+                task_return(
+                    &checkpoints,
+                    &baseline,
+                    scenario.file.ppo.checkpoint_episodes,
+                ),
+            ));
         }
+        let mut curves: Vec<(LearnedAgent, Vec<PolicyMeta>)> = Vec::new();
         for agent in LearnedAgent::ALL {
-            let dir = policy_dir(&args.models, &layout.name, agent);
-            let mut seeds: Vec<(u64, Vec<f64>)> = Vec::new();
-            for seed in 0.. {
-                let files = SeedFiles::new(&dir, seed);
-                if !files.is_complete() {
-                    break;
-                }
-                let meta = read_meta(&files.meta)?;
-                let values = COLUMNS
-                    .iter()
-                    .map(|(m, _, _)| {
-                        meta.evaluation[m.name()]["mean"]
-                            .as_f64()
-                            .unwrap_or(f64::NAN)
-                    })
-                    .collect();
-                seeds.push((seed, values));
-            }
-            if seeds.is_empty() {
+            let metas = finished_seeds(&policy_dir(&args.models, &layout.name, agent))?;
+            if metas.is_empty() {
                 continue;
             }
-            seeds.sort_by(|a, b| a.1[0].total_cmp(&b.1[0]).then(b.1[1].total_cmp(&a.1[1])));
-            let n = seeds.len();
-            for (label, index) in [("best", 0), ("median", (n - 1) / 2), ("worst", n - 1)] {
-                let (seed, values) = &seeds[index];
-                rows.push((
-                    format!("{} {label} (seed {seed} of {n})", agent.name()),
-                    values.clone(),
-                ));
-            }
+            rows.extend(best_median_worst(agent, &metas));
+            curves.push((agent, metas));
         }
         writeln!(
             out,
@@ -93,9 +91,164 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .collect();
             writeln!(out, "| {name} | {} |", cells.join(" | "))?;
         }
+        if curves.iter().any(|(_, metas)| has_checkpoints(metas)) {
+            write_convergence_table(&mut out, &curves, &references)?;
+            let svg = convergence_svg(&layout.name, &curves, &references)?;
+            let path = args.models.join(&layout.name).join("convergence.svg");
+            crate::io::write_atomic(&path, svg.as_bytes())?;
+            writeln!(out, "\nChart: `{}`.", path.display())?;
+        }
     }
     print!("{out}");
     Ok(())
+}
+
+/// The finished seeds 0, 1, … of one agent, up to the first missing one.
+fn finished_seeds(dir: &std::path::Path) -> anyhow::Result<Vec<PolicyMeta>> {
+    let mut metas = Vec::new();
+    for seed in 0.. {
+        let files = SeedFiles::new(dir, seed);
+        if !files.is_complete() {
+            break;
+        }
+        metas.push(read_meta(&files.meta)?);
+    }
+    Ok(metas)
+}
+
+fn best_median_worst(agent: LearnedAgent, metas: &[PolicyMeta]) -> Vec<(String, Vec<f64>)> {
+    let mut seeds: Vec<(u64, Vec<f64>)> = metas
+        .iter()
+        .map(|meta| {
+            let values = COLUMNS
+                .iter()
+                .map(|(m, _, _)| {
+                    meta.evaluation[m.name()]["mean"]
+                        .as_f64()
+                        .unwrap_or(f64::NAN)
+                })
+                .collect();
+            (meta.seed, values)
+        })
+        .collect();
+    seeds.sort_by(|a, b| a.1[0].total_cmp(&b.1[0]).then(b.1[1].total_cmp(&a.1[1])));
+    let n = seeds.len();
+    [("best", 0), ("median", (n - 1) / 2), ("worst", n - 1)]
+        .into_iter()
+        .map(|(label, index)| {
+            let (seed, values) = &seeds[index];
+            (
+                format!("{} {label} (seed {seed} of {n})", agent.name()),
+                values.clone(),
+            )
+        })
+        .collect()
+}
+
+fn has_checkpoints(metas: &[PolicyMeta]) -> bool {
+    metas.iter().all(|m| !m.checkpoints.is_empty())
+}
+
+/// Mean ± standard error over seeds of the checkpoint task return, per
+/// checkpoint (the seeds of one scenario share the checkpoint grid).
+fn mean_curve(metas: &[PolicyMeta]) -> Vec<(f64, f64, f64)> {
+    let points = metas.iter().map(|m| m.checkpoints.len()).min().unwrap_or(0);
+    (0..points)
+        .map(|k| {
+            let s = summarize(metas.iter().map(|m| m.checkpoints[k].task_return));
+            (metas[0].checkpoints[k].env_steps as f64, s.mean, s.se)
+        })
+        .collect()
+}
+
+fn write_convergence_table(
+    out: &mut String,
+    curves: &[(LearnedAgent, Vec<PolicyMeta>)],
+    references: &[(String, f64)],
+) -> anyhow::Result<()> {
+    writeln!(
+        out,
+        "\nConvergence: task (phase-3) return per shift of the argmax policy on the \
+         checkpoint episodes, mean ± SE over seeds, at shares of the budget.\n"
+    )?;
+    let shares: Vec<String> = CONVERGENCE_AT
+        .iter()
+        .map(|f| format!("{}%", f * 100.0))
+        .collect();
+    writeln!(out, "| agent | {} |", shares.join(" | "))?;
+    writeln!(out, "|---|{}", "---:|".repeat(CONVERGENCE_AT.len()))?;
+    for (agent, metas) in curves.iter().filter(|(_, m)| has_checkpoints(m)) {
+        let curve = mean_curve(metas);
+        let end = curve.last().map_or(0.0, |p| p.0);
+        let cells: Vec<String> = CONVERGENCE_AT
+            .iter()
+            .map(|share| {
+                let (_, mean, se) = curve
+                    .iter()
+                    .min_by(|a, b| {
+                        (a.0 - share * end)
+                            .abs()
+                            .total_cmp(&(b.0 - share * end).abs())
+                    })
+                    .copied()
+                    .unwrap_or((0.0, f64::NAN, f64::NAN));
+                format!("{mean:.1} ± {se:.1}")
+            })
+            .collect();
+        writeln!(
+            out,
+            "| {} ({} seeds) | {} |",
+            agent.name(),
+            metas.len(),
+            cells.join(" | ")
+        )?;
+    }
+    for (name, value) in references {
+        let cell = format!("{value:.1}");
+        writeln!(
+            out,
+            "| {name} | {} |",
+            vec![cell; CONVERGENCE_AT.len()].join(" | ")
+        )?;
+    }
+    Ok(())
+}
+
+fn convergence_svg(
+    layout: &str,
+    curves: &[(LearnedAgent, Vec<PolicyMeta>)],
+    references: &[(String, f64)],
+) -> anyhow::Result<String> {
+    let series: Vec<LineSeries> = curves
+        .iter()
+        .filter(|(_, metas)| has_checkpoints(metas))
+        .map(|(agent, metas)| {
+            let curve = mean_curve(metas);
+            LineSeries {
+                name: format!("{} (mean ± SE of {} seeds)", agent.name(), metas.len()),
+                points: curve.iter().map(|&(x, y, _)| (x, y)).collect(),
+                err: Some(curve.iter().map(|&(_, y, se)| (y - se, y + se)).collect()),
+            }
+        })
+        .collect();
+    lines(
+        &format!("{layout}: argmax policy on the checkpoint episodes during training"),
+        "environment steps",
+        "task (phase-3) return per shift",
+        &series,
+        references,
+    )
+}
+
+fn task_return(evaluation: &Evaluation, baseline: &Baseline, episodes: u64) -> f64 {
+    let reward = &evaluation.config.reward;
+    summarize(
+        evaluation
+            .run(baseline, 0..episodes)
+            .iter()
+            .map(|e| e.task_return(reward)),
+    )
+    .mean
 }
 
 fn means(episodes: &[EpisodeMetrics]) -> Vec<f64> {

@@ -37,6 +37,19 @@ pub fn final_evaluation(
     }
 }
 
+/// The episodes of the checkpoint evaluations during training (other
+/// episodes than the final evaluation's, the same for every seed).
+pub fn checkpoint_evaluation(
+    scenario: &Scenario,
+    layout: Arc<Layout>,
+    config: Arc<EnvConfig>,
+) -> Evaluation {
+    Evaluation {
+        root_seed: derive_seed(scenario.file.seed, "train-checkpoint", 0),
+        ..final_evaluation(scenario, layout, config)
+    }
+}
+
 impl TrainJob<'_> {
     /// Trains, evaluates deterministically on the scenario's evaluation
     /// episodes, and writes the seed's files into `dir` (JSON last).
@@ -51,10 +64,7 @@ impl TrainJob<'_> {
             &format!("train-{}", self.agent.name()),
             self.seed,
         );
-        let checkpoints = Evaluation {
-            root_seed: derive_seed(s.file.seed, "train-checkpoint", 0),
-            ..final_evaluation(s, layout.clone(), config.clone())
-        };
+        let checkpoints = checkpoint_evaluation(s, layout.clone(), config.clone());
         let trained = Trainer::new(layout.clone(), config.clone(), &s.file.ppo, root)
             .with_checkpoints(checkpoints)
             .train(&self.schedule, progress);
