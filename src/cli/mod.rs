@@ -45,7 +45,7 @@ enum Command {
     Validate(validate::Args),
     /// Measure simulator throughput (environment steps per second).
     Bench(bench::Args),
-    /// Tabulate trained seeds (best, median, worst) against the rule-based agents.
+    /// Tabulate trained seeds (best, median, worst) against the rule-based agents, with their convergence.
     Models(models::Args),
     /// The pairwise collision model: generate data, fit, evaluate.
     #[command(subcommand)]
