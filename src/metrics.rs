@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use crate::reward::RewardPhase;
+use crate::reward::{RewardParams, RewardPhase};
 use crate::sim::{EnvConfig, Layout, Step};
 
 /// Counts of one evaluation episode, fed step by step.
@@ -96,7 +96,7 @@ impl EpisodeMetrics {
 
     /// The episode's return under the phase-3 (task) reward: every
     /// request's reward plus the overflow penalty if it overflowed.
-    pub fn task_return(&self, reward: &crate::reward::RewardParams) -> f64 {
+    pub fn task_return(&self, reward: &RewardParams) -> f64 {
         let overflow = if self.overflow_step.is_some() {
             reward.r_overflow
         } else {

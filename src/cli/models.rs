@@ -32,6 +32,8 @@ const COLUMNS: [(Metric, &str, usize); 6] = [
     (Metric::HitsLo, "lower-peak hits", 1),
 ];
 
+const BASELINES: [BaselineKind; 2] = [BaselineKind::GreedyHigh, BaselineKind::GreedyDual];
+
 /// Shares of the budget at which the convergence table reads the
 /// checkpoint curve; the last quarter is where a converged run is flat.
 const CONVERGENCE_AT: [f64; 5] = [0.25, 0.5, 0.75, 0.875, 1.0];
@@ -49,31 +51,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let layout_arc = Arc::new(layout.clone());
         let evaluation = final_evaluation(&scenario, layout_arc.clone(), config.clone());
         let checkpoints = checkpoint_evaluation(&scenario, layout_arc, config.clone());
-        let mut rows: Vec<(String, Vec<f64>)> = Vec::new();
-        let mut references: Vec<(String, f64)> = Vec::new();
-        for kind in [BaselineKind::GreedyHigh, BaselineKind::GreedyDual] {
-            let baseline = Baseline::new(kind);
-            rows.push((
-                kind.name().to_string(),
-                means(&evaluation.run(&baseline, 0..episodes)),
-            ));
-            references.push((
-                kind.name().to_string(),
-                task_return(
-                    &checkpoints,
-                    &baseline,
-                    scenario.file.ppo.checkpoint_episodes,
-                ),
-            ));
-        }
-        let mut curves: Vec<(LearnedAgent, Vec<PolicyMeta>)> = Vec::new();
+        let mut rows: Vec<(String, Vec<f64>)> = BASELINES
+            .iter()
+            .map(|&kind| {
+                let metrics = evaluation.run(&Baseline::new(kind), 0..episodes);
+                (kind.name().to_string(), means(&metrics))
+            })
+            .collect();
+        let mut curves: Vec<Convergence> = Vec::new();
         for agent in LearnedAgent::ALL {
             let metas = finished_seeds(&policy_dir(&args.models, &layout.name, agent))?;
             if metas.is_empty() {
                 continue;
             }
             rows.extend(best_median_worst(agent, &metas));
-            curves.push((agent, metas));
+            if metas.iter().all(|m| !m.checkpoints.is_empty()) {
+                curves.push(Convergence {
+                    agent,
+                    seeds: metas.len(),
+                    curve: mean_curve(&metas),
+                });
+            }
         }
         writeln!(
             out,
@@ -91,7 +89,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .collect();
             writeln!(out, "| {name} | {} |", cells.join(" | "))?;
         }
-        if curves.iter().any(|(_, metas)| has_checkpoints(metas)) {
+        if !curves.is_empty() {
+            let references: Vec<(String, f64)> = BASELINES
+                .iter()
+                .map(|&kind| {
+                    let n = scenario.file.ppo.checkpoint_episodes;
+                    let r = task_return(&checkpoints, &Baseline::new(kind), n);
+                    (kind.name().to_string(), r)
+                })
+                .collect();
             write_convergence_table(&mut out, &curves, &references)?;
             let svg = convergence_svg(&layout.name, &curves, &references)?;
             let path = args.models.join(&layout.name).join("convergence.svg");
@@ -145,8 +151,12 @@ fn best_median_worst(agent: LearnedAgent, metas: &[PolicyMeta]) -> Vec<(String, 
         .collect()
 }
 
-fn has_checkpoints(metas: &[PolicyMeta]) -> bool {
-    metas.iter().all(|m| !m.checkpoints.is_empty())
+/// One agent's checkpoint curve over its seeds.
+struct Convergence {
+    agent: LearnedAgent,
+    seeds: usize,
+    /// `(env steps, mean, standard error)` per checkpoint.
+    curve: Vec<(f64, f64, f64)>,
 }
 
 /// Mean ± standard error over seeds of the checkpoint task return, per
@@ -163,7 +173,7 @@ fn mean_curve(metas: &[PolicyMeta]) -> Vec<(f64, f64, f64)> {
 
 fn write_convergence_table(
     out: &mut String,
-    curves: &[(LearnedAgent, Vec<PolicyMeta>)],
+    curves: &[Convergence],
     references: &[(String, f64)],
 ) -> anyhow::Result<()> {
     writeln!(
@@ -177,8 +187,12 @@ fn write_convergence_table(
         .collect();
     writeln!(out, "| agent | {} |", shares.join(" | "))?;
     writeln!(out, "|---|{}", "---:|".repeat(CONVERGENCE_AT.len()))?;
-    for (agent, metas) in curves.iter().filter(|(_, m)| has_checkpoints(m)) {
-        let curve = mean_curve(metas);
+    for Convergence {
+        agent,
+        seeds,
+        curve,
+    } in curves
+    {
         let end = curve.last().map_or(0.0, |p| p.0);
         let cells: Vec<String> = CONVERGENCE_AT
             .iter()
@@ -199,7 +213,7 @@ fn write_convergence_table(
             out,
             "| {} ({} seeds) | {} |",
             agent.name(),
-            metas.len(),
+            seeds,
             cells.join(" | ")
         )?;
     }
@@ -216,19 +230,15 @@ fn write_convergence_table(
 
 fn convergence_svg(
     layout: &str,
-    curves: &[(LearnedAgent, Vec<PolicyMeta>)],
+    curves: &[Convergence],
     references: &[(String, f64)],
 ) -> anyhow::Result<String> {
     let series: Vec<LineSeries> = curves
         .iter()
-        .filter(|(_, metas)| has_checkpoints(metas))
-        .map(|(agent, metas)| {
-            let curve = mean_curve(metas);
-            LineSeries {
-                name: format!("{} (mean ± SE of {} seeds)", agent.name(), metas.len()),
-                points: curve.iter().map(|&(x, y, _)| (x, y)).collect(),
-                err: Some(curve.iter().map(|&(_, y, se)| (y - se, y + se)).collect()),
-            }
+        .map(|c| LineSeries {
+            name: format!("{} (mean ± SE of {} seeds)", c.agent.name(), c.seeds),
+            points: c.curve.iter().map(|&(x, y, _)| (x, y)).collect(),
+            err: Some(c.curve.iter().map(|&(_, y, se)| (y - se, y + se)).collect()),
         })
         .collect();
     lines(

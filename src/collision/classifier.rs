@@ -779,6 +779,16 @@ mod tests {
 
     /// Standard-normal features; label ~ Bernoulli(sigmoid(3 x0 - 2 x1)), or a fair
     /// coin independent of the features when `pure_noise`.
+    fn fit_default(data: &Dataset) -> Classifier {
+        fit(
+            &data.features,
+            &data.labels,
+            N_FEATURES,
+            &GbtParams::default(),
+        )
+        .unwrap()
+    }
+
     fn synthetic(rows: usize, seed: u64, pure_noise: bool) -> Dataset {
         let mut rng = Pcg64::seed_from_u64(seed);
         let mut data = Dataset {
@@ -875,13 +885,7 @@ mod tests {
     fn learns_known_signal_close_to_bayes_auc() {
         let train = synthetic(50_000, 1, false);
         let test = synthetic(20_000, 2, false);
-        let model = fit(
-            &train.features,
-            &train.labels,
-            N_FEATURES,
-            &GbtParams::default(),
-        )
-        .unwrap();
+        let model = fit_default(&train);
         let evaluation = model.evaluate(&test.features, &test.labels).unwrap();
         let auc = evaluation.auc.unwrap();
         // Scoring with the true probabilities gives the best achievable AUC (about 0.94).
@@ -897,13 +901,7 @@ mod tests {
     fn pure_noise_labels_give_chance_auc() {
         let train = synthetic(50_000, 3, true);
         let test = synthetic(20_000, 4, true);
-        let model = fit(
-            &train.features,
-            &train.labels,
-            N_FEATURES,
-            &GbtParams::default(),
-        )
-        .unwrap();
+        let model = fit_default(&train);
         let auc = model
             .evaluate(&test.features, &test.labels)
             .unwrap()
@@ -959,13 +957,7 @@ mod tests {
 
         let train = synthetic(20_000, 5, false);
         let test = synthetic(7_777, 6, false);
-        let model = fit(
-            &train.features,
-            &train.labels,
-            N_FEATURES,
-            &GbtParams::default(),
-        )
-        .unwrap();
+        let model = fit_default(&train);
         let evaluation = model.evaluate(&test.features, &test.labels).unwrap();
         let total: usize = evaluation.reliability.iter().map(|b| b.count).sum();
         assert_eq!(total, evaluation.rows);
@@ -1071,13 +1063,7 @@ mod tests {
     #[should_panic(expected = "row length != n_features")]
     fn predict_proba_one_rejects_a_short_row() {
         let train = synthetic(2_000, 12, false);
-        let model = fit(
-            &train.features,
-            &train.labels,
-            N_FEATURES,
-            &GbtParams::default(),
-        )
-        .unwrap();
+        let model = fit_default(&train);
         model.predict_proba_one(&[0.0; N_FEATURES - 1]);
     }
 
@@ -1105,13 +1091,7 @@ mod tests {
     #[test]
     fn booster_stored_as_a_string_also_loads() {
         let train = synthetic(5_000, 15, false);
-        let model = fit(
-            &train.features,
-            &train.labels,
-            N_FEATURES,
-            &GbtParams::default(),
-        )
-        .unwrap();
+        let model = fit_default(&train);
         let mut document: Value =
             serde_json::from_str(&model.to_json(&Value::Null).unwrap()).unwrap();
         document["booster"] = Value::String(document["booster"].to_string());
@@ -1262,13 +1242,7 @@ mod tests {
     #[test]
     fn feature_importance_ranks_signal_features_first() {
         let train = synthetic(30_000, 18, false);
-        let model = fit(
-            &train.features,
-            &train.labels,
-            N_FEATURES,
-            &GbtParams::default(),
-        )
-        .unwrap();
+        let model = fit_default(&train);
         let names: Vec<String> = (0..N_FEATURES).map(|i| format!("x{i}")).collect();
         let importance = model.feature_importance(&names).unwrap();
         assert_eq!(importance.len(), N_FEATURES);
@@ -1352,13 +1326,7 @@ mod tests {
         let test = synthetic(100_000, 21, false);
         let generated = started.elapsed();
         let started = Instant::now();
-        let model = fit(
-            &train.features,
-            &train.labels,
-            N_FEATURES,
-            &GbtParams::default(),
-        )
-        .unwrap();
+        let model = fit_default(&train);
         let fitted = started.elapsed();
         let auc = model
             .evaluate(&test.features, &test.labels)
