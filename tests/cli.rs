@@ -338,7 +338,17 @@ fn models_tabulates_the_seeds_and_charts_their_convergence() {
         )
         .replace("checkpoint_every = 250_000", "checkpoint_every = 2048")
         .replace("checkpoint_episodes = 16", "checkpoint_episodes = 4")
-        .replace("eval_episodes = 50", "eval_episodes = 4");
+        .replace("eval_episodes = 50", "eval_episodes = 4")
+        // The default budget, so that these are the scenario's own models: 8192 steps.
+        .replace("budget = 3_000_000", "budget = 2048")
+        .replace("budget = 6_000_000", "budget = 4096")
+        .replace("budget = 12_000_000", "budget = 8192");
+    assert!(
+        !scenario
+            .lines()
+            .any(|l| l.starts_with("budget = ") && l.contains("_000")),
+        "fixture: paper.toml budgets changed"
+    );
     let scenario_path = dir.join("small.toml");
     std::fs::write(&scenario_path, scenario).unwrap();
     let s = scenario_path.to_str().unwrap();
@@ -355,8 +365,6 @@ fn models_tabulates_the_seeds_and_charts_their_convergence() {
                 agent,
                 "--seeds",
                 "0..3",
-                "--budget",
-                "8192",
                 "--out",
                 out.to_str().unwrap(),
             ],
@@ -405,6 +413,32 @@ fn models_tabulates_the_seeds_and_charts_their_convergence() {
         cells[5].starts_with(&format!("{mean_at_end:.1} ± ")),
         "{row} against {mean_at_end}"
     );
+    assert!(!table.contains("Warning"), "{table}");
+
+    // Under other training settings the same seeds are flagged, with the retrain command.
+    let other_path = dir.join("other.toml");
+    let other = std::fs::read_to_string(&scenario_path)
+        .unwrap()
+        .replace("gamma = 0.995", "gamma = 0.98");
+    std::fs::write(&other_path, other).unwrap();
+    let other_table = bunkerlab(
+        &[
+            "models",
+            "--scenario",
+            other_path.to_str().unwrap(),
+            "--models",
+            dir.to_str().unwrap(),
+        ],
+        None,
+    );
+    let flagged = stdout(&other_table);
+    for agent in ["ppo-cl", "naive-ppo"] {
+        let warning =
+            format!("Warning: {agent} seeds [0, 1, 2] were trained with other settings than");
+        assert!(flagged.contains(&warning), "{flagged}");
+    }
+    assert!(String::from_utf8_lossy(&other_table.stderr)
+        .contains("warning: 3b1p: ppo-cl seeds [0, 1, 2]"));
     let svg = std::fs::read_to_string(dir.join("3b1p").join("convergence.svg")).unwrap();
     assert!(
         svg.starts_with("<svg")

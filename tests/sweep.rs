@@ -62,9 +62,14 @@ fn small_scenario(seed: u64) -> String {
     s = replace(s, "eval_episodes = 50", "eval_episodes = 2");
     s = replace(s, "checkpoint_episodes = 16", "checkpoint_episodes = 2");
     s = s
-        .replace("budget = 1_500_000", "budget = 1024")
-        .replace("budget = 3_000_000", "budget = 2048")
-        .replace("budget = 6_000_000", "budget = 4096");
+        .replace("budget = 3_000_000", "budget = 1024")
+        .replace("budget = 6_000_000", "budget = 2048")
+        .replace("budget = 12_000_000", "budget = 4096");
+    assert!(
+        !s.lines()
+            .any(|l| l.starts_with("budget = ") && l.contains("_000")),
+        "fixture: paper.toml budgets changed"
+    );
     s
 }
 
@@ -272,6 +277,46 @@ fn the_report_is_rebuilt_byte_for_byte_from_the_store() {
         cells.lines().count(),
         1 + 16,
         "a header and one row per cell"
+    );
+}
+
+#[test]
+fn policies_from_other_training_settings_are_flagged() {
+    let dir = prepared();
+    // The prepared study trained its own policies: a sweep of it warns of nothing.
+    let own = ok(bunkerlab(
+        dir,
+        &[
+            "sweep",
+            "small.toml",
+            "--out",
+            "own",
+            "--layouts",
+            "2b1p",
+            "--agents",
+            "ppo-cl",
+        ],
+    ));
+    assert!(!own.contains("warning"), "{own}");
+    // Another root seed is another training: the same policies are flagged with the retrain command.
+    std::fs::write(dir.join("reseeded.toml"), small_scenario(9)).unwrap();
+    let reseeded = ok(bunkerlab(
+        dir,
+        &[
+            "sweep",
+            "reseeded.toml",
+            "--out",
+            "reseeded",
+            "--layouts",
+            "2b1p",
+            "--agents",
+            "ppo-cl",
+        ],
+    ));
+    assert!(
+        reseeded.contains("warning: models/2b1p/ppo-cl seeds [0, 1] were trained with other settings than reseeded.toml")
+            && reseeded.contains("bunkerlab train --scenario reseeded.toml --layout 2b1p --agent ppo-cl --seeds 0..2"),
+        "{reseeded}"
     );
 }
 

@@ -10,7 +10,7 @@ use crate::ppo::job::{checkpoint_evaluation, final_evaluation};
 use crate::ppo::LearnedAgent;
 use crate::report::plot::{lines, LineSeries};
 use crate::sim::EnvConfig;
-use crate::sweep::run::policy_dir;
+use crate::sweep::run::{policy_dir, stale_seeds};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -59,10 +59,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             })
             .collect();
         let mut curves: Vec<Convergence> = Vec::new();
+        let mut notes: Vec<String> = Vec::new();
         for agent in LearnedAgent::ALL {
             let metas = finished_seeds(&policy_dir(&args.models, &layout.name, agent))?;
             if metas.is_empty() {
                 continue;
+            }
+            let stale = stale_seeds(
+                &scenario,
+                &args.models,
+                &layout.name,
+                agent,
+                metas.len() as u64,
+            )?;
+            if !stale.is_empty() {
+                notes.push(format!(
+                    "{} seeds {stale:?} were trained with other settings than {}.",
+                    agent.name(),
+                    scenario.source
+                ));
             }
             rows.extend(best_median_worst(agent, &metas));
             if metas.iter().all(|m| !m.checkpoints.is_empty()) {
@@ -88,6 +103,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .map(|(v, (_, _, d))| format!("{v:.d$}"))
                 .collect();
             writeln!(out, "| {name} | {} |", cells.join(" | "))?;
+        }
+        for note in &notes {
+            writeln!(out, "\nWarning: {note}")?;
+            eprintln!("warning: {}: {note}", layout.name);
         }
         if !curves.is_empty() {
             let references: Vec<(String, f64)> = BASELINES

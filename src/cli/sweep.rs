@@ -7,7 +7,7 @@ use crate::collision::data::GenerationSettings;
 use crate::ppo::job::TrainJob;
 use crate::report::write_report;
 use crate::scenario::Scenario;
-use crate::sweep::run::{collision_model_path, missing_seeds, policy_dir};
+use crate::sweep::run::{collision_model_path, missing_seeds, policy_dir, stale_warnings};
 use crate::sweep::{run_sweep, store_path, Grid, Shard, Store, SweepOptions};
 
 #[derive(clap::Args)]
@@ -77,6 +77,16 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     );
     if args.train_missing {
         make_missing_inputs(&scenario, &grid, &args.models)?;
+    }
+    let layouts: Vec<&str> = grid.layouts.iter().map(|(name, _)| name.as_str()).collect();
+    for warning in stale_warnings(
+        &scenario,
+        &args.models,
+        &layouts,
+        &grid.learned_agents(),
+        grid.seeds,
+    )? {
+        eprintln!("{warning}");
     }
     let options = SweepOptions {
         out_dir: out.clone(),

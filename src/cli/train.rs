@@ -57,9 +57,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut pending = Vec::new();
     for &seed in &seeds {
         match SeedFiles::new(&dir, seed).finished_meta() {
-            Some(meta) if meta.training_hash == training_hash && meta.schedule == schedule_json => {
-                done.push(seed)
-            }
+            Some(meta) if meta.trained_with(&training_hash, &schedule_json) => done.push(seed),
             Some(_) => {
                 stale.push(seed);
                 pending.push(seed);

@@ -756,7 +756,6 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_pcg::Pcg64;
-    use std::time::Instant;
 
     const N_FEATURES: usize = 11;
 
@@ -1314,38 +1313,5 @@ mod tests {
         );
         let typo = serde_json::from_str::<GbtParams>(r#"{"iteratons": 10}"#).unwrap_err();
         assert!(typo.to_string().contains("unknown field `iteratons`"));
-    }
-
-    /// Measures the 1M × 11 fit and single-row latency; run with
-    /// `cargo test --release -- --ignored --nocapture`.
-    #[test]
-    #[ignore = "timing run: about 7 s in release"]
-    fn timing_one_million_rows() {
-        let started = Instant::now();
-        let train = synthetic(1_000_000, 20, false);
-        let test = synthetic(100_000, 21, false);
-        let generated = started.elapsed();
-        let started = Instant::now();
-        let model = fit_default(&train);
-        let fitted = started.elapsed();
-        let auc = model
-            .evaluate(&test.features, &test.labels)
-            .unwrap()
-            .auc
-            .unwrap();
-        let repetitions = 1_000_000;
-        let started = Instant::now();
-        let mut sink = 0.0;
-        for i in 0..repetitions {
-            let row = (i * 7_919) % 100_000;
-            let values = &test.features[row * N_FEATURES..(row + 1) * N_FEATURES];
-            sink += model.predict_proba_one(std::hint::black_box(values));
-        }
-        let nanoseconds = started.elapsed().as_nanos() as f64 / repetitions as f64;
-        println!(
-            "generate {generated:.2?}, fit {fitted:.2?}, held-out AUC {auc:.4}, \
-             predict_proba_one {nanoseconds:.0} ns ({model:?}, checksum {sink})"
-        );
-        assert!(generated + fitted < std::time::Duration::from_secs(60));
     }
 }

@@ -78,6 +78,14 @@ pub struct PolicyMeta {
     pub checkpoints: Vec<Checkpoint>,
 }
 
+impl PolicyMeta {
+    /// Whether this seed was trained under `scenario`'s training settings
+    /// (see [`crate::scenario::Scenario::training_hash`]) with `schedule`.
+    pub fn trained_with(&self, training_hash: &str, schedule: &serde_json::Value) -> bool {
+        self.training_hash == training_hash && &self.schedule == schedule
+    }
+}
+
 pub const POLICY_FORMAT: &str = "bunkerlab-policy-v1";
 
 /// Writes the weights (policy and value) with the layout facts in the

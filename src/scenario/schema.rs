@@ -429,7 +429,7 @@ impl Default for PpoSettings {
             num_steps: 128,
             num_minibatches: 32,
             update_epochs: 4,
-            gamma: 0.99,
+            gamma: 0.995,
             gae_lambda: 0.95,
             norm_adv: true,
             clip_vloss: true,
@@ -488,11 +488,11 @@ impl Default for CurriculumSettings {
             };
         Self {
             ppo_cl: vec![
-                phase(1, 1_500_000, 0.0, 3e-4, 0.2, None),
-                phase(2, 1_500_000, 0.25, 3e-4, 0.2, None),
-                phase(3, 3_000_000, 0.0, 3e-4, 0.1, Some(0.01)),
+                phase(1, 3_000_000, 0.0, 3e-4, 0.2, None),
+                phase(2, 3_000_000, 0.25, 3e-4, 0.2, None),
+                phase(3, 6_000_000, 0.0, 3e-4, 0.1, Some(0.01)),
             ],
-            naive_ppo: vec![phase(3, 6_000_000, 0.0, 3e-4, 0.2, None)],
+            naive_ppo: vec![phase(3, 12_000_000, 0.0, 3e-4, 0.2, None)],
         }
     }
 }

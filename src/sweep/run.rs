@@ -60,6 +60,57 @@ pub fn missing_seeds(models: &Path, layout: &str, agent: LearnedAgent, seeds: u6
         .collect()
 }
 
+/// Finished seeds `0..seeds` of `agent` on `layout` that were trained with
+/// other settings or another schedule than `scenario`'s default: a sweep
+/// can use them, but they are not the scenario's models.
+pub fn stale_seeds(
+    scenario: &Scenario,
+    models: &Path,
+    layout: &str,
+    agent: LearnedAgent,
+    seeds: u64,
+) -> anyhow::Result<Vec<u64>> {
+    let training_hash = scenario.training_hash();
+    let schedule = serde_json::to_value(agent.schedule(scenario))?;
+    let dir = policy_dir(models, layout, agent);
+    Ok((0..seeds)
+        .filter(|&s| {
+            SeedFiles::new(&dir, s)
+                .finished_meta()
+                .is_some_and(|meta| !meta.trained_with(&training_hash, &schedule))
+        })
+        .collect())
+}
+
+/// One warning line per layout and agent with stale seeds, naming the
+/// command that retrains them.
+pub fn stale_warnings(
+    scenario: &Scenario,
+    models: &Path,
+    layouts: &[&str],
+    agents: &[LearnedAgent],
+    seeds: u64,
+) -> anyhow::Result<Vec<String>> {
+    let mut warnings = Vec::new();
+    for &layout in layouts {
+        for &agent in agents {
+            let stale = stale_seeds(scenario, models, layout, agent, seeds)?;
+            if !stale.is_empty() {
+                warnings.push(format!(
+                    "warning: {} seeds {stale:?} were trained with other settings than {}; retrain them with: \
+                     bunkerlab train --scenario {} --layout {layout} --agent {} --seeds 0..{seeds} --out {}",
+                    policy_dir(models, layout, agent).display(),
+                    scenario.source,
+                    scenario.source,
+                    agent.name(),
+                    policy_dir(models, layout, agent).display(),
+                ));
+            }
+        }
+    }
+    Ok(warnings)
+}
+
 /// Every input the grid needs that is missing, with the command that makes it.
 pub fn missing_inputs(scenario: &Scenario, grid: &Grid, models: &Path) -> Vec<(String, String)> {
     let mut missing = Vec::new();
