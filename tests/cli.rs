@@ -379,7 +379,7 @@ fn models_tabulates_the_seeds_and_charts_their_convergence() {
     let agent_dir = dir.join("3b1p").join("ppo-cl");
 
     // A checkpoint before training and one per 2048-step update.
-    let last_returns: Vec<f64> = (0..3)
+    let returns: Vec<(f64, f64)> = (0..3)
         .map(|seed| {
             let text = std::fs::read_to_string(agent_dir.join(format!("seed{seed}.json"))).unwrap();
             let meta: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -389,7 +389,8 @@ fn models_tabulates_the_seeds_and_charts_their_convergence() {
                 .map(|c| c["env_steps"].as_u64().unwrap())
                 .collect();
             assert_eq!(steps, [0, 2048, 4096, 6144, 8192]);
-            checkpoints[4]["task_return"].as_f64().unwrap()
+            let task_return = |k: usize| checkpoints[k]["task_return"].as_f64().unwrap();
+            (task_return(3), task_return(4))
         })
         .collect();
 
@@ -407,11 +408,16 @@ fn models_tabulates_the_seeds_and_charts_their_convergence() {
         .find(|l| l.starts_with("| ppo-cl (3 seeds) |"))
         .unwrap_or_else(|| panic!("no convergence row in\n{table}"));
     let cells: Vec<&str> = row.trim_matches('|').split('|').map(str::trim).collect();
-    assert_eq!(cells.len(), 1 + 5, "{row}");
-    let mean_at_end = last_returns.iter().sum::<f64>() / 3.0;
+    assert_eq!(cells.len(), 1 + 5 + 1, "{row}");
+    let mean_at_end = returns.iter().map(|r| r.1).sum::<f64>() / 3.0;
     assert!(
         cells[5].starts_with(&format!("{mean_at_end:.1} ± ")),
         "{row} against {mean_at_end}"
+    );
+    let mean_gain = returns.iter().map(|r| r.1 - r.0).sum::<f64>() / 3.0;
+    assert!(
+        cells[6].starts_with(&format!("{mean_gain:+.1} ± ")),
+        "{row} against a last-quarter gain of {mean_gain}"
     );
     assert!(!table.contains("Warning"), "{table}");
 

@@ -85,6 +85,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     agent,
                     seeds: metas.len(),
                     curve: mean_curve(&metas),
+                    last_quarter_gain: last_quarter_gain(&metas),
                 });
             }
         }
@@ -176,6 +177,31 @@ struct Convergence {
     seeds: usize,
     /// `(env steps, mean, standard error)` per checkpoint.
     curve: Vec<(f64, f64, f64)>,
+    /// Mean and standard error over seeds of each seed's own gain from the
+    /// checkpoint at 75% of the budget to the last: paired, so it is far
+    /// less noisy than the difference of the two columns.
+    last_quarter_gain: (f64, f64),
+}
+
+/// The index of the checkpoint nearest `share` of the budget (the last checkpoint is at 100%).
+fn nearest_checkpoint(steps: &[f64], share: f64) -> Option<usize> {
+    let end = *steps.last()?;
+    (0..steps.len()).min_by(|&a, &b| {
+        (steps[a] - share * end)
+            .abs()
+            .total_cmp(&(steps[b] - share * end).abs())
+    })
+}
+
+fn last_quarter_gain(metas: &[PolicyMeta]) -> (f64, f64) {
+    let s = summarize(metas.iter().map(|m| {
+        let steps: Vec<f64> = m.checkpoints.iter().map(|c| c.env_steps as f64).collect();
+        let at = |share| {
+            nearest_checkpoint(&steps, share).map_or(f64::NAN, |k| m.checkpoints[k].task_return)
+        };
+        at(1.0) - at(0.75)
+    }));
+    (s.mean, s.se)
 }
 
 /// Mean ± standard error over seeds of the checkpoint task return, per
@@ -198,39 +224,34 @@ fn write_convergence_table(
     writeln!(
         out,
         "\nConvergence: task (phase-3) return per shift of the argmax policy on the \
-         checkpoint episodes, mean ± SE over seeds, at shares of the budget.\n"
+         checkpoint episodes, mean ± SE over seeds, at shares of the budget; the last \
+         column is each seed's own gain over the last quarter, mean ± SE.\n"
     )?;
     let shares: Vec<String> = CONVERGENCE_AT
         .iter()
         .map(|f| format!("{}%", f * 100.0))
         .collect();
-    writeln!(out, "| agent | {} |", shares.join(" | "))?;
-    writeln!(out, "|---|{}", "---:|".repeat(CONVERGENCE_AT.len()))?;
+    writeln!(out, "| agent | {} | gain 75% → 100% |", shares.join(" | "))?;
+    writeln!(out, "|---|{}", "---:|".repeat(CONVERGENCE_AT.len() + 1))?;
     for Convergence {
         agent,
         seeds,
         curve,
+        last_quarter_gain: (gain, gain_se),
     } in curves
     {
-        let end = curve.last().map_or(0.0, |p| p.0);
+        let steps: Vec<f64> = curve.iter().map(|p| p.0).collect();
         let cells: Vec<String> = CONVERGENCE_AT
             .iter()
-            .map(|share| {
-                let (_, mean, se) = curve
-                    .iter()
-                    .min_by(|a, b| {
-                        (a.0 - share * end)
-                            .abs()
-                            .total_cmp(&(b.0 - share * end).abs())
-                    })
-                    .copied()
-                    .unwrap_or((0.0, f64::NAN, f64::NAN));
+            .map(|&share| {
+                let (_, mean, se) = nearest_checkpoint(&steps, share)
+                    .map_or((0.0, f64::NAN, f64::NAN), |k| curve[k]);
                 format!("{mean:.1} ± {se:.1}")
             })
             .collect();
         writeln!(
             out,
-            "| {} ({} seeds) | {} |",
+            "| {} ({} seeds) | {} | {gain:+.1} ± {gain_se:.1} |",
             agent.name(),
             seeds,
             cells.join(" | ")
@@ -240,7 +261,7 @@ fn write_convergence_table(
         let cell = format!("{value:.1}");
         writeln!(
             out,
-            "| {name} | {} |",
+            "| {name} | {} | |",
             vec![cell; CONVERGENCE_AT.len()].join(" | ")
         )?;
     }
