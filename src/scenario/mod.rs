@@ -99,6 +99,16 @@ impl Scenario {
     }
 
     /// The default study compiled into the binary.
+    /// The `--scenario …` argument that names this study in a suggested
+    /// command; empty for the embedded one, which every command defaults to.
+    pub fn scenario_flag(&self) -> String {
+        if self.source == EMBEDDED_NAME {
+            String::new()
+        } else {
+            format!(" --scenario {}", self.source)
+        }
+    }
+
     pub fn embedded() -> Self {
         Self::from_texts(
             EMBEDDED_NAME,
@@ -325,6 +335,20 @@ mod tests {
     fn line_column_counts_from_one() {
         assert_eq!(line_column("ab\ncd", 0), (1, 1));
         assert_eq!(line_column("ab\ncd", 4), (2, 2));
+    }
+
+    #[test]
+    fn suggested_commands_name_a_scenario_file_but_not_the_embedded_default() {
+        let embedded = Scenario::embedded();
+        assert_eq!(embedded.scenario_flag(), "");
+        let file = Scenario::from_texts(
+            "studies/site.toml",
+            EMBEDDED_SCENARIO,
+            "studies/roster.toml",
+            EMBEDDED_ROSTER,
+        )
+        .unwrap();
+        assert_eq!(file.scenario_flag(), " --scenario studies/site.toml");
     }
 
     #[test]

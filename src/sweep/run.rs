@@ -98,10 +98,10 @@ pub fn stale_warnings(
             if !stale.is_empty() {
                 warnings.push(format!(
                     "warning: {} seeds {stale:?} were trained with other settings than {}; retrain them with: \
-                     bunkerlab train --scenario {} --layout {layout} --agent {} --seeds 0..{seeds} --out {}",
+                     bunkerlab train{} --layout {layout} --agent {} --seeds 0..{seeds} --out {}",
                     policy_dir(models, layout, agent).display(),
                     scenario.source,
-                    scenario.source,
+                    scenario.scenario_flag(),
                     agent.name(),
                     policy_dir(models, layout, agent).display(),
                 ));
@@ -114,7 +114,7 @@ pub fn stale_warnings(
 /// Every input the grid needs that is missing, with the command that makes it.
 pub fn missing_inputs(scenario: &Scenario, grid: &Grid, models: &Path) -> Vec<(String, String)> {
     let mut missing = Vec::new();
-    let source = &scenario.source;
+    let flag = scenario.scenario_flag();
     for (layout, _) in &grid.layouts {
         for agent in grid.learned_agents() {
             let dir = policy_dir(models, layout, agent);
@@ -123,7 +123,7 @@ pub fn missing_inputs(scenario: &Scenario, grid: &Grid, models: &Path) -> Vec<(S
                 missing.push((
                     format!("{} seeds {absent:?}", dir.display()),
                     format!(
-                        "bunkerlab train --scenario {source} --layout {layout} --agent {} --seeds 0..{} --out {}",
+                        "bunkerlab train{flag} --layout {layout} --agent {} --seeds 0..{} --out {}",
                         agent.name(),
                         grid.seeds,
                         dir.display()
@@ -136,7 +136,7 @@ pub fn missing_inputs(scenario: &Scenario, grid: &Grid, models: &Path) -> Vec<(S
             missing.push((
                 path.display().to_string(),
                 format!(
-                    "bunkerlab collision generate --scenario {source} --layout {layout} --out data/cm-{layout}.bin && bunkerlab collision fit --scenario {source} --data data/cm-{layout}.bin --out {}",
+                    "bunkerlab collision generate{flag} --layout {layout} --out data/cm-{layout}.bin && bunkerlab collision fit{flag} --data data/cm-{layout}.bin --out {}",
                     path.display()
                 ),
             ));
