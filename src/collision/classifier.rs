@@ -776,8 +776,6 @@ mod tests {
         true_probabilities: Vec<f32>,
     }
 
-    /// Standard-normal features; label ~ Bernoulli(sigmoid(3 x0 - 2 x1)), or a fair
-    /// coin independent of the features when `pure_noise`.
     fn fit_default(data: &Dataset) -> Classifier {
         fit(
             &data.features,
@@ -788,6 +786,8 @@ mod tests {
         .unwrap()
     }
 
+    /// Standard-normal features; label ~ Bernoulli(sigmoid(3 x0 - 2 x1)), or a fair
+    /// coin independent of the features when `pure_noise`.
     fn synthetic(rows: usize, seed: u64, pure_noise: bool) -> Dataset {
         let mut rng = Pcg64::seed_from_u64(seed);
         let mut data = Dataset {

@@ -98,7 +98,6 @@ impl Scenario {
         )
     }
 
-    /// The default study compiled into the binary.
     /// The `--scenario …` argument that names this study in a suggested
     /// command; empty for the embedded one, which every command defaults to.
     pub fn scenario_flag(&self) -> String {
@@ -109,6 +108,7 @@ impl Scenario {
         }
     }
 
+    /// The default study compiled into the binary.
     pub fn embedded() -> Self {
         Self::from_texts(
             EMBEDDED_NAME,
