@@ -5,12 +5,12 @@ use std::sync::Arc;
 use crate::agent::{Baseline, BaselineKind};
 use crate::evaluate::Evaluation;
 use crate::metrics::{summarize, EpisodeMetrics, Metric};
-use crate::ppo::artifacts::{read_meta, PolicyMeta, SeedFiles};
+use crate::ppo::artifacts::{read_meta, PolicyMeta, SeedFiles, TrainingSpec};
 use crate::ppo::job::{checkpoint_evaluation, final_evaluation};
 use crate::ppo::LearnedAgent;
 use crate::report::plot::{lines, LineSeries};
 use crate::sim::EnvConfig;
-use crate::sweep::run::{policy_dir, stale_seeds};
+use crate::sweep::run::policy_dir;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -65,13 +65,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             if metas.is_empty() {
                 continue;
             }
-            let stale = stale_seeds(
-                &scenario,
-                &args.models,
-                &layout.name,
-                agent,
-                metas.len() as u64,
-            )?;
+            let spec = TrainingSpec::new(&scenario, &agent.schedule(&scenario))?;
+            let stale: Vec<u64> = metas
+                .iter()
+                .filter(|meta| !spec.matches(meta))
+                .map(|meta| meta.seed)
+                .collect();
             if !stale.is_empty() {
                 notes.push(format!(
                     "{} seeds {stale:?} were trained with other settings than {}.",

@@ -6,7 +6,7 @@ use anyhow::Context;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::ppo::artifacts::SeedFiles;
+use crate::ppo::artifacts::{SeedFiles, TrainingSpec};
 use crate::ppo::job::TrainJob;
 use crate::ppo::LearnedAgent;
 
@@ -50,14 +50,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     });
     // A finished seed counts only if it was trained with these settings and
     // this schedule; one from other settings is retrained, not silently kept.
-    let training_hash = scenario.training_hash();
-    let schedule_json = serde_json::to_value(&schedule)?;
+    let spec = TrainingSpec::new(&scenario, &schedule)?;
     let mut done = Vec::new();
     let mut stale = Vec::new();
     let mut pending = Vec::new();
     for &seed in &seeds {
         match SeedFiles::new(&dir, seed).finished_meta() {
-            Some(meta) if meta.trained_with(&training_hash, &schedule_json) => done.push(seed),
+            Some(meta) if spec.matches(&meta) => done.push(seed),
             Some(_) => {
                 stale.push(seed);
                 pending.push(seed);

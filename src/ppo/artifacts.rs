@@ -15,8 +15,10 @@ use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
 use super::trainer::{Checkpoint, UpdateLog};
+use super::Schedule;
 use crate::agent::PpoPolicy;
 use crate::nn::{load_safetensors, save_safetensors, Mlp};
+use crate::scenario::Scenario;
 use crate::sim::Layout;
 
 /// The files of seed `seed` in `dir`.
@@ -78,11 +80,24 @@ pub struct PolicyMeta {
     pub checkpoints: Vec<Checkpoint>,
 }
 
-impl PolicyMeta {
-    /// Whether this seed was trained under `scenario`'s training settings
-    /// (see [`crate::scenario::Scenario::training_hash`]) with `schedule`.
-    pub fn trained_with(&self, training_hash: &str, schedule: &serde_json::Value) -> bool {
-        self.training_hash == training_hash && &self.schedule == schedule
+/// What a finished seed must have been trained with to count as the model
+/// a scenario and schedule ask for: the scenario's training settings (see
+/// [`Scenario::training_hash`]) and exactly this schedule.
+pub struct TrainingSpec {
+    training_hash: String,
+    schedule: serde_json::Value,
+}
+
+impl TrainingSpec {
+    pub fn new(scenario: &Scenario, schedule: &Schedule) -> anyhow::Result<Self> {
+        Ok(Self {
+            training_hash: scenario.training_hash(),
+            schedule: serde_json::to_value(schedule)?,
+        })
+    }
+
+    pub fn matches(&self, meta: &PolicyMeta) -> bool {
+        meta.training_hash == self.training_hash && meta.schedule == self.schedule
     }
 }
 

@@ -18,7 +18,7 @@ use crate::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::metrics::Metric;
-use crate::ppo::artifacts::{load_policy, SeedFiles};
+use crate::ppo::artifacts::{load_policy, SeedFiles, TrainingSpec};
 use crate::ppo::LearnedAgent;
 use crate::rng::derive_seed;
 use crate::scenario::Scenario;
@@ -63,21 +63,20 @@ pub fn missing_seeds(models: &Path, layout: &str, agent: LearnedAgent, seeds: u6
 /// Finished seeds `0..seeds` of `agent` on `layout` that were trained with
 /// other settings or another schedule than `scenario`'s default: a sweep
 /// can use them, but they are not the scenario's models.
-pub fn stale_seeds(
+fn stale_seeds(
     scenario: &Scenario,
     models: &Path,
     layout: &str,
     agent: LearnedAgent,
     seeds: u64,
 ) -> anyhow::Result<Vec<u64>> {
-    let training_hash = scenario.training_hash();
-    let schedule = serde_json::to_value(agent.schedule(scenario))?;
+    let spec = TrainingSpec::new(scenario, &agent.schedule(scenario))?;
     let dir = policy_dir(models, layout, agent);
     Ok((0..seeds)
         .filter(|&s| {
             SeedFiles::new(&dir, s)
                 .finished_meta()
-                .is_some_and(|meta| !meta.trained_with(&training_hash, &schedule))
+                .is_some_and(|meta| !spec.matches(&meta))
         })
         .collect())
 }
@@ -96,14 +95,15 @@ pub fn stale_warnings(
         for &agent in agents {
             let stale = stale_seeds(scenario, models, layout, agent, seeds)?;
             if !stale.is_empty() {
+                let dir = policy_dir(models, layout, agent);
                 warnings.push(format!(
                     "warning: {} seeds {stale:?} were trained with other settings than {}; retrain them with: \
                      bunkerlab train{} --layout {layout} --agent {} --seeds 0..{seeds} --out {}",
-                    policy_dir(models, layout, agent).display(),
+                    dir.display(),
                     scenario.source,
                     scenario.scenario_flag(),
                     agent.name(),
-                    policy_dir(models, layout, agent).display(),
+                    dir.display(),
                 ));
             }
         }
