@@ -244,14 +244,23 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
     let checkpoints = meta["checkpoints"].as_array().unwrap();
     assert_eq!(checkpoints.len(), 2);
     assert_eq!(checkpoints[1]["env_steps"], 3 * 2048);
-    // One CSV row per update.
-    assert_eq!(
-        std::fs::read_to_string(dir.join("seed0.log.csv"))
-            .unwrap()
-            .lines()
-            .count(),
-        1 + 3
-    );
+    // One CSV row per update, every field a number of at most five
+    // significant digits (the log is committed; more digits are noise).
+    let log_text = std::fs::read_to_string(dir.join("seed0.log.csv")).unwrap();
+    assert_eq!(log_text.lines().count(), 1 + 3);
+    for row in log_text.lines().skip(1) {
+        let fields: Vec<&str> = row.split(',').collect();
+        assert_eq!(fields.len(), 14, "{row}");
+        for field in &fields[4..12] {
+            let value: f64 = field.parse().unwrap_or_else(|_| panic!("{field} in {row}"));
+            let digits = field
+                .trim_start_matches('-')
+                .replace('.', "")
+                .trim_start_matches('0')
+                .len();
+            assert!(value.is_nan() || digits <= 5, "{field} in {row}");
+        }
+    }
 
     // Re-running skips the finished seed.
     let again = bunkerlab(

@@ -125,11 +125,41 @@ pub fn save_weights(
     save_safetensors(path, &[("policy", policy), ("value", value)], &metadata)
 }
 
+/// Significant digits of the training log's statistics: they are noisy
+/// means over one rollout, so further digits only make the committed logs
+/// (one row per update, thousands per seed) larger.
+const LOG_SIGNIFICANT_DIGITS: i32 = 5;
+
+/// `value` rounded to `digits` significant digits in plain decimal notation,
+/// without trailing zeros; `NaN` for an undefined value (CSV readers parse
+/// both). The integer part is never rounded away.
+fn significant(value: f64, digits: i32) -> String {
+    if !value.is_finite() {
+        return "NaN".to_string();
+    }
+    if value == 0.0 {
+        return "0".to_string();
+    }
+    let magnitude = value.abs().log10().floor() as i32;
+    let decimals = (digits - 1 - magnitude).max(0) as usize;
+    let text = format!("{value:.decimals$}");
+    let text = if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        &text
+    };
+    match text {
+        "-0" => "0".to_string(),
+        text => text.to_string(),
+    }
+}
+
 /// Writes the training log as CSV.
 pub fn write_log(path: &Path, log: &[UpdateLog]) -> anyhow::Result<()> {
     let mut out = String::from(
         "env_steps,phase,reward_phase,policy_frozen,episode_return,episode_length,overflow_rate,approx_kl,clip_frac,value_loss,entropy,explained_variance,epochs,learning_rate\n",
     );
+    let statistic = |value: f64| significant(value, LOG_SIGNIFICANT_DIGITS);
     for r in log {
         out.push_str(&format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
@@ -137,16 +167,16 @@ pub fn write_log(path: &Path, log: &[UpdateLog]) -> anyhow::Result<()> {
             r.phase,
             r.reward_phase,
             u8::from(r.policy_frozen),
-            r.episode_return,
-            r.episode_length,
-            r.overflow_rate,
-            r.approx_kl,
-            r.clip_frac,
-            r.value_loss,
-            r.entropy,
-            r.explained_variance,
+            statistic(r.episode_return),
+            statistic(r.episode_length),
+            statistic(r.overflow_rate),
+            statistic(r.approx_kl),
+            statistic(r.clip_frac),
+            statistic(r.value_loss),
+            statistic(r.entropy),
+            statistic(r.explained_variance),
             r.epochs,
-            r.learning_rate
+            statistic(r.learning_rate)
         ));
     }
     crate::io::write_atomic(path, out.as_bytes())
@@ -211,4 +241,33 @@ pub fn read_meta(path: &Path) -> anyhow::Result<PolicyMeta> {
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     serde_json::from_str(&text)
         .with_context(|| format!("{}: not a bunkerlab policy metadata file", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::significant;
+
+    #[test]
+    fn log_statistics_keep_five_significant_digits() {
+        for (value, text) in [
+            (-15.878363013151583, "-15.878"),
+            (0.00948279196745716, "0.0094828"),
+            (0.00029979519999999996, "0.0002998"),
+            (96.73684210526316, "96.737"),
+            (1.0, "1"),
+            (0.0, "0"),
+            (-0.0000001, "-0.0000001"),
+            (123456.7, "123457"),
+            // A carry into a new digit still keeps the value.
+            (9.999996, "10"),
+            (-0.000004, "-0.000004"),
+            (f64::NAN, "NaN"),
+        ] {
+            assert_eq!(significant(value, 5), text, "{value}");
+        }
+        for value in [3.14159265, -2.718281828e-7, 42.424242] {
+            let rounded: f64 = significant(value, 5).parse().unwrap();
+            assert!(((rounded - value) / value).abs() <= 5e-5, "{value}");
+        }
+    }
 }
