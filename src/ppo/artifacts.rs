@@ -265,7 +265,7 @@ mod tests {
         ] {
             assert_eq!(significant(value, 5), text, "{value}");
         }
-        for value in [3.14159265, -2.718281828e-7, 42.424242] {
+        for value in [1.234567, -2.345678e-7, 42.424242] {
             let rounded: f64 = significant(value, 5).parse().unwrap();
             assert!(((rounded - value) / value).abs() <= 5e-5, "{value}");
         }
