@@ -142,15 +142,13 @@ fn significant(value: f64, digits: i32) -> String {
     }
     let magnitude = value.abs().log10().floor() as i32;
     let decimals = (digits - 1 - magnitude).max(0) as usize;
+    // At least `digits` significant digits are printed, so a nonzero value
+    // never rounds to a (signed) zero.
     let text = format!("{value:.decimals$}");
-    let text = if text.contains('.') {
-        text.trim_end_matches('0').trim_end_matches('.')
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
-        &text
-    };
-    match text {
-        "-0" => "0".to_string(),
-        text => text.to_string(),
+        text
     }
 }
 
