@@ -4,17 +4,13 @@
 
 use std::sync::Arc;
 
-use bunkerlab::agent::BaselineKind;
+use bunkerlab::agent_kind::BaselineKind;
 use bunkerlab::cli::steps_per_second;
 use bunkerlab::scenario::Scenario;
-use bunkerlab::sim::EnvConfig;
 
 fn main() {
     let scenario = Scenario::embedded();
-    let config = Arc::new(EnvConfig::from_scenario(
-        &scenario,
-        scenario.variant(None).unwrap(),
-    ));
+    let config = Arc::new(scenario.env_config(&scenario.variant(None).unwrap()));
     for layout in &scenario.layouts {
         let layout = Arc::new(layout.clone());
         for kind in [BaselineKind::Random, BaselineKind::GreedyHigh] {

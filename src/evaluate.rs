@@ -5,9 +5,10 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use crate::agent::Policy;
+use crate::facility::Layout;
 use crate::metrics::EpisodeMetrics;
 use crate::rng::derive_seed;
-use crate::sim::{Env, EnvConfig, Layout, Step};
+use crate::sim::{Env, EnvConfig, Step};
 
 /// What to evaluate on: a layout, episode rules, and the seeds' root.
 #[derive(Clone)]

@@ -5,9 +5,11 @@
 //! and the [`cli`].
 
 pub mod agent;
+pub mod agent_kind;
 pub mod cli;
 pub mod collision;
 pub mod evaluate;
+pub mod facility;
 pub mod io;
 pub mod metrics;
 pub mod nn;
@@ -17,4 +19,5 @@ pub mod reward;
 pub mod rng;
 pub mod scenario;
 pub mod sim;
+pub mod stats;
 pub mod sweep;

@@ -1,9 +1,11 @@
-//! Per-episode metrics (MODEL.md §6) and their aggregation.
+//! Per-episode metrics (docs/model.md, "Metrics") and their aggregation.
 
 use serde::Serialize;
 
+use crate::facility::Layout;
 use crate::reward::{RewardParams, RewardPhase};
-use crate::sim::{EnvConfig, Layout, Step};
+use crate::sim::{EnvConfig, Step};
+use crate::stats::{summarize, Summary};
 
 /// Counts of one evaluation episode, fed step by step.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -204,52 +206,6 @@ impl Metric {
             Metric::InvalidRequests => "lost requests",
             Metric::Overrides => "overrides",
         }
-    }
-}
-
-/// Mean, spread and precision of a metric over episodes.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Summary {
-    /// Episodes where the metric was defined.
-    pub n: usize,
-    pub mean: f64,
-    /// Sample standard deviation (n − 1); 0 for a single value.
-    pub std: f64,
-    /// Standard error of the mean.
-    pub se: f64,
-    /// 100 · std / mean; `NaN` when the mean is 0.
-    pub cv_pct: f64,
-}
-
-/// Summarises the finite values (undefined per-episode ratios are skipped).
-pub fn summarize(values: impl IntoIterator<Item = f64>) -> Summary {
-    let finite: Vec<f64> = values.into_iter().filter(|v| v.is_finite()).collect();
-    let n = finite.len();
-    if n == 0 {
-        return Summary {
-            n,
-            mean: f64::NAN,
-            std: f64::NAN,
-            se: f64::NAN,
-            cv_pct: f64::NAN,
-        };
-    }
-    let mean = finite.iter().sum::<f64>() / n as f64;
-    let std = if n > 1 {
-        (finite.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
-    } else {
-        0.0
-    };
-    Summary {
-        n,
-        mean,
-        std,
-        se: std / (n as f64).sqrt(),
-        cv_pct: if mean != 0.0 {
-            100.0 * std / mean.abs()
-        } else {
-            f64::NAN
-        },
     }
 }
 

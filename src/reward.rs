@@ -1,8 +1,6 @@
-//! The three reward phases of the curriculum (MODEL.md §2).
+//! The three reward phases of the curriculum (docs/model.md, "Rewards").
 
 use serde::{Deserialize, Serialize};
-
-use crate::scenario::RewardSettings;
 
 /// Which reward an emptying earns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -43,20 +41,6 @@ pub struct RewardParams {
 }
 
 impl RewardParams {
-    pub fn from_settings(s: &RewardSettings) -> Self {
-        Self {
-            r_pen: s.r_pen,
-            r_overflow: s.r_overflow,
-            h: s.phase1.h,
-            w: s.phase1.w,
-            h_hi: s.phase2.h_hi,
-            h_lo: s.phase2.h_lo,
-            w_hi: s.phase2.w_hi,
-            w_lo: s.phase2.w_lo,
-            tolerance: s.phase3.tolerance,
-        }
-    }
-
     /// The reward of a valid emptying of volume `e` from a container with
     /// peaks `hi` and `lo`.
     pub fn empty_reward(&self, phase: RewardPhase, e: f64, hi: f64, lo: f64) -> f64 {
@@ -83,8 +67,19 @@ impl RewardParams {
 mod tests {
     use super::*;
 
+    /// The scenario file's defaults (docs/scenario.md).
     fn params() -> RewardParams {
-        RewardParams::from_settings(&RewardSettings::default())
+        RewardParams {
+            r_pen: -0.1,
+            r_overflow: -10.0,
+            h: 1.0,
+            w: 2.0,
+            h_hi: 1.0,
+            h_lo: 0.5,
+            w_hi: 2.0,
+            w_lo: 1.0,
+            tolerance: 1.0,
+        }
     }
 
     #[test]

@@ -4,17 +4,20 @@ mod common;
 
 use std::sync::{Arc, OnceLock};
 
-use bunkerlab::agent::{
-    pair_features, Baseline, BaselineKind, CollisionOverride, OverrideSettings, Policy,
-};
+use bunkerlab::agent::{pair_features, Baseline, CollisionOverride, OverrideSettings, Policy};
+use bunkerlab::agent_kind::BaselineKind;
 use bunkerlab::collision::data::{self, GenerationSettings, PairSimulator, PairState};
 use bunkerlab::collision::features::MAX_FEATURES;
 use bunkerlab::collision::model::{fit_with_holdout, gbt_params, FitReport};
 use bunkerlab::collision::{CollisionModel, PairRisk};
 use bunkerlab::evaluate::Evaluation;
+use bunkerlab::facility::Layout;
+use bunkerlab::rng::seeded;
 use bunkerlab::scenario::{RiskScore, Scenario};
-use bunkerlab::sim::{EnvConfig, Layout};
+use bunkerlab::sim::Press;
 use common::*;
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
 
 fn settings(repetitions: u64) -> (Layout, GenerationSettings) {
     let s = Scenario::embedded();
@@ -54,8 +57,7 @@ fn labels_of_hand_built_pair_trajectories() {
     let start = |vb: f64| PairState {
         volumes: [19.5, vb],
         previous: [19.5, vb],
-        press_remaining: 0.0,
-        pressing: None,
+        press: Press::default(),
     };
     let quiet = || [0.0, 0.0];
     // b at 10: after step 1 it is at 13, 16, 19 after step 3 while the
@@ -69,11 +71,69 @@ fn labels_of_hand_built_pair_trajectories() {
     let busy = PairState {
         volumes: [19.5, 1.0],
         previous: [19.5, 1.0],
-        press_remaining: 600.0,
-        pressing: None,
+        press: Press {
+            remaining: 600.0,
+            pressing: None,
+        },
     };
     assert!(busy.in_collision([&a, &b], 1.0));
     assert_eq!(sim.label(&busy, 1, quiet), 1);
+}
+
+#[test]
+fn pair_simulator_and_a_two_container_env_share_one_physics() {
+    // The Env takes the action the pair operator picks and, from a copy of
+    // its random stream, the pair simulator gets the normals the Env draws:
+    // then both must agree bit for bit, step after step.
+    let s = Scenario::embedded();
+    let pair = [s.roster[2].clone(), s.roster[7].clone()];
+    let mut config = paper_config();
+    config.collision_min_waiting = 1;
+    let sim = PairSimulator {
+        pair: [&pair[0], &pair[1]],
+        mu: [pair[0].mu, pair[1].mu],
+        sigma: [pair[0].sigma, pair[1].sigma],
+        delta: config.delta,
+        dt: config.dt,
+    };
+    let mut env = env_with(pair.to_vec(), config);
+    let (mut empties, mut collisions) = (0, 0);
+    for seed in 0..20 {
+        env.reset(seed);
+        let mut rng = seeded(seed);
+        // What reset drew: one initial volume per container (nominal rates).
+        rng.gen::<[f64; 2]>();
+        let mut state = PairState {
+            volumes: [env.volumes()[0], env.volumes()[1]],
+            previous: [env.volumes()[0], env.volumes()[1]],
+            press: Press::default(),
+        };
+        loop {
+            let emptied = sim.greedy_choice(&state);
+            let mut noise = [0.0; 2];
+            for (k, z) in noise.iter_mut().enumerate() {
+                if Some(k) != emptied {
+                    *z = StandardNormal.sample(&mut rng);
+                }
+            }
+            let step = env.step(emptied.map_or(0, |k| k + 1));
+            sim.step(&mut state, noise);
+            assert_eq!(step.events.emptied.map(|(k, _)| k), emptied);
+            assert_eq!(env.volumes(), &state.volumes[..]);
+            assert_eq!(env.press_remaining(), state.press.remaining);
+            assert_eq!(env.pressing(), state.press.pressing);
+            assert_eq!(env.in_collision(), state.in_collision(sim.pair, sim.delta));
+            empties += usize::from(emptied.is_some());
+            collisions += usize::from(env.in_collision());
+            if step.done() {
+                break;
+            }
+        }
+    }
+    assert!(
+        empties > 100 && collisions > 100,
+        "{empties} empties, {collisions} collision states"
+    );
 }
 
 #[test]
@@ -95,8 +155,10 @@ fn inference_features_equal_training_features_on_the_same_state() {
     let state = PairState {
         volumes: [env.volumes()[i], env.volumes()[j]],
         previous: [env.previous_volumes()[i], env.previous_volumes()[j]],
-        press_remaining: env.press_remaining(),
-        pressing: None,
+        press: Press {
+            remaining: env.press_remaining(),
+            pressing: None,
+        },
     };
     for use_press_time in [true, false] {
         let (mut training, mut inference) = ([0.0f32; MAX_FEATURES], [0.0f32; MAX_FEATURES]);
@@ -144,7 +206,7 @@ impl PairRisk for Constant {
 
 fn evaluation() -> Evaluation {
     let s = Scenario::embedded();
-    let config = EnvConfig::from_scenario(&s, s.variant(None).unwrap());
+    let config = s.env_config(&s.variant(None).unwrap());
     Evaluation {
         layout: Arc::new(s.layout("12b1p").unwrap()),
         config: Arc::new(config),

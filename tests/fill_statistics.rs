@@ -1,8 +1,8 @@
-//! The fill increments follow N(mu·dt, sigma²·dt) (MODEL.md §1, step 2).
+//! The fill increments follow N(mu·dt, sigma²·dt) (docs/model.md, "The facility").
 
 mod common;
 
-use bunkerlab::sim::ContainerSpec;
+use bunkerlab::facility::ContainerSpec;
 use common::*;
 
 #[test]
@@ -46,7 +46,7 @@ fn fill_increments_have_the_specified_mean_and_variance() {
 fn a_mu_scale_variant_scales_the_drift() {
     let mut config = paper_config();
     config.steps = 100_000;
-    config.variant.mu_scale = 1.2;
+    config.fill.mu_scale = 1.2;
     let dt = config.dt;
     let mut env = env_with(vec![container("a", 0.01, 0.0)], config);
     env.reset(5);
@@ -58,7 +58,7 @@ fn a_mu_scale_variant_scales_the_drift() {
 #[test]
 fn a_lognormal_variant_draws_rates_per_episode_with_the_stated_cv() {
     let mut config = paper_config();
-    config.variant.mu_cv = 0.15;
+    config.fill.mu_cv = 0.15;
     let dt = config.dt;
     let mu = 0.01;
     let mut env = env_with(vec![container("a", mu, 0.0)], config);

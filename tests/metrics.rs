@@ -1,9 +1,11 @@
-//! Every metric of MODEL.md §6 on a hand-built trace, answers worked by hand.
+//! Every metric of docs/model.md ("Metrics") on a hand-built trace, answers worked by hand.
 
 mod common;
 
-use bunkerlab::metrics::{summarize, EpisodeMetrics, Metric};
-use bunkerlab::sim::{Layout, Step, StepEvents};
+use bunkerlab::facility::Layout;
+use bunkerlab::metrics::{EpisodeMetrics, Metric};
+use bunkerlab::sim::{Step, StepEvents};
+use bunkerlab::stats::summarize;
 use common::*;
 
 fn step(events: StepEvents, terminated: bool) -> Step {

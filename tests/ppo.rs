@@ -4,12 +4,15 @@ mod common;
 
 use std::sync::Arc;
 
-use bunkerlab::agent::{Baseline, BaselineKind, Policy, PpoPolicy};
+use bunkerlab::agent::{Baseline, Policy, PpoPolicy};
+use bunkerlab::agent_kind::BaselineKind;
+use bunkerlab::agent_kind::LearnedAgent;
 use bunkerlab::evaluate::Evaluation;
-use bunkerlab::ppo::{LearnedAgent, Phase, Schedule, Trainer};
+use bunkerlab::facility::Layout;
+use bunkerlab::ppo::{Phase, Schedule, Trainer};
 use bunkerlab::reward::RewardPhase;
 use bunkerlab::scenario::{PpoSettings, Scenario};
-use bunkerlab::sim::{EnvConfig, Layout};
+use bunkerlab::sim::EnvConfig;
 
 fn small_settings() -> PpoSettings {
     PpoSettings {
@@ -23,7 +26,7 @@ fn small_settings() -> PpoSettings {
 
 fn setup(layout: &str) -> (Arc<Layout>, Arc<EnvConfig>) {
     let s = Scenario::embedded();
-    let config = EnvConfig::from_scenario(&s, s.variant(None).unwrap());
+    let config = s.env_config(&s.variant(None).unwrap());
     (Arc::new(s.layout(layout).unwrap()), Arc::new(config))
 }
 

@@ -7,27 +7,25 @@ use std::path::{Path, PathBuf};
 use rand::Rng;
 use rand_distr::{Distribution, Exp, Normal};
 
+use bunkerlab::agent_kind::SweepAgent;
 use bunkerlab::metrics::Metric;
 use bunkerlab::report::analysis::{
-    bootstrap_mean_ci, recommend_size, select_seeds, select_theta_star, Analysis, SeedChoice,
-    SeedScore, SizingPoint, SizingTarget, ThetaCandidate,
+    recommend_size, select_seeds, select_theta_star, Analysis, SeedChoice, SeedScore, SizingPoint,
+    SizingTarget, ThetaCandidate,
 };
 use bunkerlab::report::pdf::page_count;
 use bunkerlab::report::{write_report, SweepResults};
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::scenario::{Scenario, SizingSettings, ThetaCriterion};
+use bunkerlab::stats::bootstrap_mean_ci;
 use bunkerlab::sweep::{CellKey, EpisodeRecord, TraceContainer, TraceRecord};
 
-const AGENTS: [&str; 7] = bunkerlab::scenario::SWEEP_AGENTS;
+const AGENTS: [SweepAgent; 7] = SweepAgent::ALL;
 const LAYOUTS: [(&str, usize); 3] = [("7b1p", 7), ("9b1p", 9), ("12b1p", 12)];
 const THETAS: [f64; 2] = [0.1, 0.3];
 const SEEDS: u64 = 3;
 const ROLLOUTS: usize = 2;
 const STEPS: usize = 600;
-
-fn is_override(agent: &str) -> bool {
-    agent == "ppo-cl-cm" || agent.ends_with("+cm")
-}
 
 fn scenario() -> Scenario {
     let mut scenario = Scenario::embedded();
@@ -41,7 +39,7 @@ fn scenario() -> Scenario {
 fn key(
     layout: (&str, usize),
     variant: &str,
-    agent: &str,
+    agent: SweepAgent,
     theta: Option<f64>,
     seed: u64,
 ) -> CellKey {
@@ -49,7 +47,7 @@ fn key(
         layout: layout.0.into(),
         containers: layout.1,
         variant: variant.into(),
-        agent: agent.into(),
+        agent,
         theta,
         seed,
     }
@@ -88,7 +86,7 @@ fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f
     let volume = empties * (19.0 + rng.gen_range(-1.0..1.0));
     let overflow = f64::from(u8::from(rng.gen_bool(((n - 9.0) / 8.0).clamp(0.0, 1.0))));
     let hits_hi = (empties * 0.6).round();
-    let hits_lo = if cell.agent == "naive-ppo" {
+    let hits_lo = if cell.agent == SweepAgent::NaivePpo {
         0.0
     } else {
         (empties * 0.2).round()
@@ -121,7 +119,7 @@ fn cell_keys(variants: &[&str]) -> Vec<CellKey> {
     for variant in variants {
         for layout in LAYOUTS {
             for agent in AGENTS {
-                let thetas: Vec<Option<f64>> = if is_override(agent) {
+                let thetas: Vec<Option<f64>> = if agent.uses_override() {
                     THETAS.iter().copied().map(Some).collect()
                 } else {
                     vec![None]
@@ -405,7 +403,7 @@ fn analysis_selects_theta_star_and_seeds_on_a_hand_made_sweep() {
     let mut episodes = Vec::new();
     let mut add = |theta: f64, seed: u64, collisions: [f64; 2]| {
         for (rollout, c) in collisions.into_iter().enumerate() {
-            let cell = key(layout, "nominal", "ppo-cl-cm", Some(theta), seed);
+            let cell = key(layout, "nominal", SweepAgent::PpoClCm, Some(theta), seed);
             episodes.push(episode(cell, rollout, |m| {
                 if m == Metric::Collisions {
                     c
@@ -422,7 +420,9 @@ fn analysis_selects_theta_star_and_seeds_on_a_hand_made_sweep() {
     let analysis = Analysis::new(&scenario(), &episodes);
     let variant = &analysis.variants[0];
     assert_eq!(variant.configs.len(), 2);
-    let star = variant.reported("8b1p", "ppo-cl-cm").expect("θ* is chosen");
+    let star = variant
+        .reported("8b1p", SweepAgent::PpoClCm)
+        .expect("θ* is chosen");
     assert_eq!(star.theta, Some(0.3));
     assert_eq!(
         star.seeds,
@@ -556,7 +556,7 @@ fn every_output_file_has_its_expected_content() {
     }
     let analysis = Analysis::new(&results.scenario, &results.episodes);
     let theta_star = analysis.variants[0]
-        .reported("12b1p", "ppo-cl-cm")
+        .reported("12b1p", SweepAgent::PpoClCm)
         .unwrap()
         .theta
         .unwrap();
@@ -634,7 +634,7 @@ fn every_output_file_has_its_expected_content() {
 fn a_partial_sweep_still_makes_a_report() {
     // One layout, one rule-based agent, one seed, one rollout.
     let scenario = scenario();
-    let cell = key(("7b1p", 7), "nominal", "greedy-high", None, 0);
+    let cell = key(("7b1p", 7), "nominal", SweepAgent::GreedyHigh, None, 0);
     let mut rng = seeded(1);
     let metrics = synthetic_metrics(&cell, &mut rng);
     let results = SweepResults {

@@ -1,8 +1,9 @@
-//! Invariants of the facility dynamics (MODEL.md §1).
+//! Invariants of the facility dynamics (docs/model.md, "The facility").
 
 mod common;
 
-use bunkerlab::agent::{Baseline, BaselineKind, Policy};
+use bunkerlab::agent::{Baseline, Policy};
+use bunkerlab::agent_kind::BaselineKind;
 use common::*;
 
 #[test]

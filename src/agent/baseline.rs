@@ -1,47 +1,11 @@
-//! Rule-based agents (MODEL.md §3): the floor every learned agent must beat.
+//! Rule-based agents (docs/model.md, "Agents"): the floor every learned agent must beat.
 
 use rand::Rng;
 
 use super::Policy;
+use crate::agent_kind::BaselineKind;
 use crate::rng::{seeded, SimRng};
 use crate::sim::Env;
-
-/// Which rule.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BaselineKind {
-    /// Uniform over all actions, including invalid ones.
-    Random,
-    /// Always wait.
-    Noop,
-    /// Empty the fullest container (relative to its higher peak) once it is
-    /// within 0.5 of that peak and the press is free.
-    GreedyHigh,
-    /// Greedy-high, plus a lower-peak empty when waiting for the higher peak
-    /// would foreseeably collide.
-    GreedyDual,
-}
-
-impl BaselineKind {
-    pub const ALL: [BaselineKind; 4] = [
-        BaselineKind::Random,
-        BaselineKind::Noop,
-        BaselineKind::GreedyHigh,
-        BaselineKind::GreedyDual,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            BaselineKind::Random => "random",
-            BaselineKind::Noop => "noop",
-            BaselineKind::GreedyHigh => "greedy-high",
-            BaselineKind::GreedyDual => "greedy-dual",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|k| k.name() == name)
-    }
-}
 
 /// A rule-based policy.
 #[derive(Debug, Clone)]
@@ -156,12 +120,12 @@ mod tests {
     use std::sync::Arc;
 
     use super::*;
+    use crate::facility::Layout;
     use crate::scenario::Scenario;
-    use crate::sim::{EnvConfig, Layout};
 
     fn env(layout: &str) -> Env {
         let s = Scenario::embedded();
-        let config = EnvConfig::from_scenario(&s, s.variant(None).unwrap());
+        let config = s.env_config(&s.variant(None).unwrap());
         Env::new(Arc::new(s.layout(layout).unwrap()), Arc::new(config))
     }
 
@@ -195,7 +159,7 @@ mod tests {
     }
 
     fn two_container_env(mu_b: f64) -> Env {
-        let spec = |name: &str, mu: f64| crate::sim::ContainerSpec {
+        let spec = |name: &str, mu: f64| crate::facility::ContainerSpec {
             name: name.into(),
             capacity: 40.0,
             mu,
@@ -207,7 +171,7 @@ mod tests {
             lo: 10.0,
         };
         let s = Scenario::embedded();
-        let config = EnvConfig::from_scenario(&s, s.variant(None).unwrap());
+        let config = s.env_config(&s.variant(None).unwrap());
         let layout = Layout::new("ab".into(), vec![spec("a", 0.01), spec("b", mu_b)]);
         Env::new(Arc::new(layout), Arc::new(config))
     }
@@ -229,31 +193,6 @@ mod tests {
         // Outside the ±1 band around the lower peak there is no fallback.
         fast_b.set_state(&[19.4, 8.5], 0.0, None);
         assert_eq!(Baseline::new(BaselineKind::GreedyDual).act(&fast_b), 0);
-    }
-
-    #[test]
-    fn the_batched_form_acts_as_one_call_per_environment() {
-        let envs: Vec<Env> = (0..6)
-            .map(|seed| {
-                let mut e = env("5b1p");
-                e.reset(seed);
-                for _ in 0..40 {
-                    e.step(0);
-                }
-                e
-            })
-            .collect();
-        let mut batched = vec![0; envs.len()];
-        Baseline::new(BaselineKind::GreedyDual).act_batch(&envs, &mut batched);
-        let single: Vec<usize> = envs
-            .iter()
-            .map(|e| Baseline::new(BaselineKind::GreedyDual).act(e))
-            .collect();
-        assert_eq!(batched, single);
-        assert!(
-            single.iter().any(|&a| a != 0),
-            "some environment asks for an empty: {single:?}"
-        );
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! The inference-time override (MODEL.md §5): wraps any policy, and when it
+//! The inference-time override (docs/collision.md): wraps any policy, and when it
 //! would wait with the press free, empties the riskiest container near a
 //! peak if the collision model says a collision is likely.
 

@@ -5,7 +5,7 @@ mod baseline;
 mod collision_override;
 mod ppo_policy;
 
-pub use baseline::{Baseline, BaselineKind};
+pub use baseline::Baseline;
 pub use collision_override::{pair_features, CollisionOverride, OverrideSettings};
 pub use ppo_policy::PpoPolicy;
 
@@ -26,13 +26,6 @@ pub trait Policy: Send + Sync {
     fn begin_episode(&mut self, _seed: u64) {}
 
     fn act(&mut self, env: &Env) -> usize;
-
-    /// One action per environment; the learners' rollouts use this form.
-    fn act_batch(&mut self, envs: &[Env], actions: &mut [usize]) {
-        for (env, action) in envs.iter().zip(actions.iter_mut()) {
-            *action = self.act(env);
-        }
-    }
 
     /// Whether the last [`Policy::act`] was changed by an override.
     fn last_overridden(&self) -> bool {

@@ -4,13 +4,16 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::agent::{Baseline, BaselineKind, CollisionOverride, OverrideSettings, Policy};
+use crate::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
+use crate::agent_kind::BaselineKind;
+use crate::agent_kind::LearnedAgent;
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
-use crate::ppo::{LearnedAgent, Trainer};
+use crate::facility::Layout;
+use crate::ppo::Trainer;
 use crate::rng::derive_seed;
 use crate::scenario::Scenario;
-use crate::sim::{Env, EnvConfig, Layout};
+use crate::sim::{Env, EnvConfig};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -48,7 +51,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(model) = &args.override_model {
         return bench_override(&scenario, &args, model);
     }
-    let config = Arc::new(EnvConfig::from_scenario(&scenario, scenario.variant(None)?));
+    let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     let threads = rayon::current_num_threads();
     println!(
         "environment steps per second ({} steps per thread; all cores = {threads} threads)",
@@ -115,7 +118,7 @@ pub fn steps_per_second(
 /// and for two seeds trained at once.
 fn bench_training(scenario: &Scenario, layout: &str) -> anyhow::Result<()> {
     let layout = Arc::new(scenario.layout(layout)?);
-    let config = Arc::new(EnvConfig::from_scenario(scenario, scenario.variant(None)?));
+    let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     let settings = &scenario.file.ppo;
     let budget = 40 * (settings.num_envs * settings.num_steps) as u64;
     let schedule = LearnedAgent::PpoCl
@@ -140,7 +143,7 @@ fn bench_training(scenario: &Scenario, layout: &str) -> anyhow::Result<()> {
 /// Evaluation episodes/s of a policy with and without the override.
 fn bench_override(scenario: &Scenario, args: &Args, model: &std::path::Path) -> anyhow::Result<()> {
     let layout = Arc::new(scenario.layout(&args.layout)?);
-    let config = Arc::new(EnvConfig::from_scenario(scenario, scenario.variant(None)?));
+    let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     let base = super::simulate::make_policy(&args.policy, &layout, false)?;
     let settings = OverrideSettings {
         theta: args.theta,

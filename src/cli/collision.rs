@@ -12,7 +12,7 @@ use crate::scenario::Scenario;
 
 #[derive(Subcommand)]
 pub enum Command {
-    /// Simulate container pairs and write labelled rows (MODEL.md §4).
+    /// Simulate container pairs and write labelled rows (docs/collision.md).
     Generate(GenerateArgs),
     /// Fit the boosted-tree classifier, evaluate it on held-out rows.
     Fit(FitArgs),
@@ -103,7 +103,7 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
 
 /// Generates pair data with a progress bar.
 pub(crate) fn generate_with_progress(
-    layout: &crate::sim::Layout,
+    layout: &crate::facility::Layout,
     settings: &GenerationSettings,
 ) -> anyhow::Result<data::Dataset> {
     let bar = ProgressBar::new(settings.repetitions);

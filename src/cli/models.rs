@@ -2,14 +2,15 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use crate::agent::{Baseline, BaselineKind};
+use crate::agent::Baseline;
+use crate::agent_kind::BaselineKind;
+use crate::agent_kind::LearnedAgent;
 use crate::evaluate::Evaluation;
-use crate::metrics::{summarize, EpisodeMetrics, Metric};
+use crate::metrics::{EpisodeMetrics, Metric};
 use crate::ppo::artifacts::{read_meta, PolicyMeta, SeedFiles, TrainingSpec};
 use crate::ppo::job::{checkpoint_evaluation, final_evaluation};
-use crate::ppo::LearnedAgent;
 use crate::report::plot::{lines, LineSeries};
-use crate::sim::EnvConfig;
+use crate::stats::summarize;
 use crate::sweep::run::policy_dir;
 
 #[derive(clap::Args)]
@@ -44,7 +45,7 @@ const CONVERGENCE_AT: [f64; 5] = [0.25, 0.5, 0.75, 0.875, 1.0];
 /// the convergence table, and writes `<models>/<layout>/convergence.svg`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
-    let config = Arc::new(EnvConfig::from_scenario(&scenario, scenario.variant(None)?));
+    let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     let episodes = scenario.file.ppo.eval_episodes;
     let mut out = String::new();
     for layout in &scenario.layouts {

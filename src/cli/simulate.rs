@@ -4,13 +4,15 @@ use std::sync::Arc;
 use anyhow::Context;
 use serde_json::json;
 
-use crate::agent::{Baseline, BaselineKind, CollisionOverride, OverrideSettings, Policy};
+use crate::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
+use crate::agent_kind::BaselineKind;
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
+use crate::facility::Layout;
 use crate::metrics::{summaries_json, summarize_all, EpisodeMetrics};
 use crate::ppo::artifacts::load_policy;
 use crate::scenario::RiskScore;
-use crate::sim::{Env, EnvConfig, Layout, Step};
+use crate::sim::{Env, Step};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -59,7 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     let layout = Arc::new(scenario.layout(&args.layout)?);
     let variant = scenario.variant(args.variant.as_deref())?;
-    let mut config = EnvConfig::from_scenario(&scenario, variant.clone());
+    let mut config = scenario.env_config(&variant);
     if let Some(max) = args.init_max {
         anyhow::ensure!(
             max.is_finite() && max >= 0.0,

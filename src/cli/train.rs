@@ -6,9 +6,9 @@ use anyhow::Context;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
+use crate::agent_kind::LearnedAgent;
 use crate::ppo::artifacts::{SeedFiles, TrainingSpec};
 use crate::ppo::job::TrainJob;
-use crate::ppo::LearnedAgent;
 
 #[derive(clap::Args)]
 pub struct Args {

@@ -1,5 +1,7 @@
-//! Monte Carlo pair data (MODEL.md §4): short simulations of two containers
-//! sharing a press under a greedy operator, one labelled row per repetition.
+//! Monte Carlo pair data (docs/collision.md): short simulations of two
+//! containers sharing a press under a greedy operator, one labelled row per
+//! repetition, on the simulator's own physics ([`crate::sim::fill`],
+//! [`Press`], [`crate::sim::in_collision`]).
 
 use std::io::{Read, Write};
 use std::path::Path;
@@ -11,9 +13,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::features::{feature_count, feature_names, write_features, PairSide, MAX_FEATURES};
+use crate::facility::{ContainerSpec, Layout};
 use crate::rng::{derive_seed, seeded, SimRng};
 use crate::scenario::{CollisionModelSettings, Scenario};
-use crate::sim::{ContainerSpec, Layout};
+use crate::sim::{fill, in_collision, waiting_count, Press};
 
 /// How a data set was made; stored in the file and in the model fitted on it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -83,22 +86,25 @@ pub struct PairRow {
     pub label: u8,
 }
 
-/// The state of a simulated pair; `pressing` is `None` when the press works
-/// for a container outside the pair (as at the start of a repetition).
+/// The state of a simulated pair; the press's `pressing` is `None` when it
+/// works for a container outside the pair (as at the start of a repetition).
 #[derive(Debug, Clone, Copy)]
 pub struct PairState {
     pub volumes: [f64; 2],
     pub previous: [f64; 2],
-    pub press_remaining: f64,
-    pub pressing: Option<usize>,
+    pub press: Press,
 }
+
+/// A pair is in collision as soon as one of its containers waits for the
+/// busy press, whatever `collision.min_waiting` asks of a whole layout.
+const PAIR_MIN_WAITING: usize = 1;
 
 impl PairState {
     /// The pair's collision state: the press is busy and a container of the
     /// pair that it does not work on waits at or above `hi − delta`.
     pub fn in_collision(&self, pair: [&ContainerSpec; 2], delta: f64) -> bool {
-        self.press_remaining > 0.0
-            && (0..2).any(|k| Some(k) != self.pressing && self.volumes[k] >= pair[k].hi - delta)
+        let waiting = waiting_count(&self.volumes, pair, &self.press, delta);
+        in_collision(&self.press, waiting, PAIR_MIN_WAITING)
     }
 }
 
@@ -112,32 +118,31 @@ pub struct PairSimulator<'a> {
 }
 
 impl PairSimulator<'_> {
-    /// One step under the greedy pair operator: when the press is free,
-    /// empty the container further past its `hi − delta` (if any), then fill
-    /// the other, then count the press down.
+    /// The greedy pair operator: when the press is free, the container
+    /// further past its `hi − delta`, if either is and it holds material.
+    pub fn greedy_choice(&self, s: &PairState) -> Option<usize> {
+        if !s.press.is_free() {
+            return None;
+        }
+        let over = |k: usize| s.volumes[k] - (self.pair[k].hi - self.delta);
+        let pick = if over(0) >= over(1) { 0 } else { 1 };
+        (over(pick) >= 0.0 && s.volumes[pick] > 0.0).then_some(pick)
+    }
+
+    /// One step of the facility's physics under the greedy pair operator:
+    /// the emptying, the other container's fill with standard normal
+    /// `noise`, the press countdown.
     pub fn step(&self, s: &mut PairState, noise: [f64; 2]) {
         s.previous = s.volumes;
-        let mut emptied = None;
-        if s.press_remaining <= 0.0 {
-            let over = |k: usize| s.volumes[k] - (self.pair[k].hi - self.delta);
-            let pick = if over(0) >= over(1) { 0 } else { 1 };
-            if over(pick) >= 0.0 && s.volumes[pick] > 0.0 {
-                s.press_remaining = self.pair[pick].press_time(s.volumes[pick]);
-                s.pressing = Some(pick);
-                s.volumes[pick] = 0.0;
-                emptied = Some(pick);
-            }
+        let emptied = self.greedy_choice(s);
+        if let Some(k) = emptied {
+            s.press.start(k, self.pair[k].press_time(s.volumes[k]));
+            s.volumes[k] = 0.0;
         }
-        for (k, z) in noise.into_iter().enumerate() {
-            if Some(k) != emptied {
-                let v = s.volumes[k] + self.mu[k] * self.dt + self.sigma[k] * self.dt.sqrt() * z;
-                s.volumes[k] = v.max(0.0);
-            }
-        }
-        s.press_remaining = (s.press_remaining - self.dt).max(0.0);
-        if s.press_remaining == 0.0 {
-            s.pressing = None;
-        }
+        let drift = self.mu.map(|mu| mu * self.dt);
+        let scale = self.sigma.map(|sigma| sigma * self.dt.sqrt());
+        fill(&mut s.volumes, &drift, &scale, emptied, |k| noise[k]);
+        s.press.count_down(self.dt);
     }
 
     /// 1 if the pair is in its collision state at any of the `horizon` states
@@ -166,7 +171,7 @@ impl PairSimulator<'_> {
             mu: self.mu[k],
             sigma: self.sigma[k],
         };
-        write_features(&side(0), &side(1), s.press_remaining, use_press_time, out);
+        write_features(&side(0), &side(1), s.press.remaining, use_press_time, out);
     }
 }
 
@@ -202,8 +207,10 @@ pub fn repetition(layout: &Layout, settings: &GenerationSettings, index: u64) ->
     let mut state = PairState {
         volumes,
         previous: volumes,
-        press_remaining: longest * rng.gen::<f64>(),
-        pressing: None,
+        press: Press {
+            remaining: longest * rng.gen::<f64>(),
+            pressing: None,
+        },
     };
     let lead = rng.gen_range(1..=settings.lead_steps);
     for _ in 0..lead {

@@ -1,4 +1,4 @@
-//! The pairwise feature function (MODEL.md §4): the one place that turns a
+//! The pairwise feature function (docs/collision.md): the one place that turns a
 //! pair's state into the classifier's input, used both to build training
 //! rows and at every override decision, so the two cannot drift apart.
 

@@ -1,4 +1,4 @@
-//! The offline pairwise collision model (MODEL.md §4): Monte Carlo data,
+//! The offline pairwise collision model (docs/collision.md): Monte Carlo data,
 //! features, the boosted-tree classifier and its evaluation.
 
 pub mod classifier;

@@ -17,9 +17,9 @@ use serde::{Deserialize, Serialize};
 use super::trainer::{Checkpoint, UpdateLog};
 use super::Schedule;
 use crate::agent::PpoPolicy;
+use crate::facility::Layout;
 use crate::nn::{load_safetensors, save_safetensors, Mlp};
 use crate::scenario::Scenario;
-use crate::sim::Layout;
 
 /// The files of seed `seed` in `dir`.
 #[derive(Debug, Clone)]

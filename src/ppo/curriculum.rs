@@ -1,36 +1,13 @@
 //! Training schedules: a list of phases, each with its reward, budget and
-//! optimiser settings (MODEL.md §3).
+//! optimiser settings (docs/model.md, "Agents").
 
 use serde::Serialize;
 
+use crate::agent_kind::LearnedAgent;
 use crate::reward::RewardPhase;
 use crate::scenario::{PhaseSettings, Scenario};
 
-/// The learned agents.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-pub enum LearnedAgent {
-    /// PPO on the phase-3 reward for the whole budget.
-    #[serde(rename = "naive-ppo")]
-    NaivePpo,
-    /// PPO with the three-phase reward curriculum.
-    #[serde(rename = "ppo-cl")]
-    PpoCl,
-}
-
 impl LearnedAgent {
-    pub const ALL: [LearnedAgent; 2] = [LearnedAgent::NaivePpo, LearnedAgent::PpoCl];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            LearnedAgent::NaivePpo => "naive-ppo",
-            LearnedAgent::PpoCl => "ppo-cl",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|a| a.name() == name)
-    }
-
     /// This agent's schedule in the scenario.
     pub fn schedule(self, scenario: &Scenario) -> Schedule {
         let phases = match self {

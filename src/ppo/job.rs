@@ -5,13 +5,15 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use super::artifacts::{save_weights, write_log, write_meta, PolicyMeta, SeedFiles, POLICY_FORMAT};
-use super::{LearnedAgent, Schedule, Trainer};
+use super::{Schedule, Trainer};
 use crate::agent::PpoPolicy;
+use crate::agent_kind::LearnedAgent;
 use crate::evaluate::Evaluation;
+use crate::facility::Layout;
 use crate::metrics::summaries_json;
 use crate::rng::derive_seed;
 use crate::scenario::Scenario;
-use crate::sim::{EnvConfig, Layout};
+use crate::sim::EnvConfig;
 
 /// What to train.
 pub struct TrainJob<'a> {
@@ -58,7 +60,7 @@ impl TrainJob<'_> {
         let s = self.scenario;
         let layout = Arc::new(self.layout.clone());
         let variant = s.variant(None)?;
-        let config = Arc::new(EnvConfig::from_scenario(s, variant));
+        let config = Arc::new(s.env_config(&variant));
         let root = derive_seed(
             s.file.seed,
             &format!("train-{}", self.agent.name()),

@@ -1,4 +1,4 @@
-//! Proximal policy optimisation with a reward curriculum (MODEL.md §2–3):
+//! Proximal policy optimisation with a reward curriculum (docs/model.md, "Rewards" and "Agents"):
 //! the [`trainer`], the [`curriculum`] schedules, and the trained
 //! [`artifacts`] on disk.
 
@@ -8,5 +8,5 @@ mod curve;
 pub mod job;
 pub mod trainer;
 
-pub use curriculum::{LearnedAgent, Phase, Schedule};
+pub use curriculum::{Phase, Schedule};
 pub use trainer::{Trained, Trainer, UpdateLog};

@@ -13,14 +13,16 @@ use serde::{Deserialize, Serialize};
 use super::curriculum::{Phase, Schedule};
 use crate::agent::PpoPolicy;
 use crate::evaluate::Evaluation;
-use crate::metrics::{summarize, Metric};
+use crate::facility::Layout;
+use crate::metrics::Metric;
 use crate::nn::{
     clip_grad_norm_joint, log_prob, policy_loss, sample, value_loss, Adam, Mlp, MlpCache,
     PolicyLossInput, ValueClip, ValueLossInput,
 };
 use crate::rng::{derive_seed, seeded, SimRng};
 use crate::scenario::PpoSettings;
-use crate::sim::{EnvConfig, Layout, VecEnv};
+use crate::sim::{EnvConfig, VecEnv};
+use crate::stats::{mean, population_variance, sample_variance, summarize};
 
 /// One row of the training log: one rollout plus its update.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -262,7 +264,6 @@ impl Trainer {
         let mut policy_cache = MlpCache::new();
         let mut value_cache = MlpCache::new();
         let mut actions = vec![0usize; num_envs];
-        let mut terminated = vec![false; num_envs];
         let mut scratch = Vec::new();
         let mut stats = EpisodeStats::default();
         for t in 0..self.settings.num_steps {
@@ -285,7 +286,6 @@ impl Trainer {
                 &actions,
                 &mut rollout.rewards[rows.clone()],
                 &mut rollout.dones[rows.clone()],
-                &mut terminated,
             );
             for finished in self.envs.finished() {
                 stats.add(finished.total_reward, finished.length, finished.overflowed);
@@ -525,27 +525,25 @@ impl EpisodeStats {
 
 /// Zero mean, unit standard deviation (CleanRL adds 1e-8 to the std).
 fn normalise(values: &mut [f32]) {
-    let n = values.len() as f32;
-    let mean = values.iter().sum::<f32>() / n;
-    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / (n - 1.0).max(1.0);
-    let std = var.sqrt() + 1e-8;
+    let centre = mean(values);
+    let std = sample_variance(values).sqrt() + 1e-8;
     for v in values {
-        *v = (*v - mean) / std;
+        *v = (*v - centre) / std;
     }
 }
 
 /// 1 − Var(returns − values) / Var(returns): how much of the return the
 /// value network explains (NaN when the returns do not vary).
 pub fn explained_variance(values: &[f32], returns: &[f32]) -> f64 {
-    let variance = |xs: &mut dyn Iterator<Item = f64>| {
-        let xs: Vec<f64> = xs.collect();
-        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
-        xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / xs.len() as f64
-    };
-    let var_returns = variance(&mut returns.iter().map(|&r| f64::from(r)));
+    let returns_f64: Vec<f64> = returns.iter().map(|&r| f64::from(r)).collect();
+    let var_returns = population_variance(&returns_f64);
     if var_returns == 0.0 {
         return f64::NAN;
     }
-    let var_residual = variance(&mut values.iter().zip(returns).map(|(&v, &r)| f64::from(r - v)));
-    1.0 - var_residual / var_returns
+    let residuals: Vec<f64> = values
+        .iter()
+        .zip(returns)
+        .map(|(&v, &r)| f64::from(r - v))
+        .collect();
+    1.0 - population_variance(&residuals) / var_returns
 }

@@ -1,4 +1,4 @@
-//! The statistics a report shows (MODEL.md §6): per-configuration summaries
+//! The statistics a report shows (docs/model.md, "Evaluation protocol and the report"): per-configuration summaries
 //! with bootstrap confidence intervals, the override threshold θ\*, the seed
 //! protocol and the sizing recommendation.
 //!
@@ -22,75 +22,15 @@
 
 use std::cmp::Ordering;
 
-use rand::Rng;
 use serde::Serialize;
 
-use crate::metrics::{summarize, Metric, Summary};
+use crate::agent_kind::SweepAgent;
+use crate::metrics::Metric;
 use crate::report::format;
-use crate::rng::{derive_seed, seeded};
+use crate::rng::derive_seed;
 use crate::scenario::{Scenario, SizingSettings, ThetaCriterion};
+use crate::stats::{bootstrap_mean_ci, nan_last, summarize, ConfidenceInterval, Summary};
 use crate::sweep::{CellKey, EpisodeRecord};
-
-/// Agents in the order tables and legends list them; any other agent
-/// follows, alphabetically.
-pub const AGENT_ORDER: [&str; 7] = crate::scenario::SWEEP_AGENTS;
-
-/// Coverage of every confidence interval of the report.
-pub const CONFIDENCE_LEVEL: f64 = 0.95;
-
-/// A two-sided confidence interval; both ends `NaN` when undefined.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ConfidenceInterval {
-    pub lo: f64,
-    pub hi: f64,
-}
-
-impl ConfidenceInterval {
-    const UNDEFINED: ConfidenceInterval = ConfidenceInterval {
-        lo: f64::NAN,
-        hi: f64::NAN,
-    };
-}
-
-/// Percentile-bootstrap [`CONFIDENCE_LEVEL`] interval of the mean of the
-/// finite `values`, from `resamples` resamples drawn with `seeded(seed)`.
-/// Undefined without a finite value or without resamples.
-pub fn bootstrap_mean_ci(values: &[f64], resamples: usize, seed: u64) -> ConfidenceInterval {
-    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-    if finite.is_empty() || resamples == 0 {
-        return ConfidenceInterval::UNDEFINED;
-    }
-    let n = finite.len();
-    let mut rng = seeded(seed);
-    let mut means: Vec<f64> = (0..resamples)
-        .map(|_| (0..n).map(|_| finite[rng.gen_range(0..n)]).sum::<f64>() / n as f64)
-        .collect();
-    means.sort_by(f64::total_cmp);
-    let tail = (1.0 - CONFIDENCE_LEVEL) / 2.0;
-    ConfidenceInterval {
-        lo: quantile(&means, tail),
-        hi: quantile(&means, 1.0 - tail),
-    }
-}
-
-/// Linear interpolation between the order statistics of `sorted`.
-fn quantile(sorted: &[f64], p: f64) -> f64 {
-    let position = p * (sorted.len() - 1) as f64;
-    let below = position.floor() as usize;
-    let above = (below + 1).min(sorted.len() - 1);
-    let weight = position - below as f64;
-    sorted[below] + weight * (sorted[above] - sorted[below])
-}
-
-/// Orders defined values ascending and puts undefined (`NaN`) ones last.
-fn nan_last(a: f64, b: f64) -> Ordering {
-    match (a.is_nan(), b.is_nan()) {
-        (false, false) => a.partial_cmp(&b).unwrap_or(Ordering::Equal),
-        (true, true) => Ordering::Equal,
-        (true, false) => Ordering::Greater,
-        (false, true) => Ordering::Less,
-    }
-}
 
 /// One threshold of an override agent with the CV% of its collision steps.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -100,7 +40,7 @@ pub struct ThetaCandidate {
     pub mean_collisions: f64,
 }
 
-/// θ\*: by `criterion` (MODEL.md's lowest CV%, or the fewest mean collision
+/// θ\*: by `criterion` (the published method's lowest CV%, or the fewest mean collision
 /// steps), ties to the smaller θ, undefined figures last.
 pub fn select_theta_star(candidates: &[ThetaCandidate], criterion: ThetaCriterion) -> Option<f64> {
     let figure = |c: &ThetaCandidate| match criterion {
@@ -362,7 +302,7 @@ impl CellAnalysis {
 pub struct ConfigAnalysis {
     pub layout: String,
     pub containers: usize,
-    pub agent: String,
+    pub agent: SweepAgent,
     pub theta: Option<f64>,
     pub episodes: usize,
     /// In [`Metric::ALL`] order, over every episode of every seed.
@@ -416,7 +356,7 @@ pub struct LayoutSize {
 /// An agent's sizing inputs and answer in one variant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AgentSizing {
-    pub agent: String,
+    pub agent: SweepAgent,
     pub points: Vec<SizingPoint>,
     pub verdict: SizingVerdict,
 }
@@ -427,8 +367,8 @@ pub struct VariantAnalysis {
     pub name: String,
     /// By container count, then name.
     pub layouts: Vec<LayoutSize>,
-    /// In [`AGENT_ORDER`].
-    pub agents: Vec<String>,
+    /// In [`SweepAgent`] order.
+    pub agents: Vec<SweepAgent>,
     /// By layout, agent, θ.
     pub configs: Vec<ConfigAnalysis>,
     pub sizing: Vec<AgentSizing>,
@@ -436,7 +376,7 @@ pub struct VariantAnalysis {
 
 impl VariantAnalysis {
     /// The configuration standing for `agent` on `layout`.
-    pub fn reported(&self, layout: &str, agent: &str) -> Option<&ConfigAnalysis> {
+    pub fn reported(&self, layout: &str, agent: SweepAgent) -> Option<&ConfigAnalysis> {
         self.configs
             .iter()
             .find(|c| c.layout == layout && c.agent == agent && c.is_reported())
@@ -446,7 +386,7 @@ impl VariantAnalysis {
     pub fn theta_curve<'a>(
         &'a self,
         layout: &'a str,
-        agent: &'a str,
+        agent: SweepAgent,
     ) -> impl Iterator<Item = &'a ConfigAnalysis> + 'a {
         self.configs
             .iter()
@@ -454,15 +394,15 @@ impl VariantAnalysis {
     }
 
     /// Agents with an override threshold.
-    pub fn override_agents(&self) -> Vec<&str> {
+    pub fn override_agents(&self) -> Vec<SweepAgent> {
         self.agents
             .iter()
-            .filter(|agent| {
+            .copied()
+            .filter(|&agent| {
                 self.configs
                     .iter()
-                    .any(|c| &c.agent == *agent && c.theta.is_some())
+                    .any(|c| c.agent == agent && c.theta.is_some())
             })
-            .map(String::as_str)
             .collect()
     }
 }
@@ -517,7 +457,7 @@ fn analyse_variant(
     mark_theta_stars(&mut configs, scenario.file.sweep.theta_star);
 
     let mut layouts: Vec<LayoutSize> = Vec::new();
-    let mut agents: Vec<String> = Vec::new();
+    let mut agents: Vec<SweepAgent> = Vec::new();
     for config in &configs {
         if !layouts.iter().any(|l| l.name == config.layout) {
             layouts.push(LayoutSize {
@@ -526,17 +466,17 @@ fn analyse_variant(
             });
         }
         if !agents.contains(&config.agent) {
-            agents.push(config.agent.clone());
+            agents.push(config.agent);
         }
     }
-    agents.sort_by(|a, b| order.agent(a, b));
+    agents.sort();
 
     let sizing = agents
         .iter()
         .map(|agent| {
             let points: Vec<SizingPoint> = configs
                 .iter()
-                .filter(|c| &c.agent == agent && c.is_reported())
+                .filter(|c| c.agent == *agent && c.is_reported())
                 .map(|c| {
                     let upper = |metric: Metric| c.metric(metric).ci.hi;
                     SizingPoint {
@@ -549,7 +489,7 @@ fn analyse_variant(
                 })
                 .collect();
             AgentSizing {
-                agent: agent.clone(),
+                agent: *agent,
                 verdict: recommend_size(&points, &scenario.file.sizing),
                 points,
             }
@@ -642,7 +582,7 @@ fn analyse_config(scenario: &Scenario, episodes: &[&EpisodeRecord]) -> ConfigAna
     ConfigAnalysis {
         layout: key.layout.clone(),
         containers: key.containers,
-        agent: key.agent.clone(),
+        agent: key.agent,
         theta: key.theta,
         episodes: episodes.len(),
         metrics,
@@ -678,7 +618,7 @@ fn metric_at(episode: &EpisodeRecord, index: usize) -> f64 {
 }
 
 /// The report's order: variants as in the scenario, layouts by size, agents
-/// as in [`AGENT_ORDER`], θ ascending, seeds ascending.
+/// in [`SweepAgent`] order, θ ascending, seeds ascending.
 struct Order {
     variants: Vec<String>,
 }
@@ -705,16 +645,6 @@ impl Order {
         rank(a).cmp(&rank(b)).then_with(|| a.cmp(b))
     }
 
-    fn agent(&self, a: &str, b: &str) -> Ordering {
-        let rank = |name: &str| {
-            AGENT_ORDER
-                .iter()
-                .position(|n| *n == name)
-                .unwrap_or(usize::MAX)
-        };
-        rank(a).cmp(&rank(b)).then_with(|| a.cmp(b))
-    }
-
     fn config(&self, a: &CellKey, b: &CellKey) -> Ordering {
         let theta = |t: Option<f64>, u: Option<f64>| match (t, u) {
             (Some(t), Some(u)) => t.total_cmp(&u),
@@ -723,7 +653,7 @@ impl Order {
         self.variant(&a.variant, &b.variant)
             .then(a.containers.cmp(&b.containers))
             .then_with(|| a.layout.cmp(&b.layout))
-            .then_with(|| self.agent(&a.agent, &b.agent))
+            .then(a.agent.cmp(&b.agent))
             .then_with(|| theta(a.theta, b.theta))
     }
 
@@ -735,40 +665,6 @@ impl Order {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn quantile_interpolates_between_order_statistics() {
-        let sorted = [0.0, 10.0, 20.0, 30.0, 40.0];
-        assert_eq!(quantile(&sorted, 0.0), 0.0);
-        assert_eq!(quantile(&sorted, 0.5), 20.0);
-        assert_eq!(quantile(&sorted, 0.1), 4.0);
-        assert_eq!(quantile(&sorted, 1.0), 40.0);
-    }
-
-    #[test]
-    fn bootstrap_of_constant_data_is_a_point_and_skips_nan() {
-        let ci = bootstrap_mean_ci(&[3.0, f64::NAN, 3.0, 3.0], 200, 7);
-        assert_eq!((ci.lo, ci.hi), (3.0, 3.0));
-        assert!(bootstrap_mean_ci(&[f64::NAN], 200, 7).lo.is_nan());
-        assert!(bootstrap_mean_ci(&[1.0, 2.0], 0, 7).hi.is_nan());
-    }
-
-    #[test]
-    fn bootstrap_is_reproducible_and_brackets_the_mean() {
-        let values: Vec<f64> = (0..40).map(|i| f64::from(i % 7)).collect();
-        let ci = bootstrap_mean_ci(&values, 500, 11);
-        assert_eq!(ci, bootstrap_mean_ci(&values, 500, 11));
-        let mean = values.iter().sum::<f64>() / values.len() as f64;
-        assert!(ci.lo < mean && mean < ci.hi, "{ci:?} around {mean}");
-    }
-
-    #[test]
-    fn nan_sorts_after_every_number() {
-        let mut values = [f64::NAN, 2.0, -1.0, f64::NAN, 0.5];
-        values.sort_by(|a, b| nan_last(*a, *b));
-        assert_eq!(&values[..3], &[-1.0, 0.5, 2.0]);
-        assert!(values[3].is_nan() && values[4].is_nan());
-    }
 
     #[test]
     fn a_layout_sharing_its_size_with_a_failing_one_is_not_recommended() {

@@ -112,17 +112,19 @@ const SIZE_AXIS: &str = "layout size N (containers)";
 
 /// The configuration standing for each agent on each layout, agents with
 /// no data dropped.
-fn reported_by_layout(variant: &VariantAnalysis) -> Vec<(&str, Vec<Option<&ConfigAnalysis>>)> {
+fn reported_by_layout(
+    variant: &VariantAnalysis,
+) -> Vec<(&'static str, Vec<Option<&ConfigAnalysis>>)> {
     variant
         .agents
         .iter()
-        .map(|agent| {
+        .map(|&agent| {
             let configs = variant
                 .layouts
                 .iter()
                 .map(|layout| variant.reported(&layout.name, agent))
                 .collect::<Vec<_>>();
-            (agent.as_str(), configs)
+            (agent.name(), configs)
         })
         .filter(|(_, configs)| configs.iter().any(Option::is_some))
         .collect()
@@ -204,7 +206,7 @@ fn cv_theta_chart(variant: &VariantAnalysis, namer: &ChartNamer) -> anyhow::Resu
         .map(|layout| {
             let series = agents
                 .iter()
-                .map(|agent| LineSeries {
+                .map(|&agent| LineSeries {
                     name: agent.to_string(),
                     points: variant
                         .theta_curve(&layout.name, agent)
@@ -257,7 +259,7 @@ fn sizing_chart(
         let series: Vec<LineSeries> = sized
             .iter()
             .map(|s| LineSeries {
-                name: s.agent.clone(),
+                name: s.agent.to_string(),
                 points: s
                     .points
                     .iter()
@@ -331,7 +333,7 @@ fn trace_charts(
     };
     let margin = scenario.file.evaluation.safety_margin;
     let mut charts = Vec::new();
-    for agent in &variant.agents {
+    for &agent in &variant.agents {
         let Some(config) = variant.reported(&largest.name, agent) else {
             continue;
         };
@@ -341,7 +343,7 @@ fn trace_charts(
                 let cell = &t.cell;
                 cell.variant == variant.name
                     && cell.layout == largest.name
-                    && cell.agent == *agent
+                    && cell.agent == agent
                     && cell.theta == config.theta
             })
             .min_by_key(|t| t.cell.seed)
@@ -386,7 +388,7 @@ fn trace_charts(
             &series,
             &reference,
         )?;
-        charts.push(namer.chart(&format!("trace-{}", file_safe(agent)), &title, svg));
+        charts.push(namer.chart(&format!("trace-{}", file_safe(agent.name())), &title, svg));
     }
     Ok(charts)
 }

@@ -1,11 +1,13 @@
 //! What the report says, in order, independent of the output format: the
 //! Markdown and the PDF exporters render the same elements.
 
-use crate::report::analysis::{Analysis, SizingTarget, VariantAnalysis, CONFIDENCE_LEVEL};
+use crate::agent_kind::SweepAgent;
+use crate::report::analysis::{Analysis, SizingTarget, VariantAnalysis};
 use crate::report::charts::{Chart, VariantCharts, TRACE_WINDOW_STEPS};
 use crate::report::format;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
 use crate::scenario::{Scenario, ThetaCriterion};
+use crate::stats::CONFIDENCE_LEVEL;
 
 /// One piece of report content.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,7 +62,7 @@ pub(crate) fn document<'a>(
 fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
     let file = &scenario.file;
     let mut layouts: Vec<String> = Vec::new();
-    let mut agents: Vec<String> = Vec::new();
+    let mut agents: Vec<SweepAgent> = Vec::new();
     for variant in &analysis.variants {
         for layout in &variant.layouts {
             if !layouts.contains(&layout.name) {
@@ -69,7 +71,7 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
         }
         for agent in &variant.agents {
             if !agents.contains(agent) {
-                agents.push(agent.clone());
+                agents.push(*agent);
             }
         }
     }
@@ -85,7 +87,7 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
             join(analysis.variants.iter().map(|v| v.name.clone()))
         ),
         format!("Layouts: {}", join(layouts)),
-        format!("Agents: {}", join(agents)),
+        format!("Agents: {}", join(agents.iter().map(SweepAgent::to_string))),
         format!(
             "Protocol: {} policy seeds × {} rollouts per configuration; θ grid {}; shift of {} steps of {} s",
             file.evaluation.policy_seeds,
@@ -234,6 +236,9 @@ fn push_table(elements: &mut Vec<Element>, table: Option<Table>, missing: &str) 
     });
 }
 
-fn no_data(agents: &[&str]) -> String {
-    format!("No results for {} in this variant.", agents.join(", "))
+fn no_data(agents: &[SweepAgent]) -> String {
+    format!(
+        "No results for {} in this variant.",
+        join(agents.iter().map(SweepAgent::to_string))
+    )
 }

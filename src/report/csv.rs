@@ -17,7 +17,7 @@ fn config_fields(variant: &VariantAnalysis, config: &ConfigAnalysis) -> Vec<Stri
         variant.name.clone(),
         config.layout.clone(),
         config.containers.to_string(),
-        config.agent.clone(),
+        config.agent.to_string(),
         config.theta.map_or_else(String::new, |t| t.to_string()),
     ]
 }

@@ -1,8 +1,8 @@
 //! Fixed-precision number formatting shared by every report exporter, so
 //! that a value reads the same in the Markdown, the PDF and the CSV files.
 
-use crate::metrics::{Metric, Summary};
-use crate::report::analysis::ConfidenceInterval;
+use crate::metrics::Metric;
+use crate::stats::{ConfidenceInterval, Summary};
 
 /// What a table shows for an undefined value.
 pub(crate) const MISSING: &str = "n/a";
@@ -112,7 +112,7 @@ mod tests {
             mean_ci(Metric::Overflow, 0.02, &ci),
             "0.020\n[0.010, 0.045]"
         );
-        let summary = crate::metrics::summarize([1.0, 2.0, 3.0]);
+        let summary = crate::stats::summarize([1.0, 2.0, 3.0]);
         assert_eq!(mean_std(Metric::Collisions, &summary), "2.0 ± 1.0");
     }
 }

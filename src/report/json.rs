@@ -6,8 +6,9 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::metrics::Metric;
-use crate::report::analysis::{Analysis, SizingPoint, SizingVerdict, CONFIDENCE_LEVEL};
+use crate::report::analysis::{Analysis, SizingPoint, SizingVerdict};
 use crate::scenario::{Scenario, SizingSettings};
+use crate::stats::CONFIDENCE_LEVEL;
 
 #[derive(Serialize)]
 struct SummaryFile<'a> {
@@ -92,7 +93,7 @@ pub(crate) fn summary(scenario: &Scenario, analysis: &Analysis) -> anyhow::Resul
                 theta_star.push(ThetaStar {
                     variant: &variant.name,
                     layout: &config.layout,
-                    agent: &config.agent,
+                    agent: config.agent.name(),
                     theta: config.theta,
                 });
             }
@@ -117,7 +118,7 @@ pub(crate) fn summary(scenario: &Scenario, analysis: &Analysis) -> anyhow::Resul
                 variant: &variant.name,
                 layout: &config.layout,
                 containers: config.containers,
-                agent: &config.agent,
+                agent: config.agent.name(),
                 theta: config.theta,
                 episodes: config.episodes,
                 theta_star: config.theta_star,
@@ -126,7 +127,7 @@ pub(crate) fn summary(scenario: &Scenario, analysis: &Analysis) -> anyhow::Resul
         }
         sizing.extend(variant.sizing.iter().map(|s| Sizing {
             variant: &variant.name,
-            agent: &s.agent,
+            agent: s.agent.name(),
             verdict: &s.verdict,
             binding_text: s.verdict.binding_text(),
             points: &s.points,

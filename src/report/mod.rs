@@ -22,6 +22,7 @@ mod tables;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use crate::agent_kind::SweepAgent;
 use crate::io::write_atomic;
 use analysis::{Analysis, SizingVerdict};
 
@@ -40,7 +41,7 @@ pub struct ReportSummary {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SizingAnswer {
     pub variant: String,
-    pub agent: String,
+    pub agent: SweepAgent,
     pub verdict: SizingVerdict,
 }
 
@@ -115,7 +116,7 @@ pub fn write_report(results: &SweepResults, dir: &Path) -> anyhow::Result<Report
         .flat_map(|variant| {
             variant.sizing.iter().map(|s| SizingAnswer {
                 variant: variant.name.clone(),
-                agent: s.agent.clone(),
+                agent: s.agent,
                 verdict: s.verdict.clone(),
             })
         })

@@ -1,6 +1,7 @@
 //! The report's tables as text cells, shared by the Markdown and the PDF
 //! exporters so that both show the same numbers.
 
+use crate::agent_kind::SweepAgent;
 use crate::metrics::Metric;
 use crate::report::analysis::{
     Analysis, CellAnalysis, ConfigAnalysis, LayoutSize, VariantAnalysis,
@@ -22,9 +23,14 @@ impl Table {
 }
 
 /// Agents of the main table: the curriculum agent without and with the override.
-pub(crate) const MAIN_AGENTS: [&str; 2] = ["ppo-cl", "ppo-cl-cm"];
-pub(crate) const PEAK_AGENTS: [&str; 3] = ["naive-ppo", "ppo-cl", "ppo-cl-cm"];
-pub(crate) const BASELINE_AGENTS: [&str; 3] = ["greedy-high", "greedy-dual", "greedy-dual+cm"];
+pub(crate) const MAIN_AGENTS: [SweepAgent; 2] = [SweepAgent::PpoCl, SweepAgent::PpoClCm];
+pub(crate) const PEAK_AGENTS: [SweepAgent; 3] =
+    [SweepAgent::NaivePpo, SweepAgent::PpoCl, SweepAgent::PpoClCm];
+pub(crate) const BASELINE_AGENTS: [SweepAgent; 3] = [
+    SweepAgent::GreedyHigh,
+    SweepAgent::GreedyDual,
+    SweepAgent::GreedyDualCm,
+];
 const MAIN_METRICS: [Metric; 3] = [Metric::Collisions, Metric::DevPct, Metric::RewardPerAction];
 /// What the baselines add to the main table's metrics.
 const SAFETY_METRICS: [Metric; 2] = [Metric::Overflow, Metric::SafetyPct];
@@ -75,12 +81,12 @@ fn theta_star(config: &ConfigAnalysis) -> String {
 /// layout then agent order.
 fn reported<'a>(
     variant: &'a VariantAnalysis,
-    agents: &'a [&'a str],
+    agents: &'a [SweepAgent],
 ) -> impl Iterator<Item = (&'a LayoutSize, &'a ConfigAnalysis)> + 'a {
     variant.layouts.iter().flat_map(move |layout| {
         agents
             .iter()
-            .filter_map(move |agent| Some((layout, variant.reported(&layout.name, agent)?)))
+            .filter_map(move |&agent| Some((layout, variant.reported(&layout.name, agent)?)))
     })
 }
 
@@ -93,7 +99,7 @@ pub(crate) fn sizing(analysis: &Analysis) -> Option<Table> {
             variant.sizing.iter().map(|sizing| {
                 vec![
                     variant.name.clone(),
-                    sizing.agent.clone(),
+                    sizing.agent.to_string(),
                     sizing.verdict.largest_text(),
                     sizing.verdict.binding_text(),
                 ]
@@ -112,13 +118,13 @@ pub(crate) fn sizing(analysis: &Analysis) -> Option<Table> {
 /// seed's rollouts.
 pub(crate) fn seed_protocol(
     variant: &VariantAnalysis,
-    agents: &[&str],
+    agents: &[SweepAgent],
     metrics: &[Metric],
 ) -> Option<Table> {
     let row = |layout: &LayoutSize, config: &ConfigAnalysis, role: &str, cell: &CellAnalysis| {
         [
             layout.name.clone(),
-            config.agent.clone(),
+            config.agent.to_string(),
             theta_star(config),
             format!("{role} ({})", cell.seed),
         ]
@@ -159,7 +165,7 @@ pub(crate) fn peaks(variant: &VariantAnalysis) -> Option<Table> {
         .map(|(layout, config)| {
             vec![
                 layout.name.clone(),
-                config.agent.clone(),
+                config.agent.to_string(),
                 theta_star(config),
                 format::number(config.peak_ratio, 2),
                 format::number(config.empties_per_container, 2),
@@ -184,12 +190,11 @@ pub(crate) fn peaks(variant: &VariantAnalysis) -> Option<Table> {
 
 /// Idle time, volume, overflow and safety of every agent, mean [95% CI].
 pub(crate) fn throughput(variant: &VariantAnalysis) -> Option<Table> {
-    let agents: Vec<&str> = variant.agents.iter().map(String::as_str).collect();
-    let rows = reported(variant, &agents)
+    let rows = reported(variant, &variant.agents)
         .map(|(layout, config)| {
             [
                 layout.name.clone(),
-                config.agent.clone(),
+                config.agent.to_string(),
                 theta_star(config),
             ]
             .into_iter()
@@ -215,12 +220,12 @@ pub(crate) fn theta_curve(variant: &VariantAnalysis) -> Option<Table> {
         .flat_map(|layout| {
             agents
                 .iter()
-                .flat_map(move |agent| variant.theta_curve(&layout.name, agent))
+                .flat_map(move |&agent| variant.theta_curve(&layout.name, agent))
         })
         .map(|config| {
             [
                 config.layout.clone(),
-                config.agent.clone(),
+                config.agent.to_string(),
                 config.theta.map_or_else(String::new, format::theta),
                 format::number(config.metric(Metric::Collisions).summary.cv_pct, 1),
             ]

@@ -11,7 +11,9 @@ use sha2::{Digest, Sha256};
 pub use schema::*;
 pub use validate::Violation;
 
-use crate::sim::{ContainerSpec, Layout};
+use crate::facility::{ContainerSpec, Layout};
+use crate::reward::RewardPhase;
+use crate::sim::EnvConfig;
 
 /// The default study, embedded so the binary runs without any file.
 pub const EMBEDDED_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
@@ -233,6 +235,23 @@ impl Scenario {
                 self.layouts.iter().map(|l| l.name.as_str()).collect::<Vec<_>>().join(", "),
                 self.roster.len()
             ),
+        }
+    }
+
+    /// The scenario's episode rules with the given fill-rate variant, scored
+    /// by the task (phase-3) reward.
+    pub fn env_config(&self, variant: &VariantSettings) -> EnvConfig {
+        let f = &self.file;
+        EnvConfig {
+            dt: f.episode.dt,
+            steps: f.episode.steps,
+            init_max: f.init.max,
+            init_clip_to_lower_peak: f.init.clip_to_lower_peak,
+            reward: f.reward.params(),
+            phase: RewardPhase::Three,
+            delta: f.collision.delta,
+            collision_min_waiting: f.collision.min_waiting,
+            fill: variant.fill(),
         }
     }
 

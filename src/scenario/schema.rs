@@ -1,9 +1,13 @@
 //! The TOML schema of scenario and roster files, as serde types.
 //!
 //! Every table rejects unknown keys, so a typo (`dt_s = 60`) is an error and
-//! never a silently ignored setting. Defaults follow MODEL.md.
+//! never a silently ignored setting. Defaults are documented in docs/scenario.md.
 
 use serde::{Deserialize, Serialize};
+
+use crate::agent_kind::SweepAgent;
+use crate::reward::RewardParams;
+use crate::sim::FillVariant;
 
 /// The facility's container data (`roster.toml`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -129,6 +133,23 @@ pub struct RewardSettings {
     pub phase3: Phase3Settings,
 }
 
+impl RewardSettings {
+    /// The parameters the simulator's reward function reads.
+    pub fn params(&self) -> RewardParams {
+        RewardParams {
+            r_pen: self.r_pen,
+            r_overflow: self.r_overflow,
+            h: self.phase1.h,
+            w: self.phase1.w,
+            h_hi: self.phase2.h_hi,
+            h_lo: self.phase2.h_lo,
+            w_hi: self.phase2.w_hi,
+            w_lo: self.phase2.w_lo,
+            tolerance: self.phase3.tolerance,
+        }
+    }
+}
+
 impl Default for RewardSettings {
     fn default() -> Self {
         Self {
@@ -229,7 +250,7 @@ pub enum RiskScore {
     NoisyOr,
 }
 
-/// Monte Carlo pair data (MODEL.md §4) and the boosted trees fitted on it.
+/// Monte Carlo pair data (docs/collision.md) and the boosted trees fitted on it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CollisionModelSettings {
@@ -319,6 +340,16 @@ pub struct VariantSettings {
 }
 
 impl VariantSettings {
+    /// The departure from the roster's fill rates the simulator applies.
+    pub fn fill(&self) -> FillVariant {
+        FillVariant {
+            mu_scale: self.mu_scale,
+            sigma_scale: self.sigma_scale,
+            mu_cv: self.mu_cv,
+            sigma_cv: self.sigma_cv,
+        }
+    }
+
     pub fn nominal() -> Self {
         Self {
             name: "nominal".into(),
@@ -497,17 +528,6 @@ impl Default for CurriculumSettings {
     }
 }
 
-/// Agents the sweep knows, in the order tables and legends list them.
-pub const SWEEP_AGENTS: [&str; 7] = [
-    "greedy-high",
-    "greedy-dual",
-    "naive-ppo",
-    "ppo-cl",
-    "ppo-cl-cm",
-    "greedy-high+cm",
-    "greedy-dual+cm",
-];
-
 /// What `bunkerlab sweep` runs by default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -515,7 +535,7 @@ pub struct SweepSettings {
     /// Agents of the grid: greedy-high, greedy-dual, naive-ppo, ppo-cl,
     /// ppo-cl-cm, and any rule-based `NAME+cm`.
     #[serde(default = "default_sweep_agents")]
-    pub agents: Vec<String>,
+    pub agents: Vec<SweepAgent>,
     /// Fill-rate variants of the grid (names of `[[variant]]`); empty = all.
     #[serde(default = "default_sweep_variants")]
     pub variants: Vec<String>,
@@ -527,7 +547,7 @@ pub struct SweepSettings {
     pub theta_star: ThetaCriterion,
 }
 
-/// `min_cv`: MODEL.md's lowest CV% of collision steps. `min_collisions`: the
+/// `min_cv`: the published method's lowest CV% of collision steps. `min_collisions`: the
 /// fewest mean collision steps (CV% = std/mean favours θ values with many
 /// collisions, whose mean is large).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -575,17 +595,15 @@ impl Default for SizingSettings {
     }
 }
 
-fn default_sweep_agents() -> Vec<String> {
-    [
-        "greedy-high",
-        "greedy-dual",
-        "naive-ppo",
-        "ppo-cl",
-        "ppo-cl-cm",
-        "greedy-dual+cm",
+fn default_sweep_agents() -> Vec<SweepAgent> {
+    vec![
+        SweepAgent::GreedyHigh,
+        SweepAgent::GreedyDual,
+        SweepAgent::NaivePpo,
+        SweepAgent::PpoCl,
+        SweepAgent::PpoClCm,
+        SweepAgent::GreedyDualCm,
     ]
-    .map(String::from)
-    .to_vec()
 }
 fn default_sweep_variants() -> Vec<String> {
     vec!["nominal".to_string()]

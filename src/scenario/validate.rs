@@ -6,7 +6,7 @@
 
 use std::fmt;
 
-use super::schema::{LayoutEntry, PhaseSettings, RosterFile, ScenarioFile, SWEEP_AGENTS};
+use super::schema::{LayoutEntry, PhaseSettings, RosterFile, ScenarioFile};
 
 /// One broken rule.
 #[derive(Debug, Clone, PartialEq)]
@@ -341,15 +341,6 @@ fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
 fn check_sweep(c: &mut Checker, s: &ScenarioFile) {
     if s.sweep.agents.is_empty() {
         c.fail("sweep.agents", "[]", "must list at least one agent");
-    }
-    for (i, agent) in s.sweep.agents.iter().enumerate() {
-        if !SWEEP_AGENTS.contains(&agent.as_str()) {
-            c.fail(
-                format!("sweep.agents[{i}]"),
-                format!("\"{agent}\""),
-                &format!("must be one of {}", SWEEP_AGENTS.join(", ")),
-            );
-        }
     }
     for (i, name) in s.sweep.variants.iter().enumerate() {
         if !s.variants.iter().any(|v| &v.name == name) {

@@ -12,75 +12,11 @@ use std::sync::Arc;
 use rand::Rng;
 use rand_distr::{Distribution, LogNormal, StandardNormal};
 
+use crate::facility::{ContainerSpec, Layout};
 use crate::reward::{RewardParams, RewardPhase};
 use crate::rng::{seeded, SimRng};
-use crate::scenario::{Scenario, VariantSettings};
 
 pub use vec_env::{FinishedEpisode, VecEnv};
-
-/// One container's physical data.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct ContainerSpec {
-    pub name: String,
-    pub capacity: f64,
-    /// Fill drift, volume per second.
-    pub mu: f64,
-    /// Fill noise, volume per sqrt(second).
-    pub sigma: f64,
-    pub bale_size: f64,
-    /// Press seconds per bale.
-    pub press_slope: f64,
-    /// Press seconds per emptying, whatever the volume.
-    pub press_offset: f64,
-    /// Higher ideal emptying volume.
-    pub hi: f64,
-    /// Lower ideal emptying volume.
-    pub lo: f64,
-}
-
-impl ContainerSpec {
-    /// Seconds the press is busy after emptying volume `e`: `o + s·e/b`.
-    pub fn press_time(&self, e: f64) -> f64 {
-        self.press_offset + self.press_slope * e / self.bale_size
-    }
-}
-
-/// A set of containers that share one press.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Layout {
-    pub name: String,
-    pub containers: Vec<ContainerSpec>,
-    /// The longest press time of any container emptied at capacity; the
-    /// observation divides the press timer by it.
-    pub max_press_time: f64,
-}
-
-impl Layout {
-    pub fn new(name: String, containers: Vec<ContainerSpec>) -> Self {
-        let max_press_time = containers
-            .iter()
-            .map(|k| k.press_time(k.capacity))
-            .fold(f64::MIN_POSITIVE, f64::max);
-        Self {
-            name,
-            containers,
-            max_press_time,
-        }
-    }
-
-    pub fn len(&self) -> usize {
-        self.containers.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.containers.is_empty()
-    }
-
-    /// Length of the observation vector the networks see.
-    pub fn observation_size(&self) -> usize {
-        3 * self.len() + 1
-    }
-}
 
 /// Everything about an episode's rules that is not the layout.
 #[derive(Debug, Clone)]
@@ -95,32 +31,28 @@ pub struct EnvConfig {
     /// Waiting threshold: at or above `hi - delta`.
     pub delta: f64,
     pub collision_min_waiting: usize,
-    pub variant: VariantSettings,
+    pub fill: FillVariant,
 }
 
 impl EnvConfig {
-    /// The scenario's episode rules with the given fill-rate variant.
-    pub fn from_scenario(scenario: &Scenario, variant: VariantSettings) -> Self {
-        let f = &scenario.file;
-        Self {
-            dt: f.episode.dt,
-            steps: f.episode.steps,
-            init_max: f.init.max,
-            init_clip_to_lower_peak: f.init.clip_to_lower_peak,
-            reward: RewardParams::from_settings(&f.reward),
-            phase: RewardPhase::Three,
-            delta: f.collision.delta,
-            collision_min_waiting: f.collision.min_waiting,
-            variant,
-        }
-    }
-
     /// `U(0, max)` initial volumes for every container, not clipped to peaks.
     pub fn with_init_max(mut self, max: f64) -> Self {
         self.init_max = max;
         self.init_clip_to_lower_peak = false;
         self
     }
+}
+
+/// How an episode's fill rates depart from the roster's: scale factors
+/// first, then an optional lognormal draw around the scaled value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FillVariant {
+    pub mu_scale: f64,
+    pub sigma_scale: f64,
+    /// Coefficient of variation of a per-episode lognormal `mu` (0 = fixed).
+    pub mu_cv: f64,
+    /// Coefficient of variation of a per-episode lognormal `sigma` (0 = fixed).
+    pub sigma_cv: f64,
 }
 
 /// What happened in one step, besides the state change.
@@ -133,7 +65,7 @@ pub struct StepEvents {
     /// The press was free at the start of the step.
     pub idle: bool,
     /// The press was busy at the start of the step while enough other
-    /// containers waited at their higher peak (MODEL.md §6).
+    /// containers waited at their higher peak (docs/model.md, "Metrics").
     pub collision: bool,
     /// The first container found above capacity after the step.
     pub overflow: Option<usize>,
@@ -154,6 +86,77 @@ impl Step {
     }
 }
 
+/// The press: its remaining busy time and the container it works on while
+/// busy (`None` for a container outside the simulated set, as at the start
+/// of a collision-model pair simulation).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Press {
+    pub remaining: f64,
+    pub pressing: Option<usize>,
+}
+
+impl Press {
+    pub fn is_free(&self) -> bool {
+        self.remaining <= 0.0
+    }
+
+    /// Takes container `i` for `seconds`.
+    pub fn start(&mut self, i: usize, seconds: f64) {
+        self.remaining = seconds;
+        self.pressing = Some(i);
+    }
+
+    /// One step of `dt` seconds.
+    pub fn count_down(&mut self, dt: f64) {
+        self.remaining = (self.remaining - dt).max(0.0);
+        if self.remaining == 0.0 {
+            self.pressing = None;
+        }
+    }
+}
+
+/// One step of every container's fill random walk but the one just
+/// emptied: its drift plus its noise scale times the standard normal
+/// `z(i)`, never below empty. The simulator and the collision model's pair
+/// data share it, so their facilities cannot drift apart.
+pub fn fill(
+    volumes: &mut [f64],
+    drift_per_step: &[f64],
+    noise_per_step: &[f64],
+    emptied: Option<usize>,
+    mut z: impl FnMut(usize) -> f64,
+) {
+    for i in 0..volumes.len() {
+        if Some(i) == emptied {
+            continue;
+        }
+        let v = volumes[i] + drift_per_step[i] + noise_per_step[i] * z(i);
+        volumes[i] = v.max(0.0);
+    }
+}
+
+/// Containers waiting at or above `hi - delta`, not counting the one the
+/// press works on (docs/model.md, "Metrics").
+pub fn waiting_count<'a>(
+    volumes: &[f64],
+    containers: impl IntoIterator<Item = &'a ContainerSpec>,
+    press: &Press,
+    delta: f64,
+) -> usize {
+    volumes
+        .iter()
+        .zip(containers)
+        .enumerate()
+        .filter(|(i, (v, k))| Some(*i) != press.pressing && **v >= k.hi - delta)
+        .count()
+}
+
+/// The collision state: the press busy while at least `min_waiting`
+/// containers wait for it.
+pub fn in_collision(press: &Press, waiting: usize, min_waiting: usize) -> bool {
+    !press.is_free() && waiting >= min_waiting
+}
+
 /// One facility in one episode.
 #[derive(Debug, Clone)]
 pub struct Env {
@@ -165,9 +168,7 @@ pub struct Env {
     drift_per_step: Vec<f64>,
     /// This episode's fill noise per step (`sigma·sqrt(dt)`), after the variant.
     noise_per_step: Vec<f64>,
-    press_remaining: f64,
-    /// The container the press works on, while it is busy.
-    pressing: Option<usize>,
+    press: Press,
     t: usize,
     rng: SimRng,
 }
@@ -182,8 +183,7 @@ impl Env {
             previous_volumes: vec![0.0; n],
             drift_per_step: vec![0.0; n],
             noise_per_step: vec![0.0; n],
-            press_remaining: 0.0,
-            pressing: None,
+            press: Press::default(),
             t: 0,
             rng: seeded(0),
         };
@@ -197,7 +197,7 @@ impl Env {
         self.rng = seeded(seed);
         let config = &self.config;
         let dt = config.dt;
-        let variant = &config.variant;
+        let variant = &config.fill;
         for (i, k) in self.layout.containers.iter().enumerate() {
             let mu = draw_around(k.mu * variant.mu_scale, variant.mu_cv, &mut self.rng);
             let sigma = draw_around(
@@ -215,8 +215,7 @@ impl Env {
             self.volumes[i] = upper * self.rng.gen::<f64>();
         }
         self.previous_volumes.copy_from_slice(&self.volumes);
-        self.press_remaining = 0.0;
-        self.pressing = None;
+        self.press = Press::default();
         self.t = 0;
     }
 
@@ -235,10 +234,9 @@ impl Env {
         if action > 0 {
             let i = action - 1;
             let volume = self.volumes[i];
-            if self.press_is_free() && volume > 0.0 {
+            if self.press.is_free() && volume > 0.0 {
                 let k = &self.layout.containers[i];
-                self.press_remaining = k.press_time(volume);
-                self.pressing = Some(i);
+                self.press.start(i, k.press_time(volume));
                 self.volumes[i] = 0.0;
                 events.emptied = Some((i, volume));
                 reward = config.reward.empty_reward(config.phase, volume, k.hi, k.lo);
@@ -248,20 +246,15 @@ impl Env {
             }
         }
 
-        let emptied = events.emptied.map(|(i, _)| i);
-        for i in 0..self.volumes.len() {
-            if Some(i) == emptied {
-                continue;
-            }
-            let z: f64 = StandardNormal.sample(&mut self.rng);
-            let v = self.volumes[i] + self.drift_per_step[i] + self.noise_per_step[i] * z;
-            self.volumes[i] = v.max(0.0);
-        }
-
-        self.press_remaining = (self.press_remaining - config.dt).max(0.0);
-        if self.press_remaining == 0.0 {
-            self.pressing = None;
-        }
+        let rng = &mut self.rng;
+        fill(
+            &mut self.volumes,
+            &self.drift_per_step,
+            &self.noise_per_step,
+            events.emptied.map(|(i, _)| i),
+            |_| StandardNormal.sample(rng),
+        );
+        self.press.count_down(config.dt);
         self.t += 1;
 
         events.overflow = self
@@ -281,7 +274,7 @@ impl Env {
         }
     }
 
-    /// Writes the observation of MODEL.md §3: volumes / capacity, press timer
+    /// Writes the observation (docs/model.md, "Agents"): volumes / capacity, press timer
     /// / the layout's longest press time, higher peaks / capacity, lower
     /// peaks / capacity.
     pub fn observe(&self, out: &mut [f32]) {
@@ -292,28 +285,31 @@ impl Env {
             out[n + 1 + i] = (k.hi / k.capacity) as f32;
             out[2 * n + 1 + i] = (k.lo / k.capacity) as f32;
         }
-        out[n] = (self.press_remaining / self.layout.max_press_time) as f32;
+        out[n] = (self.press.remaining / self.layout.max_press_time) as f32;
     }
 
     /// Number of containers waiting at or above `hi - delta`, not counting
     /// the one the press works on.
     pub fn waiting_count(&self) -> usize {
-        let delta = self.config.delta;
-        self.volumes
-            .iter()
-            .zip(&self.layout.containers)
-            .enumerate()
-            .filter(|(i, (v, k))| Some(*i) != self.pressing && **v >= k.hi - delta)
-            .count()
+        waiting_count(
+            &self.volumes,
+            &self.layout.containers,
+            &self.press,
+            self.config.delta,
+        )
     }
 
-    /// The collision state of MODEL.md §6, on the current state.
+    /// The collision state (docs/model.md, "Metrics") of the current state.
     pub fn in_collision(&self) -> bool {
-        !self.press_is_free() && self.waiting_count() >= self.config.collision_min_waiting
+        in_collision(
+            &self.press,
+            self.waiting_count(),
+            self.config.collision_min_waiting,
+        )
     }
 
     pub fn press_is_free(&self) -> bool {
-        self.press_remaining <= 0.0
+        self.press.is_free()
     }
 
     pub fn volumes(&self) -> &[f64] {
@@ -326,11 +322,11 @@ impl Env {
     }
 
     pub fn press_remaining(&self) -> f64 {
-        self.press_remaining
+        self.press.remaining
     }
 
     pub fn pressing(&self) -> Option<usize> {
-        self.pressing
+        self.press.pressing
     }
 
     /// Steps taken in this episode.
@@ -359,11 +355,13 @@ impl Env {
     pub fn set_state(&mut self, volumes: &[f64], press_remaining: f64, pressing: Option<usize>) {
         self.volumes.copy_from_slice(volumes);
         self.previous_volumes.copy_from_slice(volumes);
-        self.press_remaining = press_remaining;
-        self.pressing = if press_remaining > 0.0 {
-            pressing
-        } else {
-            None
+        self.press = Press {
+            remaining: press_remaining,
+            pressing: if press_remaining > 0.0 {
+                pressing
+            } else {
+                None
+            },
         };
     }
 }

@@ -2,7 +2,8 @@
 
 use std::sync::Arc;
 
-use super::{Env, EnvConfig, Layout};
+use super::{Env, EnvConfig};
+use crate::facility::Layout;
 use crate::reward::RewardPhase;
 use crate::rng::derive_seed;
 
@@ -93,24 +94,17 @@ impl VecEnv {
         }
     }
 
-    /// Steps every environment. `rewards` gets each step's reward, `dones`
-    /// whether that step ended its episode and `terminated` whether by
-    /// overflow (a truncated episode's value is bootstrapped, an overflow's
-    /// is not). Ended episodes are listed by [`VecEnv::finished`] until the
+    /// Steps every environment. `rewards` gets each step's reward and
+    /// `dones` whether that step ended its episode. Ended episodes, with
+    /// whether they overflowed (a truncated episode's value is bootstrapped,
+    /// an overflow's is not), are listed by [`VecEnv::finished`] until the
     /// next step.
-    pub fn step(
-        &mut self,
-        actions: &[usize],
-        rewards: &mut [f32],
-        dones: &mut [bool],
-        terminated: &mut [bool],
-    ) {
+    pub fn step(&mut self, actions: &[usize], rewards: &mut [f32], dones: &mut [bool]) {
         self.finished.clear();
         for e in 0..self.envs.len() {
             let step = self.envs[e].step(actions[e]);
             rewards[e] = step.reward as f32;
             dones[e] = step.done();
-            terminated[e] = step.terminated;
             self.returns[e] += step.reward;
             if step.done() {
                 let width = self.envs[e].layout().observation_size();

@@ -1,71 +1,11 @@
 //! The sweep's grid: layouts × fill-rate variants × agents × θ (override
 //! agents only) × policy seeds, in one canonical order.
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 
 use super::record::CellKey;
-use crate::agent::BaselineKind;
-use crate::ppo::LearnedAgent;
+use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::scenario::Scenario;
-
-/// An agent of the sweep.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SweepAgent {
-    Baseline(BaselineKind),
-    Learned(LearnedAgent),
-    /// A base agent wrapped in the collision-model override.
-    Overridden(OverrideBase),
-}
-
-/// What the override wraps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum OverrideBase {
-    Baseline(BaselineKind),
-    PpoCl,
-}
-
-impl SweepAgent {
-    /// `greedy-high`, `ppo-cl`, `ppo-cl-cm`, `greedy-dual+cm`, …
-    pub fn parse(name: &str) -> anyhow::Result<Self> {
-        if name == "ppo-cl-cm" {
-            return Ok(SweepAgent::Overridden(OverrideBase::PpoCl));
-        }
-        if let Some(base) = name.strip_suffix("+cm") {
-            if let Some(kind) = BaselineKind::from_name(base) {
-                return Ok(SweepAgent::Overridden(OverrideBase::Baseline(kind)));
-            }
-        }
-        if let Some(kind) = BaselineKind::from_name(name) {
-            return Ok(SweepAgent::Baseline(kind));
-        }
-        if let Some(agent) = LearnedAgent::from_name(name) {
-            return Ok(SweepAgent::Learned(agent));
-        }
-        bail!("unknown sweep agent `{name}`: use greedy-high, greedy-dual, naive-ppo, ppo-cl, ppo-cl-cm or a rule-based agent with +cm")
-    }
-
-    pub fn name(self) -> String {
-        match self {
-            SweepAgent::Baseline(kind) => kind.name().to_string(),
-            SweepAgent::Learned(agent) => agent.name().to_string(),
-            SweepAgent::Overridden(OverrideBase::PpoCl) => "ppo-cl-cm".to_string(),
-            SweepAgent::Overridden(OverrideBase::Baseline(kind)) => format!("{}+cm", kind.name()),
-        }
-    }
-
-    pub fn uses_override(self) -> bool {
-        matches!(self, SweepAgent::Overridden(_))
-    }
-
-    /// The trained policies this agent needs, if any.
-    pub fn learned(self) -> Option<LearnedAgent> {
-        match self {
-            SweepAgent::Learned(agent) => Some(agent),
-            SweepAgent::Overridden(OverrideBase::PpoCl) => Some(LearnedAgent::PpoCl),
-            _ => None,
-        }
-    }
-}
 
 /// What to sweep.
 #[derive(Debug, Clone)]
@@ -106,15 +46,13 @@ impl Grid {
             }
             None => f.sweep.variants.clone(),
         };
-        let agent_names: Vec<String> = match agents {
-            Some(list) => split(list).map(String::from).collect(),
+        let agents = match agents {
+            Some(list) => split(list)
+                .map(str::parse)
+                .collect::<Result<Vec<SweepAgent>, _>>()
+                .context("in --agents")?,
             None => f.sweep.agents.clone(),
         };
-        let agents = agent_names
-            .iter()
-            .map(|name| SweepAgent::parse(name))
-            .collect::<anyhow::Result<Vec<_>>>()
-            .context("in --agents or sweep.agents")?;
         Ok(Self {
             layouts,
             variants,
@@ -153,7 +91,7 @@ impl Grid {
                                 layout: layout.clone(),
                                 containers: *containers,
                                 variant: variant.clone(),
-                                agent: agent.name(),
+                                agent: *agent,
                                 theta,
                                 seed,
                             });

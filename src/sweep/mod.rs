@@ -5,7 +5,7 @@ pub mod record;
 pub mod run;
 pub mod store;
 
-pub use grid::{Grid, Shard, SweepAgent};
+pub use grid::{Grid, Shard};
 pub use record::{CellKey, EpisodeRecord, SweepResults, TraceContainer, TraceRecord};
 pub use run::{run_sweep, SweepOptions, SweepOutcome};
 pub use store::{store_path, Store};

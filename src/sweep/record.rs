@@ -3,8 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::agent_kind::SweepAgent;
+use crate::facility::ContainerSpec;
 use crate::metrics::Metric;
-use crate::sim::ContainerSpec;
 
 /// One cell of the grid: an agent (at a threshold, for override agents) and
 /// a policy seed, on a layout under a fill-rate variant. A cell runs the
@@ -15,7 +16,7 @@ pub struct CellKey {
     /// Containers of the layout (the sizing axis).
     pub containers: usize,
     pub variant: String,
-    pub agent: String,
+    pub agent: SweepAgent,
     /// The override threshold θ, for `ppo-cl-cm` and `*+cm` agents only.
     pub theta: Option<f64>,
     /// Training seed of a learned agent; for rule-based agents the index of

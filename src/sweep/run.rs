@@ -11,18 +11,19 @@ use anyhow::{bail, Context};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use super::grid::{Grid, OverrideBase, SweepAgent};
+use super::grid::Grid;
 use super::record::{CellKey, EpisodeRecord, TraceContainer, TraceRecord};
 use super::store::{store_path, Store};
 use crate::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
+use crate::agent_kind::{Composition, LearnedAgent, OverrideBase};
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
+use crate::facility::Layout;
 use crate::metrics::Metric;
 use crate::ppo::artifacts::{load_policy, SeedFiles, TrainingSpec};
-use crate::ppo::LearnedAgent;
 use crate::rng::derive_seed;
 use crate::scenario::Scenario;
-use crate::sim::{Env, EnvConfig, Layout};
+use crate::sim::{Env, EnvConfig};
 
 /// How to run a sweep.
 pub struct SweepOptions {
@@ -226,10 +227,7 @@ pub fn run_sweep(
         .map(|v| {
             Ok((
                 v.clone(),
-                Arc::new(EnvConfig::from_scenario(
-                    scenario,
-                    scenario.variant(Some(v))?,
-                )),
+                Arc::new(scenario.env_config(&scenario.variant(Some(v))?)),
             ))
         })
         .collect::<anyhow::Result<_>>()?;
@@ -280,17 +278,16 @@ fn cell_policy(
     input: &LayoutInputs,
     scenario: &Scenario,
 ) -> anyhow::Result<Box<dyn Policy>> {
-    let agent = SweepAgent::parse(&cell.agent)?;
     let base = |base: OverrideBase| -> Box<dyn Policy> {
         match base {
             OverrideBase::Baseline(kind) => Box::new(Baseline::new(kind)),
             OverrideBase::PpoCl => input.policies[&(LearnedAgent::PpoCl, cell.seed)].clone_box(),
         }
     };
-    Ok(match agent {
-        SweepAgent::Baseline(kind) => Box::new(Baseline::new(kind)),
-        SweepAgent::Learned(learned) => input.policies[&(learned, cell.seed)].clone_box(),
-        SweepAgent::Overridden(b) => {
+    Ok(match cell.agent.composition() {
+        Composition::Rule(kind) => Box::new(Baseline::new(kind)),
+        Composition::Learned(learned) => input.policies[&(learned, cell.seed)].clone_box(),
+        Composition::Overridden(b) => {
             let model = input
                 .collision
                 .clone()

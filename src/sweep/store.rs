@@ -217,7 +217,13 @@ impl Store {
                         layout: row.get(1)?,
                         containers: row.get::<_, i64>(2)? as usize,
                         variant: row.get(3)?,
-                        agent: row.get(4)?,
+                        agent: row.get::<_, String>(4)?.parse().map_err(|e| {
+                            rusqlite::Error::FromSqlConversionFailure(
+                                4,
+                                rusqlite::types::Type::Text,
+                                Box::new(e),
+                            )
+                        })?,
                         theta: row.get(5)?,
                         seed: row.get::<_, i64>(6)? as u64,
                     },
@@ -303,7 +309,7 @@ fn cell_of(cells: &BTreeMap<String, CellKey>, id: String) -> anyhow::Result<Cell
 fn insert_cell(tx: &rusqlite::Transaction, cell: &CellKey) -> anyhow::Result<()> {
     tx.execute(
         "INSERT INTO cells (id, layout, containers, variant, agent, theta, seed) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-        params![cell.id(), cell.layout, cell.containers as i64, cell.variant, cell.agent, cell.theta, cell.seed as i64],
+        params![cell.id(), cell.layout, cell.containers as i64, cell.variant, cell.agent.name(), cell.theta, cell.seed as i64],
     )?;
     Ok(())
 }

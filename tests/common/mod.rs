@@ -3,8 +3,9 @@
 
 use std::sync::Arc;
 
+use bunkerlab::facility::{ContainerSpec, Layout};
 use bunkerlab::scenario::Scenario;
-use bunkerlab::sim::{ContainerSpec, Env, EnvConfig, Layout};
+use bunkerlab::sim::{Env, EnvConfig};
 
 /// A container with round numbers: press time = 100 + 100·e/10 seconds.
 pub fn container(name: &str, mu: f64, sigma: f64) -> ContainerSpec {
@@ -23,7 +24,7 @@ pub fn container(name: &str, mu: f64, sigma: f64) -> ContainerSpec {
 
 pub fn paper_config() -> EnvConfig {
     let s = Scenario::embedded();
-    EnvConfig::from_scenario(&s, s.variant(None).unwrap())
+    s.env_config(&s.variant(None).unwrap())
 }
 
 pub fn env_with(containers: Vec<ContainerSpec>, config: EnvConfig) -> Env {

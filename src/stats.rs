@@ -1,0 +1,194 @@
+//! Statistics shared by the metrics, the learners and the report: means
+//! and variances, summaries with standard errors, quantiles and bootstrap
+//! confidence intervals. A leaf of the layer order (docs/architecture.md).
+
+use std::cmp::Ordering;
+use std::iter::Sum;
+
+use num_traits::Float;
+use rand::Rng;
+use serde::Serialize;
+
+use crate::rng::seeded;
+
+/// The arithmetic mean; `NaN` for no values.
+pub fn mean<T: Float + Sum>(values: &[T]) -> T {
+    values.iter().copied().sum::<T>() / count(values.len())
+}
+
+/// Σ (x − mean)² / max(n − 1, 1): the unbiased variance, 0 for one value.
+pub fn sample_variance<T: Float + Sum>(values: &[T]) -> T {
+    squared_deviations(values) / count(values.len().saturating_sub(1).max(1))
+}
+
+/// Σ (x − mean)² / n: the variance of the values as a whole population.
+pub fn population_variance<T: Float + Sum>(values: &[T]) -> T {
+    squared_deviations(values) / count(values.len())
+}
+
+fn squared_deviations<T: Float + Sum>(values: &[T]) -> T {
+    let centre = mean(values);
+    values.iter().map(|&v| (v - centre).powi(2)).sum()
+}
+
+fn count<T: Float>(n: usize) -> T {
+    T::from(n).expect("a count is representable as a float")
+}
+
+/// Mean, spread and precision of a metric over episodes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Summary {
+    /// Episodes where the metric was defined.
+    pub n: usize,
+    pub mean: f64,
+    /// Sample standard deviation (n − 1); 0 for a single value.
+    pub std: f64,
+    /// Standard error of the mean.
+    pub se: f64,
+    /// 100 · std / mean; `NaN` when the mean is 0.
+    pub cv_pct: f64,
+}
+
+/// Summarises the finite values (undefined per-episode ratios are skipped).
+pub fn summarize(values: impl IntoIterator<Item = f64>) -> Summary {
+    let finite: Vec<f64> = values.into_iter().filter(|v| v.is_finite()).collect();
+    let n = finite.len();
+    if n == 0 {
+        return Summary {
+            n,
+            mean: f64::NAN,
+            std: f64::NAN,
+            se: f64::NAN,
+            cv_pct: f64::NAN,
+        };
+    }
+    let mean = mean(&finite);
+    let std = sample_variance(&finite).sqrt();
+    Summary {
+        n,
+        mean,
+        std,
+        se: std / (n as f64).sqrt(),
+        cv_pct: if mean != 0.0 {
+            100.0 * std / mean.abs()
+        } else {
+            f64::NAN
+        },
+    }
+}
+
+/// Coverage of every confidence interval of the report.
+pub const CONFIDENCE_LEVEL: f64 = 0.95;
+
+/// A two-sided confidence interval; both ends `NaN` when undefined.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConfidenceInterval {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl ConfidenceInterval {
+    const UNDEFINED: ConfidenceInterval = ConfidenceInterval {
+        lo: f64::NAN,
+        hi: f64::NAN,
+    };
+}
+
+/// Percentile-bootstrap [`CONFIDENCE_LEVEL`] interval of the mean of the
+/// finite `values`, from `resamples` resamples drawn with `seeded(seed)`.
+/// Undefined without a finite value or without resamples.
+pub fn bootstrap_mean_ci(values: &[f64], resamples: usize, seed: u64) -> ConfidenceInterval {
+    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    if finite.is_empty() || resamples == 0 {
+        return ConfidenceInterval::UNDEFINED;
+    }
+    let n = finite.len();
+    let mut rng = seeded(seed);
+    let mut means: Vec<f64> = (0..resamples)
+        .map(|_| (0..n).map(|_| finite[rng.gen_range(0..n)]).sum::<f64>() / n as f64)
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let tail = (1.0 - CONFIDENCE_LEVEL) / 2.0;
+    ConfidenceInterval {
+        lo: quantile(&means, tail),
+        hi: quantile(&means, 1.0 - tail),
+    }
+}
+
+/// Linear interpolation between the order statistics of `sorted`.
+pub fn quantile(sorted: &[f64], p: f64) -> f64 {
+    let position = p * (sorted.len() - 1) as f64;
+    let below = position.floor() as usize;
+    let above = (below + 1).min(sorted.len() - 1);
+    let weight = position - below as f64;
+    sorted[below] + weight * (sorted[above] - sorted[below])
+}
+
+/// Orders defined values ascending and puts undefined (`NaN`) ones last.
+pub fn nan_last(a: f64, b: f64) -> Ordering {
+    match (a.is_nan(), b.is_nan()) {
+        (false, false) => a.partial_cmp(&b).unwrap_or(Ordering::Equal),
+        (true, true) => Ordering::Equal,
+        (true, false) => Ordering::Greater,
+        (false, true) => Ordering::Less,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn variances_divide_by_n_minus_one_and_by_n() {
+        let values = [1.0f64, 2.0, 3.0, 6.0];
+        assert_eq!(mean(&values), 3.0);
+        assert_eq!(sample_variance(&values), 14.0 / 3.0);
+        assert_eq!(population_variance(&values), 3.5);
+        assert_eq!(sample_variance(&[4.0f32]), 0.0);
+        assert!(mean::<f64>(&[]).is_nan());
+    }
+
+    #[test]
+    fn summaries_skip_undefined_values() {
+        let s = summarize([1.0, f64::NAN, 3.0]);
+        assert_eq!((s.n, s.mean), (2, 2.0));
+        assert_eq!(s.std, 2f64.sqrt());
+        assert_eq!(s.se, 1.0);
+        assert!(summarize([f64::NAN]).mean.is_nan());
+        assert_eq!(summarize([5.0]).std, 0.0);
+    }
+
+    #[test]
+    fn quantile_interpolates_between_order_statistics() {
+        let sorted = [0.0, 10.0, 20.0, 30.0, 40.0];
+        assert_eq!(quantile(&sorted, 0.0), 0.0);
+        assert_eq!(quantile(&sorted, 0.5), 20.0);
+        assert_eq!(quantile(&sorted, 0.1), 4.0);
+        assert_eq!(quantile(&sorted, 1.0), 40.0);
+    }
+
+    #[test]
+    fn bootstrap_of_constant_data_is_a_point_and_skips_nan() {
+        let ci = bootstrap_mean_ci(&[3.0, f64::NAN, 3.0, 3.0], 200, 7);
+        assert_eq!((ci.lo, ci.hi), (3.0, 3.0));
+        assert!(bootstrap_mean_ci(&[f64::NAN], 200, 7).lo.is_nan());
+        assert!(bootstrap_mean_ci(&[1.0, 2.0], 0, 7).hi.is_nan());
+    }
+
+    #[test]
+    fn bootstrap_is_reproducible_and_brackets_the_mean() {
+        let values: Vec<f64> = (0..40).map(|i| f64::from(i % 7)).collect();
+        let ci = bootstrap_mean_ci(&values, 500, 11);
+        assert_eq!(ci, bootstrap_mean_ci(&values, 500, 11));
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        assert!(ci.lo < mean && mean < ci.hi, "{ci:?} around {mean}");
+    }
+
+    #[test]
+    fn nan_sorts_after_every_number() {
+        let mut values = [f64::NAN, 2.0, -1.0, f64::NAN, 0.5];
+        values.sort_by(|a, b| nan_last(*a, *b));
+        assert_eq!(&values[..3], &[-1.0, 0.5, 2.0]);
+        assert!(values[3].is_nan() && values[4].is_nan());
+    }
+}
