@@ -8,6 +8,8 @@ use std::iter::Sum;
 use num_traits::Float;
 use rand::Rng;
 use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
+use statrs::function::beta::inv_beta_reg;
 
 use crate::rng::seeded;
 
@@ -108,10 +110,106 @@ pub fn bootstrap_mean_ci(values: &[f64], resamples: usize, seed: u64) -> Confide
         .map(|_| (0..n).map(|_| finite[rng.gen_range(0..n)]).sum::<f64>() / n as f64)
         .collect();
     means.sort_by(f64::total_cmp);
-    let tail = (1.0 - CONFIDENCE_LEVEL) / 2.0;
     ConfidenceInterval {
-        lo: quantile(&means, tail),
-        hi: quantile(&means, 1.0 - tail),
+        lo: quantile(&means, tail()),
+        hi: quantile(&means, 1.0 - tail()),
+    }
+}
+
+/// Lower and upper tail probability of a two-sided [`CONFIDENCE_LEVEL`] interval.
+fn tail() -> f64 {
+    (1.0 - CONFIDENCE_LEVEL) / 2.0
+}
+
+/// Wilson score interval of a rate of `events` in `trials`: never of zero
+/// width at zero events, and close to its nominal coverage even for rates
+/// near 0 (docs/sweep.md, "Intervals"). Undefined without trials.
+pub fn wilson_interval(events: u64, trials: u64) -> ConfidenceInterval {
+    if trials == 0 || events > trials {
+        return ConfidenceInterval::UNDEFINED;
+    }
+    let z = Normal::standard().inverse_cdf(1.0 - tail());
+    let (k, n) = (events as f64, trials as f64);
+    let p = k / n;
+    let z2 = z * z;
+    let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+    let half = z * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt() / (1.0 + z2 / n);
+    ConfidenceInterval {
+        // At 0 or n events the exact end is the bound itself, not a rounding of it.
+        lo: if events == 0 { 0.0 } else { centre - half },
+        hi: if events == trials { 1.0 } else { centre + half },
+    }
+}
+
+/// Clopper–Pearson ("exact") interval of a rate: at least its nominal
+/// coverage for every true rate, so wider than Wilson's.
+pub fn clopper_pearson_interval(events: u64, trials: u64) -> ConfidenceInterval {
+    if trials == 0 || events > trials {
+        return ConfidenceInterval::UNDEFINED;
+    }
+    let (k, n) = (events as f64, trials as f64);
+    ConfidenceInterval {
+        lo: if events == 0 {
+            0.0
+        } else {
+            inv_beta_reg(k, n - k + 1.0, tail())
+        },
+        hi: if events == trials {
+            1.0
+        } else {
+            inv_beta_reg(k + 1.0, n - k, 1.0 - tail())
+        },
+    }
+}
+
+/// Student-t interval of the mean of the finite `values`; undefined with
+/// fewer than two.
+pub fn t_interval(values: &[f64]) -> ConfidenceInterval {
+    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    if finite.len() < 2 {
+        return ConfidenceInterval::UNDEFINED;
+    }
+    let n = finite.len() as f64;
+    let t = StudentsT::new(0.0, 1.0, n - 1.0)
+        .expect("positive degrees of freedom")
+        .inverse_cdf(1.0 - tail());
+    let centre = mean(&finite);
+    let half = t * (sample_variance(&finite) / n).sqrt();
+    ConfidenceInterval {
+        lo: centre - half,
+        hi: centre + half,
+    }
+}
+
+/// Percentile-bootstrap interval of a ratio pooled over shifts, Σ numerator
+/// / Σ denominator, resampling whole shifts (`(numerator, denominator)`
+/// pairs): the shifts are the independent units, the events within one are
+/// not. Undefined without a positive denominator or without resamples.
+pub fn pooled_ratio_ci(shifts: &[(f64, f64)], resamples: usize, seed: u64) -> ConfidenceInterval {
+    let n = shifts.len();
+    if n == 0 || resamples == 0 || shifts.iter().all(|&(_, d)| d <= 0.0) {
+        return ConfidenceInterval::UNDEFINED;
+    }
+    let mut rng = seeded(seed);
+    let mut ratios: Vec<f64> = (0..resamples)
+        .map(|_| {
+            let (mut num, mut den) = (0.0, 0.0);
+            for _ in 0..n {
+                let (a, b) = shifts[rng.gen_range(0..n)];
+                num += a;
+                den += b;
+            }
+            num / den
+        })
+        .filter(|r| r.is_finite())
+        .collect();
+    if ratios.is_empty() {
+        return ConfidenceInterval::UNDEFINED;
+    }
+    ratios.sort_by(f64::total_cmp);
+    ConfidenceInterval {
+        lo: quantile(&ratios, tail()),
+        hi: quantile(&ratios, 1.0 - tail()),
     }
 }
 
@@ -156,6 +254,51 @@ mod tests {
         assert_eq!(s.se, 1.0);
         assert!(summarize([f64::NAN]).mean.is_nan());
         assert_eq!(summarize([5.0]).std, 0.0);
+    }
+
+    #[test]
+    fn rate_intervals_match_published_values() {
+        // Wilson 95% for 0/75 and 3/75; Clopper–Pearson for 0/75 is
+        // 1 − 0.025^(1/75) and for 10/100 [0.0490, 0.1762] (textbook values).
+        let w0 = wilson_interval(0, 75);
+        assert_eq!(w0.lo, 0.0);
+        assert!((w0.hi - 0.048724).abs() < 1e-6, "{w0:?}");
+        let w3 = wilson_interval(3, 75);
+        assert!(
+            (w3.lo - 0.013696).abs() < 1e-6 && (w3.hi - 0.111130).abs() < 1e-6,
+            "{w3:?}"
+        );
+        let c0 = clopper_pearson_interval(0, 75);
+        assert!(
+            (c0.hi - (1.0 - 0.025f64.powf(1.0 / 75.0))).abs() < 1e-9,
+            "{c0:?}"
+        );
+        let c10 = clopper_pearson_interval(10, 100);
+        assert!(
+            (c10.lo - 0.0490).abs() < 1e-4 && (c10.hi - 0.1762).abs() < 1e-4,
+            "{c10:?}"
+        );
+        assert_eq!(wilson_interval(75, 75).hi, 1.0);
+        assert!(wilson_interval(0, 0).lo.is_nan());
+    }
+
+    #[test]
+    fn t_interval_of_a_known_sample() {
+        // Mean 3, SE sqrt(14/3/4), t(3; 0.975) = 3.182446.
+        let ci = t_interval(&[1.0, 2.0, 3.0, 6.0]);
+        let half = 3.182446 * (14.0f64 / 3.0 / 4.0).sqrt();
+        assert!((ci.lo - (3.0 - half)).abs() < 1e-5 && (ci.hi - (3.0 + half)).abs() < 1e-5);
+        assert!(t_interval(&[1.0]).lo.is_nan());
+    }
+
+    #[test]
+    fn pooled_ratio_of_constant_shifts_is_a_point() {
+        let ci = pooled_ratio_ci(&[(1.0, 10.0), (2.0, 20.0), (0.0, 0.0)], 300, 5);
+        assert!(
+            (ci.lo - 0.1).abs() < 1e-12 && (ci.hi - 0.1).abs() < 1e-12,
+            "{ci:?}"
+        );
+        assert!(pooled_ratio_ci(&[(0.0, 0.0)], 300, 5).hi.is_nan());
     }
 
     #[test]
