@@ -8,11 +8,11 @@ use rand::Rng;
 use rand_distr::{Distribution, Exp, Normal};
 
 use bunkerlab::metrics::Metric;
+use bunkerlab::render::pdf::page_count;
 use bunkerlab::report::analysis::{
     bootstrap_mean_ci, recommend_size, select_seeds, select_theta_star, Analysis, SeedChoice,
     SeedScore, SizingPoint, SizingTarget, ThetaCandidate,
 };
-use bunkerlab::report::pdf::page_count;
 use bunkerlab::report::{write_report, SweepResults};
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::scenario::{Scenario, SizingSettings, ThetaCriterion};

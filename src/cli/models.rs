@@ -8,7 +8,7 @@ use crate::metrics::{summarize, EpisodeMetrics, Metric};
 use crate::ppo::artifacts::{read_meta, PolicyMeta, SeedFiles, TrainingSpec};
 use crate::ppo::job::{checkpoint_evaluation, final_evaluation};
 use crate::ppo::LearnedAgent;
-use crate::report::plot::{lines, LineSeries};
+use crate::render::chart::{lines, LineSeries};
 use crate::sim::EnvConfig;
 use crate::sweep::run::policy_dir;
 

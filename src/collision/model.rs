@@ -12,7 +12,7 @@ use super::classifier::{fit, Classifier, Evaluation, GbtParams};
 use super::data::{Dataset, GenerationSettings};
 use super::features::{feature_names, MAX_FEATURES};
 use super::PairRisk;
-use crate::report::plot::{lines, LineSeries};
+use crate::render::chart::{lines, LineSeries};
 use crate::scenario::CollisionModelSettings;
 
 /// A classifier and the generation settings of its training data.

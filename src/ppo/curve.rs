@@ -2,7 +2,7 @@
 
 use super::artifacts::PolicyMeta;
 use super::trainer::UpdateLog;
-use crate::report::plot::{lines, LineSeries};
+use crate::render::chart::{lines, LineSeries};
 
 /// Updates averaged in each point of the curve, to see the trend through
 /// the noise of single rollouts.

@@ -1,12 +1,12 @@
-//! The report's SVG charts, drawn with [`crate::report::plot`]. Error bars
+//! The report's SVG charts, drawn with [`crate::render::chart`]. Error bars
 //! are 95% bootstrap confidence intervals of the mean; override agents are
 //! shown at their θ\* on every layout.
 
 use anyhow::Context;
 
 use crate::metrics::Metric;
+use crate::render::chart::{self, LineSeries, Series};
 use crate::report::analysis::{ConfigAnalysis, SizingTarget, VariantAnalysis};
-use crate::report::plot::{self, LineSeries, Series};
 use crate::scenario::Scenario;
 use crate::sweep::TraceRecord;
 
@@ -158,7 +158,7 @@ fn layout_bars(
     }
     let categories: Vec<String> = variant.layouts.iter().map(|l| l.name.clone()).collect();
     let title = namer.title(&format!("{title}, mean and 95% CI"));
-    let svg = plot::grouped_bars(&title, LAYOUT_AXIS, y_label, &categories, &series)?;
+    let svg = chart::grouped_bars(&title, LAYOUT_AXIS, y_label, &categories, &series)?;
     Ok(Some(namer.chart(stem, &title, svg)))
 }
 
@@ -192,7 +192,7 @@ fn collisions_by_size(
         return Ok(None);
     }
     let title = namer.title("Collision steps by layout size, mean and 95% CI");
-    let svg = plot::lines(&title, SIZE_AXIS, "collision steps per shift", &series, &[])?;
+    let svg = chart::lines(&title, SIZE_AXIS, "collision steps per shift", &series, &[])?;
     Ok(Some(namer.chart("collisions", &title, svg)))
 }
 
@@ -225,7 +225,7 @@ fn cv_theta_chart(variant: &VariantAnalysis, namer: &ChartNamer) -> anyhow::Resu
     }
     let title = namer.title("CV of collision steps against the override threshold θ");
     let columns = if panels.len() <= 4 { 2 } else { 3 };
-    let svg = plot::small_multiples(
+    let svg = chart::small_multiples(
         &title,
         "override threshold θ",
         "CV of collision steps (%)",
@@ -271,7 +271,7 @@ fn sizing_chart(
             metric.label()
         ));
         let target_line = (target.describe(targets), target.limit(targets));
-        charts.push(plot::lines(
+        charts.push(chart::lines(
             &title,
             SIZE_AXIS,
             &format!("{} (CI upper bound)", metric.label()),
@@ -379,7 +379,7 @@ fn trace_charts(
             ("critical limit".to_string(), margin),
         ];
         let x_label = format!("decision step ({} s each)", scenario.file.episode.dt);
-        let svg = plot::lines(
+        let svg = chart::lines(
             &title,
             &x_label,
             "volume − higher peak (volume units)",

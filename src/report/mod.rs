@@ -1,6 +1,6 @@
-//! Report output: the sweep's statistics ([`analysis`]), charts ([`plot`]),
-//! the paginated PDF ([`pdf`]) and [`write_report`], which writes every
-//! report file of a sweep.
+//! Report output: the sweep's statistics ([`analysis`]) and
+//! [`write_report`], which writes every report file of a sweep; charts and
+//! the paginated PDF are drawn by [`crate::render`].
 //!
 //! Each output format has its own module: `markdown` (`report.md`), `csv`
 //! (`cells.csv`, `summary.csv`), `json` (`summary.json`), `charts` (the
@@ -14,9 +14,7 @@ mod csv;
 mod format;
 mod json;
 mod markdown;
-pub mod pdf;
 mod pdf_report;
-pub mod plot;
 mod tables;
 
 use std::fmt;

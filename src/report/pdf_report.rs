@@ -1,7 +1,7 @@
-//! `report.pdf`: the report elements laid out by [`crate::report::pdf`].
+//! `report.pdf`: the report elements laid out by [`crate::render::pdf`].
 
+use crate::render::pdf::{render_pdf, Block};
 use crate::report::content::Element;
-use crate::report::pdf::{render_pdf, Block};
 
 /// Converts the elements to PDF blocks. Every part after the first (the
 /// sizing answer, which belongs on the first page) starts on a new page,

@@ -1,0 +1,408 @@
+//! Deterministic SVG charts for reports, drawn with plotters.
+//!
+//! Every chart has a title, axis descriptions, a legend when it shows two or
+//! more series, and optional error bars. Output depends only on the input:
+//! the same data always yields a byte-identical SVG string.
+//!
+//! Non-finite values (NaN, ±∞) are skipped rather than drawn; a line is broken
+//! where a point is skipped so that no segment suggests data that is absent.
+
+mod axis;
+mod draw;
+mod legend;
+#[cfg(test)]
+mod tests;
+
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use axis::{category_at, Axis};
+use draw::{
+    draw_error_bar, draw_line_series, draw_mesh, draw_no_data, draw_reference_line, draw_title,
+    fit_font_px, series_color, text_style, title_height,
+};
+use legend::{draw_legend, legend_row_count, LegendEntry};
+
+/// One bar per category, e.g. one agent's mean throughput for every layout.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Series {
+    /// Legend entry.
+    pub name: String,
+    /// One value per category; missing or non-finite entries leave a gap.
+    pub values: Vec<f64>,
+    /// Absolute lower end of the error bar per category (e.g. CI low).
+    pub err_lo: Option<Vec<f64>>,
+    /// Absolute upper end of the error bar per category (e.g. CI high).
+    pub err_hi: Option<Vec<f64>>,
+}
+
+/// A polyline with markers, e.g. CV% against θ for one agent.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LineSeries {
+    /// Legend entry.
+    pub name: String,
+    /// `(x, y)` points in drawing order.
+    pub points: Vec<(f64, f64)>,
+    /// Absolute `(lo, hi)` error bounds per point.
+    pub err: Option<Vec<(f64, f64)>>,
+}
+
+/// Font stack for all chart text: DejaVu Sans has θ, ±, ≤ and friends; the
+/// generic fallback keeps the SVG legible in viewers that lack it.
+const FONT: &str = "DejaVu Sans, sans-serif";
+const CHART_SIZE: (u32, u32) = (800, 480);
+/// plotters writes `font-size = size / 1.24` into SVG; sizes below are the
+/// pixel sizes wanted in the SVG.
+const PLOTTERS_FONT_SCALE: f64 = 1.24;
+/// Conservative average advance of DejaVu Sans in em, used to keep legend
+/// entries and titles from overlapping (plotters cannot measure SVG text).
+const AVG_CHAR_EM: f64 = 0.62;
+const TITLE_PX: f64 = 20.0;
+const AXIS_DESC_PX: f64 = 15.0;
+const TICK_PX: f64 = 13.0;
+const LEGEND_PX: f64 = 13.0;
+const LEGEND_ROW_HEIGHT: u32 = 22;
+const MARKER_RADIUS: i32 = 4;
+const LINE_WIDTH: u32 = 2;
+
+const TEXT_COLOR: RGBColor = RGBColor(33, 33, 33);
+const GRID_COLOR: RGBColor = RGBColor(225, 225, 225);
+const AXIS_COLOR: RGBColor = RGBColor(90, 90, 90);
+const ERROR_BAR_COLOR: RGBColor = RGBColor(40, 40, 40);
+/// Tableau 10: distinguishable on screen and in print.
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(78, 121, 167),
+    RGBColor(242, 142, 43),
+    RGBColor(225, 87, 89),
+    RGBColor(118, 183, 178),
+    RGBColor(89, 161, 79),
+    RGBColor(237, 201, 72),
+    RGBColor(176, 122, 161),
+    RGBColor(255, 157, 167),
+    RGBColor(156, 117, 95),
+    RGBColor(186, 176, 172),
+];
+const REFERENCE_LINE_COLORS: [RGBColor; 3] = [
+    RGBColor(90, 90, 90),
+    RGBColor(170, 30, 30),
+    RGBColor(30, 80, 150),
+];
+
+type PlotArea<'a> = DrawingArea<SVGBackend<'a>, Cartesian2d<Axis, Axis>>;
+
+/// Grouped bar chart: one group per category, one bar per series, with
+/// optional error bars from `err_lo`/`err_hi`.
+pub fn grouped_bars(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    categories: &[String],
+    series: &[Series],
+) -> anyhow::Result<String> {
+    let extents = series.iter().flat_map(|s| s.extent(categories.len()));
+    let y_axis = Axis::covering(extents, true, 6);
+    let category_count = categories.len().max(1);
+    let x_axis = Axis::categorical(categories.len());
+
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, CHART_SIZE).into_drawing_area();
+        root.fill(&WHITE)?;
+        let body = draw_title(&root, title)?;
+        let legend: Vec<LegendEntry> = series
+            .iter()
+            .enumerate()
+            .map(|(i, s)| LegendEntry::bar(&s.name, i))
+            .collect();
+        let body = draw_legend(&body, &legend)?;
+
+        let mut chart = ChartBuilder::on(&body)
+            .margin_top(8)
+            .margin_right(24)
+            .margin_left(8)
+            .margin_bottom(8)
+            .x_label_area_size(58)
+            .y_label_area_size(78)
+            .build_cartesian_2d(x_axis, y_axis.clone())?;
+
+        let plot_width_px = chart.plotting_area().dim_in_pixel().0 as f64;
+        let slot_px = plot_width_px / category_count as f64;
+        let longest_category = categories
+            .iter()
+            .map(|c| c.chars().count())
+            .max()
+            .unwrap_or(0);
+        let category_px = fit_font_px(longest_category, slot_px * 0.95, TICK_PX, 7.0);
+        let category_label = |v: &f64| category_at(categories, *v);
+        let value_label = |v: &f64| y_axis.format(*v);
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .bold_line_style(GRID_COLOR)
+            .axis_style(AXIS_COLOR)
+            .x_label_style(text_style(category_px))
+            .y_label_style(text_style(TICK_PX))
+            .axis_desc_style(text_style(AXIS_DESC_PX))
+            .x_label_formatter(&category_label)
+            .y_label_formatter(&value_label)
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .draw()?;
+
+        let plot = chart.plotting_area();
+        const GROUP_WIDTH: f64 = 0.8;
+        let bar_width = GROUP_WIDTH / series.len().max(1) as f64;
+        let bar_center = |series_index: usize, category: usize| {
+            category as f64 - GROUP_WIDTH / 2.0 + (series_index as f64 + 0.5) * bar_width
+        };
+        // Bars first, error bars afterwards, so no bar hides a neighbour's whisker.
+        for (series_index, s) in series.iter().enumerate() {
+            let color = series_color(series_index);
+            for category in 0..categories.len() {
+                let Some(&value) = s.values.get(category).filter(|v| v.is_finite()) else {
+                    continue;
+                };
+                let center = bar_center(series_index, category);
+                let half = bar_width * 0.45;
+                plot.draw(&Rectangle::new(
+                    [(center - half, 0.0), (center + half, value)],
+                    color.filled(),
+                ))?;
+            }
+        }
+        let cap_px = ((slot_px * bar_width * 0.25) as i32).clamp(2, 8);
+        for (series_index, s) in series.iter().enumerate() {
+            for category in 0..categories.len() {
+                if let Some((lo, hi)) = s.error_bounds(category) {
+                    let x = bar_center(series_index, category);
+                    draw_error_bar(plot, x, lo, hi, cap_px, ERROR_BAR_COLOR)?;
+                }
+            }
+        }
+        if y_axis.is_empty {
+            draw_no_data(plot)?;
+        }
+        root.present()?;
+    }
+    Ok(svg)
+}
+
+/// Line chart with markers, optional per-point error bars, and labelled
+/// dashed horizontal reference lines such as `("critical limit", 0.9)`.
+pub fn lines(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[LineSeries],
+    hlines: &[(String, f64)],
+) -> anyhow::Result<String> {
+    let x_axis = Axis::covering(series.iter().flat_map(LineSeries::x_values), false, 8);
+    let reference_values = hlines.iter().map(|(_, y)| *y);
+    let y_axis = Axis::covering(
+        series
+            .iter()
+            .flat_map(LineSeries::y_extent)
+            .chain(reference_values),
+        false,
+        6,
+    );
+    let names: Vec<&str> = series.iter().map(|s| s.name.as_str()).collect();
+
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, CHART_SIZE).into_drawing_area();
+        root.fill(&WHITE)?;
+        let body = draw_title(&root, title)?;
+        let legend: Vec<LegendEntry> = names
+            .iter()
+            .enumerate()
+            .map(|(i, name)| LegendEntry::line(name, i))
+            .collect();
+        let body = draw_legend(&body, &legend)?;
+
+        let mut chart = ChartBuilder::on(&body)
+            .margin_top(8)
+            .margin_right(24)
+            .margin_left(8)
+            .margin_bottom(8)
+            .x_label_area_size(58)
+            .y_label_area_size(78)
+            .build_cartesian_2d(x_axis.clone(), y_axis.clone())?;
+        draw_mesh(
+            &mut chart,
+            &x_axis,
+            &y_axis,
+            x_label,
+            y_label,
+            TICK_PX,
+            AXIS_DESC_PX,
+        )?;
+
+        let plot = chart.plotting_area();
+        for (index, (label, y)) in hlines.iter().enumerate() {
+            draw_reference_line(plot, &x_axis, label, *y, index)?;
+        }
+        for (index, line) in series.iter().enumerate() {
+            draw_line_series(plot, line, index, 6)?;
+        }
+        if x_axis.is_empty {
+            draw_no_data(plot)?;
+        }
+        root.present()?;
+    }
+    Ok(svg)
+}
+
+/// A grid of line charts sharing both axes, e.g. one panel per layout, laid
+/// out `columns` wide (at least 1) with one legend for all panels. A series
+/// keeps its colour and marker in every panel because both are chosen by name.
+pub fn small_multiples(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    panels: &[(String, Vec<LineSeries>)],
+    columns: usize,
+) -> anyhow::Result<String> {
+    let all_series = || panels.iter().flat_map(|(_, series)| series.iter());
+    let x_axis = Axis::covering(all_series().flat_map(LineSeries::x_values), false, 5);
+    let y_axis = Axis::covering(all_series().flat_map(LineSeries::y_extent), false, 4);
+    let mut names: Vec<&str> = Vec::new();
+    for s in all_series() {
+        if !names.contains(&s.name.as_str()) {
+            names.push(&s.name);
+        }
+    }
+
+    let columns = columns.clamp(1, panels.len().max(1));
+    let rows = panels.len().div_ceil(columns).max(1);
+    const Y_DESC_STRIP: u32 = 30;
+    const X_DESC_STRIP: u32 = 32;
+    let width = CHART_SIZE.0;
+    let panel_width = (width - Y_DESC_STRIP) as f64 / columns as f64;
+    let panel_height = (panel_width * 0.62).clamp(190.0, 320.0) as u32;
+    let legend_rows = legend_row_count(&names, width);
+    let height = title_height()
+        + legend_rows * LEGEND_ROW_HEIGHT
+        + 8
+        + rows as u32 * panel_height
+        + X_DESC_STRIP;
+
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let body = draw_title(&root, title)?;
+        let legend: Vec<LegendEntry> = names
+            .iter()
+            .enumerate()
+            .map(|(i, name)| LegendEntry::line(name, i))
+            .collect();
+        let body = draw_legend(&body, &legend)?;
+
+        let (y_desc_area, body) = body.split_horizontally(Y_DESC_STRIP);
+        let (grid, x_desc_area) =
+            body.split_vertically(body.dim_in_pixel().1.saturating_sub(X_DESC_STRIP));
+        let (_, desc_height) = y_desc_area.dim_in_pixel();
+        y_desc_area.draw(&Text::new(
+            y_label.to_string(),
+            (12, desc_height as i32 / 2),
+            text_style(AXIS_DESC_PX)
+                .transform(FontTransform::Rotate270)
+                .pos(Pos::new(HPos::Center, VPos::Center)),
+        ))?;
+        let (desc_width, _) = x_desc_area.dim_in_pixel();
+        x_desc_area.draw(&Text::new(
+            x_label.to_string(),
+            (desc_width as i32 / 2, X_DESC_STRIP as i32 / 2),
+            text_style(AXIS_DESC_PX).pos(Pos::new(HPos::Center, VPos::Center)),
+        ))?;
+
+        if panels.is_empty() {
+            grid.draw(&Text::new(
+                "No data",
+                (
+                    grid.dim_in_pixel().0 as i32 / 2,
+                    grid.dim_in_pixel().1 as i32 / 2,
+                ),
+                text_style(TICK_PX).pos(Pos::new(HPos::Center, VPos::Center)),
+            ))?;
+        }
+        let cells = grid.split_evenly((rows, columns));
+        for ((panel_title, series), cell) in panels.iter().zip(cells.iter()) {
+            let caption_px =
+                fit_font_px(panel_title.chars().count(), panel_width - 16.0, 14.0, 8.0);
+            let mut chart = ChartBuilder::on(cell)
+                .margin(6)
+                .margin_right(16)
+                .caption(panel_title, text_style(caption_px))
+                .x_label_area_size(24)
+                .y_label_area_size(50)
+                .build_cartesian_2d(x_axis.clone(), y_axis.clone())?;
+            draw_mesh(&mut chart, &x_axis, &y_axis, "", "", 11.0, 0.0)?;
+            let plot = chart.plotting_area();
+            for line in series {
+                let style_index = names.iter().position(|n| *n == line.name).unwrap_or(0);
+                draw_line_series(plot, line, style_index, 4)?;
+            }
+        }
+        root.present()?;
+    }
+    Ok(svg)
+}
+
+impl Series {
+    fn error_bounds(&self, category: usize) -> Option<(f64, f64)> {
+        let value = self.values.get(category).copied();
+        let bound = |bounds: &Option<Vec<f64>>| {
+            bounds
+                .as_ref()
+                .and_then(|b| b.get(category).copied())
+                .filter(|v| v.is_finite())
+        };
+        let (lo, hi) = (bound(&self.err_lo), bound(&self.err_hi));
+        if lo.is_none() && hi.is_none() {
+            return None;
+        }
+        // A one-sided interval is drawn from the bar top to the given bound.
+        let anchor = value.filter(|v| v.is_finite());
+        let lo = lo.or(anchor)?;
+        let hi = hi.or(anchor)?;
+        Some((lo.min(hi), lo.max(hi)))
+    }
+
+    /// Every value and error bound drawn for the first `categories` categories.
+    fn extent(&self, categories: usize) -> impl Iterator<Item = f64> + '_ {
+        let values = self.values.iter().take(categories).copied();
+        let bounds = (0..categories)
+            .flat_map(|c| self.error_bounds(c))
+            .flat_map(|(lo, hi)| [lo, hi]);
+        values.chain(bounds)
+    }
+}
+
+impl LineSeries {
+    /// Points with both coordinates finite, with their index.
+    fn drawn_points(&self) -> impl Iterator<Item = (usize, (f64, f64))> + '_ {
+        self.points
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|(_, (x, y))| x.is_finite() && y.is_finite())
+    }
+
+    fn x_values(&self) -> impl Iterator<Item = f64> + '_ {
+        self.drawn_points().map(|(_, (x, _))| x)
+    }
+
+    fn y_extent(&self) -> impl Iterator<Item = f64> + '_ {
+        self.drawn_points().flat_map(|(index, (_, y))| {
+            let (lo, hi) = self.error_bounds(index).unwrap_or((y, y));
+            [y, lo, hi]
+        })
+    }
+
+    fn error_bounds(&self, index: usize) -> Option<(f64, f64)> {
+        let (lo, hi) = *self.err.as_ref()?.get(index)?;
+        (lo.is_finite() && hi.is_finite()).then(|| (lo.min(hi), lo.max(hi)))
+    }
+}

@@ -1,0 +1,268 @@
+use super::*;
+
+fn texts(svg: &str) -> Vec<String> {
+    let doc = roxmltree::Document::parse(svg).expect("chart is well-formed XML");
+    doc.descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .map(|n| n.text().unwrap_or("").trim().to_string())
+        .collect()
+}
+
+fn count_elements(svg: &str, tag: &str) -> usize {
+    let doc = roxmltree::Document::parse(svg).expect("chart is well-formed XML");
+    doc.descendants().filter(|n| n.has_tag_name(tag)).count()
+}
+
+fn layouts() -> Vec<String> {
+    ["7b1p", "8b1p", "9b1p", "10b1p", "11b1p", "12b1p"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+}
+
+fn agent_bars(with_errors: bool) -> Vec<Series> {
+    let values_a = vec![10.0, 12.5, 13.0, 15.2, 14.8, 16.0];
+    let values_b = vec![9.0, 11.0, 12.0, 12.5, 13.5, 14.0];
+    let bounds = |v: &[f64], d: f64| v.iter().map(|x| x + d).collect::<Vec<_>>();
+    vec![
+        Series {
+            name: "greedy".into(),
+            err_lo: with_errors.then(|| bounds(&values_a, -0.8)),
+            err_hi: with_errors.then(|| bounds(&values_a, 0.8)),
+            values: values_a,
+        },
+        Series {
+            name: "θ-threshold ≤ 0.5".into(),
+            values: values_b,
+            ..Series::default()
+        },
+    ]
+}
+
+fn theta_lines() -> Vec<LineSeries> {
+    let thetas = [0.1, 0.3, 0.5, 0.7, 0.9];
+    let line = |name: &str, scale: f64| LineSeries {
+        name: name.into(),
+        points: thetas.iter().map(|t| (*t, scale * (1.0 + t))).collect(),
+        err: Some(
+            thetas
+                .iter()
+                .map(|t| (scale * (0.9 + t), scale * (1.1 + t)))
+                .collect(),
+        ),
+    };
+    vec![line("agent A", 10.0), line("agent B", 12.0)]
+}
+
+#[test]
+fn grouped_bars_contains_title_labels_and_series_names() {
+    let svg = grouped_bars(
+        "Throughput",
+        "layout",
+        "throughput [t/h]",
+        &layouts(),
+        &agent_bars(true),
+    )
+    .unwrap();
+    let texts = texts(&svg);
+    for expected in [
+        "Throughput",
+        "layout",
+        "throughput [t/h]",
+        "greedy",
+        "θ-threshold ≤ 0.5",
+        "7b1p",
+        "12b1p",
+    ] {
+        assert!(
+            texts.iter().any(|t| t == expected),
+            "missing text {expected:?} in {texts:?}"
+        );
+    }
+}
+
+#[test]
+fn grouped_bars_draws_three_strokes_per_error_bar() {
+    let with = grouped_bars("t", "x", "y", &layouts(), &agent_bars(true)).unwrap();
+    let without = grouped_bars("t", "x", "y", &layouts(), &agent_bars(false)).unwrap();
+    let whiskers = 6; // only the first series has bounds, one per layout
+    assert_eq!(
+        count_elements(&with, "polyline") - count_elements(&without, "polyline"),
+        3 * whiskers
+    );
+}
+
+#[test]
+fn lines_contains_title_labels_names_and_reference_labels() {
+    let hlines = vec![
+        ("critical limit".to_string(), 25.0),
+        ("higher peak".to_string(), 21.0),
+    ];
+    let svg = lines("CV% against θ", "θ [-]", "CV [%]", &theta_lines(), &hlines).unwrap();
+    let texts = texts(&svg);
+    for expected in [
+        "CV% against θ",
+        "θ [-]",
+        "CV [%]",
+        "agent A",
+        "agent B",
+        "critical limit",
+        "higher peak",
+    ] {
+        assert!(
+            texts.iter().any(|t| t == expected),
+            "missing text {expected:?} in {texts:?}"
+        );
+    }
+}
+
+#[test]
+fn single_series_has_no_legend() {
+    let one = &theta_lines()[..1];
+    let svg = lines("t", "x", "y", one, &[]).unwrap();
+    assert!(!texts(&svg).iter().any(|t| t == "agent A"));
+}
+
+#[test]
+fn nan_points_are_skipped() {
+    let series = vec![LineSeries {
+        name: "gappy".into(),
+        points: vec![
+            (0.0, 1.0),
+            (1.0, f64::NAN),
+            (2.0, 3.0),
+            (f64::NAN, 1000.0),
+            (4.0, 2.0),
+        ],
+        err: None,
+    }];
+    let connected = vec![LineSeries {
+        name: "connected".into(),
+        points: vec![(0.0, 1.0), (2.0, 3.0), (4.0, 2.0)],
+        err: None,
+    }];
+    let gappy_svg = lines("t", "x", "y", &series, &[]).unwrap();
+    let connected_svg = lines("t", "x", "y", &connected, &[]).unwrap();
+    // Three finite points, each a circle marker (first series); no line
+    // joins across a gap, so the gappy chart lacks the one data polyline.
+    assert_eq!(count_elements(&gappy_svg, "circle"), 3);
+    // The skipped point's y must not stretch the axis: same tick labels.
+    assert_eq!(texts(&gappy_svg), texts(&connected_svg));
+    assert_eq!(
+        count_elements(&gappy_svg, "polyline") + 1,
+        count_elements(&connected_svg, "polyline")
+    );
+}
+
+#[test]
+fn small_multiples_contains_panel_titles_and_one_legend() {
+    let panels: Vec<(String, Vec<LineSeries>)> =
+        layouts().into_iter().map(|l| (l, theta_lines())).collect();
+    let svg = small_multiples("CV% against θ per layout", "θ [-]", "CV [%]", &panels, 3).unwrap();
+    let texts = texts(&svg);
+    for expected in [
+        "CV% against θ per layout",
+        "θ [-]",
+        "CV [%]",
+        "7b1p",
+        "12b1p",
+    ] {
+        assert!(
+            texts.iter().any(|t| t == expected),
+            "missing text {expected:?}"
+        );
+    }
+    assert_eq!(texts.iter().filter(|t| *t == "agent A").count(), 1);
+    assert_eq!(texts.iter().filter(|t| *t == "agent B").count(), 1);
+}
+
+#[test]
+fn charts_are_deterministic() {
+    let render_all = || {
+        let panels = vec![
+            ("a".to_string(), theta_lines()),
+            ("b".to_string(), theta_lines()),
+        ];
+        [
+            grouped_bars("t", "x", "y", &layouts(), &agent_bars(true)).unwrap(),
+            lines("t", "x", "y", &theta_lines(), &[("limit".into(), 20.0)]).unwrap(),
+            small_multiples("t", "x", "y", &panels, 2).unwrap(),
+        ]
+    };
+    assert_eq!(render_all(), render_all());
+}
+
+#[test]
+fn degenerate_inputs_render_valid_svg() {
+    let flat = vec![LineSeries {
+        name: "flat".into(),
+        points: vec![(1.0, 5.0), (1.0, 5.0)],
+        err: None,
+    }];
+    let all_nan = vec![Series {
+        name: "nan".into(),
+        values: vec![f64::NAN; 3],
+        err_lo: Some(vec![]),
+        err_hi: None,
+    }];
+    let short = vec![Series {
+        name: "short".into(),
+        values: vec![1.0],
+        err_lo: Some(vec![0.5, 0.5, 0.5]),
+        err_hi: Some(vec![f64::INFINITY]),
+    }];
+    let outputs = [
+        grouped_bars("", "", "", &[], &[]).unwrap(),
+        grouped_bars("t", "x", "y", &layouts(), &all_nan).unwrap(),
+        grouped_bars("t", "x", "y", &layouts(), &short).unwrap(),
+        grouped_bars(
+            "t",
+            "x",
+            "y",
+            &layouts(),
+            &[Series {
+                name: "zeros".into(),
+                values: vec![0.0; 6],
+                ..Series::default()
+            }],
+        )
+        .unwrap(),
+        lines("t", "x", "y", &[], &[]).unwrap(),
+        lines("t", "x", "y", &flat, &[("nan line".into(), f64::NAN)]).unwrap(),
+        lines(
+            "t",
+            "x",
+            "y",
+            &[LineSeries::default()],
+            &[("only".into(), 3.0)],
+        )
+        .unwrap(),
+        small_multiples("t", "x", "y", &[], 0).unwrap(),
+        small_multiples("t", "x", "y", &[("empty".into(), vec![])], 5).unwrap(),
+    ];
+    for svg in &outputs {
+        assert!(count_elements(svg, "svg") >= 1);
+    }
+    assert!(texts(&outputs[4]).iter().any(|t| t == "No data"));
+}
+
+#[test]
+fn axis_pads_equal_values_and_picks_nice_ticks() {
+    let flat = Axis::covering([3.0, 3.0].into_iter(), false, 6);
+    assert!(flat.lo < 3.0 && flat.hi > 3.0);
+    let unit = Axis::covering([0.0, 1.0].into_iter(), true, 5);
+    assert_eq!(
+        unit.ticks
+            .iter()
+            .map(|t| unit.format(*t))
+            .collect::<Vec<_>>(),
+        ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0", "1.2"]
+    );
+    let quarters = Axis::covering([0.0, 1.0].into_iter(), true, 4);
+    assert_eq!(quarters.format(0.25), "0.25");
+    let big = Axis::covering([0.0, 3.0e6].into_iter(), true, 6);
+    assert_eq!(big.format(1.5e6), "1.5e6");
+    assert_eq!(big.format(0.0), "0");
+    let empty = Axis::covering(std::iter::empty(), false, 6);
+    assert!(empty.is_empty && empty.lo < empty.hi);
+}
