@@ -251,6 +251,12 @@ impl Classifier {
         self.n_features
     }
 
+    /// The forust booster the prediction forest was flattened from, for comparing
+    /// the two (`cargo bench --bench collision_fit`).
+    pub fn booster(&self) -> &GradientBooster {
+        &self.booster
+    }
+
     /// Probability that the pair collides, for one row of `n_features` values
     /// (NaN = missing). Allocation-free.
     ///
