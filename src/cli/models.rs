@@ -9,7 +9,7 @@ use crate::evaluate::Evaluation;
 use crate::metrics::{EpisodeMetrics, Metric};
 use crate::ppo::artifacts::{read_meta, PolicyMeta, SeedFiles, TrainingSpec};
 use crate::ppo::job::{checkpoint_evaluation, final_evaluation};
-use crate::report::plot::{lines, LineSeries};
+use crate::render::chart::{lines, LineSeries};
 use crate::stats::summarize;
 use crate::sweep::run::policy_dir;
 
