@@ -16,7 +16,7 @@ use super::features::{feature_count, feature_names, write_features, PairSide, MA
 use crate::facility::{ContainerSpec, Layout};
 use crate::rng::{derive_seed, seeded, SimRng};
 use crate::scenario::{CollisionModelSettings, Scenario};
-use crate::sim::{fill, in_collision, waiting_count, Press};
+use crate::sim::{fill, in_collision, Press};
 
 /// How a data set was made; stored in the file and in the model fitted on it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -103,8 +103,7 @@ impl PairState {
     /// The pair's collision state: the press is busy and a container of the
     /// pair that it does not work on waits at or above `hi − delta`.
     pub fn in_collision(&self, pair: [&ContainerSpec; 2], delta: f64) -> bool {
-        let waiting = waiting_count(&self.volumes, pair, &self.press, delta);
-        in_collision(&self.press, waiting, PAIR_MIN_WAITING)
+        in_collision(&self.volumes, pair, &self.press, delta, PAIR_MIN_WAITING)
     }
 }
 

@@ -118,7 +118,9 @@ impl Press {
 /// One step of every container's fill random walk but the one just
 /// emptied: its drift plus its noise scale times the standard normal
 /// `z(i)`, never below empty. The simulator and the collision model's pair
-/// data share it, so their facilities cannot drift apart.
+/// data share it, so their facilities cannot drift apart. Inlined into
+/// `Env::step`, the hot loop: as a call it costs 5% more instructions.
+#[inline(always)]
 pub fn fill(
     volumes: &mut [f64],
     drift_per_step: &[f64],
@@ -126,12 +128,11 @@ pub fn fill(
     emptied: Option<usize>,
     mut z: impl FnMut(usize) -> f64,
 ) {
-    for i in 0..volumes.len() {
-        if Some(i) == emptied {
-            continue;
+    let rates = drift_per_step.iter().zip(noise_per_step);
+    for (i, (volume, (drift, noise))) in volumes.iter_mut().zip(rates).enumerate() {
+        if Some(i) != emptied {
+            *volume = (*volume + drift + noise * z(i)).max(0.0);
         }
-        let v = volumes[i] + drift_per_step[i] + noise_per_step[i] * z(i);
-        volumes[i] = v.max(0.0);
     }
 }
 
@@ -152,9 +153,16 @@ pub fn waiting_count<'a>(
 }
 
 /// The collision state: the press busy while at least `min_waiting`
-/// containers wait for it.
-pub fn in_collision(press: &Press, waiting: usize, min_waiting: usize) -> bool {
-    !press.is_free() && waiting >= min_waiting
+/// containers wait for it (counted only when the press is busy: this runs
+/// at every step).
+pub fn in_collision<'a>(
+    volumes: &[f64],
+    containers: impl IntoIterator<Item = &'a ContainerSpec>,
+    press: &Press,
+    delta: f64,
+    min_waiting: usize,
+) -> bool {
+    !press.is_free() && waiting_count(volumes, containers, press, delta) >= min_waiting
 }
 
 /// One facility in one episode.
@@ -302,8 +310,10 @@ impl Env {
     /// The collision state (docs/model.md, "Metrics") of the current state.
     pub fn in_collision(&self) -> bool {
         in_collision(
+            &self.volumes,
+            &self.layout.containers,
             &self.press,
-            self.waiting_count(),
+            self.config.delta,
             self.config.collision_min_waiting,
         )
     }
