@@ -12,6 +12,7 @@ pub mod io;
 pub mod metrics;
 pub mod nn;
 pub mod ppo;
+pub mod progress;
 pub mod report;
 pub mod reward;
 pub mod rng;

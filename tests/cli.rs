@@ -105,9 +105,8 @@ fn init_max_changes_the_start_and_noop_never_empties() {
 
 #[test]
 fn the_table_and_the_trace() {
-    let dir = std::env::temp_dir().join(format!("bunkerlab-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let trace = dir.join("trace.csv");
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("trace.csv");
     let args = [
         "simulate",
         "--layout",
@@ -149,7 +148,6 @@ fn the_table_and_the_trace() {
             .any(|r| !r.split(',').nth(2).unwrap().is_empty()),
         "some empties"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -160,8 +158,8 @@ fn validate_reports_a_good_file_and_refuses_a_bad_one() {
         "{good}"
     );
 
-    let dir = std::env::temp_dir().join(format!("bunkerlab-validate-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let temp = tempfile::tempdir().unwrap();
+    let dir = temp.path();
     std::fs::copy("scenarios/roster.toml", dir.join("roster.toml")).unwrap();
     let bad = std::fs::read_to_string("scenarios/paper.toml")
         .unwrap()
@@ -175,7 +173,6 @@ fn validate_reports_a_good_file_and_refuses_a_bad_one() {
         err.contains("bad.toml") && err.contains("evaluation.rollouts"),
         "{err}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -211,7 +208,8 @@ fn unknown_names_are_clear_errors() {
 
 #[test]
 fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
-    let dir = std::env::temp_dir().join(format!("bunkerlab-policy-{}", std::process::id()));
+    let temp = tempfile::tempdir().unwrap();
+    let dir = temp.path();
     let out = dir.to_str().unwrap();
     let log = bunkerlab(
         &[
@@ -325,14 +323,12 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
             && err.contains("observation size 13"),
         "{err}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn models_tabulates_the_seeds_and_charts_their_convergence() {
-    let dir = std::env::temp_dir().join(format!("bunkerlab-models-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let temp = tempfile::tempdir().unwrap();
+    let dir = temp.path();
     let root = env!("CARGO_MANIFEST_DIR");
     std::fs::copy(
         format!("{root}/scenarios/roster.toml"),
@@ -462,5 +458,4 @@ fn models_tabulates_the_seeds_and_charts_their_convergence() {
             && svg.contains("greedy-high"),
         "{svg}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }

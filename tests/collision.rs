@@ -247,9 +247,8 @@ fn theta_one_and_a_zero_model_give_the_base_policy_bit_for_bit() {
 #[test]
 fn corrupted_or_truncated_model_files_are_clear_errors() {
     let (model, _) = fitted();
-    let dir = std::env::temp_dir().join(format!("bunkerlab-cm-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let good = dir.join("good.json");
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.json");
     model.save(&good).unwrap();
     let reloaded = CollisionModel::load(&good).unwrap();
     let row = [
@@ -268,12 +267,11 @@ fn corrupted_or_truncated_model_files_are_clear_errors() {
         ("features.json", text.replacen("\"v_i\"", "\"volume_i\"", 1)),
     ];
     for (name, content) in cases {
-        let path = dir.join(name);
+        let path = dir.path().join(name);
         std::fs::write(&path, content).unwrap();
         let err = format!("{:#}", CollisionModel::load(&path).unwrap_err());
         assert!(err.contains(name), "{name}: {err}");
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -292,13 +290,12 @@ fn generation_is_identical_across_thread_counts_and_survives_a_round_trip() {
     let rate = one.positive_rate();
     assert!(rate > 0.05 && rate < 0.5, "positive rate {rate}");
 
-    let dir = std::env::temp_dir().join(format!("bunkerlab-data-{}", std::process::id()));
-    let path = dir.join("pairs.bin");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("pairs.bin");
     data::save(&one, &path).unwrap();
     assert_eq!(data::load(&path).unwrap(), one);
     let bytes = std::fs::read(&path).unwrap();
     std::fs::write(&path, &bytes[..bytes.len() - 7]).unwrap();
     let err = format!("{:#}", data::load(&path).unwrap_err());
     assert!(err.contains("truncated"), "{err}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }

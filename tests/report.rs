@@ -2,7 +2,7 @@
 //! byte-identical regeneration and the shape of every output file.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rand::Rng;
 use rand_distr::{Distribution, Exp, Normal};
@@ -180,23 +180,6 @@ fn synthetic_results(variants: &[&str]) -> SweepResults {
         scenario,
         episodes,
         traces,
-    }
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> TempDir {
-        let path =
-            std::env::temp_dir().join(format!("bunkerlab-report-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        TempDir(path)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
     }
 }
 
@@ -447,31 +430,31 @@ fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
     shuffled.episodes.reverse();
     shuffled.traces.reverse();
     let (first, second, third) = (
-        TempDir::new("first"),
-        TempDir::new("second"),
-        TempDir::new("shuffled"),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
     );
-    let summary = write_report(&results, &first.0).unwrap();
-    write_report(&results, &second.0).unwrap();
-    write_report(&shuffled, &third.0).unwrap();
-    let files = read_dir(&first.0);
+    let summary = write_report(&results, first.path()).unwrap();
+    write_report(&results, second.path()).unwrap();
+    write_report(&shuffled, third.path()).unwrap();
+    let files = read_dir(first.path());
     assert_eq!(files.len(), summary.files.len());
     assert!(files.len() > 20, "{:?}", files.keys());
-    for (name, bytes) in [read_dir(&second.0), read_dir(&third.0)]
+    for (name, bytes) in [read_dir(second.path()), read_dir(third.path())]
         .iter()
         .flat_map(|d| d.iter())
     {
         assert!(files.get(name) == Some(bytes), "{name} differs");
     }
-    assert_eq!(read_dir(&third.0).len(), files.len());
+    assert_eq!(read_dir(third.path()).len(), files.len());
 }
 
 #[test]
 fn every_output_file_has_its_expected_content() {
     let results = synthetic_results(&["nominal", "mu-x1.2"]);
-    let dir = TempDir::new("content");
-    let summary = write_report(&results, &dir.0).unwrap();
-    let files = read_dir(&dir.0);
+    let dir = tempfile::tempdir().unwrap();
+    let summary = write_report(&results, dir.path()).unwrap();
+    let files = read_dir(dir.path());
     let text = |name: &str| String::from_utf8(files[name].clone()).unwrap();
 
     let expected_svgs: [(&str, &[&str]); 7] = [
@@ -642,9 +625,9 @@ fn a_partial_sweep_still_makes_a_report() {
         episodes: vec![episode(cell, 0, metrics)],
         traces: Vec::new(),
     };
-    let dir = TempDir::new("partial");
-    let summary = write_report(&results, &dir.0).unwrap();
-    let files = read_dir(&dir.0);
+    let dir = tempfile::tempdir().unwrap();
+    let summary = write_report(&results, dir.path()).unwrap();
+    let files = read_dir(dir.path());
     assert!(!files.contains_key("cv_theta.svg"));
     let markdown = String::from_utf8(files["report.md"].clone()).unwrap();
     assert!(markdown.contains("No results for ppo-cl, ppo-cl-cm in this variant."));
@@ -658,9 +641,9 @@ fn a_partial_sweep_still_makes_a_report() {
         episodes: Vec::new(),
         traces: Vec::new(),
     };
-    let dir = TempDir::new("empty");
-    let summary = write_report(&empty, &dir.0).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let summary = write_report(&empty, dir.path()).unwrap();
     assert!(summary.sizing.is_empty());
-    let markdown = std::fs::read_to_string(dir.0.join("report.md")).unwrap();
+    let markdown = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(markdown.contains("nothing to report"));
 }

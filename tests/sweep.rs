@@ -2,12 +2,12 @@
 //! merge, and report regeneration.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
-use std::sync::OnceLock;
 
 use bunkerlab::scenario::Scenario;
 use bunkerlab::sweep::{store_path, Grid, Shard, Store};
+use tempfile::TempDir;
 
 fn bunkerlab(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bunkerlab"))
@@ -73,31 +73,17 @@ fn small_scenario(seed: u64) -> String {
     s
 }
 
-fn study_dir(name: &str, seed: u64) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bunkerlab-sweep-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+/// A temporary folder with the small study of root seed `seed` (and the
+/// roster it names).
+fn study_dir(seed: u64) -> TempDir {
+    let study = tempfile::tempdir().unwrap();
     std::fs::copy(
         concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/roster.toml"),
-        dir.join("roster.toml"),
+        study.path().join("roster.toml"),
     )
     .unwrap();
-    std::fs::write(dir.join("small.toml"), small_scenario(seed)).unwrap();
-    dir
-}
-
-/// The study with its inputs made once (`--train-missing`) and a full run in `full/`.
-fn prepared() -> &'static PathBuf {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = study_dir("main", 7);
-        let log = ok(bunkerlab(
-            &dir,
-            &["sweep", "small.toml", "--out", "full", "--train-missing"],
-        ));
-        assert!(log.contains("16 cells"), "{log}");
-        dir
-    })
+    std::fs::write(study.path().join("small.toml"), small_scenario(seed)).unwrap();
+    study
 }
 
 fn dump(dir: &Path) -> Vec<String> {
@@ -144,9 +130,25 @@ fn shards_partition_the_grid() {
     assert!("3/3".parse::<Shard>().is_err() && "x".parse::<Shard>().is_err());
 }
 
+/// The study with its inputs made once (`--train-missing`) and a full run
+/// in `full/`, which the checks below share: they run in turn in one test,
+/// so that the folder is removed with it.
 #[test]
-fn a_crashed_sweep_resumes_to_the_same_store() {
-    let dir = prepared();
+fn a_prepared_study_resumes_merges_rebuilds_and_flags_stale_policies() {
+    let study = study_dir(7);
+    let dir = study.path();
+    let log = ok(bunkerlab(
+        dir,
+        &["sweep", "small.toml", "--out", "full", "--train-missing"],
+    ));
+    assert!(log.contains("16 cells"), "{log}");
+    a_crashed_sweep_resumes_to_the_same_store(dir);
+    shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir);
+    the_report_is_rebuilt_byte_for_byte_from_the_store(dir);
+    policies_from_other_training_settings_are_flagged(dir);
+}
+
+fn a_crashed_sweep_resumes_to_the_same_store(dir: &Path) {
     let crashed = bunkerlab(
         dir,
         &[
@@ -184,9 +186,7 @@ fn a_crashed_sweep_resumes_to_the_same_store() {
     assert_eq!(dump(&dir.join("crashed")), dump(&dir.join("full")));
 }
 
-#[test]
-fn shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused() {
-    let dir = prepared();
+fn shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir: &Path) {
     for k in 0..2 {
         ok(bunkerlab(
             dir,
@@ -226,9 +226,7 @@ fn shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused() {
     assert!(String::from_utf8_lossy(&resume_other.stderr).contains("different scenario"));
 }
 
-#[test]
-fn the_report_is_rebuilt_byte_for_byte_from_the_store() {
-    let dir = prepared();
+fn the_report_is_rebuilt_byte_for_byte_from_the_store(dir: &Path) {
     let full = dir.join("full");
     let read_all = || {
         let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(&full)
@@ -280,9 +278,7 @@ fn the_report_is_rebuilt_byte_for_byte_from_the_store() {
     );
 }
 
-#[test]
-fn policies_from_other_training_settings_are_flagged() {
-    let dir = prepared();
+fn policies_from_other_training_settings_are_flagged(dir: &Path) {
     // The prepared study trained its own policies: a sweep of it warns of nothing.
     let own = ok(bunkerlab(
         dir,
@@ -322,9 +318,9 @@ fn policies_from_other_training_settings_are_flagged() {
 
 #[test]
 fn missing_inputs_name_the_command_that_makes_them() {
-    let dir = study_dir("missing", 7);
+    let study = study_dir(7);
     let out = bunkerlab(
-        &dir,
+        study.path(),
         &["sweep", "small.toml", "--out", "x", "--models", "nowhere"],
     );
     assert!(!out.status.success());
@@ -337,5 +333,4 @@ fn missing_inputs_name_the_command_that_makes_them() {
         err.contains("bunkerlab collision generate") && err.contains("--train-missing"),
         "{err}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -3,11 +3,11 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Subcommand;
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::collision::data::{self, GenerationSettings};
 use crate::collision::model::{fit_with_holdout, gbt_params, reliability_svg};
 use crate::collision::CollisionModel;
+use crate::progress;
 use crate::scenario::Scenario;
 
 #[derive(Subcommand)]
@@ -106,10 +106,10 @@ pub(crate) fn generate_with_progress(
     layout: &crate::sim::Layout,
     settings: &GenerationSettings,
 ) -> anyhow::Result<data::Dataset> {
-    let bar = ProgressBar::new(settings.repetitions);
-    bar.set_style(ProgressStyle::with_template(
+    let bar = progress::lone(
+        settings.repetitions,
         "pair simulations [{bar:30}] {human_pos}/{human_len} {per_sec}, ETA {eta}",
-    )?);
+    );
     let data = data::generate(layout, settings, |n| bar.inc(n))?;
     bar.finish_and_clear();
     Ok(data)

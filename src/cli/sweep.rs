@@ -2,12 +2,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
+use rayon::prelude::*;
 
 use crate::collision::data::GenerationSettings;
 use crate::ppo::job::TrainJob;
 use crate::report::write_report;
 use crate::scenario::Scenario;
-use crate::sweep::run::{collision_model_path, missing_seeds, policy_dir, stale_warnings};
+use crate::sweep::run::{missing_inputs, stale_policies, MissingInput, PolicySeeds};
 use crate::sweep::{run_sweep, store_path, Grid, Shard, Store, SweepOptions};
 
 #[derive(clap::Args)]
@@ -42,6 +43,7 @@ pub struct SweepArgs {
     #[arg(long)]
     train_missing: bool,
     /// Abort after this many committed cells (to test --resume).
+    #[cfg(feature = "fault-injection")]
     #[arg(long, hide = true)]
     fail_after: Option<usize>,
 }
@@ -78,26 +80,38 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     if args.train_missing {
         make_missing_inputs(&scenario, &grid, &args.models)?;
     }
-    let layouts: Vec<&str> = grid.layouts.iter().map(|(name, _)| name.as_str()).collect();
-    for warning in stale_warnings(
-        &scenario,
-        &args.models,
-        &layouts,
-        &grid.learned_agents(),
-        grid.seeds,
-    )? {
-        eprintln!("{warning}");
+    let flag = scenario.scenario_flag();
+    for stale in stale_policies(&scenario, &grid, &args.models)? {
+        eprintln!(
+            "warning: {} seeds {:?} were trained with other settings than {}; retrain them with: {}",
+            stale.dir.display(),
+            stale.seeds,
+            scenario.source,
+            train_command(&flag, &stale, grid.seeds)
+        );
     }
     let options = SweepOptions {
         out_dir: out.clone(),
         models_dir: args.models.clone(),
         resume: args.resume,
+        #[cfg(feature = "fault-injection")]
         fail_after: args.fail_after,
         progress: true,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()?;
+    let missing = missing_inputs(&scenario, &grid, &args.models)?;
+    if !missing.is_empty() {
+        let list: Vec<String> = missing
+            .iter()
+            .map(|input| how_to_make(input, &flag, grid.seeds))
+            .collect();
+        anyhow::bail!(
+            "the sweep needs inputs that are missing (or add --train-missing to make them first):\n{}",
+            list.join("\n")
+        );
+    }
     let outcome = pool.install(|| run_sweep(&scenario, &grid, cells, &options))?;
     eprintln!(
         "{}: ran {} cells, kept {} finished ones, in {:.1} s",
@@ -113,42 +127,71 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     report_dir(&out)
 }
 
+/// What is missing and the commands that make it, on two indented lines.
+fn how_to_make(input: &MissingInput, flag: &str, seeds: u64) -> String {
+    let (what, how) = match input {
+        MissingInput::Policies(absent) => (
+            format!("{} seeds {:?}", absent.dir.display(), absent.seeds),
+            train_command(flag, absent, seeds),
+        ),
+        MissingInput::CollisionModel { layout, path } => (
+            path.display().to_string(),
+            format!(
+                "bunkerlab collision generate{flag} --layout {layout} --out data/cm-{layout}.bin && bunkerlab collision fit{flag} --data data/cm-{layout}.bin --out {}",
+                path.display()
+            ),
+        ),
+    };
+    format!("  {what}\n    make it with: {how}")
+}
+
+/// The command that trains all `seeds` of the agent of `policies` (the
+/// sweep uses seeds `0..seeds`) into their folder.
+fn train_command(flag: &str, policies: &PolicySeeds, seeds: u64) -> String {
+    format!(
+        "bunkerlab train{flag} --layout {} --agent {} --seeds 0..{seeds} --out {}",
+        policies.layout,
+        policies.agent.name(),
+        policies.dir.display()
+    )
+}
+
 /// Trains missing seeds and fits missing collision models.
 fn make_missing_inputs(
     scenario: &Scenario,
     grid: &Grid,
     models: &std::path::Path,
 ) -> anyhow::Result<()> {
-    for (layout_name, _) in &grid.layouts {
-        let layout = scenario.layout(layout_name)?;
-        for agent in grid.learned_agents() {
-            let dir = policy_dir(models, layout_name, agent);
-            let missing = missing_seeds(models, layout_name, agent, grid.seeds);
-            if !missing.is_empty() {
+    for input in missing_inputs(scenario, grid, models)? {
+        match input {
+            MissingInput::Policies(absent) => {
+                let layout = scenario.layout(&absent.layout)?;
+                let agent = absent.agent;
                 eprintln!(
-                    "training {} on {layout_name}, seeds {missing:?}",
-                    agent.name()
+                    "training {} on {}, seeds {:?}",
+                    agent.name(),
+                    absent.layout,
+                    absent.seeds
                 );
+                absent.seeds.par_iter().try_for_each(|&seed| {
+                    let job = TrainJob {
+                        scenario,
+                        layout: &layout,
+                        agent,
+                        schedule: agent.schedule(scenario),
+                        seed,
+                    };
+                    job.run(&absent.dir, |_| {}).map(|_| ())
+                })?;
             }
-            use rayon::prelude::*;
-            missing.par_iter().try_for_each(|&seed| {
-                let job = TrainJob {
-                    scenario,
-                    layout: &layout,
-                    agent,
-                    schedule: agent.schedule(scenario),
-                    seed,
-                };
-                job.run(&dir, |_| {}).map(|_| ())
-            })?;
-        }
-        let model_path = collision_model_path(models, layout_name);
-        if grid.uses_override() && !model_path.is_file() {
-            eprintln!("fitting the collision model of {layout_name}");
-            let settings =
-                GenerationSettings::new(scenario, &layout, &scenario.file.collision.model);
-            let data = super::collision::generate_with_progress(&layout, &settings)?;
-            super::collision::fit_and_save(scenario, &data, &model_path)?;
+            MissingInput::CollisionModel { layout, path } => {
+                eprintln!("fitting the collision model of {layout}");
+                let layout = scenario.layout(&layout)?;
+                let settings =
+                    GenerationSettings::new(scenario, &layout, &scenario.file.collision.model);
+                let data = super::collision::generate_with_progress(&layout, &settings)?;
+                super::collision::fit_and_save(scenario, &data, &path)?;
+            }
         }
     }
     Ok(())

@@ -1,14 +1,15 @@
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Duration;
 
 use anyhow::Context;
-use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::ppo::artifacts::{SeedFiles, TrainingSpec};
+use crate::metrics::Metric;
+use crate::ppo::artifacts::{policy_dir, TrainingSpec};
 use crate::ppo::job::TrainJob;
+use crate::ppo::seeds::SeedStatuses;
 use crate::ppo::LearnedAgent;
+use crate::progress::Bars;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -43,27 +44,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::ensure!(budget >= 1, "--budget must be at least 1");
         schedule = schedule.with_total_budget(budget);
     }
-    let dir = args.out.unwrap_or_else(|| {
-        PathBuf::from("models")
-            .join(&layout.name)
-            .join(agent.name())
-    });
+    let dir = args
+        .out
+        .unwrap_or_else(|| policy_dir(Path::new("models"), &layout.name, agent));
     // A finished seed counts only if it was trained with these settings and
     // this schedule; one from other settings is retrained, not silently kept.
     let spec = TrainingSpec::new(&scenario, &schedule)?;
-    let mut done = Vec::new();
-    let mut stale = Vec::new();
-    let mut pending = Vec::new();
-    for &seed in &seeds {
-        match SeedFiles::new(&dir, seed).finished_meta() {
-            Some(meta) if spec.matches(&meta) => done.push(seed),
-            Some(_) => {
-                stale.push(seed);
-                pending.push(seed);
-            }
-            None => pending.push(seed),
-        }
-    }
+    let statuses = SeedStatuses::read(&dir, &spec, seeds);
+    let done = statuses.done();
+    let stale = statuses.stale();
+    let pending = statuses.to_train();
     if !done.is_empty() {
         eprintln!(
             "{}: seeds {done:?} are complete, skipping them",
@@ -77,30 +67,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     let budget = schedule.total_budget();
-    let bars = MultiProgress::new();
-    let overall = bars.add(ProgressBar::new(budget * pending.len() as u64));
-    overall.set_style(
-        ProgressStyle::with_template(
-            "{prefix} [{bar:30}] {human_pos}/{human_len} steps, {per_sec}, ETA {eta}",
-        )?
-        .progress_chars("=> "),
+    let bars = Bars::new(true);
+    let overall = bars.overall(
+        budget * pending.len() as u64,
+        "{prefix} [{bar:30}] {human_pos}/{human_len} steps, {per_sec}, ETA {eta}",
+        format!("{} {} ({} seeds)", layout.name, agent.name(), pending.len()),
     );
-    overall.set_prefix(format!(
-        "{} {} ({} seeds)",
-        layout.name,
-        agent.name(),
-        pending.len()
-    ));
-    overall.enable_steady_tick(Duration::from_millis(500));
-    let seed_style =
-        ProgressStyle::with_template("  seed {prefix:>3} [{bar:30}] {percent:>3}% {msg}")?;
     let finished = AtomicUsize::new(0);
     pending
         .par_iter()
         .map(|&seed| {
-            let bar = bars.add(ProgressBar::new(budget));
-            bar.set_style(seed_style.clone());
-            bar.set_prefix(seed.to_string());
+            let bar = bars.item(
+                budget,
+                "  seed {prefix:>3} [{bar:30}] {percent:>3}% {msg}",
+                seed.to_string(),
+            );
             let mut last = 0;
             let job = TrainJob {
                 scenario: &scenario,
@@ -114,14 +95,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 overall.inc(steps - last);
                 last = steps;
             })?;
-            let overflow = meta.evaluation["overflow"]["mean"]
-                .as_f64()
-                .unwrap_or(f64::NAN);
-            let volume = meta.evaluation["volume"]["mean"]
-                .as_f64()
-                .unwrap_or(f64::NAN);
             bar.finish_with_message(format!(
-                "overflow {overflow:.2}, volume {volume:.0}, {:.0} s",
+                "overflow {:.2}, volume {:.0}, {:.0} s",
+                meta.evaluation.mean(Metric::Overflow),
+                meta.evaluation.mean(Metric::Volume),
                 meta.wall_time_s
             ));
             finished.fetch_add(1, Ordering::Relaxed);

@@ -212,24 +212,6 @@ mod tests {
     use rand::SeedableRng;
     use rand_pcg::Pcg64;
 
-    /// A fresh directory under the system temp dir, removed on drop.
-    struct TempDir(std::path::PathBuf);
-
-    impl TempDir {
-        fn new(label: &str) -> TempDir {
-            let path = std::env::temp_dir().join(format!("nn-io-{label}-{}", std::process::id()));
-            let _ = fs::remove_dir_all(&path);
-            fs::create_dir_all(&path).unwrap();
-            TempDir(path)
-        }
-    }
-
-    impl Drop for TempDir {
-        fn drop(&mut self) {
-            let _ = fs::remove_dir_all(&self.0);
-        }
-    }
-
     fn sample_nets() -> (Mlp, Mlp) {
         let mut rng = Pcg64::seed_from_u64(5);
         let mut policy = Mlp::new(&[60, 64, 64, 13], 0.01, &mut rng);
@@ -263,8 +245,8 @@ mod tests {
         safetensors::serialize(views, &None).unwrap()
     }
 
-    fn load_error(dir: &TempDir, name: &str, bytes: &[u8]) -> String {
-        let path = dir.0.join(name);
+    fn load_error(dir: &Path, name: &str, bytes: &[u8]) -> String {
+        let path = dir.join(name);
         fs::write(&path, bytes).unwrap();
         let message = format!("{}", load_safetensors(&path).unwrap_err());
         assert!(
@@ -276,8 +258,8 @@ mod tests {
 
     #[test]
     fn round_trip_is_bit_identical() {
-        let dir = TempDir::new("round-trip");
-        let path = dir.0.join("agent.safetensors");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("agent.safetensors");
         let (policy, value) = sample_nets();
         let metadata: BTreeMap<String, String> = [
             ("env".to_owned(), "bunker-v1".to_owned()),
@@ -298,7 +280,7 @@ mod tests {
             assert_eq!(bits(loaded), bits(original));
         }
         // Only the final file remains: the temporary was renamed away.
-        let entries: Vec<_> = fs::read_dir(&dir.0)
+        let entries: Vec<_> = fs::read_dir(dir.path())
             .unwrap()
             .map(|e| e.unwrap().file_name())
             .collect();
@@ -307,8 +289,8 @@ mod tests {
 
     #[test]
     fn file_uses_pytorch_names_and_shapes() {
-        let dir = TempDir::new("names");
-        let path = dir.0.join("agent.safetensors");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("agent.safetensors");
         let (policy, _) = sample_nets();
         save_safetensors(&path, &[("actor", &policy)], &BTreeMap::new()).unwrap();
         let bytes = fs::read(&path).unwrap();
@@ -339,8 +321,8 @@ mod tests {
 
     #[test]
     fn overwriting_replaces_the_old_file() {
-        let dir = TempDir::new("overwrite");
-        let path = dir.0.join("a.safetensors");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.safetensors");
         let (policy, value) = sample_nets();
         save_safetensors(&path, &[("net", &policy)], &BTreeMap::new()).unwrap();
         save_safetensors(&path, &[("net", &value)], &BTreeMap::new()).unwrap();
@@ -350,70 +332,70 @@ mod tests {
 
     #[test]
     fn save_rejects_bad_names_without_touching_the_target() {
-        let dir = TempDir::new("bad-names");
-        let path = dir.0.join("a.safetensors");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.safetensors");
         let (policy, _) = sample_nets();
         assert!(save_safetensors(&path, &[("", &policy)], &BTreeMap::new()).is_err());
         let error = save_safetensors(&path, &[("p", &policy), ("p", &policy)], &BTreeMap::new())
             .unwrap_err();
         assert!(error.to_string().contains("appears twice"), "{error}");
         assert!(!path.exists());
-        assert_eq!(fs::read_dir(&dir.0).unwrap().count(), 0);
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 
     #[test]
     fn truncated_and_corrupted_files_are_errors() {
-        let dir = TempDir::new("corrupt");
-        let path = dir.0.join("good.safetensors");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("good.safetensors");
         let (policy, _) = sample_nets();
         save_safetensors(&path, &[("policy", &policy)], &BTreeMap::new()).unwrap();
         let good = fs::read(&path).unwrap();
 
         for cut in [0, 4, 8, 20, good.len() / 2, good.len() - 1] {
-            let message = load_error(&dir, "cut.safetensors", &good[..cut]);
+            let message = load_error(dir.path(), "cut.safetensors", &good[..cut]);
             assert!(message.contains("not a valid safetensors"), "{message}");
         }
         let mut corrupted_header = good.clone();
         corrupted_header[10] = 0xff;
-        load_error(&dir, "header.safetensors", &corrupted_header);
+        load_error(dir.path(), "header.safetensors", &corrupted_header);
         let mut huge_length = good.clone();
         huge_length[..8].copy_from_slice(&u64::MAX.to_le_bytes());
-        load_error(&dir, "length.safetensors", &huge_length);
+        load_error(dir.path(), "length.safetensors", &huge_length);
         load_error(
-            &dir,
+            dir.path(),
             "text.safetensors",
             b"this is not a safetensors file at all",
         );
 
-        let missing = dir.0.join("missing.safetensors");
+        let missing = dir.path().join("missing.safetensors");
         let message = load_safetensors(&missing).unwrap_err().to_string();
         assert!(message.contains("missing.safetensors"), "{message}");
     }
 
     #[test]
     fn missing_layers_are_errors() {
-        let dir = TempDir::new("missing-layers");
+        let dir = tempfile::tempdir().unwrap();
         let gap = raw_file(&[
             ("p.0.weight", Dtype::F32, vec![4, 3]),
             ("p.0.bias", Dtype::F32, vec![4]),
             ("p.2.weight", Dtype::F32, vec![2, 4]),
             ("p.2.bias", Dtype::F32, vec![2]),
         ]);
-        let message = load_error(&dir, "gap.safetensors", &gap);
+        let message = load_error(dir.path(), "gap.safetensors", &gap);
         assert!(message.contains("no layer 1"), "{message}");
 
         let no_bias = raw_file(&[("p.0.weight", Dtype::F32, vec![4, 3])]);
-        let message = load_error(&dir, "no-bias.safetensors", &no_bias);
+        let message = load_error(dir.path(), "no-bias.safetensors", &no_bias);
         assert!(message.contains("no bias"), "{message}");
 
         let no_weight = raw_file(&[("p.0.bias", Dtype::F32, vec![4])]);
-        let message = load_error(&dir, "no-weight.safetensors", &no_weight);
+        let message = load_error(dir.path(), "no-weight.safetensors", &no_weight);
         assert!(message.contains("no weight"), "{message}");
     }
 
     #[test]
     fn inconsistent_shapes_and_foreign_tensors_are_errors() {
-        let dir = TempDir::new("shapes");
+        let dir = tempfile::tempdir().unwrap();
         let cases: [(&str, Vec<RawTensor>, &str); 6] = [
             (
                 "chain",
@@ -464,7 +446,11 @@ mod tests {
             ),
         ];
         for (label, tensors, expected) in cases {
-            let message = load_error(&dir, &format!("{label}.safetensors"), &raw_file(&tensors));
+            let message = load_error(
+                dir.path(),
+                &format!("{label}.safetensors"),
+                &raw_file(&tensors),
+            );
             assert!(message.contains(expected), "{label}: {message}");
         }
     }

@@ -15,11 +15,17 @@ use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
 use super::trainer::{Checkpoint, UpdateLog};
-use super::Schedule;
+use super::{LearnedAgent, Schedule};
 use crate::agent::PpoPolicy;
+use crate::metrics::{summarize_all, EpisodeMetrics, Metric};
 use crate::nn::{load_safetensors, save_safetensors, Mlp};
 use crate::scenario::Scenario;
 use crate::sim::Layout;
+
+/// The folder of `agent`'s seeds on `layout` in a models folder.
+pub fn policy_dir(models: &Path, layout: &str, agent: LearnedAgent) -> PathBuf {
+    models.join(layout).join(agent.name())
+}
 
 /// The files of seed `seed` in `dir`.
 #[derive(Debug, Clone)]
@@ -41,18 +47,12 @@ impl SeedFiles {
         }
     }
 
-    /// Whether a previous run finished this seed (for any scenario).
-    pub fn is_complete(&self) -> bool {
-        self.finished_meta().is_some()
-    }
-
-    /// The metadata of a finished seed.
+    /// The metadata of a finished seed (for any scenario).
     pub fn finished_meta(&self) -> Option<PolicyMeta> {
         if !self.weights.is_file() {
             return None;
         }
-        let text = std::fs::read_to_string(&self.meta).ok()?;
-        serde_json::from_str(&text).ok()
+        read_meta(&self.meta).ok()
     }
 }
 
@@ -73,11 +73,67 @@ pub struct PolicyMeta {
     pub hyperparameters: serde_json::Value,
     pub env_steps: u64,
     pub wall_time_s: f64,
-    /// Final deterministic evaluation: metric name → mean, std, se, n.
-    pub evaluation: serde_json::Value,
+    /// Final deterministic evaluation.
+    pub evaluation: SeedEvaluation,
     /// The convergence curve (absent in seeds trained before it existed).
     #[serde(default)]
     pub checkpoints: Vec<Checkpoint>,
+}
+
+/// A seed's final deterministic evaluation: per metric (by its
+/// [`Metric::name`], in the JSON's alphabetical order) a [`MetricSummary`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct SeedEvaluation {
+    summaries: BTreeMap<String, MetricSummary>,
+}
+
+impl SeedEvaluation {
+    /// Every metric summarised over `episodes`.
+    pub fn of(episodes: &[EpisodeMetrics]) -> Self {
+        let summaries = summarize_all(episodes)
+            .into_iter()
+            .map(|(metric, s)| {
+                let summary = MetricSummary {
+                    mean: s.mean,
+                    n: s.n,
+                    se: s.se,
+                    std: s.std,
+                };
+                (metric.name().to_string(), summary)
+            })
+            .collect();
+        Self { summaries }
+    }
+
+    pub fn summary(&self, metric: Metric) -> Option<&MetricSummary> {
+        self.summaries.get(metric.name())
+    }
+
+    /// The mean of `metric`; `NaN` where it is undefined or not recorded.
+    pub fn mean(&self, metric: Metric) -> f64 {
+        self.summary(metric).map_or(f64::NAN, |s| s.mean)
+    }
+}
+
+/// One metric over the evaluation episodes. An undefined figure (`NaN`) is
+/// `null` in the JSON, as [`crate::metrics::json_number`] writes it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MetricSummary {
+    // Fields in the order the seed files have always had: alphabetical.
+    #[serde(deserialize_with = "nan_for_null")]
+    pub mean: f64,
+    /// Episodes where the metric was defined.
+    pub n: usize,
+    #[serde(deserialize_with = "nan_for_null")]
+    pub se: f64,
+    #[serde(deserialize_with = "nan_for_null")]
+    pub std: f64,
+}
+
+/// Reads `null` as `NaN`; serde_json already writes a `NaN` as `null`.
+fn nan_for_null<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(deserializer)?.unwrap_or(f64::NAN))
 }
 
 /// What a finished seed must have been trained with to count as the model
@@ -243,7 +299,73 @@ pub fn read_meta(path: &Path) -> anyhow::Result<PolicyMeta> {
 
 #[cfg(test)]
 mod tests {
-    use super::significant;
+    use super::{read_meta, significant, MetricSummary, SeedEvaluation};
+    use crate::metrics::{EpisodeMetrics, Metric};
+
+    #[test]
+    fn committed_seed_files_read_and_write_back_byte_for_byte() {
+        let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+        let mut checked = 0;
+        for layout in std::fs::read_dir(&models).unwrap() {
+            let layout = layout.unwrap().path();
+            for agent in std::fs::read_dir(&layout).into_iter().flatten() {
+                let agent = agent.unwrap().path();
+                for file in std::fs::read_dir(&agent).into_iter().flatten() {
+                    let path = file.unwrap().path();
+                    let name = path.file_name().unwrap().to_string_lossy().into_owned();
+                    if !(name.starts_with("seed") && name.ends_with(".json")) {
+                        continue;
+                    }
+                    let meta = read_meta(&path).unwrap();
+                    let written = serde_json::to_string_pretty(&meta).unwrap();
+                    assert!(
+                        written == std::fs::read_to_string(&path).unwrap(),
+                        "{} changes when read and written back",
+                        path.display()
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(
+            checked > 0,
+            "no committed seed files under {}",
+            models.display()
+        );
+    }
+
+    #[test]
+    fn an_undefined_metric_is_null_in_the_json_and_nan_when_read() {
+        // No empties: the ratio metrics are undefined in every episode.
+        let evaluation = SeedEvaluation::of(&[EpisodeMetrics::new(2)]);
+        assert!(evaluation.mean(Metric::DevPct).is_nan());
+        assert_eq!(evaluation.mean(Metric::Steps), 0.0);
+        let json = serde_json::to_value(&evaluation).unwrap();
+        assert_eq!(
+            json["dev_pct"],
+            serde_json::json!({"mean": null, "n": 0, "se": null, "std": null})
+        );
+        let read: SeedEvaluation = serde_json::from_value(json).unwrap();
+        let MetricSummary { mean, n, se, std } = *read.summary(Metric::DevPct).unwrap();
+        assert!(mean.is_nan() && se.is_nan() && std.is_nan() && n == 0);
+        assert_eq!(
+            read.summary(Metric::Steps),
+            evaluation.summary(Metric::Steps)
+        );
+    }
+
+    #[test]
+    fn the_evaluation_is_written_as_the_metric_summaries_json() {
+        let mut episode = EpisodeMetrics::new(2);
+        episode.steps = 600;
+        episode.empties = 3;
+        episode.volume = 61.5;
+        let episodes = [episode.clone(), EpisodeMetrics::new(2), episode];
+        assert_eq!(
+            serde_json::to_string_pretty(&SeedEvaluation::of(&episodes)).unwrap(),
+            serde_json::to_string_pretty(&crate::metrics::summaries_json(&episodes)).unwrap()
+        );
+    }
 
     #[test]
     fn log_statistics_keep_five_significant_digits() {

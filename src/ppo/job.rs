@@ -4,11 +4,12 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::artifacts::{save_weights, write_log, write_meta, PolicyMeta, SeedFiles, POLICY_FORMAT};
+use super::artifacts::{
+    save_weights, write_log, write_meta, PolicyMeta, SeedEvaluation, SeedFiles, POLICY_FORMAT,
+};
 use super::{LearnedAgent, Schedule, Trainer};
 use crate::agent::PpoPolicy;
 use crate::evaluate::Evaluation;
-use crate::metrics::summaries_json;
 use crate::rng::derive_seed;
 use crate::scenario::Scenario;
 use crate::sim::{EnvConfig, Layout};
@@ -87,7 +88,7 @@ impl TrainJob<'_> {
             hyperparameters: serde_json::to_value(&s.file.ppo)?,
             env_steps: trained.log.last().map_or(0, |r| r.env_steps),
             wall_time_s: start.elapsed().as_secs_f64(),
-            evaluation: summaries_json(&episodes),
+            evaluation: SeedEvaluation::of(&episodes),
             checkpoints: trained.checkpoints.clone(),
         };
         let files = SeedFiles::new(dir, self.seed);

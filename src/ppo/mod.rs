@@ -1,11 +1,15 @@
 //! Proximal policy optimisation with a reward curriculum (MODEL.md §2–3):
-//! the [`trainer`], the [`curriculum`] schedules, and the trained
-//! [`artifacts`] on disk.
+//! the [`trainer`], the [`curriculum`] schedules, the trained [`artifacts`]
+//! on disk and the [`seeds`] a scenario finds there, their [`convergence`]
+//! and their [`comparison`] with the rule-based agents.
 
 pub mod artifacts;
+pub mod comparison;
+pub mod convergence;
 pub mod curriculum;
 mod curve;
 pub mod job;
+pub mod seeds;
 pub mod trainer;
 
 pub use curriculum::{LearnedAgent, Phase, Schedule};

@@ -1,14 +1,13 @@
-//! Running a sweep: load (or make) the inputs, evaluate every pending cell
-//! in parallel, and commit each finished cell to the store.
+//! Running a sweep: find the inputs that are missing or stale, load them,
+//! evaluate every pending cell in parallel, and commit each finished cell to
+//! the store.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
 
-use anyhow::{bail, Context};
-use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use anyhow::Context;
+use indicatif::ProgressBar;
 use rayon::prelude::*;
 
 use super::grid::{Grid, OverrideBase, SweepAgent};
@@ -18,8 +17,10 @@ use crate::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::metrics::Metric;
-use crate::ppo::artifacts::{load_policy, SeedFiles, TrainingSpec};
+use crate::ppo::artifacts::{load_policy, policy_dir, SeedFiles, TrainingSpec};
+use crate::ppo::seeds::SeedStatuses;
 use crate::ppo::LearnedAgent;
+use crate::progress::Bars;
 use crate::rng::derive_seed;
 use crate::scenario::Scenario;
 use crate::sim::{Env, EnvConfig, Layout};
@@ -29,8 +30,9 @@ pub struct SweepOptions {
     pub out_dir: PathBuf,
     pub models_dir: PathBuf,
     pub resume: bool,
-    /// Abort the process after this many committed cells (fault injection
-    /// for the resume tests).
+    /// Abort the process after this many committed cells, as a crash
+    /// would (for the resume test).
+    #[cfg(feature = "fault-injection")]
     pub fail_after: Option<usize>,
     pub progress: bool,
 }
@@ -43,106 +45,97 @@ pub struct SweepOutcome {
     pub store: PathBuf,
 }
 
-/// Where the sweep expects its inputs, and the commands that make them.
-pub fn policy_dir(models: &Path, layout: &str, agent: LearnedAgent) -> PathBuf {
-    models.join(layout).join(agent.name())
-}
-
+/// Where the sweep expects the collision model of a layout.
 pub fn collision_model_path(models: &Path, layout: &str) -> PathBuf {
     models.join(format!("cm-{layout}.json"))
 }
 
-/// Seeds `0..seeds` of `agent` on `layout` without a finished policy.
-pub fn missing_seeds(models: &Path, layout: &str, agent: LearnedAgent, seeds: u64) -> Vec<u64> {
-    let dir = policy_dir(models, layout, agent);
-    (0..seeds)
-        .filter(|&s| !SeedFiles::new(&dir, s).is_complete())
-        .collect()
+/// Some of the seeds `0..grid.seeds` of a learned agent on a layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicySeeds {
+    pub layout: String,
+    pub agent: LearnedAgent,
+    /// Their folder, [`policy_dir`].
+    pub dir: PathBuf,
+    pub seeds: Vec<u64>,
 }
 
-/// Finished seeds `0..seeds` of `agent` on `layout` that were trained with
-/// other settings or another schedule than `scenario`'s default: a sweep
-/// can use them, but they are not the scenario's models.
-fn stale_seeds(
+/// An input of the grid that is not there.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MissingInput {
+    /// Seeds without a finished policy.
+    Policies(PolicySeeds),
+    /// The collision model of a layout, which the override agents need.
+    CollisionModel { layout: String, path: PathBuf },
+}
+
+/// Per learned agent of the grid, its seeds `0..grid.seeds` on `layout`
+/// that `select` picks from their [`SeedStatuses`] (agents with none left out).
+fn policy_seeds(
     scenario: &Scenario,
+    grid: &Grid,
     models: &Path,
     layout: &str,
-    agent: LearnedAgent,
-    seeds: u64,
-) -> anyhow::Result<Vec<u64>> {
-    let spec = TrainingSpec::new(scenario, &agent.schedule(scenario))?;
-    let dir = policy_dir(models, layout, agent);
-    Ok((0..seeds)
-        .filter(|&s| {
-            SeedFiles::new(&dir, s)
-                .finished_meta()
-                .is_some_and(|meta| !spec.matches(&meta))
-        })
-        .collect())
-}
-
-/// One warning line per layout and agent with stale seeds, naming the
-/// command that retrains them.
-pub fn stale_warnings(
-    scenario: &Scenario,
-    models: &Path,
-    layouts: &[&str],
-    agents: &[LearnedAgent],
-    seeds: u64,
-) -> anyhow::Result<Vec<String>> {
-    let mut warnings = Vec::new();
-    for &layout in layouts {
-        for &agent in agents {
-            let stale = stale_seeds(scenario, models, layout, agent, seeds)?;
-            if !stale.is_empty() {
-                let dir = policy_dir(models, layout, agent);
-                warnings.push(format!(
-                    "warning: {} seeds {stale:?} were trained with other settings than {}; retrain them with: \
-                     bunkerlab train{} --layout {layout} --agent {} --seeds 0..{seeds} --out {}",
-                    dir.display(),
-                    scenario.source,
-                    scenario.scenario_flag(),
-                    agent.name(),
-                    dir.display(),
-                ));
-            }
+    select: impl Fn(&SeedStatuses) -> Vec<u64>,
+) -> anyhow::Result<Vec<PolicySeeds>> {
+    let mut found = Vec::new();
+    for agent in grid.learned_agents() {
+        let spec = TrainingSpec::new(scenario, &agent.schedule(scenario))?;
+        let dir = policy_dir(models, layout, agent);
+        let seeds = select(&SeedStatuses::read(&dir, &spec, 0..grid.seeds));
+        if !seeds.is_empty() {
+            found.push(PolicySeeds {
+                layout: layout.to_string(),
+                agent,
+                dir,
+                seeds,
+            });
         }
     }
-    Ok(warnings)
+    Ok(found)
 }
 
-/// Every input the grid needs that is missing, with the command that makes it.
-pub fn missing_inputs(scenario: &Scenario, grid: &Grid, models: &Path) -> Vec<(String, String)> {
+/// Every input the grid needs that is missing; per layout, the seeds of
+/// each learned agent, then the collision model.
+pub fn missing_inputs(
+    scenario: &Scenario,
+    grid: &Grid,
+    models: &Path,
+) -> anyhow::Result<Vec<MissingInput>> {
     let mut missing = Vec::new();
-    let flag = scenario.scenario_flag();
     for (layout, _) in &grid.layouts {
-        for agent in grid.learned_agents() {
-            let dir = policy_dir(models, layout, agent);
-            let absent = missing_seeds(models, layout, agent, grid.seeds);
-            if !absent.is_empty() {
-                missing.push((
-                    format!("{} seeds {absent:?}", dir.display()),
-                    format!(
-                        "bunkerlab train{flag} --layout {layout} --agent {} --seeds 0..{} --out {}",
-                        agent.name(),
-                        grid.seeds,
-                        dir.display()
-                    ),
-                ));
-            }
-        }
+        let policies = policy_seeds(scenario, grid, models, layout, SeedStatuses::missing)?;
+        missing.extend(policies.into_iter().map(MissingInput::Policies));
         let path = collision_model_path(models, layout);
         if grid.uses_override() && !path.is_file() {
-            missing.push((
-                path.display().to_string(),
-                format!(
-                    "bunkerlab collision generate{flag} --layout {layout} --out data/cm-{layout}.bin && bunkerlab collision fit{flag} --data data/cm-{layout}.bin --out {}",
-                    path.display()
-                ),
-            ));
+            missing.push(MissingInput::CollisionModel {
+                layout: layout.clone(),
+                path,
+            });
         }
     }
-    missing
+    Ok(missing)
+}
+
+/// The finished seeds the grid uses that were trained with other settings
+/// or another schedule than `scenario`'s default: a sweep can use them,
+/// but they are not the scenario's models.
+pub fn stale_policies(
+    scenario: &Scenario,
+    grid: &Grid,
+    models: &Path,
+) -> anyhow::Result<Vec<PolicySeeds>> {
+    let mut stale = Vec::new();
+    for (layout, _) in &grid.layouts {
+        stale.extend(policy_seeds(
+            scenario,
+            grid,
+            models,
+            layout,
+            SeedStatuses::stale,
+        )?);
+    }
+    Ok(stale)
 }
 
 /// The loaded inputs of one layout.
@@ -188,24 +181,14 @@ fn load_inputs(
     Ok(inputs)
 }
 
-/// Runs the pending cells of `cells` and commits each to the store.
+/// Runs the pending cells of `cells` and commits each to the store. The
+/// inputs must be there: see [`missing_inputs`].
 pub fn run_sweep(
     scenario: &Scenario,
     grid: &Grid,
     cells: Vec<CellKey>,
     options: &SweepOptions,
 ) -> anyhow::Result<SweepOutcome> {
-    let missing = missing_inputs(scenario, grid, &options.models_dir);
-    if !missing.is_empty() {
-        let list: Vec<String> = missing
-            .iter()
-            .map(|(what, how)| format!("  {what}\n    make it with: {how}"))
-            .collect();
-        bail!(
-            "the sweep needs inputs that are missing (or add --train-missing to make them first):\n{}",
-            list.join("\n")
-        );
-    }
     let path = store_path(&options.out_dir);
     let mut store = if options.resume && path.exists() {
         Store::resume(&path, scenario)?
@@ -241,7 +224,8 @@ pub fn run_sweep(
 
     let bars = Progress::new(options.progress, &pending);
     let store = Mutex::new(&mut store);
-    let committed = AtomicUsize::new(0);
+    #[cfg(feature = "fault-injection")]
+    let committed = std::sync::atomic::AtomicUsize::new(0);
     pending
         .par_iter()
         .try_for_each(|cell| -> anyhow::Result<()> {
@@ -258,10 +242,13 @@ pub fn run_sweep(
                 .expect("no panic while holding the store")
                 .commit_cell(cell, &episodes, trace.as_ref())?;
             bars.finish_cell(cell);
-            let done = committed.fetch_add(1, Ordering::SeqCst) + 1;
-            if options.fail_after == Some(done) {
-                eprintln!("fault injection: aborting after {done} committed cells");
-                std::process::abort();
+            #[cfg(feature = "fault-injection")]
+            {
+                let done = committed.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+                if options.fail_after == Some(done) {
+                    eprintln!("fault injection: aborting after {done} committed cells");
+                    std::process::abort();
+                }
             }
             Ok(())
         })?;
@@ -363,36 +350,29 @@ fn run_cell(
 struct Progress {
     overall: ProgressBar,
     layouts: BTreeMap<String, ProgressBar>,
-    _bars: MultiProgress,
+    _bars: Bars,
 }
 
 impl Progress {
     fn new(visible: bool, pending: &[CellKey]) -> Self {
-        let bars = MultiProgress::new();
-        if !visible {
-            bars.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-        }
-        let overall = bars.add(ProgressBar::new(pending.len() as u64));
-        overall.set_style(
-            ProgressStyle::with_template(
-                "sweep  [{bar:30}] {pos}/{len} cells, {per_sec}, ETA {eta}",
-            )
-            .expect("a valid template")
-            .progress_chars("=> "),
+        let bars = Bars::new(visible);
+        let overall = bars.overall(
+            pending.len() as u64,
+            "{prefix}  [{bar:30}] {pos}/{len} cells, {per_sec}, ETA {eta}",
+            "sweep",
         );
-        overall.enable_steady_tick(Duration::from_millis(500));
         let mut counts: BTreeMap<String, u64> = BTreeMap::new();
         for cell in pending {
             *counts.entry(cell.layout.clone()).or_default() += 1;
         }
-        let style = ProgressStyle::with_template("  {prefix:>6} [{bar:30}] {pos}/{len}")
-            .expect("a valid template");
         let layouts = counts
             .into_iter()
             .map(|(layout, count)| {
-                let bar = bars.add(ProgressBar::new(count));
-                bar.set_style(style.clone());
-                bar.set_prefix(layout.clone());
+                let bar = bars.item(
+                    count,
+                    "  {prefix:>6} [{bar:30}] {pos}/{len}",
+                    layout.clone(),
+                );
                 (layout, bar)
             })
             .collect();

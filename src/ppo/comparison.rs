@@ -1,0 +1,188 @@
+//! The trained seeds of a layout against the rule-based agents, with their
+//! convergence: what `bunkerlab models` prints.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::Arc;
+
+use super::artifacts::{policy_dir, PolicyMeta, TrainingSpec};
+use super::convergence::{convergence_svg, convergence_table, Convergence};
+use super::job::{checkpoint_evaluation, final_evaluation};
+use super::seeds::{rank_by_operation, SeedStatuses};
+use super::LearnedAgent;
+use crate::agent::{Baseline, BaselineKind};
+use crate::evaluate::Evaluation;
+use crate::metrics::{summarize, EpisodeMetrics, Metric};
+use crate::scenario::Scenario;
+use crate::sim::{EnvConfig, Layout};
+
+/// The columns of the table, as (metric, header, decimals).
+const COLUMNS: [(Metric, &str, usize); 6] = [
+    (Metric::Overflow, "overflow rate", 2),
+    (Metric::Volume, "volume", 0),
+    (Metric::Collisions, "collisions", 1),
+    (Metric::SafetyPct, "safety %", 2),
+    (Metric::HitsHi, "higher-peak hits", 1),
+    (Metric::HitsLo, "lower-peak hits", 1),
+];
+
+const BASELINES: [BaselineKind; 2] = [BaselineKind::GreedyHigh, BaselineKind::GreedyDual];
+
+/// A row of the table: an agent, or one seed of a learned agent, with the
+/// means of the [`COLUMNS`].
+struct Row {
+    name: String,
+    values: Vec<f64>,
+}
+
+/// One layout: the rule-based agents, then the best, median and worst seed
+/// of each learned agent ([`rank_by_operation`]), all on the evaluation
+/// episodes the seeds were scored on; and the learned agents' convergence.
+pub struct LayoutComparison {
+    layout: String,
+    containers: usize,
+    episodes: u64,
+    rows: Vec<Row>,
+    /// Learned agents whose seeds were trained with other settings than the
+    /// scenario's, one sentence each.
+    pub notes: Vec<String>,
+    curves: Vec<Convergence>,
+    /// The rule-based agents' task return on the checkpoint episodes.
+    references: Vec<(String, f64)>,
+}
+
+impl LayoutComparison {
+    /// Evaluates the rule-based agents and reads the finished seeds 0, 1, …
+    /// of each learned agent under `models`; an agent without seeds is left out.
+    pub fn compute(
+        scenario: &Scenario,
+        config: Arc<EnvConfig>,
+        layout: &Layout,
+        models: &Path,
+    ) -> anyhow::Result<Self> {
+        let episodes = scenario.file.ppo.eval_episodes;
+        let layout_arc = Arc::new(layout.clone());
+        let evaluation = final_evaluation(scenario, layout_arc.clone(), config.clone());
+        let mut rows: Vec<Row> = BASELINES
+            .iter()
+            .map(|&kind| Row {
+                name: kind.name().to_string(),
+                values: means(&evaluation.run(&Baseline::new(kind), 0..episodes)),
+            })
+            .collect();
+        let mut curves = Vec::new();
+        let mut notes = Vec::new();
+        for agent in LearnedAgent::ALL {
+            let spec = TrainingSpec::new(scenario, &agent.schedule(scenario))?;
+            let statuses =
+                SeedStatuses::read_finished(&policy_dir(models, &layout.name, agent), &spec);
+            let stale = statuses.stale();
+            let metas = statuses.into_finished();
+            let Some(range) = rank_by_operation(&metas) else {
+                continue;
+            };
+            if !stale.is_empty() {
+                notes.push(format!(
+                    "{} seeds {stale:?} were trained with other settings than {}.",
+                    agent.name(),
+                    scenario.source
+                ));
+            }
+            let n = metas.len();
+            for (label, meta) in [
+                ("best", range.best),
+                ("median", range.median),
+                ("worst", range.worst),
+            ] {
+                rows.push(Row {
+                    name: format!("{} {label} (seed {} of {n})", agent.name(), meta.seed),
+                    values: seed_values(meta),
+                });
+            }
+            curves.extend(Convergence::of(agent, &metas));
+        }
+        let references = if curves.is_empty() {
+            Vec::new()
+        } else {
+            let checkpoints = checkpoint_evaluation(scenario, layout_arc, config);
+            let n = scenario.file.ppo.checkpoint_episodes;
+            BASELINES
+                .iter()
+                .map(|&kind| {
+                    let r = task_return(&checkpoints, &Baseline::new(kind), n);
+                    (kind.name().to_string(), r)
+                })
+                .collect()
+        };
+        Ok(Self {
+            layout: layout.name.clone(),
+            containers: layout.len(),
+            episodes,
+            rows,
+            notes,
+            curves,
+            references,
+        })
+    }
+
+    /// The table in Markdown under a heading, the notes as warnings, and
+    /// the convergence table when there are curves.
+    pub fn markdown(&self) -> anyhow::Result<String> {
+        let mut out = String::new();
+        writeln!(
+            out,
+            "\n### {} ({} containers), {} evaluation episodes\n",
+            self.layout, self.containers, self.episodes
+        )?;
+        writeln!(out, "| agent | {} |", COLUMNS.map(|c| c.1).join(" | "))?;
+        writeln!(out, "|---|{}", "---:|".repeat(COLUMNS.len()))?;
+        for Row { name, values } in &self.rows {
+            let cells: Vec<String> = values
+                .iter()
+                .zip(COLUMNS)
+                .map(|(v, (_, _, d))| format!("{v:.d$}"))
+                .collect();
+            writeln!(out, "| {name} | {} |", cells.join(" | "))?;
+        }
+        for note in &self.notes {
+            writeln!(out, "\nWarning: {note}")?;
+        }
+        if !self.curves.is_empty() {
+            out.push_str(&convergence_table(&self.curves, &self.references)?);
+        }
+        Ok(out)
+    }
+
+    /// The convergence chart, when there are curves.
+    pub fn convergence_svg(&self) -> anyhow::Result<Option<String>> {
+        if self.curves.is_empty() {
+            return Ok(None);
+        }
+        convergence_svg(&self.layout, &self.curves, &self.references).map(Some)
+    }
+}
+
+fn seed_values(meta: &PolicyMeta) -> Vec<f64> {
+    COLUMNS
+        .iter()
+        .map(|&(metric, _, _)| meta.evaluation.mean(metric))
+        .collect()
+}
+
+fn means(episodes: &[EpisodeMetrics]) -> Vec<f64> {
+    COLUMNS
+        .iter()
+        .map(|(m, _, _)| summarize(episodes.iter().map(|e| e.value(*m))).mean)
+        .collect()
+}
+
+fn task_return(evaluation: &Evaluation, baseline: &Baseline, episodes: u64) -> f64 {
+    let reward = &evaluation.config.reward;
+    summarize(
+        evaluation
+            .run(baseline, 0..episodes)
+            .iter()
+            .map(|e| e.task_return(reward)),
+    )
+    .mean
+}

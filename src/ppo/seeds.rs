@@ -1,0 +1,216 @@
+//! The trained seeds of one agent on one layout, as a scenario sees them,
+//! and which of them `bunkerlab models` shows.
+
+use std::path::Path;
+
+use super::artifacts::{PolicyMeta, SeedFiles, TrainingSpec};
+use crate::metrics::Metric;
+
+/// A seed in a policy folder against the [`TrainingSpec`] asked for.
+#[derive(Debug, Clone)]
+pub enum SeedStatus {
+    /// Finished, with these settings and this schedule.
+    Done(PolicyMeta),
+    /// Finished with other settings or another schedule: usable, but not
+    /// the model asked for.
+    Stale(PolicyMeta),
+    /// Not finished (an interrupted run leaves no metadata).
+    Missing,
+}
+
+impl SeedStatus {
+    pub fn read(dir: &Path, seed: u64, spec: &TrainingSpec) -> Self {
+        match SeedFiles::new(dir, seed).finished_meta() {
+            Some(meta) if spec.matches(&meta) => Self::Done(meta),
+            Some(meta) => Self::Stale(meta),
+            None => Self::Missing,
+        }
+    }
+}
+
+/// The status of each seed of a list, in its order.
+pub struct SeedStatuses {
+    seeds: Vec<(u64, SeedStatus)>,
+}
+
+impl SeedStatuses {
+    pub fn read(dir: &Path, spec: &TrainingSpec, seeds: impl IntoIterator<Item = u64>) -> Self {
+        Self {
+            seeds: seeds
+                .into_iter()
+                .map(|seed| (seed, SeedStatus::read(dir, seed, spec)))
+                .collect(),
+        }
+    }
+
+    /// Seeds 0, 1, … up to the first missing one: the seeds of a folder,
+    /// which `bunkerlab train` fills from 0.
+    pub fn read_finished(dir: &Path, spec: &TrainingSpec) -> Self {
+        let seeds = (0..)
+            .map(|seed| (seed, SeedStatus::read(dir, seed, spec)))
+            .take_while(|(_, status)| !matches!(status, SeedStatus::Missing))
+            .collect();
+        Self { seeds }
+    }
+
+    pub fn done(&self) -> Vec<u64> {
+        self.seeds_where(|status| matches!(status, SeedStatus::Done(_)))
+    }
+
+    pub fn stale(&self) -> Vec<u64> {
+        self.seeds_where(|status| matches!(status, SeedStatus::Stale(_)))
+    }
+
+    pub fn missing(&self) -> Vec<u64> {
+        self.seeds_where(|status| matches!(status, SeedStatus::Missing))
+    }
+
+    /// The seeds to train for the spec: the stale and the missing ones.
+    pub fn to_train(&self) -> Vec<u64> {
+        self.seeds_where(|status| !matches!(status, SeedStatus::Done(_)))
+    }
+
+    /// The metadata of the finished seeds, done or stale, in seed order.
+    pub fn into_finished(self) -> Vec<PolicyMeta> {
+        self.seeds
+            .into_iter()
+            .filter_map(|(_, status)| match status {
+                SeedStatus::Done(meta) | SeedStatus::Stale(meta) => Some(meta),
+                SeedStatus::Missing => None,
+            })
+            .collect()
+    }
+
+    fn seeds_where(&self, keep: impl Fn(&SeedStatus) -> bool) -> Vec<u64> {
+        self.seeds
+            .iter()
+            .filter(|(_, status)| keep(status))
+            .map(|&(seed, _)| seed)
+            .collect()
+    }
+}
+
+/// The best, median and worst of a set of seeds.
+#[derive(Debug, Clone, Copy)]
+pub struct SeedRange<'a> {
+    pub best: &'a PolicyMeta,
+    /// The lower middle for an even count.
+    pub median: &'a PolicyMeta,
+    pub worst: &'a PolicyMeta,
+}
+
+/// The seeds ranked by how they run the facility on their final
+/// evaluation: the lowest overflow rate first, then the most volume
+/// processed (ties keep the seed order). `bunkerlab models` asks whether a
+/// seed is a usable operator, and an overflow stops the line while volume is
+/// its throughput; the sweep's paper protocol asks about collisions and
+/// ranks by them instead ([`crate::report::analysis::select_seeds`]).
+pub fn rank_by_operation(metas: &[PolicyMeta]) -> Option<SeedRange<'_>> {
+    let mut ranked: Vec<&PolicyMeta> = metas.iter().collect();
+    ranked.sort_by(|a, b| {
+        let figures = |m: &PolicyMeta| {
+            (
+                m.evaluation.mean(Metric::Overflow),
+                m.evaluation.mean(Metric::Volume),
+            )
+        };
+        let ((a_overflow, a_volume), (b_overflow, b_volume)) = (figures(a), figures(b));
+        a_overflow
+            .total_cmp(&b_overflow)
+            .then(b_volume.total_cmp(&a_volume))
+    });
+    Some(SeedRange {
+        best: ranked.first()?,
+        median: ranked[(ranked.len() - 1) / 2],
+        worst: ranked.last()?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ppo::artifacts::write_meta;
+    use crate::ppo::LearnedAgent;
+    use crate::scenario::Scenario;
+
+    fn meta(seed: u64, overflow: f64, volume: f64) -> PolicyMeta {
+        let summary = |mean: f64| serde_json::json!({"mean": mean, "n": 50, "se": 0.0, "std": 0.0});
+        serde_json::from_value(serde_json::json!({
+            "format": "bunkerlab-policy-v1",
+            "crate_version": "0",
+            "scenario": "test",
+            "training_hash": "",
+            "layout": "2b1p",
+            "containers": [],
+            "observation_size": 0,
+            "agent": "ppo-cl",
+            "seed": seed,
+            "schedule": null,
+            "hyperparameters": null,
+            "env_steps": 0,
+            "wall_time_s": 0.0,
+            "evaluation": {"overflow": summary(overflow), "volume": summary(volume)},
+        }))
+        .unwrap()
+    }
+
+    fn seed_of(meta: &PolicyMeta) -> u64 {
+        meta.seed
+    }
+
+    #[test]
+    fn seeds_rank_by_overflow_then_volume_with_ties_in_seed_order() {
+        let metas = [
+            meta(0, 0.1, 900.0),
+            meta(1, 0.0, 800.0),
+            meta(2, 0.0, 950.0),
+            meta(3, 0.0, 950.0),
+            meta(4, 0.2, 1000.0),
+        ];
+        let range = rank_by_operation(&metas).unwrap();
+        let seeds = [range.best, range.median, range.worst].map(seed_of);
+        assert_eq!(seeds, [2, 1, 4]);
+        // An even count takes the lower middle.
+        let range = rank_by_operation(&metas[..4]).unwrap();
+        assert_eq!(
+            [range.best, range.median, range.worst].map(seed_of),
+            [2, 3, 0]
+        );
+        assert!(rank_by_operation(&[]).is_none());
+    }
+
+    #[test]
+    fn a_folder_sorts_into_done_stale_and_missing_seeds() {
+        let scenario = Scenario::embedded();
+        let schedule = LearnedAgent::PpoCl.schedule(&scenario);
+        let spec = TrainingSpec::new(&scenario, &schedule).unwrap();
+        let own = |seed| PolicyMeta {
+            training_hash: scenario.training_hash(),
+            schedule: serde_json::to_value(&schedule).unwrap(),
+            ..meta(seed, 0.0, 900.0)
+        };
+        let other = |seed| PolicyMeta {
+            schedule: serde_json::to_value(schedule.with_total_budget(1000)).unwrap(),
+            ..own(seed)
+        };
+        let dir = tempfile::tempdir().unwrap();
+        for meta in [own(0), other(1), own(3), own(4)] {
+            let files = SeedFiles::new(dir.path(), meta.seed);
+            std::fs::write(&files.weights, b"").unwrap();
+            write_meta(&files.meta, &meta).unwrap();
+        }
+        // Metadata without weights is an interrupted seed.
+        std::fs::remove_file(SeedFiles::new(dir.path(), 4).weights).unwrap();
+
+        let statuses = SeedStatuses::read(dir.path(), &spec, 0..5);
+        assert_eq!(statuses.done(), [0, 3]);
+        assert_eq!(statuses.stale(), [1]);
+        assert_eq!(statuses.missing(), [2, 4]);
+        assert_eq!(statuses.to_train(), [1, 2, 4]);
+
+        let finished = SeedStatuses::read_finished(dir.path(), &spec);
+        assert_eq!(finished.stale(), [1]);
+        let seeds: Vec<u64> = finished.into_finished().iter().map(seed_of).collect();
+        assert_eq!(seeds, [0, 1], "up to the first missing seed");
+    }
+}
