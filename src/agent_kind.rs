@@ -46,19 +46,7 @@ impl BaselineKind {
 }
 
 /// A PPO agent, by its training schedule.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Hash,
-    PartialOrd,
-    Ord,
-    Serialize,
-    Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum LearnedAgent {
     /// PPO on the phase-3 reward for the whole budget.
     #[serde(rename = "naive-ppo")]

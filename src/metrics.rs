@@ -1,6 +1,8 @@
 //! Per-episode metrics (docs/model.md, "Metrics") and their aggregation.
 
-use serde::Serialize;
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
 
 use crate::facility::Layout;
 use crate::reward::{RewardParams, RewardPhase};
@@ -217,25 +219,99 @@ pub fn summarize_all(episodes: &[EpisodeMetrics]) -> Vec<(Metric, Summary)> {
         .collect()
 }
 
-/// A number for JSON; undefined values (NaN) become `null`.
-pub fn json_number(value: f64) -> serde_json::Value {
-    serde_json::Number::from_f64(value).map_or(serde_json::Value::Null, serde_json::Value::Number)
+/// Every metric over a set of episodes, as `simulate --json` prints them
+/// and trained seeds record their final evaluation: per metric (by its
+/// [`Metric::name`], in the JSON's alphabetical order) a [`MetricSummary`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct EpisodeSummaries {
+    summaries: BTreeMap<String, MetricSummary>,
 }
 
-/// `{NAME: {"mean", "std", "se", "n"}}` for every metric, as `simulate
-/// --json` prints and trained seeds record.
-pub fn summaries_json(episodes: &[EpisodeMetrics]) -> serde_json::Value {
-    let map = summarize_all(episodes)
-        .into_iter()
-        .map(|(metric, s)| {
-            let summary = serde_json::json!({
-                "mean": json_number(s.mean),
-                "std": json_number(s.std),
-                "se": json_number(s.se),
-                "n": s.n,
-            });
-            (metric.name().to_string(), summary)
-        })
-        .collect();
-    serde_json::Value::Object(map)
+impl EpisodeSummaries {
+    /// Every metric summarised over `episodes`.
+    pub fn of(episodes: &[EpisodeMetrics]) -> Self {
+        let summaries = summarize_all(episodes)
+            .into_iter()
+            .map(|(metric, s)| {
+                let summary = MetricSummary {
+                    mean: s.mean,
+                    n: s.n,
+                    se: s.se,
+                    std: s.std,
+                };
+                (metric.name().to_string(), summary)
+            })
+            .collect();
+        Self { summaries }
+    }
+
+    pub fn summary(&self, metric: Metric) -> Option<&MetricSummary> {
+        self.summaries.get(metric.name())
+    }
+
+    /// The mean of `metric`; `NaN` where it is undefined or not recorded.
+    pub fn mean(&self, metric: Metric) -> f64 {
+        self.summary(metric).map_or(f64::NAN, |s| s.mean)
+    }
+}
+
+/// One metric over the episodes. An undefined figure (`NaN`) is `null` in
+/// the JSON.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MetricSummary {
+    // Fields in the order the seed files have always had: alphabetical.
+    #[serde(deserialize_with = "nan_for_null")]
+    pub mean: f64,
+    /// Episodes where the metric was defined.
+    pub n: usize,
+    #[serde(deserialize_with = "nan_for_null")]
+    pub se: f64,
+    #[serde(deserialize_with = "nan_for_null")]
+    pub std: f64,
+}
+
+/// Reads `null` as `NaN`; serde_json already writes a `NaN` as `null`.
+fn nan_for_null<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(deserializer)?.unwrap_or(f64::NAN))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_undefined_metric_is_null_in_the_json_and_nan_when_read() {
+        // No empties: the ratio metrics are undefined in every episode.
+        let evaluation = EpisodeSummaries::of(&[EpisodeMetrics::new(2)]);
+        assert!(evaluation.mean(Metric::DevPct).is_nan());
+        assert_eq!(evaluation.mean(Metric::Steps), 0.0);
+        let json = serde_json::to_value(&evaluation).unwrap();
+        assert_eq!(
+            json["dev_pct"],
+            serde_json::json!({"mean": null, "n": 0, "se": null, "std": null})
+        );
+        let read: EpisodeSummaries = serde_json::from_value(json).unwrap();
+        let MetricSummary { mean, n, se, std } = *read.summary(Metric::DevPct).unwrap();
+        assert!(mean.is_nan() && se.is_nan() && std.is_nan() && n == 0);
+        assert_eq!(
+            read.summary(Metric::Steps),
+            evaluation.summary(Metric::Steps)
+        );
+    }
+
+    #[test]
+    fn summaries_are_written_with_mean_n_se_and_std() {
+        let mut episode = EpisodeMetrics::new(2);
+        episode.steps = 600;
+        let episodes = [episode.clone(), EpisodeMetrics::new(2), episode];
+        let json = serde_json::to_value(EpisodeSummaries::of(&episodes)).unwrap();
+        // Steps 600, 0, 600: mean 400, std √((200² + 400² + 200²) / 2).
+        let std = 120_000f64.sqrt();
+        assert_eq!(
+            json["steps"],
+            serde_json::json!({"mean": 400.0, "n": 3, "se": std / 3f64.sqrt(), "std": std})
+        );
+        assert_eq!(json.as_object().unwrap().len(), Metric::ALL.len());
+    }
 }

@@ -9,7 +9,7 @@ use crate::agent_kind::BaselineKind;
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
-use crate::metrics::{summaries_json, summarize_all, EpisodeMetrics};
+use crate::metrics::{summarize_all, EpisodeMetrics, EpisodeSummaries};
 use crate::ppo::artifacts::load_policy;
 use crate::scenario::RiskScore;
 use crate::sim::{Env, Step};
@@ -106,7 +106,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "variant": variant.name,
             "episodes": args.episodes,
             "seed": seed,
-            "metrics": summaries_json(&episodes),
+            "metrics": EpisodeSummaries::of(&episodes),
         });
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

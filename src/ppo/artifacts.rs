@@ -19,7 +19,7 @@ use super::Schedule;
 use crate::agent::PpoPolicy;
 use crate::agent_kind::LearnedAgent;
 use crate::facility::Layout;
-use crate::metrics::{summarize_all, EpisodeMetrics, Metric};
+use crate::metrics::EpisodeSummaries;
 use crate::nn::{load_safetensors, save_safetensors, Mlp};
 use crate::scenario::Scenario;
 
@@ -75,66 +75,10 @@ pub struct PolicyMeta {
     pub env_steps: u64,
     pub wall_time_s: f64,
     /// Final deterministic evaluation.
-    pub evaluation: SeedEvaluation,
+    pub evaluation: EpisodeSummaries,
     /// The convergence curve (absent in seeds trained before it existed).
     #[serde(default)]
     pub checkpoints: Vec<Checkpoint>,
-}
-
-/// A seed's final deterministic evaluation: per metric (by its
-/// [`Metric::name`], in the JSON's alphabetical order) a [`MetricSummary`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(transparent)]
-pub struct SeedEvaluation {
-    summaries: BTreeMap<String, MetricSummary>,
-}
-
-impl SeedEvaluation {
-    /// Every metric summarised over `episodes`.
-    pub fn of(episodes: &[EpisodeMetrics]) -> Self {
-        let summaries = summarize_all(episodes)
-            .into_iter()
-            .map(|(metric, s)| {
-                let summary = MetricSummary {
-                    mean: s.mean,
-                    n: s.n,
-                    se: s.se,
-                    std: s.std,
-                };
-                (metric.name().to_string(), summary)
-            })
-            .collect();
-        Self { summaries }
-    }
-
-    pub fn summary(&self, metric: Metric) -> Option<&MetricSummary> {
-        self.summaries.get(metric.name())
-    }
-
-    /// The mean of `metric`; `NaN` where it is undefined or not recorded.
-    pub fn mean(&self, metric: Metric) -> f64 {
-        self.summary(metric).map_or(f64::NAN, |s| s.mean)
-    }
-}
-
-/// One metric over the evaluation episodes. An undefined figure (`NaN`) is
-/// `null` in the JSON, as [`crate::metrics::json_number`] writes it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct MetricSummary {
-    // Fields in the order the seed files have always had: alphabetical.
-    #[serde(deserialize_with = "nan_for_null")]
-    pub mean: f64,
-    /// Episodes where the metric was defined.
-    pub n: usize,
-    #[serde(deserialize_with = "nan_for_null")]
-    pub se: f64,
-    #[serde(deserialize_with = "nan_for_null")]
-    pub std: f64,
-}
-
-/// Reads `null` as `NaN`; serde_json already writes a `NaN` as `null`.
-fn nan_for_null<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
-    Ok(Option::<f64>::deserialize(deserializer)?.unwrap_or(f64::NAN))
 }
 
 /// What a finished seed must have been trained with to count as the model
@@ -300,8 +244,7 @@ pub fn read_meta(path: &Path) -> anyhow::Result<PolicyMeta> {
 
 #[cfg(test)]
 mod tests {
-    use super::{read_meta, significant, MetricSummary, SeedEvaluation};
-    use crate::metrics::{EpisodeMetrics, Metric};
+    use super::{read_meta, significant};
 
     #[test]
     fn committed_seed_files_read_and_write_back_byte_for_byte() {
@@ -332,39 +275,6 @@ mod tests {
             checked > 0,
             "no committed seed files under {}",
             models.display()
-        );
-    }
-
-    #[test]
-    fn an_undefined_metric_is_null_in_the_json_and_nan_when_read() {
-        // No empties: the ratio metrics are undefined in every episode.
-        let evaluation = SeedEvaluation::of(&[EpisodeMetrics::new(2)]);
-        assert!(evaluation.mean(Metric::DevPct).is_nan());
-        assert_eq!(evaluation.mean(Metric::Steps), 0.0);
-        let json = serde_json::to_value(&evaluation).unwrap();
-        assert_eq!(
-            json["dev_pct"],
-            serde_json::json!({"mean": null, "n": 0, "se": null, "std": null})
-        );
-        let read: SeedEvaluation = serde_json::from_value(json).unwrap();
-        let MetricSummary { mean, n, se, std } = *read.summary(Metric::DevPct).unwrap();
-        assert!(mean.is_nan() && se.is_nan() && std.is_nan() && n == 0);
-        assert_eq!(
-            read.summary(Metric::Steps),
-            evaluation.summary(Metric::Steps)
-        );
-    }
-
-    #[test]
-    fn the_evaluation_is_written_as_the_metric_summaries_json() {
-        let mut episode = EpisodeMetrics::new(2);
-        episode.steps = 600;
-        episode.empties = 3;
-        episode.volume = 61.5;
-        let episodes = [episode.clone(), EpisodeMetrics::new(2), episode];
-        assert_eq!(
-            serde_json::to_string_pretty(&SeedEvaluation::of(&episodes)).unwrap(),
-            serde_json::to_string_pretty(&crate::metrics::summaries_json(&episodes)).unwrap()
         );
     }
 

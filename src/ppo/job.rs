@@ -4,14 +4,13 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::artifacts::{
-    save_weights, write_log, write_meta, PolicyMeta, SeedEvaluation, SeedFiles, POLICY_FORMAT,
-};
+use super::artifacts::{save_weights, write_log, write_meta, PolicyMeta, SeedFiles, POLICY_FORMAT};
 use super::{Schedule, Trainer};
 use crate::agent::PpoPolicy;
 use crate::agent_kind::LearnedAgent;
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
+use crate::metrics::EpisodeSummaries;
 use crate::rng::derive_seed;
 use crate::scenario::Scenario;
 use crate::sim::EnvConfig;
@@ -90,7 +89,7 @@ impl TrainJob<'_> {
             hyperparameters: serde_json::to_value(&s.file.ppo)?,
             env_steps: trained.log.last().map_or(0, |r| r.env_steps),
             wall_time_s: start.elapsed().as_secs_f64(),
-            evaluation: SeedEvaluation::of(&episodes),
+            evaluation: EpisodeSummaries::of(&episodes),
             checkpoints: trained.checkpoints.clone(),
         };
         let files = SeedFiles::new(dir, self.seed);

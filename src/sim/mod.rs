@@ -138,7 +138,7 @@ pub fn fill(
 
 /// Containers waiting at or above `hi - delta`, not counting the one the
 /// press works on (docs/model.md, "Metrics").
-pub fn waiting_count<'a>(
+fn waiting_count<'a>(
     volumes: &[f64],
     containers: impl IntoIterator<Item = &'a ContainerSpec>,
     press: &Press,
