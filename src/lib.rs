@@ -8,6 +8,7 @@ pub mod agent;
 pub mod agent_kind;
 pub mod cli;
 pub mod collision;
+pub mod decision;
 pub mod evaluate;
 pub mod facility;
 pub mod io;

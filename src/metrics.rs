@@ -21,6 +21,8 @@ pub struct EpisodeMetrics {
     pub volume: f64,
     /// Σ |e − nearest peak| over empties.
     pub deviation: f64,
+    /// Σ press seconds of the empties (docs/model.md, "Facility").
+    pub press_seconds: f64,
     pub hits_hi: usize,
     pub hits_lo: usize,
     /// Empties above the critical limit `hi + safety_margin`.
@@ -46,6 +48,7 @@ impl EpisodeMetrics {
             empties: 0,
             volume: 0.0,
             deviation: 0.0,
+            press_seconds: 0.0,
             hits_hi: 0,
             hits_lo: 0,
             safety_violations: 0,
@@ -77,6 +80,7 @@ impl EpisodeMetrics {
             self.empties += 1;
             self.volume += e;
             self.deviation += (e - k.hi).abs().min((e - k.lo).abs());
+            self.press_seconds += k.press_time(e);
             if (e - k.hi).abs() <= tolerance {
                 self.hits_hi += 1;
             } else if (e - k.lo).abs() <= tolerance {
@@ -121,15 +125,40 @@ impl EpisodeMetrics {
             Metric::CollisionsPer100 => 100.0 * ratio(self.collisions as f64, self.steps as f64),
             Metric::Empties => empties,
             Metric::Volume => self.volume,
+            Metric::Throughput => ratio(self.volume, self.press_seconds / SECONDS_PER_HOUR),
+            Metric::PressHours => self.press_seconds / SECONDS_PER_HOUR,
+            Metric::Deviation => self.deviation,
             Metric::DevPct => 100.0 * ratio(self.deviation, self.volume),
             Metric::HitsHi => self.hits_hi as f64,
             Metric::HitsLo => self.hits_lo as f64,
+            Metric::HigherPeakPct => 100.0 * ratio(self.hits_hi as f64, empties),
+            Metric::SafetyViolations => self.safety_violations as f64,
             Metric::SafetyPct => 100.0 * ratio(self.safety_violations as f64, empties),
             Metric::Overflow => f64::from(u8::from(self.overflow_step.is_some())),
             Metric::RewardPerAction => ratio(self.request_reward, empties),
             Metric::InvalidRequests => self.invalid_requests as f64,
             Metric::Overrides => self.overrides as f64,
         }
+    }
+}
+
+const SECONDS_PER_HOUR: f64 = 3600.0;
+
+/// Anything that holds one shift's metrics: what the decision rules read.
+pub trait ShiftMetrics {
+    /// `NaN` where undefined.
+    fn metric(&self, metric: Metric) -> f64;
+}
+
+impl ShiftMetrics for EpisodeMetrics {
+    fn metric(&self, metric: Metric) -> f64 {
+        self.value(metric)
+    }
+}
+
+impl<T: ShiftMetrics + ?Sized> ShiftMetrics for &T {
+    fn metric(&self, metric: Metric) -> f64 {
+        (**self).metric(metric)
     }
 }
 
@@ -142,9 +171,14 @@ pub enum Metric {
     CollisionsPer100,
     Empties,
     Volume,
+    Throughput,
+    PressHours,
+    Deviation,
     DevPct,
     HitsHi,
     HitsLo,
+    HigherPeakPct,
+    SafetyViolations,
     SafetyPct,
     Overflow,
     RewardPerAction,
@@ -153,16 +187,21 @@ pub enum Metric {
 }
 
 impl Metric {
-    pub const ALL: [Metric; 14] = [
+    pub const ALL: [Metric; 19] = [
         Metric::Steps,
         Metric::Idle,
         Metric::Collisions,
         Metric::CollisionsPer100,
         Metric::Empties,
         Metric::Volume,
+        Metric::Throughput,
+        Metric::PressHours,
+        Metric::Deviation,
         Metric::DevPct,
         Metric::HitsHi,
         Metric::HitsLo,
+        Metric::HigherPeakPct,
+        Metric::SafetyViolations,
         Metric::SafetyPct,
         Metric::Overflow,
         Metric::RewardPerAction,
@@ -179,9 +218,14 @@ impl Metric {
             Metric::CollisionsPer100 => "collisions_per_100",
             Metric::Empties => "empties",
             Metric::Volume => "volume",
+            Metric::Throughput => "throughput",
+            Metric::PressHours => "press_hours",
+            Metric::Deviation => "deviation",
             Metric::DevPct => "dev_pct",
             Metric::HitsHi => "hits_hi",
             Metric::HitsLo => "hits_lo",
+            Metric::HigherPeakPct => "higher_peak_pct",
+            Metric::SafetyViolations => "safety_violations",
             Metric::SafetyPct => "safety_pct",
             Metric::Overflow => "overflow",
             Metric::RewardPerAction => "reward_per_action",
@@ -199,9 +243,14 @@ impl Metric {
             Metric::CollisionsPer100 => "collisions per 100 steps",
             Metric::Empties => "empties",
             Metric::Volume => "volume processed",
+            Metric::Throughput => "throughput (volume per press-hour)",
+            Metric::PressHours => "press hours",
+            Metric::Deviation => "volume deviation (volume)",
             Metric::DevPct => "volume deviation (%)",
             Metric::HitsHi => "higher-peak hits",
             Metric::HitsLo => "lower-peak hits",
+            Metric::HigherPeakPct => "higher-peak bales (% of empties)",
+            Metric::SafetyViolations => "safety-limit violations",
             Metric::SafetyPct => "safety-limit violations (%)",
             Metric::Overflow => "overflow rate",
             Metric::RewardPerAction => "reward per action",

@@ -96,39 +96,19 @@ impl ConfidenceInterval {
     };
 }
 
-/// Percentile-bootstrap [`CONFIDENCE_LEVEL`] interval of the mean of the
-/// finite `values`, from `resamples` resamples drawn with `seeded(seed)`.
-/// Undefined without a finite value or without resamples.
-pub fn bootstrap_mean_ci(values: &[f64], resamples: usize, seed: u64) -> ConfidenceInterval {
-    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-    if finite.is_empty() || resamples == 0 {
-        return ConfidenceInterval::UNDEFINED;
-    }
-    let n = finite.len();
-    let mut rng = seeded(seed);
-    let mut means: Vec<f64> = (0..resamples)
-        .map(|_| (0..n).map(|_| finite[rng.gen_range(0..n)]).sum::<f64>() / n as f64)
-        .collect();
-    means.sort_by(f64::total_cmp);
-    ConfidenceInterval {
-        lo: quantile(&means, tail()),
-        hi: quantile(&means, 1.0 - tail()),
-    }
-}
-
-/// Lower and upper tail probability of a two-sided [`CONFIDENCE_LEVEL`] interval.
-fn tail() -> f64 {
-    (1.0 - CONFIDENCE_LEVEL) / 2.0
+/// Lower and upper tail probability of a two-sided interval at `level`.
+fn tail(level: f64) -> f64 {
+    (1.0 - level) / 2.0
 }
 
 /// Wilson score interval of a rate of `events` in `trials`: never of zero
 /// width at zero events, and close to its nominal coverage even for rates
 /// near 0 (docs/sweep.md, "Intervals"). Undefined without trials.
-pub fn wilson_interval(events: u64, trials: u64) -> ConfidenceInterval {
+pub fn wilson_interval(events: u64, trials: u64, level: f64) -> ConfidenceInterval {
     if trials == 0 || events > trials {
         return ConfidenceInterval::UNDEFINED;
     }
-    let z = Normal::standard().inverse_cdf(1.0 - tail());
+    let z = Normal::standard().inverse_cdf(1.0 - tail(level));
     let (k, n) = (events as f64, trials as f64);
     let p = k / n;
     let z2 = z * z;
@@ -143,7 +123,7 @@ pub fn wilson_interval(events: u64, trials: u64) -> ConfidenceInterval {
 
 /// Clopper–Pearson ("exact") interval of a rate: at least its nominal
 /// coverage for every true rate, so wider than Wilson's.
-pub fn clopper_pearson_interval(events: u64, trials: u64) -> ConfidenceInterval {
+pub fn clopper_pearson_interval(events: u64, trials: u64, level: f64) -> ConfidenceInterval {
     if trials == 0 || events > trials {
         return ConfidenceInterval::UNDEFINED;
     }
@@ -152,19 +132,19 @@ pub fn clopper_pearson_interval(events: u64, trials: u64) -> ConfidenceInterval 
         lo: if events == 0 {
             0.0
         } else {
-            inv_beta_reg(k, n - k + 1.0, tail())
+            inv_beta_reg(k, n - k + 1.0, tail(level))
         },
         hi: if events == trials {
             1.0
         } else {
-            inv_beta_reg(k + 1.0, n - k, 1.0 - tail())
+            inv_beta_reg(k + 1.0, n - k, 1.0 - tail(level))
         },
     }
 }
 
 /// Student-t interval of the mean of the finite `values`; undefined with
 /// fewer than two.
-pub fn t_interval(values: &[f64]) -> ConfidenceInterval {
+pub fn t_interval(values: &[f64], level: f64) -> ConfidenceInterval {
     let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
     if finite.len() < 2 {
         return ConfidenceInterval::UNDEFINED;
@@ -172,7 +152,7 @@ pub fn t_interval(values: &[f64]) -> ConfidenceInterval {
     let n = finite.len() as f64;
     let t = StudentsT::new(0.0, 1.0, n - 1.0)
         .expect("positive degrees of freedom")
-        .inverse_cdf(1.0 - tail());
+        .inverse_cdf(1.0 - tail(level));
     let centre = mean(&finite);
     let half = t * (sample_variance(&finite) / n).sqrt();
     ConfidenceInterval {
@@ -185,7 +165,12 @@ pub fn t_interval(values: &[f64]) -> ConfidenceInterval {
 /// / Σ denominator, resampling whole shifts (`(numerator, denominator)`
 /// pairs): the shifts are the independent units, the events within one are
 /// not. Undefined without a positive denominator or without resamples.
-pub fn pooled_ratio_ci(shifts: &[(f64, f64)], resamples: usize, seed: u64) -> ConfidenceInterval {
+pub fn pooled_ratio_ci(
+    shifts: &[(f64, f64)],
+    resamples: usize,
+    seed: u64,
+    level: f64,
+) -> ConfidenceInterval {
     let n = shifts.len();
     if n == 0 || resamples == 0 || shifts.iter().all(|&(_, d)| d <= 0.0) {
         return ConfidenceInterval::UNDEFINED;
@@ -208,8 +193,30 @@ pub fn pooled_ratio_ci(shifts: &[(f64, f64)], resamples: usize, seed: u64) -> Co
     }
     ratios.sort_by(f64::total_cmp);
     ConfidenceInterval {
-        lo: quantile(&ratios, tail()),
-        hi: quantile(&ratios, 1.0 - tail()),
+        lo: quantile(&ratios, tail(level)),
+        hi: quantile(&ratios, 1.0 - tail(level)),
+    }
+}
+
+/// [`pooled_ratio_ci`] of a ratio of event counts (events per trial, e.g.
+/// safety violations per empty), widened to cover the Wilson interval of
+/// the pooled counts: the bootstrap allows for events clustering within
+/// shifts, and Wilson keeps the interval from collapsing to one point when
+/// no shift (or every trial) has an event.
+pub fn pooled_count_ratio_ci(
+    shifts: &[(f64, f64)],
+    resamples: usize,
+    seed: u64,
+    level: f64,
+) -> ConfidenceInterval {
+    let bootstrap = pooled_ratio_ci(shifts, resamples, seed, level);
+    let (events, trials) = shifts
+        .iter()
+        .fold((0.0, 0.0), |(e, t), &(a, b)| (e + a, t + b));
+    let wilson = wilson_interval(events.round() as u64, trials.round() as u64, level);
+    ConfidenceInterval {
+        lo: bootstrap.lo.min(wilson.lo),
+        hi: bootstrap.hi.max(wilson.hi),
     }
 }
 
@@ -260,45 +267,52 @@ mod tests {
     fn rate_intervals_match_published_values() {
         // Wilson 95% for 0/75 and 3/75; Clopper–Pearson for 0/75 is
         // 1 − 0.025^(1/75) and for 10/100 [0.0490, 0.1762] (textbook values).
-        let w0 = wilson_interval(0, 75);
+        let w0 = wilson_interval(0, 75, CONFIDENCE_LEVEL);
         assert_eq!(w0.lo, 0.0);
         assert!((w0.hi - 0.048724).abs() < 1e-6, "{w0:?}");
-        let w3 = wilson_interval(3, 75);
+        let w3 = wilson_interval(3, 75, CONFIDENCE_LEVEL);
         assert!(
             (w3.lo - 0.013696).abs() < 1e-6 && (w3.hi - 0.111130).abs() < 1e-6,
             "{w3:?}"
         );
-        let c0 = clopper_pearson_interval(0, 75);
+        let c0 = clopper_pearson_interval(0, 75, CONFIDENCE_LEVEL);
         assert!(
             (c0.hi - (1.0 - 0.025f64.powf(1.0 / 75.0))).abs() < 1e-9,
             "{c0:?}"
         );
-        let c10 = clopper_pearson_interval(10, 100);
+        let c10 = clopper_pearson_interval(10, 100, CONFIDENCE_LEVEL);
         assert!(
             (c10.lo - 0.0490).abs() < 1e-4 && (c10.hi - 0.1762).abs() < 1e-4,
             "{c10:?}"
         );
-        assert_eq!(wilson_interval(75, 75).hi, 1.0);
-        assert!(wilson_interval(0, 0).lo.is_nan());
+        assert_eq!(wilson_interval(75, 75, CONFIDENCE_LEVEL).hi, 1.0);
+        assert!(wilson_interval(0, 0, CONFIDENCE_LEVEL).lo.is_nan());
     }
 
     #[test]
     fn t_interval_of_a_known_sample() {
         // Mean 3, SE sqrt(14/3/4), t(3; 0.975) = 3.182446.
-        let ci = t_interval(&[1.0, 2.0, 3.0, 6.0]);
+        let ci = t_interval(&[1.0, 2.0, 3.0, 6.0], CONFIDENCE_LEVEL);
         let half = 3.182446 * (14.0f64 / 3.0 / 4.0).sqrt();
         assert!((ci.lo - (3.0 - half)).abs() < 1e-5 && (ci.hi - (3.0 + half)).abs() < 1e-5);
-        assert!(t_interval(&[1.0]).lo.is_nan());
+        assert!(t_interval(&[1.0], CONFIDENCE_LEVEL).lo.is_nan());
     }
 
     #[test]
     fn pooled_ratio_of_constant_shifts_is_a_point() {
-        let ci = pooled_ratio_ci(&[(1.0, 10.0), (2.0, 20.0), (0.0, 0.0)], 300, 5);
+        let ci = pooled_ratio_ci(
+            &[(1.0, 10.0), (2.0, 20.0), (0.0, 0.0)],
+            300,
+            5,
+            CONFIDENCE_LEVEL,
+        );
         assert!(
             (ci.lo - 0.1).abs() < 1e-12 && (ci.hi - 0.1).abs() < 1e-12,
             "{ci:?}"
         );
-        assert!(pooled_ratio_ci(&[(0.0, 0.0)], 300, 5).hi.is_nan());
+        assert!(pooled_ratio_ci(&[(0.0, 0.0)], 300, 5, CONFIDENCE_LEVEL)
+            .hi
+            .is_nan());
     }
 
     #[test]
@@ -308,23 +322,6 @@ mod tests {
         assert_eq!(quantile(&sorted, 0.5), 20.0);
         assert_eq!(quantile(&sorted, 0.1), 4.0);
         assert_eq!(quantile(&sorted, 1.0), 40.0);
-    }
-
-    #[test]
-    fn bootstrap_of_constant_data_is_a_point_and_skips_nan() {
-        let ci = bootstrap_mean_ci(&[3.0, f64::NAN, 3.0, 3.0], 200, 7);
-        assert_eq!((ci.lo, ci.hi), (3.0, 3.0));
-        assert!(bootstrap_mean_ci(&[f64::NAN], 200, 7).lo.is_nan());
-        assert!(bootstrap_mean_ci(&[1.0, 2.0], 0, 7).hi.is_nan());
-    }
-
-    #[test]
-    fn bootstrap_is_reproducible_and_brackets_the_mean() {
-        let values: Vec<f64> = (0..40).map(|i| f64::from(i % 7)).collect();
-        let ci = bootstrap_mean_ci(&values, 500, 11);
-        assert_eq!(ci, bootstrap_mean_ci(&values, 500, 11));
-        let mean = values.iter().sum::<f64>() / values.len() as f64;
-        assert!(ci.lo < mean && mean < ci.hi, "{ci:?} around {mean}");
     }
 
     #[test]

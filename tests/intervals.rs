@@ -4,7 +4,8 @@
 
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::stats::{
-    clopper_pearson_interval, pooled_ratio_ci, t_interval, wilson_interval, ConfidenceInterval,
+    clopper_pearson_interval, pooled_count_ratio_ci, pooled_ratio_ci, t_interval, wilson_interval,
+    ConfidenceInterval, CONFIDENCE_LEVEL,
 };
 use rand_distr::{Beta, Binomial, Distribution, Poisson};
 
@@ -27,7 +28,10 @@ fn wilson_covers_shift_rates_near_the_nominal_level() {
             let mut rng = seeded(derive_seed(1, &format!("wilson/{n}/{p}"), 0));
             let draws = Binomial::new(n, p).unwrap();
             let share = coverage(20_000, |_| {
-                covers(&wilson_interval(draws.sample(&mut rng), n), p)
+                covers(
+                    &wilson_interval(draws.sample(&mut rng), n, CONFIDENCE_LEVEL),
+                    p,
+                )
             });
             // With no event possible every interval that starts at 0 covers.
             let band = if p == 0.0 { 0.95..=1.0 } else { 0.935..=0.965 };
@@ -58,7 +62,7 @@ fn clopper_pearson_never_under_covers() {
                 (ln_choose + ln_p).exp()
             };
             let share: f64 = (0..=n)
-                .filter(|&k| covers(&clopper_pearson_interval(k, n), p))
+                .filter(|&k| covers(&clopper_pearson_interval(k, n, CONFIDENCE_LEVEL), p))
                 .map(pmf)
                 .sum();
             assert!(
@@ -88,7 +92,7 @@ fn t_interval_covers_mean_collision_steps() {
                         .sample(&mut rng)
                 })
                 .collect();
-            covers(&t_interval(&values), 60.0)
+            covers(&t_interval(&values, CONFIDENCE_LEVEL), 60.0)
         });
         assert!(
             (0.935..=0.965).contains(&share),
@@ -116,7 +120,12 @@ fn cluster_bootstrap_covers_a_pooled_ratio() {
                     (violations as f64, empties)
                 })
                 .collect();
-            let ci = pooled_ratio_ci(&shifts, resamples, derive_seed(4, "resample", s));
+            let ci = pooled_ratio_ci(
+                &shifts,
+                resamples,
+                derive_seed(4, "resample", s),
+                CONFIDENCE_LEVEL,
+            );
             covers(&ci, mean_q)
         });
         assert!(
@@ -124,4 +133,40 @@ fn cluster_bootstrap_covers_a_pooled_ratio() {
             "pooled-ratio bootstrap at n = {n}: {share} over {samples} samples"
         );
     }
+}
+
+#[test]
+fn count_ratio_intervals_never_collapse_at_zero_events_and_still_cover() {
+    // No violation at all: the bootstrap alone gives [0, 0]; the count
+    // interval keeps the Wilson upper bound of 0 events in 75 × 20 empties.
+    let none = vec![(0.0, 20.0); 75];
+    assert_eq!(pooled_ratio_ci(&none, 500, 1, CONFIDENCE_LEVEL).hi, 0.0);
+    let ci = pooled_count_ratio_ci(&none, 500, 1, CONFIDENCE_LEVEL);
+    let wilson = wilson_interval(0, 1500, CONFIDENCE_LEVEL);
+    assert_eq!((ci.lo, ci.hi), (0.0, wilson.hi));
+    assert!(ci.hi > 0.0);
+
+    // Rare clustered events (mean 0.5%): the widened interval covers at
+    // least as often as the nominal level, within sampling error.
+    let q = Beta::new(1.0, 199.0).unwrap();
+    let mut rng = seeded(derive_seed(5, "count-ratio", 0));
+    let share = coverage(1_000, |s| {
+        let shifts: Vec<(f64, f64)> = (0..75)
+            .map(|_| {
+                let empties = Poisson::new(20.0).unwrap().sample(&mut rng);
+                let violations = Binomial::new(empties as u64, q.sample(&mut rng))
+                    .unwrap()
+                    .sample(&mut rng);
+                (violations as f64, empties)
+            })
+            .collect();
+        let ci = pooled_count_ratio_ci(
+            &shifts,
+            400,
+            derive_seed(6, "resample", s),
+            CONFIDENCE_LEVEL,
+        );
+        covers(&ci, 0.005)
+    });
+    assert!(share >= 0.935, "count-ratio interval coverage {share}");
 }

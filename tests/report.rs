@@ -1,24 +1,27 @@
 //! The report generator on synthetic sweeps: statistics with known answers,
 //! byte-identical regeneration and the shape of every output file.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 use rand::Rng;
-use rand_distr::{Distribution, Exp, Normal};
 
 use bunkerlab::agent_kind::SweepAgent;
+use bunkerlab::decision::{Assessment, Target, TargetCheck, Verdict};
 use bunkerlab::metrics::Metric;
 use bunkerlab::render::pdf::page_count;
 use bunkerlab::report::analysis::{
-    recommend_size, select_seeds, select_theta_star, Analysis, SeedChoice, SeedScore, SizingPoint,
-    SizingTarget, ThetaCandidate,
+    recommend_size, select_seeds, Analysis, EvaluationState, LayoutEvaluation, SeedChoice,
+    SeedScore,
 };
 use bunkerlab::report::{write_report, SweepResults};
 use bunkerlab::rng::{derive_seed, seeded};
-use bunkerlab::scenario::{Scenario, SizingSettings, ThetaCriterion};
-use bunkerlab::stats::bootstrap_mean_ci;
-use bunkerlab::sweep::{CellKey, EpisodeRecord, TraceContainer, TraceRecord};
+use bunkerlab::scenario::Scenario;
+use bunkerlab::stats::ConfidenceInterval;
+use bunkerlab::sweep::plan::cell_shifts;
+use bunkerlab::sweep::{
+    Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus, Stage, TraceContainer, TraceRecord,
+};
 
 const AGENTS: [SweepAgent; 7] = SweepAgent::ALL;
 const LAYOUTS: [(&str, usize); 3] = [("7b1p", 7), ("9b1p", 9), ("12b1p", 12)];
@@ -33,33 +36,47 @@ fn scenario() -> Scenario {
     scenario.file.evaluation.policy_seeds = SEEDS as usize;
     scenario.file.evaluation.rollouts = ROLLOUTS;
     scenario.file.sweep.bootstrap_resamples = 400;
+    scenario.file.sizing.first_look = 20;
+    scenario.file.sizing.max_episodes = 80;
     scenario
 }
 
-fn key(
-    layout: (&str, usize),
-    variant: &str,
-    agent: SweepAgent,
-    theta: Option<f64>,
-    seed: u64,
-) -> CellKey {
+fn grid(variants: &[&str]) -> Grid {
+    Grid {
+        layouts: LAYOUTS.iter().map(|(l, n)| (l.to_string(), *n)).collect(),
+        variants: variants.iter().map(|v| v.to_string()).collect(),
+        agents: AGENTS.to_vec(),
+        thetas: THETAS.to_vec(),
+        seeds: SEEDS,
+    }
+}
+
+fn tuning_key(layout: (&str, usize), agent: SweepAgent, theta: Option<f64>, seed: u64) -> CellKey {
     CellKey {
+        stage: Stage::Tuning,
         layout: layout.0.into(),
         containers: layout.1,
-        variant: variant.into(),
+        variant: "nominal".into(),
         agent,
         theta,
         seed,
     }
 }
 
-/// An episode with every metric given by `value`.
-fn episode(cell: CellKey, rollout: usize, value: impl Fn(Metric) -> f64) -> EpisodeRecord {
+/// An episode (shift `index` of its stage) with every metric given by `value`.
+fn episode(
+    cell: CellKey,
+    rollout: usize,
+    index: u64,
+    value: impl Fn(Metric) -> f64,
+) -> EpisodeRecord {
     let containers = cell.containers;
     let empties = value(Metric::Empties) as usize;
+    let stage = u64::from(cell.stage != Stage::Tuning);
     EpisodeRecord {
         rollout,
-        episode: rollout as u64,
+        episode: index,
+        shift_seed: derive_seed(stage, "shift", index),
         metrics: Metric::ALL.iter().map(|&m| value(m)).collect(),
         valid_per_container: (0..containers)
             .map(|i| empties / containers + usize::from(i < empties % containers))
@@ -69,8 +86,9 @@ fn episode(cell: CellKey, rollout: usize, value: impl Fn(Metric) -> f64) -> Epis
     }
 }
 
-/// Plausible metrics: more containers mean more collisions and volume and
-/// less idle time; the override lowers collisions, more at θ = 0.3.
+/// Plausible, self-consistent metrics: more containers mean more
+/// collisions, overflow and volume and less idle time; the override lowers
+/// collisions, more at θ = 0.3; naive PPO makes no higher-peak bales.
 fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f64 {
     let n = cell.containers as f64;
     let agent_skill = AGENTS.iter().position(|a| *a == cell.agent).unwrap_or(0) as f64;
@@ -84,14 +102,12 @@ fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f
     .round();
     let empties = (6.0 * n + rng.gen_range(-3.0..3.0)).round();
     let volume = empties * (19.0 + rng.gen_range(-1.0..1.0));
-    let overflow = f64::from(u8::from(rng.gen_bool(((n - 9.0) / 8.0).clamp(0.0, 1.0))));
-    let hits_hi = (empties * 0.6).round();
-    let hits_lo = if cell.agent == SweepAgent::NaivePpo {
-        0.0
-    } else {
-        (empties * 0.2).round()
-    };
-    let safety_pct = (0.5 * (n - 6.0) + rng.gen_range(0.0..2.0)).max(0.0);
+    let throughput = 160.0 + 5.0 * agent_skill + rng.gen_range(-5.0..5.0);
+    let overflow = f64::from(u8::from(rng.gen_bool(((n - 8.0) / 8.0).clamp(0.0, 1.0))));
+    let naive = cell.agent == SweepAgent::NaivePpo;
+    let hits_hi = if naive { 0.0 } else { (empties * 0.6).round() };
+    let hits_lo = if naive { 0.0 } else { (empties * 0.2).round() };
+    let violations = (empties * (0.005 * (n - 6.0) + rng.gen_range(0.0..0.02)).max(0.0)).round();
     let idle = (300.0 - 20.0 * n + rng.gen_range(-10.0..10.0)).max(0.0);
     let dev_pct = 5.0 + rng.gen_range(0.0..3.0);
     let reward = 0.6 + rng.gen_range(-0.1..0.1);
@@ -103,36 +119,20 @@ fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f
         Metric::CollisionsPer100 => 100.0 * collisions / STEPS as f64,
         Metric::Empties => empties,
         Metric::Volume => volume,
+        Metric::Throughput => throughput,
+        Metric::PressHours => volume / throughput,
+        Metric::Deviation => volume * dev_pct / 100.0,
         Metric::DevPct => dev_pct,
         Metric::HitsHi => hits_hi,
         Metric::HitsLo => hits_lo,
-        Metric::SafetyPct => safety_pct,
+        Metric::HigherPeakPct => 100.0 * hits_hi / empties,
+        Metric::SafetyViolations => violations,
+        Metric::SafetyPct => 100.0 * violations / empties,
         Metric::Overflow => overflow,
         Metric::RewardPerAction => reward,
         Metric::InvalidRequests => n,
         Metric::Overrides => overrides,
     }
-}
-
-fn cell_keys(variants: &[&str]) -> Vec<CellKey> {
-    let mut keys = Vec::new();
-    for variant in variants {
-        for layout in LAYOUTS {
-            for agent in AGENTS {
-                let thetas: Vec<Option<f64>> = if agent.uses_override() {
-                    THETAS.iter().copied().map(Some).collect()
-                } else {
-                    vec![None]
-                };
-                for theta in thetas {
-                    for seed in 0..SEEDS {
-                        keys.push(key(layout, variant, agent, theta, seed));
-                    }
-                }
-            }
-        }
-    }
-    keys
 }
 
 /// Container volumes rising from staggered starts and emptied at their
@@ -158,25 +158,45 @@ fn trace(cell: CellKey, scenario: &Scenario) -> TraceRecord {
     }
 }
 
-/// 3 layouts × all agents (2 θ for override agents) × 3 seeds × 2 rollouts
-/// in each of `variants`, plus traces of seeds 0 and 1 on the largest layout.
+/// A whole sweep over `grid(variants)` as the sweep runs it, the simulator
+/// replaced by [`synthetic_metrics`]: the tuning cells, then the sequential
+/// evaluation batches the plan asks for until every answer is done; a
+/// trace of each deployed policy's first evaluation shift on 12b1p.
 fn synthetic_results(variants: &[&str]) -> SweepResults {
     let scenario = scenario();
-    let mut episodes = Vec::new();
+    let grid = grid(variants);
+    let mut records: BTreeMap<GroupKey, Vec<EpisodeRecord>> = BTreeMap::new();
+    let mut finished = BTreeSet::new();
     let mut traces = Vec::new();
-    for (index, cell) in cell_keys(variants).into_iter().enumerate() {
-        let mut rng = seeded(derive_seed(7, "synthetic", index as u64));
-        for rollout in 0..ROLLOUTS {
-            let metrics = synthetic_metrics(&cell, &mut rng);
-            episodes.push(episode(cell.clone(), rollout, metrics));
+    loop {
+        let mut pending = Vec::new();
+        for group in grid.groups() {
+            let stored: Vec<&EpisodeRecord> = records
+                .get(&group)
+                .map_or(Vec::new(), |r| r.iter().collect());
+            let status = GroupStatus::new(&scenario, &grid, &group, &stored);
+            pending.extend(status.next_cells(&scenario, &grid, &group, &finished));
         }
-        if cell.containers == 12 && cell.seed < 2 {
-            traces.push(trace(cell, &scenario));
+        if pending.is_empty() {
+            break;
+        }
+        for cell in pending {
+            for (rollout, index) in cell_shifts(&scenario, SEEDS, &cell).into_iter().enumerate() {
+                let mut rng = seeded(derive_seed(7, &cell.id(), index));
+                let metrics = synthetic_metrics(&cell, &mut rng);
+                let record = episode(cell.clone(), rollout, index, metrics);
+                records.entry(cell.group()).or_default().push(record);
+            }
+            if cell.containers == 12 && cell.stage == Stage::Deployed(0) {
+                traces.push(trace(cell.clone(), &scenario));
+            }
+            finished.insert(cell.id());
         }
     }
     SweepResults {
         scenario,
-        episodes,
+        grid,
+        episodes: records.into_values().flatten().collect(),
         traces,
     }
 }
@@ -203,131 +223,89 @@ fn svg_texts(svg: &str) -> Vec<String> {
         .collect()
 }
 
-fn coverage(draw: impl Fn(&mut bunkerlab::rng::SimRng) -> f64, true_mean: f64) -> f64 {
-    const DATA_SETS: u64 = 400;
-    let covered = (0..DATA_SETS)
-        .filter(|&set| {
-            let mut rng = seeded(derive_seed(3, "coverage-data", set));
-            let values: Vec<f64> = (0..60).map(|_| draw(&mut rng)).collect();
-            let ci = bootstrap_mean_ci(&values, 1000, derive_seed(3, "coverage-bootstrap", set));
-            ci.lo <= true_mean && true_mean <= ci.hi
+fn layout_evaluation(
+    layout: &str,
+    containers: usize,
+    checks: &[(Target, f64, f64, f64)],
+) -> LayoutEvaluation {
+    let targets = scenario().file.sizing;
+    let checks: Vec<TargetCheck> = checks
+        .iter()
+        .map(|&(target, estimate, lo, hi)| {
+            let interval = ConfidenceInterval { lo, hi };
+            let limit = target.limit(&targets);
+            TargetCheck {
+                target,
+                limit,
+                estimate,
+                interval,
+                verdict: target.judge(&interval, limit),
+            }
         })
-        .count();
-    covered as f64 / DATA_SETS as f64
-}
-
-#[test]
-fn bootstrap_ci_covers_the_true_mean_about_95_percent_of_the_time() {
-    let normal = Normal::new(10.0, 3.0).unwrap();
-    let exponential = Exp::new(0.5).unwrap();
-    let normal_coverage = coverage(|rng| normal.sample(rng), 10.0);
-    let exponential_coverage = coverage(|rng| exponential.sample(rng), 2.0);
-    for (name, value) in [
-        ("normal", normal_coverage),
-        ("exponential", exponential_coverage),
-    ] {
-        assert!((0.91..=0.99).contains(&value), "{name} coverage {value}");
-    }
-}
-
-fn point(containers: usize, overflow: f64, safety_pct: f64, collisions: f64) -> SizingPoint {
-    SizingPoint {
-        layout: format!("{containers}b1p"),
+        .collect();
+    let verdict = if checks.iter().any(|c| c.verdict == Verdict::Fail) {
+        Verdict::Fail
+    } else if checks.iter().all(|c| c.verdict == Verdict::Pass) {
+        Verdict::Pass
+    } else {
+        Verdict::Undecided
+    };
+    LayoutEvaluation {
+        layout: layout.into(),
         containers,
-        overflow,
-        safety_pct,
-        collisions,
+        answer: Answer::Deployed,
+        seed: Some(0),
+        theta: None,
+        shifts: 2000,
+        state: EvaluationState::Finished {
+            assessment: Assessment {
+                shifts: 2000,
+                level: 0.99,
+                checks,
+                verdict,
+            },
+        },
     }
 }
 
 #[test]
-fn sizing_takes_the_largest_size_that_passes_with_every_smaller_one() {
-    let targets = SizingSettings {
-        max_overflow_rate: 0.05,
-        max_safety_pct: 5.0,
-        max_collisions_per_shift: 120.0,
-    };
-    let all_pass = [
-        point(7, 0.0, 1.0, 50.0),
-        point(9, 0.04, 4.0, 90.0),
-        point(12, 0.05, 5.0, 120.0),
-    ];
-    let verdict = recommend_size(&all_pass, &targets);
-    assert_eq!(verdict.largest, Some(12));
-    assert_eq!(verdict.binding, None);
-    assert_eq!(verdict.binding_text(), "none within the studied layouts");
+fn sizing_walks_up_until_a_layout_fails_or_stays_undecided_and_says_which() {
+    let pass = |layout, n| layout_evaluation(layout, n, &[(Target::Overflow, 0.01, 0.005, 0.02)]);
+    let all_pass = [pass("7b1p", 7), pass("9b1p", 9), pass("12b1p", 12)];
+    let verdict = recommend_size(&all_pass.iter().collect::<Vec<_>>());
+    assert_eq!(
+        verdict.largest_text(),
+        "at least 12 (every studied layout passes)"
+    );
+    assert_eq!(verdict.stop_text(), "none within the studied layouts");
+    // The binding target at N = 12: overflow, upper bound 0.02 of 0.05.
+    assert_eq!(verdict.margin_text(), "overflow 0.020 ≤ 0.050 (margin 60%)");
 
-    // 9 fails on safety; 12 passing again does not help.
-    let middle_fails = [
-        point(12, 0.0, 1.0, 50.0),
-        point(7, 0.0, 1.0, 50.0),
-        point(9, 0.0, 6.5, 90.0),
-    ];
-    let verdict = recommend_size(&middle_fails, &targets);
+    let undecided = layout_evaluation("11b1p", 11, &[(Target::Overflow, 0.048, 0.031, 0.068)]);
+    let stops = [pass("7b1p", 7), undecided, pass("12b1p", 12)];
+    let verdict = recommend_size(&stops.iter().collect::<Vec<_>>());
     assert_eq!(verdict.largest, Some(7));
-    assert_eq!(verdict.layouts, ["7b1p"]);
-    let failure = verdict.binding.clone().expect("9 fails");
-    assert_eq!(failure.containers, 9);
-    let targets_missed: Vec<SizingTarget> = failure.misses.iter().map(|m| m.target).collect();
-    assert_eq!(targets_missed, [SizingTarget::Safety]);
-    assert_eq!(verdict.binding_text(), "safety 6.50 > 5.00 at N = 9");
-
-    let smallest_fails = [point(7, 0.2, 1.0, 150.0), point(9, 0.0, 0.0, 0.0)];
-    let verdict = recommend_size(&smallest_fails, &targets);
-    assert_eq!(verdict.largest, None);
-    assert_eq!(verdict.largest_text(), "none");
-    let failure = verdict.binding.clone().expect("7 fails");
-    assert_eq!(failure.containers, 7);
-    let targets_missed: Vec<SizingTarget> = failure.misses.iter().map(|m| m.target).collect();
+    assert_eq!(verdict.largest_text(), "7 (7b1p)");
     assert_eq!(
-        targets_missed,
-        [SizingTarget::Overflow, SizingTarget::Collisions]
-    );
-    assert_eq!(
-        verdict.binding_text(),
-        "overflow 0.200 > 0.050, collisions 150.0 > 120.0 already at the smallest N = 7"
+        verdict.stop_text(),
+        "undecided at 11 (11b1p): overflow 0.031–0.068 around 0.050 after 2000 shifts"
     );
 
-    let undefined_bound = [point(7, 0.0, f64::NAN, 10.0)];
-    assert_eq!(recommend_size(&undefined_bound, &targets).largest, None);
-    assert_eq!(recommend_size(&[], &targets).binding_text(), "no data");
-}
-
-#[test]
-fn theta_star_is_the_lowest_cv_with_ties_to_the_smaller_theta() {
-    let candidate = |theta, cv_pct| ThetaCandidate {
-        theta,
-        cv_pct,
-        mean_collisions: 100.0 - theta,
-    };
-    let lowest = [
-        candidate(0.1, 30.0),
-        candidate(0.3, 12.0),
-        candidate(0.5, 20.0),
-    ];
-    assert_eq!(select_theta_star(&lowest, ThetaCriterion::MinCv), Some(0.3));
-    let tie = [
-        candidate(0.5, 12.0),
-        candidate(0.2, 12.0),
-        candidate(0.7, 40.0),
-    ];
-    assert_eq!(select_theta_star(&tie, ThetaCriterion::MinCv), Some(0.2));
-    let undefined = [candidate(0.05, f64::NAN), candidate(0.9, 80.0)];
-    assert_eq!(
-        select_theta_star(&undefined, ThetaCriterion::MinCv),
-        Some(0.9)
+    let fails = layout_evaluation(
+        "7b1p",
+        7,
+        &[
+            (Target::Overflow, 0.2, 0.1, 0.3),
+            (Target::Throughput, 120.0, 110.0, 130.0),
+        ],
     );
-    let all_undefined = [candidate(0.4, f64::NAN), candidate(0.2, f64::NAN)];
+    let verdict = recommend_size(&[&fails]);
+    assert_eq!(verdict.largest_text(), "none (fails at 7)");
     assert_eq!(
-        select_theta_star(&all_undefined, ThetaCriterion::MinCv),
-        Some(0.2)
+        verdict.stop_text(),
+        "fails at 7 (7b1p): overflow 0.100–0.300 above limit 0.050, throughput 110.0–130.0 below limit 150.0 after 2000 shifts"
     );
-    assert_eq!(select_theta_star(&[], ThetaCriterion::MinCv), None);
-    // The fewest collisions: here the largest θ, whatever the CVs.
-    assert_eq!(
-        select_theta_star(&lowest, ThetaCriterion::MinCollisions),
-        Some(0.5)
-    );
+    assert_eq!(recommend_size(&[]).largest_text(), "no data");
 }
 
 #[test]
@@ -379,32 +357,41 @@ fn best_seed_is_the_fewest_collisions_and_median_is_the_lower_middle_of_the_rest
 }
 
 #[test]
-fn analysis_selects_theta_star_and_seeds_on_a_hand_made_sweep() {
-    // ppo-cl-cm on one layout: θ = 0.1 has collisions 10, 30 (CV 70.7%),
-    // θ = 0.3 has 20, 22 / 18, 20 / 40, 42 (CV 40.5%); seed means 21, 19, 41.
+fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
+    // ppo-cl-cm on one layout: θ = 0.1 has collisions 10, 30 / 11, 29 /
+    // 12, 31 (CV ≈ 53%), θ = 0.3 has 20, 22 / 18, 20 / 40, 42 (CV ≈ 42%);
+    // seed means at θ = 0.3: 21, 19, 41.
     let layout = ("8b1p", 8);
     let mut episodes = Vec::new();
     let mut add = |theta: f64, seed: u64, collisions: [f64; 2]| {
         for (rollout, c) in collisions.into_iter().enumerate() {
-            let cell = key(layout, "nominal", SweepAgent::PpoClCm, Some(theta), seed);
-            episodes.push(episode(cell, rollout, |m| {
-                if m == Metric::Collisions {
-                    c
-                } else {
-                    1.0
-                }
+            let cell = tuning_key(layout, SweepAgent::PpoClCm, Some(theta), seed);
+            let index = seed * 2 + rollout as u64;
+            episodes.push(episode(cell, rollout, index, |m| match m {
+                Metric::Collisions => c,
+                Metric::Empties | Metric::Volume | Metric::PressHours => 1.0,
+                _ => 0.0,
             }));
         }
     };
     add(0.1, 0, [10.0, 30.0]);
+    add(0.1, 1, [11.0, 29.0]);
+    add(0.1, 2, [12.0, 31.0]);
     add(0.3, 0, [20.0, 22.0]);
     add(0.3, 1, [18.0, 20.0]);
     add(0.3, 2, [40.0, 42.0]);
-    let analysis = Analysis::new(&scenario(), &episodes);
+    let grid = Grid {
+        layouts: vec![("8b1p".into(), 8)],
+        variants: vec!["nominal".into()],
+        agents: vec![SweepAgent::PpoClCm],
+        thetas: THETAS.to_vec(),
+        seeds: SEEDS,
+    };
+    let analysis = Analysis::new(&scenario(), &grid, &episodes);
     let variant = &analysis.variants[0];
     assert_eq!(variant.configs.len(), 2);
     let star = variant
-        .reported("8b1p", SweepAgent::PpoClCm)
+        .protocol("8b1p", SweepAgent::PpoClCm)
         .expect("θ* is chosen");
     assert_eq!(star.theta, Some(0.3));
     assert_eq!(
@@ -416,12 +403,15 @@ fn analysis_selects_theta_star_and_seeds_on_a_hand_made_sweep() {
     );
     let median = star.median_seed().unwrap();
     assert_eq!(median.metric(Metric::Collisions).mean, 21.0);
-    assert_eq!(analysis.cells, 4);
-    assert_eq!(analysis.episodes, 8);
+    assert_eq!((analysis.cells, analysis.episodes), (6, 12));
+    // Tuning is complete; no evaluation shift is stored yet.
+    assert_eq!(analysis.completeness.tuning_cells, 6);
+    assert!(!analysis.completeness.is_complete());
+    assert!(variant.reported("8b1p", SweepAgent::PpoClCm).is_none());
 }
 
 /// The pages the synthetic two-variant report takes, checked by eye once.
-const SYNTHETIC_PDF_PAGES: usize = 23;
+const SYNTHETIC_PDF_PAGES: usize = 41;
 
 #[test]
 fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
@@ -457,7 +447,7 @@ fn every_output_file_has_its_expected_content() {
     let files = read_dir(dir.path());
     let text = |name: &str| String::from_utf8(files[name].clone()).unwrap();
 
-    let expected_svgs: [(&str, &[&str]); 7] = [
+    let expected_svgs: [(&str, &[&str]); 8] = [
         (
             "idle.svg",
             &[
@@ -501,7 +491,19 @@ fn every_output_file_has_its_expected_content() {
                 "overflow rate ≤ 0.050",
                 "safety-limit violations (%) ≤ 5.00",
                 "collision steps ≤ 120.0",
+                "volume deviation (%) ≤ 50.00",
+                "throughput (volume per press-hour) ≥ 150.0",
+                "higher-peak bales (% of empties) ≥ 10.0",
                 "ppo-cl",
+            ],
+        ),
+        (
+            "threshold-12b1p.svg",
+            &[
+                "override threshold θ",
+                "θ* of ppo-cl-cm",
+                "overflow rate ≤ 0.050",
+                "empties",
             ],
         ),
         (
@@ -537,92 +539,174 @@ fn every_output_file_has_its_expected_content() {
             "trace of {agent}"
         );
     }
-    let analysis = Analysis::new(&results.scenario, &results.episodes);
-    let theta_star = analysis.variants[0]
+    for (layout, _) in LAYOUTS {
+        assert!(files.contains_key(&format!("threshold-{layout}.svg")));
+    }
+    let analysis = Analysis::new(&results.scenario, &results.grid, &results.episodes);
+    let deployed = analysis.variants[0]
         .reported("12b1p", SweepAgent::PpoClCm)
-        .unwrap()
-        .theta
         .unwrap();
-    let trace_title = format!("θ* = {theta_star:.2}, seed 0 (variant nominal)");
+    let trace_title = format!(
+        "θ* = {:.2}, seed {}, first evaluation shift (variant nominal)",
+        deployed.theta.unwrap(),
+        deployed.deployed_seed().unwrap()
+    );
     assert!(
         svg_texts(&text("trace-ppo-cl-cm.svg"))
             .iter()
             .any(|t| t.ends_with(&trace_title)),
-        "the trace at θ* of the smallest seed"
+        "the trace of the deployed policy: {trace_title}"
     );
 
     let pdf = &files["report.pdf"];
     assert!(pdf.starts_with(b"%PDF"));
-    let pages = page_count(pdf);
-    assert!(
-        pages >= 2 * 6,
-        "each variant part has tables and 11 charts: {pages}"
-    );
-    assert_eq!(pages, SYNTHETIC_PDF_PAGES);
+    assert_eq!(page_count(pdf), SYNTHETIC_PDF_PAGES);
 
     let markdown = text("report.md");
     for heading in [
         "# Sweep report: paper",
+        "## Summary: containers per press",
         "## Sizing recommendation",
+        "### Sizing evaluations per layout (variant nominal)",
         "## Variant nominal (main)",
         "## Variant mu-x1.2",
-        "### PPO-CL and PPO-CL-CM: best and median seed",
+        "### Deployed policies on evaluation shifts",
+        "### Any trained seed on evaluation shifts",
         "### Peak hits and actions per container",
-        "### Rule-based baselines",
-        "### Throughput and safety",
-        "### Override threshold θ",
+        "### Throughput and press time",
+        "### Threshold study on tuning shifts",
         "### Sample volume traces",
+        "### Published protocol: best and median seed",
     ] {
         assert!(
             markdown.lines().any(|l| l == heading),
             "report.md lacks {heading:?}"
         );
     }
-    assert!(markdown.contains("| variant | agent | largest N (layout) | binding target |"));
+    // Page 1 answers the question before anything else.
+    let summary_at = markdown.find("## Summary").unwrap();
+    assert!(summary_at < markdown.find("## Sizing recommendation").unwrap());
+    assert!(!markdown.contains("Warning: incomplete"));
     for answer in &summary.sizing {
         let row = format!(
-            "| {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} |",
             answer.variant,
             answer.agent,
+            answer.answer.name(),
             answer.verdict.largest_text(),
-            answer.verdict.binding_text()
+            answer.verdict.margin_text(),
+            answer.verdict.stop_text()
         );
         assert!(markdown.contains(&row), "sizing row {row}");
     }
-    assert_eq!(summary.sizing.len(), 2 * AGENTS.len());
+    // Per variant: 4 rules with one answer, 3 learned agents with two.
+    assert_eq!(summary.sizing.len(), 2 * (4 + 3 * 2));
+    let naive = summary
+        .sizing
+        .iter()
+        .find(|a| a.agent == SweepAgent::NaivePpo)
+        .unwrap();
+    assert_eq!(
+        naive.verdict.largest_text(),
+        "none (fails at 7)",
+        "no higher-peak bale fails the bale-quality target"
+    );
     assert!(markdown.contains("![") && markdown.contains("(idle.svg)"));
 
     let cells = text("cells.csv");
-    assert_eq!(
-        cells.lines().count(),
-        1 + cell_keys(&["nominal", "mu-x1.2"]).len()
+    assert!(
+        cells.starts_with("variant,stage,layout,containers,agent,theta,seed,rollouts,steps,idle,")
     );
-    assert!(cells.starts_with("variant,layout,containers,agent,theta,seed,rollouts,steps,idle,"));
+    // Tuning per variant: 3 layouts × (4 agents + 3 agents × 2 θ) × 3 seeds.
+    assert_eq!(
+        cells.lines().filter(|l| l.contains(",tuning,")).count(),
+        2 * 3 * 10 * 3
+    );
     let summary_csv = text("summary.csv");
-    // Per variant: 3 layouts × (4 agents + 3 agents × 2 θ).
-    assert_eq!(summary_csv.lines().count(), 1 + 2 * 3 * 10);
+    // Per variant: 30 tuning configurations, and per layout 10 answers.
+    assert_eq!(summary_csv.lines().count(), 1 + 2 * (30 + 3 * 10));
     assert!(summary_csv
         .lines()
         .next()
         .unwrap()
-        .contains(",collisions_ci_hi,"));
+        .contains(",collisions_estimate,collisions_mean,"));
 
     let json: serde_json::Value = serde_json::from_str(&text("summary.json")).unwrap();
-    assert_eq!(json["summary"].as_array().unwrap().len(), 2 * 3 * 10);
+    assert_eq!(json["summary"].as_array().unwrap().len(), 2 * 60);
     assert_eq!(json["theta_star"].as_array().unwrap().len(), 2 * 3 * 3);
-    assert_eq!(json["sizing"].as_array().unwrap().len(), 2 * AGENTS.len());
+    assert_eq!(json["sizing"].as_array().unwrap().len(), 2 * 10);
+    assert_eq!(json["completeness"]["evaluations_expected"], 2 * 30);
+}
+
+#[test]
+fn an_incomplete_store_is_flagged_and_its_gaps_are_undecided() {
+    let mut results = synthetic_results(&["nominal"]);
+    // A killed run: ppo-cl's evaluation on 12b1p never ran, and one tuning
+    // cell of greedy-dual on 9b1p is missing.
+    results.episodes.retain(|e| {
+        let cell = &e.cell;
+        let ppo_cl_evaluation = cell.layout == "12b1p"
+            && cell.agent == SweepAgent::PpoCl
+            && cell.stage != Stage::Tuning;
+        let greedy_tuning = cell.layout == "9b1p"
+            && cell.agent == SweepAgent::GreedyDual
+            && cell.stage == Stage::Tuning
+            && cell.seed == 0;
+        !(ppo_cl_evaluation || greedy_tuning)
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let summary = write_report(&results, dir.path()).unwrap();
+    let flag = "incomplete: 89 of 90 tuning cells; 27 of 30 sizing evaluations finished";
+    assert_eq!(summary.completeness, flag);
+    let markdown = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(
+        markdown.contains(&format!("## Warning: {flag}")),
+        "{markdown}"
+    );
+    assert!(markdown.contains("tuning incomplete (1 cells missing)"));
+    assert!(markdown.contains("evaluation unfinished"));
+    let analysis = Analysis::new(&results.scenario, &results.grid, &results.episodes);
+    let variant = &analysis.variants[0];
+    for answer in [Answer::Deployed, Answer::Population] {
+        let sizing = variant.sizing_of(SweepAgent::PpoCl, answer).unwrap();
+        let at_12 = sizing
+            .evaluations
+            .iter()
+            .find(|e| e.layout == "12b1p")
+            .unwrap();
+        assert_eq!(at_12.state, EvaluationState::Unfinished { shifts: 0 });
+        assert!(sizing.verdict.largest.is_none_or(|n| n < 12));
+    }
+    let greedy = variant
+        .sizing_of(SweepAgent::GreedyDual, Answer::Deployed)
+        .unwrap();
+    let at_9 = greedy
+        .evaluations
+        .iter()
+        .find(|e| e.layout == "9b1p")
+        .unwrap();
+    assert_eq!(at_9.state, EvaluationState::Untuned { missing_cells: 1 });
+    assert!(greedy.verdict.largest.is_none_or(|n| n < 9));
 }
 
 #[test]
 fn a_partial_sweep_still_makes_a_report() {
-    // One layout, one rule-based agent, one seed, one rollout.
+    // One layout, one rule-based agent, one tuning seed of one rollout.
     let scenario = scenario();
-    let cell = key(("7b1p", 7), "nominal", SweepAgent::GreedyHigh, None, 0);
+    let cell = tuning_key(("7b1p", 7), SweepAgent::GreedyHigh, None, 0);
     let mut rng = seeded(1);
     let metrics = synthetic_metrics(&cell, &mut rng);
+    let grid = Grid {
+        layouts: vec![("7b1p".into(), 7)],
+        variants: vec!["nominal".into()],
+        agents: vec![SweepAgent::GreedyHigh],
+        thetas: THETAS.to_vec(),
+        seeds: 1,
+    };
     let results = SweepResults {
         scenario,
-        episodes: vec![episode(cell, 0, metrics)],
+        grid: grid.clone(),
+        episodes: vec![episode(cell, 0, 0, metrics)],
         traces: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
@@ -634,16 +718,21 @@ fn a_partial_sweep_still_makes_a_report() {
     assert!(markdown.contains("No override agent in this variant."));
     assert!(markdown.contains("No trace was stored for this variant."));
     assert_eq!(summary.sizing.len(), 1);
+    assert_eq!(summary.sizing[0].verdict.largest_text(), "undecided at 7");
     assert!(page_count(&files["report.pdf"]) >= 1);
 
     let empty = SweepResults {
         scenario: results.scenario.clone(),
+        grid,
         episodes: Vec::new(),
         traces: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
     let summary = write_report(&empty, dir.path()).unwrap();
-    assert!(summary.sizing.is_empty());
+    assert!(summary
+        .completeness
+        .starts_with("incomplete: 0 of 1 tuning cells"));
     let markdown = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(markdown.contains("nothing to report"));
+    assert!(markdown.contains("## Warning: incomplete"));
 }

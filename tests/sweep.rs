@@ -6,7 +6,8 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 use bunkerlab::scenario::Scenario;
-use bunkerlab::sweep::{store_path, Grid, Shard, Store};
+use bunkerlab::sweep::plan::tuning_cells;
+use bunkerlab::sweep::{store_path, Grid, GroupKey, Shard, Stage, Store};
 use tempfile::TempDir;
 
 fn bunkerlab(dir: &Path, args: &[&str]) -> Output {
@@ -51,6 +52,8 @@ fn small_scenario(seed: u64) -> String {
     s = replace(s, "repetitions = 2_000_000", "repetitions = 20_000");
     s = replace(s, "policy_seeds = 15", "policy_seeds = 2");
     s = replace(s, "rollouts = 5 ", "rollouts = 2 ");
+    s = replace(s, "first_look = 75 ", "first_look = 20 ");
+    s = replace(s, "max_episodes = 2000 ", "max_episodes = 80 ");
     s = replace(
         s,
         "agents = [\"greedy-high\", \"greedy-dual\", \"naive-ppo\", \"ppo-cl\", \"ppo-cl-cm\", \"greedy-dual+cm\"]",
@@ -91,11 +94,12 @@ fn dump(dir: &Path) -> Vec<String> {
 }
 
 #[test]
-fn grid_expansion_counts_every_cell() {
+fn grid_expansion_counts_every_group_and_tuning_cell() {
     let paper = Scenario::embedded();
     let grid = Grid::from_scenario(&paper, None, None, None).unwrap();
+    assert_eq!(grid.groups().len(), 6 * 6);
     // 6 layouts × 1 variant × (4 plain agents + 2 override agents × 9 θ) × 15 seeds.
-    assert_eq!(grid.cells().len(), 6 * (4 + 2 * 9) * 15);
+    assert_eq!(grid.tuning_cells(), 6 * (4 + 2 * 9) * 15);
     let all_variants = Grid::from_scenario(
         &paper,
         Some("7b1p,12b1p"),
@@ -103,29 +107,30 @@ fn grid_expansion_counts_every_cell() {
         Some("greedy-high,ppo-cl-cm"),
     )
     .unwrap();
-    assert_eq!(all_variants.cells().len(), 2 * 3 * (1 + 9) * 15);
-    let ids: BTreeSet<String> = grid.cells().iter().map(|c| c.id()).collect();
-    assert_eq!(ids.len(), grid.cells().len(), "cell ids are unique");
+    assert_eq!(all_variants.tuning_cells(), 2 * 3 * (1 + 9) * 15);
+    let ids: BTreeSet<String> = grid
+        .groups()
+        .iter()
+        .flat_map(|g| tuning_cells(&grid, g))
+        .map(|c| c.id())
+        .collect();
+    assert_eq!(ids.len(), grid.tuning_cells(), "cell ids are unique");
     assert!(Grid::from_scenario(&paper, None, None, Some("smart")).is_err());
 }
 
 #[test]
-fn shards_partition_the_grid() {
+fn shards_partition_the_groups() {
     let grid = Grid::from_scenario(&Scenario::embedded(), None, None, None).unwrap();
-    let all: Vec<String> = grid.cells().iter().map(|c| c.id()).collect();
+    let all: BTreeSet<GroupKey> = grid.groups().into_iter().collect();
     for count in [1, 3, 7] {
         let mut seen = BTreeSet::new();
         for index in 0..count {
             let shard: Shard = format!("{index}/{count}").parse().unwrap();
-            for cell in shard.select(grid.cells()) {
-                assert!(seen.insert(cell.id()), "{} in two shards", cell.id());
+            for group in shard.select(grid.groups()) {
+                assert!(seen.insert(group.clone()), "{group:?} in two shards");
             }
         }
-        assert_eq!(
-            seen,
-            all.iter().cloned().collect::<BTreeSet<_>>(),
-            "no gap with {count} shards"
-        );
+        assert_eq!(seen, all, "no gap with {count} shards");
     }
     assert!("3/3".parse::<Shard>().is_err() && "x".parse::<Shard>().is_err());
 }
@@ -141,11 +146,48 @@ fn a_prepared_study_resumes_merges_rebuilds_and_flags_stale_policies() {
         dir,
         &["sweep", "small.toml", "--out", "full", "--train-missing"],
     ));
-    assert!(log.contains("16 cells"), "{log}");
+    assert!(log.contains("tuning: 16 cells"), "{log}");
+    tuning_and_evaluation_shifts_are_disjoint(dir);
     a_crashed_sweep_resumes_to_the_same_store(dir);
     shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir);
     the_report_is_rebuilt_byte_for_byte_from_the_store(dir);
     policies_from_other_training_settings_are_flagged(dir);
+}
+
+/// θ\* and the deployed seeds are chosen on tuning shifts; no evaluation
+/// shift repeats one of them, and every agent meets the same evaluation
+/// shift at the same index (common random numbers).
+fn tuning_and_evaluation_shifts_are_disjoint(dir: &Path) {
+    let results = Store::open(&store_path(&dir.join("full")))
+        .unwrap()
+        .contents()
+        .unwrap();
+    let mut tuning = BTreeSet::new();
+    let mut evaluation = std::collections::BTreeMap::new();
+    for record in &results.episodes {
+        if record.cell.stage == Stage::Tuning {
+            tuning.insert(record.shift_seed);
+        } else {
+            let seed = *evaluation
+                .entry((record.cell.variant.clone(), record.episode))
+                .or_insert(record.shift_seed);
+            assert_eq!(
+                seed, record.shift_seed,
+                "shift {} differs between cells",
+                record.episode
+            );
+        }
+    }
+    assert!(tuning.len() >= 2 * 2, "{tuning:?}");
+    assert!(evaluation.len() >= 20, "at least one look");
+    let shared: Vec<_> = evaluation.values().filter(|s| tuning.contains(s)).collect();
+    assert!(shared.is_empty(), "shared shift seeds {shared:?}");
+    let stages: BTreeSet<&str> = results
+        .episodes
+        .iter()
+        .map(|r| r.cell.stage.name())
+        .collect();
+    assert_eq!(stages, ["deployed", "population", "tuning"].into());
 }
 
 fn a_crashed_sweep_resumes_to_the_same_store(dir: &Path) {
@@ -165,9 +207,14 @@ fn a_crashed_sweep_resumes_to_the_same_store(dir: &Path) {
         .unwrap()
         .finished_cells()
         .unwrap();
+    let total = Store::open(&store_path(&dir.join("full")))
+        .unwrap()
+        .finished_cells()
+        .unwrap()
+        .len();
     assert!(
-        partial.len() >= 5 && partial.len() < 16,
-        "{} cells survived the crash",
+        partial.len() >= 5 && partial.len() < total,
+        "{} of {total} cells survived the crash",
         partial.len()
     );
     let again = bunkerlab(dir, &["sweep", "small.toml", "--out", "crashed"]);
@@ -200,8 +247,21 @@ fn shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir: &P
             ],
         ));
     }
+    // A single shard is reported, but flagged as incomplete.
+    let shard_report = ok(bunkerlab(dir, &["report", "shard0"]));
+    assert!(
+        shard_report.contains("Store incomplete: ") && shard_report.contains("undecided"),
+        "{shard_report}"
+    );
+    let markdown = std::fs::read_to_string(dir.join("shard0/report.md")).unwrap();
+    assert!(markdown.contains("## Warning: incomplete: "), "{markdown}");
     ok(bunkerlab(dir, &["merge", "merged", "shard0", "shard1"]));
     assert_eq!(dump(&dir.join("merged")), dump(&dir.join("full")));
+    let merged_report = ok(bunkerlab(dir, &["report", "merged"]));
+    assert!(
+        merged_report.contains("Store complete: "),
+        "{merged_report}"
+    );
 
     std::fs::write(dir.join("other.toml"), small_scenario(8)).unwrap();
     ok(bunkerlab(
@@ -271,11 +331,14 @@ fn the_report_is_rebuilt_byte_for_byte_from_the_store(dir: &Path) {
             .clone(),
     )
     .unwrap();
+    assert!(cells.starts_with("variant,stage,"), "{cells}");
     assert_eq!(
-        cells.lines().count(),
-        1 + 16,
-        "a header and one row per cell"
+        cells.lines().filter(|l| l.contains(",tuning,")).count(),
+        16,
+        "one row per tuning cell"
     );
+    assert!(cells.lines().any(|l| l.contains(",deployed,")));
+    assert!(cells.lines().any(|l| l.contains(",population,")));
 }
 
 fn policies_from_other_training_settings_are_flagged(dir: &Path) {

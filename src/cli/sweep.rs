@@ -5,6 +5,7 @@ use anyhow::Context;
 use rayon::prelude::*;
 
 use crate::collision::data::GenerationSettings;
+use crate::decision::Looks;
 use crate::ppo::job::TrainJob;
 use crate::report::write_report;
 use crate::scenario::Scenario;
@@ -61,21 +62,25 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         args.variants.as_deref(),
         args.agents.as_deref(),
     )?;
-    let mut cells = grid.cells();
-    let all = cells.len();
+    let mut groups = grid.groups();
+    let all = groups.len();
     if let Some(shard) = args.shard {
-        cells = shard.select(cells);
+        groups = shard.select(groups);
     }
+    let looks = Looks::new(&scenario.file.sizing);
     eprintln!(
-        "{}: {} cells ({} layouts × {} variants × {} agent configurations × {} seeds; {} episodes each){}",
+        "{}: {} groups ({} layouts × {} variants × {} agents{}); tuning: {} cells of {} shifts ({} θ × {} seeds per override agent); evaluation: looks at {} shifts",
         scenario.source,
-        cells.len(),
+        groups.len(),
         grid.layouts.len(),
         grid.variants.len(),
-        grid.agents.iter().map(|a| if a.uses_override() { grid.thetas.len() } else { 1 }).sum::<usize>(),
-        grid.seeds,
+        grid.agents.len(),
+        args.shard.map_or(String::new(), |s| format!(", shard {}/{} of {all}", s.index, s.count)),
+        groups.iter().map(|g| crate::sweep::plan::tuning_cells(&grid, g).len()).sum::<usize>(),
         scenario.file.evaluation.rollouts,
-        args.shard.map_or(String::new(), |s| format!(", shard {}/{} of {all}", s.index, s.count))
+        grid.thetas.len(),
+        grid.seeds,
+        looks.sizes.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", "),
     );
     if args.train_missing {
         make_missing_inputs(&scenario, &grid, &args.models)?;
@@ -112,7 +117,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
             list.join("\n")
         );
     }
-    let outcome = pool.install(|| run_sweep(&scenario, &grid, cells, &options))?;
+    let outcome = pool.install(|| run_sweep(&scenario, &grid, groups, &options))?;
     eprintln!(
         "{}: ran {} cells, kept {} finished ones, in {:.1} s",
         outcome.store.display(),

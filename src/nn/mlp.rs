@@ -335,8 +335,12 @@ impl Mlp {
             let bias = &self.params[layer.bias_range()];
             let y = &mut write[..layer.n_out];
             for ((out, w_row), b) in y.iter_mut().zip(weight.chunks_exact(layer.n_in)).zip(bias) {
-                let pre = dot(w_row, x) + b;
-                *out = if index == last { pre } else { fast_tanh(pre) };
+                *out = dot(w_row, x) + b;
+            }
+            // A separate pass over the layer lets the compiler evaluate
+            // eight tanh at once; each value is the same as one by one.
+            if index != last {
+                y.iter_mut().for_each(|v| *v = fast_tanh(*v));
             }
         }
         let start = if last.is_multiple_of(2) { 0 } else { width };

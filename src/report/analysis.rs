@@ -1,57 +1,40 @@
-//! The statistics a report shows (docs/model.md, "Evaluation protocol and the report"): per-configuration summaries
-//! with bootstrap confidence intervals, the override threshold θ\*, the seed
-//! protocol and the sizing recommendation.
+//! The statistics a report shows (docs/sweep.md): per-configuration
+//! figures with the interval right for each kind of figure, the published
+//! protocol's seed tables, and the sizing answers from the sequential
+//! evaluation.
 //!
 //! Rules the report states and tests pin down:
-//! - **θ\***: the θ with the lowest CV% of per-episode collision steps (or,
-//!   with `sweep.theta_star = "min_collisions"`, the fewest mean collision
-//!   steps); ties go to the smaller θ. A θ whose CV is undefined (no collision step in any
-//!   episode, so mean 0) ranks after every defined CV; among several such,
-//!   the smaller θ again.
-//! - **Seeds**: each seed is scored by its mean collision steps over its
-//!   rollouts. The best seed has the lowest score (ties: smaller seed), the
-//!   median seed is the median of the other seeds; for an even count the
-//!   lower middle one (the better of the two). With one seed there is no
-//!   median seed.
-//! - **Bootstrap**: percentile bootstrap of the mean, 95%, undefined
-//!   per-episode values skipped; quantiles interpolate linearly between
-//!   order statistics.
-//! - **Sizing**: the largest N such that N and every smaller evaluated N
-//!   meet every target with their CI upper bounds; layouts sharing an N must
-//!   all pass. An undefined upper bound fails its target.
+//! - **Configurations**: tuning configurations (every θ of every agent over
+//!   all seeds' tuning shifts) feed the threshold study and the published
+//!   protocol; evaluation configurations (an agent's deployed policy, or its
+//!   seeds as a population, on fresh shifts) feed every other table, chart
+//!   and the sizing.
+//! - **Published protocol**: θ\* by the lowest CV% of collision steps; each
+//!   seed scored by its mean collision steps over its rollouts; the best
+//!   seed has the lowest score (ties: smaller seed), the median seed is the
+//!   median of the other seeds (for an even count the lower middle one).
+//! - **Sizing**: walking up the studied N, the recommendation is the
+//!   largest N such that it and every smaller N pass (layouts sharing an N
+//!   must all pass); the first N that fails or stays undecided stops the
+//!   walk and is named. A layout without a finished evaluation is undecided.
 
 use std::cmp::Ordering;
+use std::collections::BTreeMap;
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::agent_kind::SweepAgent;
+use crate::decision::{select, Assessment, Candidate, Sequential, Target, TargetCheck, Verdict};
 use crate::metrics::Metric;
 use crate::report::format;
 use crate::rng::derive_seed;
-use crate::scenario::{Scenario, SizingSettings, ThetaCriterion};
-use crate::stats::{bootstrap_mean_ci, nan_last, summarize, ConfidenceInterval, Summary};
-use crate::sweep::{CellKey, EpisodeRecord};
-
-/// One threshold of an override agent with the CV% of its collision steps.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ThetaCandidate {
-    pub theta: f64,
-    pub cv_pct: f64,
-    pub mean_collisions: f64,
-}
-
-/// θ\*: by `criterion` (the published method's lowest CV%, or the fewest mean collision
-/// steps), ties to the smaller θ, undefined figures last.
-pub fn select_theta_star(candidates: &[ThetaCandidate], criterion: ThetaCriterion) -> Option<f64> {
-    let figure = |c: &ThetaCandidate| match criterion {
-        ThetaCriterion::MinCv => c.cv_pct,
-        ThetaCriterion::MinCollisions => c.mean_collisions,
-    };
-    candidates
-        .iter()
-        .min_by(|a, b| nan_last(figure(a), figure(b)).then(a.theta.total_cmp(&b.theta)))
-        .map(|c| c.theta)
-}
+use crate::scenario::{RateInterval, Scenario, ThetaCriterion};
+use crate::stats::{
+    mean, nan_last, summarize, t_interval, ConfidenceInterval, Summary, CONFIDENCE_LEVEL,
+};
+use crate::sweep::plan::Choice;
+use crate::sweep::{Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus};
 
 /// A policy seed scored by its mean collision steps over its rollouts.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,7 +43,7 @@ pub struct SeedScore {
     pub mean_collisions: f64,
 }
 
-/// The seeds the tables report.
+/// The seeds the published protocol's tables report.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SeedChoice {
     pub best: u64,
@@ -80,153 +63,201 @@ pub fn select_seeds(scores: &[SeedScore]) -> Option<SeedChoice> {
     })
 }
 
-/// A target of the sizing recommendation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SizingTarget {
-    Overflow,
-    Safety,
-    Collisions,
+/// E.g. `overflow rate ≤ 0.050`.
+pub fn describe_target(target: Target, scenario: &Scenario) -> String {
+    let metric = target.metric();
+    format!(
+        "{} {} {}",
+        metric.label(),
+        target.relation(),
+        format::metric_value(metric, target.limit(&scenario.file.sizing))
+    )
 }
 
-impl SizingTarget {
-    pub const ALL: [SizingTarget; 3] = [
-        SizingTarget::Overflow,
-        SizingTarget::Safety,
-        SizingTarget::Collisions,
-    ];
-
-    /// The per-episode metric whose CI upper bound is checked.
-    pub fn metric(self) -> Metric {
-        match self {
-            SizingTarget::Overflow => Metric::Overflow,
-            SizingTarget::Safety => Metric::SafetyPct,
-            SizingTarget::Collisions => Metric::Collisions,
-        }
-    }
-
-    /// Short name, as the binding target is reported.
-    pub fn name(self) -> &'static str {
-        match self {
-            SizingTarget::Overflow => "overflow",
-            SizingTarget::Safety => "safety",
-            SizingTarget::Collisions => "collisions",
-        }
-    }
-
-    /// The largest allowed upper bound.
-    pub fn limit(self, targets: &SizingSettings) -> f64 {
-        match self {
-            SizingTarget::Overflow => targets.max_overflow_rate,
-            SizingTarget::Safety => targets.max_safety_pct,
-            SizingTarget::Collisions => targets.max_collisions_per_shift,
-        }
-    }
-
-    /// E.g. `overflow rate ≤ 0.050`.
-    pub fn describe(self, targets: &SizingSettings) -> String {
-        let metric = self.metric();
-        format!(
-            "{} ≤ {}",
-            metric.label(),
-            format::metric_value(metric, self.limit(targets))
-        )
+/// The bound of a check that must meet the limit: the upper end for an
+/// upper limit, the lower end for a lower one.
+pub fn deciding_bound(check: &TargetCheck) -> f64 {
+    match check.target.side() {
+        crate::decision::Side::AtMost => check.interval.hi,
+        crate::decision::Side::AtLeast => check.interval.lo,
     }
 }
 
-/// One evaluated layout of one agent, as the sizing rule sees it: the
-/// upper ends of the 95% CIs of the targets' metrics.
+/// Where the sequential evaluation of one answer on one layout stands.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SizingPoint {
+#[serde(tag = "state", rename_all = "snake_case")]
+pub enum EvaluationState {
+    /// Tuning cells are missing: nothing is chosen yet.
+    Untuned { missing_cells: usize },
+    /// Stopped before a decision (a killed run or a shard): more shifts due.
+    Unfinished { shifts: usize },
+    /// Decided at a look, or undecided at the cap.
+    Finished { assessment: Assessment },
+}
+
+impl EvaluationState {
+    /// The verdict the sizing counts: an unfinished evaluation is undecided.
+    pub fn verdict(&self) -> Verdict {
+        match self {
+            EvaluationState::Finished { assessment } => assessment.verdict,
+            _ => Verdict::Undecided,
+        }
+    }
+
+    pub fn assessment(&self) -> Option<&Assessment> {
+        match self {
+            EvaluationState::Finished { assessment } => Some(assessment),
+            _ => None,
+        }
+    }
+
+    pub fn is_finished(&self) -> bool {
+        matches!(self, EvaluationState::Finished { .. })
+    }
+}
+
+/// One answer of one agent on one layout.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LayoutEvaluation {
     pub layout: String,
     pub containers: usize,
-    pub overflow: f64,
-    pub safety_pct: f64,
-    pub collisions: f64,
+    pub answer: Answer,
+    /// The deployed seed (learned agents' deployed answer only).
+    pub seed: Option<u64>,
+    pub theta: Option<f64>,
+    /// Evaluation shifts stored.
+    pub shifts: usize,
+    pub state: EvaluationState,
 }
 
-impl SizingPoint {
-    pub fn upper(&self, target: SizingTarget) -> f64 {
-        match target {
-            SizingTarget::Overflow => self.overflow,
-            SizingTarget::Safety => self.safety_pct,
-            SizingTarget::Collisions => self.collisions,
-        }
-    }
-}
-
-/// A target not met, with the worst upper bound among the layouts of that N.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct TargetMiss {
-    pub target: SizingTarget,
-    pub upper: f64,
-    pub limit: f64,
-}
-
-/// The first (smallest) N that fails, and why.
+/// The passing target closest to its limit at the recommended N.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SizeFailure {
-    pub containers: usize,
-    pub misses: Vec<TargetMiss>,
+pub struct Binding {
+    pub layout: String,
+    pub check: TargetCheck,
 }
 
-/// The sizing answer for one agent.
+/// The first studied N that does not pass.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stop {
+    pub containers: usize,
+    pub layout: String,
+    pub verdict: Verdict,
+    /// The failing targets, or the undecided ones (empty when unfinished).
+    pub checks: Vec<TargetCheck>,
+    pub shifts: usize,
+    pub finished: bool,
+}
+
+/// The sizing answer of one agent for one [`Answer`].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SizingVerdict {
-    /// Largest recommended N; `None` when the smallest N fails or no layout
-    /// was evaluated.
+    /// Largest recommended N; `None` when the smallest N does not pass.
     pub largest: Option<usize>,
     /// The layouts of that N.
     pub layouts: Vec<String>,
-    /// The next larger evaluated N, which fails; `None` when every
-    /// evaluated N passes.
-    pub binding: Option<SizeFailure>,
+    pub binding: Option<Binding>,
+    /// `None` when every studied layout passes.
+    pub stop: Option<Stop>,
 }
 
 impl SizingVerdict {
-    /// E.g. `10 (10b1p)`, or `none`.
+    /// E.g. `at least 12 (every studied layout passes)`, `10 (10b1p)`,
+    /// `none (fails at 7)` or `undecided at 7`.
     pub fn largest_text(&self) -> String {
-        match self.largest {
-            Some(n) => format!("{n} ({})", self.layouts.join(", ")),
-            None => "none".to_string(),
+        match (self.largest, &self.stop) {
+            (Some(n), None) => format!("at least {n} (every studied layout passes)"),
+            (Some(n), Some(_)) => format!("{n} ({})", self.layouts.join(", ")),
+            (None, Some(stop)) if stop.verdict == Verdict::Fail => {
+                format!("none (fails at {})", stop.containers)
+            }
+            (None, Some(stop)) => format!("undecided at {}", stop.containers),
+            (None, None) => "no data".to_string(),
         }
     }
 
-    /// Which target binds, with the failing upper bounds: e.g. `safety 6.10
-    /// > 5.00 at N = 11`, or `none within the studied layouts`.
-    pub fn binding_text(&self) -> String {
-        let Some(failure) = &self.binding else {
-            return match self.largest {
-                Some(_) => "none within the studied layouts".to_string(),
-                None => "no data".to_string(),
-            };
+    /// The binding target at the recommended N and its margin, e.g.
+    /// `safety 3.10 ≤ 5.00 (margin 38%)`.
+    pub fn margin_text(&self) -> String {
+        let Some(binding) = &self.binding else {
+            return "—".to_string();
         };
-        let misses: Vec<String> = failure
-            .misses
-            .iter()
-            .map(|miss| {
-                let metric = miss.target.metric();
-                format!(
-                    "{} {} > {}",
-                    miss.target.name(),
-                    format::metric_value(metric, miss.upper),
-                    format::metric_value(metric, miss.limit)
-                )
-            })
-            .collect();
-        let place = if self.largest.is_some() {
-            "at"
-        } else {
-            "already at the smallest"
+        let check = &binding.check;
+        let metric = check.target.metric();
+        format!(
+            "{} {} {} {} (margin {}%)",
+            check.target.name(),
+            format::metric_value(metric, deciding_bound(check)),
+            check.target.relation(),
+            format::metric_value(metric, check.limit),
+            format::number(100.0 * check.margin(), 0)
+        )
+    }
+
+    /// What happens at the next N, e.g. `fails at 11: safety 5.2–7.3 > 5.00`
+    /// or `undecided at 11 (overflow 0.031–0.068 around 0.050 after 2000
+    /// shifts)`, or `none within the studied layouts`.
+    pub fn stop_text(&self) -> String {
+        let Some(stop) = &self.stop else {
+            return "none within the studied layouts".to_string();
         };
-        format!("{} {place} N = {}", misses.join(", "), failure.containers)
+        let interval = |c: &TargetCheck| {
+            let metric = c.target.metric();
+            format!(
+                "{} {}–{}",
+                c.target.name(),
+                format::metric_value(metric, c.interval.lo),
+                format::metric_value(metric, c.interval.hi)
+            )
+        };
+        match (stop.verdict, stop.finished) {
+            (Verdict::Fail, _) => format!(
+                "fails at {} ({}): {} after {} shifts",
+                stop.containers,
+                stop.layout,
+                stop.checks
+                    .iter()
+                    .map(|c| format!(
+                        "{} {} limit {}",
+                        interval(c),
+                        if c.target.side() == crate::decision::Side::AtMost {
+                            "above"
+                        } else {
+                            "below"
+                        },
+                        format::metric_value(c.target.metric(), c.limit)
+                    ))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                stop.shifts
+            ),
+            (_, true) => format!(
+                "undecided at {} ({}): {} around {} after {} shifts",
+                stop.containers,
+                stop.layout,
+                stop.checks
+                    .iter()
+                    .map(interval)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                stop.checks
+                    .iter()
+                    .map(|c| format::metric_value(c.target.metric(), c.limit))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                stop.shifts
+            ),
+            (_, false) => format!(
+                "undecided at {} ({}): evaluation unfinished after {} shifts",
+                stop.containers, stop.layout, stop.shifts
+            ),
+        }
     }
 }
 
-/// The largest N such that it and every smaller evaluated N meet every
-/// target; layouts sharing an N must all pass.
-pub fn recommend_size(points: &[SizingPoint], targets: &SizingSettings) -> SizingVerdict {
-    let mut sorted: Vec<&SizingPoint> = points.iter().collect();
+/// Walks up the studied N (see the module rules).
+pub fn recommend_size(evaluations: &[&LayoutEvaluation]) -> SizingVerdict {
+    let mut sorted: Vec<&LayoutEvaluation> = evaluations.to_vec();
     sorted.sort_by(|a, b| {
         a.containers
             .cmp(&b.containers)
@@ -236,50 +267,80 @@ pub fn recommend_size(points: &[SizingPoint], targets: &SizingSettings) -> Sizin
         largest: None,
         layouts: Vec::new(),
         binding: None,
+        stop: None,
     };
     for group in sorted.chunk_by(|a, b| a.containers == b.containers) {
-        let misses = target_misses(group, targets);
-        if !misses.is_empty() {
-            verdict.binding = Some(SizeFailure {
-                containers: group[0].containers,
-                misses,
+        let worst = group
+            .iter()
+            .max_by_key(|e| e.state.verdict())
+            .expect("chunks are not empty");
+        if worst.state.verdict() != Verdict::Pass {
+            let checks = worst.state.assessment().map_or(Vec::new(), |a| {
+                a.checks
+                    .iter()
+                    .filter(|c| c.verdict == a.verdict)
+                    .copied()
+                    .collect()
+            });
+            verdict.stop = Some(Stop {
+                containers: worst.containers,
+                layout: worst.layout.clone(),
+                verdict: worst.state.verdict(),
+                checks,
+                shifts: worst.shifts,
+                finished: worst.state.is_finished(),
             });
             break;
         }
         verdict.largest = Some(group[0].containers);
-        verdict.layouts = group.iter().map(|p| p.layout.clone()).collect();
+        verdict.layouts = group.iter().map(|e| e.layout.clone()).collect();
+        verdict.binding = group
+            .iter()
+            .filter_map(|e| {
+                let check = e.state.assessment()?.binding()?;
+                Some(Binding {
+                    layout: e.layout.clone(),
+                    check: *check,
+                })
+            })
+            .min_by(|a, b| nan_last(a.check.margin(), b.check.margin()));
     }
     verdict
-}
-
-fn target_misses(group: &[&SizingPoint], targets: &SizingSettings) -> Vec<TargetMiss> {
-    SizingTarget::ALL
-        .iter()
-        .filter_map(|&target| {
-            let worst = group
-                .iter()
-                .map(|p| p.upper(target))
-                .max_by(|a, b| nan_last(*a, *b))?;
-            let limit = target.limit(targets);
-            // An undefined bound compares as neither, so it fails.
-            let meets = matches!(
-                worst.partial_cmp(&limit),
-                Some(Ordering::Less | Ordering::Equal)
-            );
-            (!meets).then_some(TargetMiss {
-                target,
-                upper: worst,
-                limit,
-            })
-        })
-        .collect()
 }
 
 /// A metric over the episodes of one configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MetricAnalysis {
+    /// Per-shift values (mean ± std, CV).
     pub summary: Summary,
+    /// The figure: the rate, pooled ratio or mean ([`figure`]).
+    pub estimate: f64,
+    /// Its 95% interval, of the kind right for the figure.
     pub ci: ConfidenceInterval,
+}
+
+/// A metric's figure over shifts and its 95% interval: a sizing target's
+/// metric is estimated and bounded as the target is (a Wilson interval for
+/// the overflow rate, a bootstrap over shifts for pooled ratios), any other
+/// metric is a mean per shift with a Student-t interval.
+pub fn figure(
+    metric: Metric,
+    shifts: &[&EpisodeRecord],
+    rate: RateInterval,
+    resamples: usize,
+    seed: u64,
+) -> (f64, ConfidenceInterval) {
+    match Target::ALL.iter().find(|t| t.metric() == metric) {
+        Some(target) => (
+            target.estimate(shifts),
+            target.interval(shifts, CONFIDENCE_LEVEL, rate, resamples, seed),
+        ),
+        None => {
+            let values: Vec<f64> = shifts.iter().map(|e| e.metric(metric)).collect();
+            let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+            (mean(&finite), t_interval(&finite, CONFIDENCE_LEVEL))
+        }
+    }
 }
 
 /// One cell (a seed) of a configuration: every metric over its rollouts.
@@ -297,17 +358,22 @@ impl CellAnalysis {
     }
 }
 
-/// A (layout, agent, θ) configuration of one variant over all its seeds.
+/// A configuration of one variant: a (layout, agent, θ) over every seed's
+/// tuning shifts, or an agent's answer on a layout over its evaluation shifts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConfigAnalysis {
     pub layout: String,
     pub containers: usize,
     pub agent: SweepAgent,
     pub theta: Option<f64>,
+    /// `None` for a tuning configuration.
+    pub answer: Option<Answer>,
     pub episodes: usize,
     /// In [`Metric::ALL`] order, over every episode of every seed.
     pub metrics: Vec<MetricAnalysis>,
-    /// This θ is the agent's θ\* on this layout (override agents only).
+    /// Tuning: this θ is the published protocol's θ\* (lowest CV%).
+    pub protocol_theta_star: bool,
+    /// Tuning: this θ is the sweep's θ\* (by `sweep.theta_star`).
     pub theta_star: bool,
     /// Sorted by seed.
     pub cells: Vec<CellAnalysis>,
@@ -318,6 +384,8 @@ pub struct ConfigAnalysis {
     pub empties_per_container: f64,
     /// Lost requests per container per episode.
     pub invalid_per_container: f64,
+    /// The configuration's figures as a tuning choice sees them.
+    pub candidate: Candidate,
 }
 
 impl ConfigAnalysis {
@@ -325,10 +393,10 @@ impl ConfigAnalysis {
         &self.metrics[metric_index(metric)]
     }
 
-    /// The configuration that stands for its agent: θ\* of an override agent,
-    /// the only one of any other.
-    pub fn is_reported(&self) -> bool {
-        self.theta.is_none() || self.theta_star
+    /// The published protocol's configuration of its agent: θ\* (lowest
+    /// CV%) of an override agent, the only tuning one of any other.
+    pub fn is_protocol(&self) -> bool {
+        self.answer.is_none() && (self.theta.is_none() || self.protocol_theta_star)
     }
 
     fn cell(&self, seed: u64) -> Option<&CellAnalysis> {
@@ -344,6 +412,13 @@ impl ConfigAnalysis {
     pub fn median_seed(&self) -> Option<&CellAnalysis> {
         self.cell(self.seeds?.median?)
     }
+
+    /// The deployed seed of an evaluation configuration of a learned agent.
+    pub fn deployed_seed(&self) -> Option<u64> {
+        (self.answer == Some(Answer::Deployed) && self.agent.learned().is_some())
+            .then(|| self.cells.first().map(|c| c.seed))
+            .flatten()
+    }
 }
 
 /// A layout as the report lists it.
@@ -353,11 +428,13 @@ pub struct LayoutSize {
     pub containers: usize,
 }
 
-/// An agent's sizing inputs and answer in one variant.
+/// An agent's sizing for one answer in one variant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AgentSizing {
     pub agent: SweepAgent,
-    pub points: Vec<SizingPoint>,
+    pub answer: Answer,
+    /// By layout size.
+    pub evaluations: Vec<LayoutEvaluation>,
     pub verdict: SizingVerdict,
 }
 
@@ -369,28 +446,52 @@ pub struct VariantAnalysis {
     pub layouts: Vec<LayoutSize>,
     /// In [`SweepAgent`] order.
     pub agents: Vec<SweepAgent>,
-    /// By layout, agent, θ.
+    /// By layout, agent, answer (tuning first), θ.
     pub configs: Vec<ConfigAnalysis>,
+    /// Per agent, its deployed answer then (learned agents) its population.
     pub sizing: Vec<AgentSizing>,
 }
 
 impl VariantAnalysis {
-    /// The configuration standing for `agent` on `layout`.
-    pub fn reported(&self, layout: &str, agent: SweepAgent) -> Option<&ConfigAnalysis> {
+    /// An agent's evaluation configuration for `answer` on `layout`; a
+    /// rule's population is its deployed evaluation.
+    pub fn evaluated(
+        &self,
+        layout: &str,
+        agent: SweepAgent,
+        answer: Answer,
+    ) -> Option<&ConfigAnalysis> {
+        let answer = if agent.learned().is_some() {
+            answer
+        } else {
+            Answer::Deployed
+        };
         self.configs
             .iter()
-            .find(|c| c.layout == layout && c.agent == agent && c.is_reported())
+            .find(|c| c.layout == layout && c.agent == agent && c.answer == Some(answer))
     }
 
-    /// Every θ of an override agent on a layout, ascending.
+    /// The deployed policy's evaluation: what the tables and charts show.
+    pub fn reported(&self, layout: &str, agent: SweepAgent) -> Option<&ConfigAnalysis> {
+        self.evaluated(layout, agent, Answer::Deployed)
+    }
+
+    /// The published protocol's configuration of `agent` on `layout`.
+    pub fn protocol(&self, layout: &str, agent: SweepAgent) -> Option<&ConfigAnalysis> {
+        self.configs
+            .iter()
+            .find(|c| c.layout == layout && c.agent == agent && c.is_protocol())
+    }
+
+    /// Every θ of an override agent on a layout (tuning shifts), ascending.
     pub fn theta_curve<'a>(
         &'a self,
         layout: &'a str,
         agent: SweepAgent,
     ) -> impl Iterator<Item = &'a ConfigAnalysis> + 'a {
-        self.configs
-            .iter()
-            .filter(move |c| c.layout == layout && c.agent == agent && c.theta.is_some())
+        self.configs.iter().filter(move |c| {
+            c.layout == layout && c.agent == agent && c.answer.is_none() && c.theta.is_some()
+        })
     }
 
     /// Agents with an override threshold.
@@ -398,12 +499,46 @@ impl VariantAnalysis {
         self.agents
             .iter()
             .copied()
-            .filter(|&agent| {
-                self.configs
-                    .iter()
-                    .any(|c| c.agent == agent && c.theta.is_some())
-            })
+            .filter(|agent| agent.uses_override())
             .collect()
+    }
+
+    pub fn sizing_of(&self, agent: SweepAgent, answer: Answer) -> Option<&AgentSizing> {
+        self.sizing
+            .iter()
+            .find(|s| s.agent == agent && s.answer == answer)
+    }
+}
+
+/// How much of the grid the store holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Completeness {
+    pub tuning_cells: usize,
+    pub tuning_cells_expected: usize,
+    pub evaluations_finished: usize,
+    pub evaluations_expected: usize,
+}
+
+impl Completeness {
+    pub fn is_complete(&self) -> bool {
+        self.tuning_cells == self.tuning_cells_expected
+            && self.evaluations_finished == self.evaluations_expected
+    }
+
+    /// E.g. `incomplete: 220 of 660 tuning cells; 12 of 54 sizing evaluations finished`.
+    pub fn text(&self) -> String {
+        format!(
+            "{}: {} of {} tuning cells; {} of {} sizing evaluations finished",
+            if self.is_complete() {
+                "complete"
+            } else {
+                "incomplete"
+            },
+            self.tuning_cells,
+            self.tuning_cells_expected,
+            self.evaluations_finished,
+            self.evaluations_expected
+        )
     }
 }
 
@@ -414,13 +549,14 @@ pub struct Analysis {
     /// Distinct cells among the episodes.
     pub cells: usize,
     pub episodes: usize,
+    pub completeness: Completeness,
 }
 
 impl Analysis {
-    /// Summarises `episodes` with the scenario's bootstrap settings and
-    /// sizing targets; bootstrap streams derive from the scenario seed and
-    /// the configuration, so the result does not depend on record order.
-    pub fn new(scenario: &Scenario, episodes: &[EpisodeRecord]) -> Analysis {
+    /// Summarises `episodes` of a sweep over `grid`; bootstrap streams
+    /// derive from the scenario seed and the configuration, so the result
+    /// does not depend on record order.
+    pub fn new(scenario: &Scenario, grid: &Grid, episodes: &[EpisodeRecord]) -> Analysis {
         let order = Order::new(scenario);
         let mut sorted: Vec<&EpisodeRecord> = episodes.iter().collect();
         sorted.sort_by(|a, b| {
@@ -432,71 +568,125 @@ impl Analysis {
         let cells = sorted
             .chunk_by(|a, b| order.cell(&a.cell, &b.cell).is_eq())
             .count();
-        let variants = sorted
-            .chunk_by(|a, b| a.cell.variant == b.cell.variant)
-            .map(|records| analyse_variant(scenario, &order, records))
+        let mut by_group: BTreeMap<GroupKey, Vec<&EpisodeRecord>> = BTreeMap::new();
+        for record in &sorted {
+            by_group
+                .entry(record.cell.group())
+                .or_default()
+                .push(record);
+        }
+        let statuses: BTreeMap<GroupKey, GroupStatus> = grid
+            .groups()
+            .into_par_iter()
+            .map(|group| {
+                let records = by_group.get(&group).map_or(&[][..], Vec::as_slice);
+                let status = GroupStatus::new(scenario, grid, &group, records);
+                (group, status)
+            })
+            .collect();
+        let mut completeness = Completeness {
+            tuning_cells: 0,
+            tuning_cells_expected: grid.tuning_cells(),
+            evaluations_finished: 0,
+            evaluations_expected: 0,
+        };
+        for (group, status) in &statuses {
+            let tuning = crate::sweep::plan::tuning_cells(grid, group).len();
+            let answers = crate::sweep::plan::answers(group).len();
+            completeness.evaluations_expected += answers;
+            match status {
+                GroupStatus::Tuning { missing } => {
+                    completeness.tuning_cells += tuning - missing.len();
+                }
+                GroupStatus::Evaluating { answers, .. } => {
+                    completeness.tuning_cells += tuning;
+                    completeness.evaluations_finished += answers
+                        .iter()
+                        .filter(|(_, s)| matches!(s, Sequential::Done(_)))
+                        .count();
+                }
+            }
+        }
+        let variants = grid
+            .variants
+            .iter()
+            .map(|variant| {
+                let records: Vec<&EpisodeRecord> = sorted
+                    .iter()
+                    .copied()
+                    .filter(|r| &r.cell.variant == variant)
+                    .collect();
+                analyse_variant(scenario, grid, variant, &order, &records, &statuses)
+            })
             .collect();
         Analysis {
             variants,
             cells,
             episodes: episodes.len(),
+            completeness,
         }
     }
 }
 
 fn analyse_variant(
     scenario: &Scenario,
+    grid: &Grid,
+    name: &str,
     order: &Order,
     records: &[&EpisodeRecord],
+    statuses: &BTreeMap<GroupKey, GroupStatus>,
 ) -> VariantAnalysis {
-    let name = records[0].cell.variant.clone();
-    let mut configs: Vec<ConfigAnalysis> = records
+    let chunks: Vec<&[&EpisodeRecord]> = records
         .chunk_by(|a, b| order.config(&a.cell, &b.cell).is_eq())
+        .collect();
+    let mut configs: Vec<ConfigAnalysis> = chunks
+        .par_iter()
         .map(|episodes| analyse_config(scenario, episodes))
         .collect();
-    mark_theta_stars(&mut configs, scenario.file.sweep.theta_star);
+    mark_theta_stars(&mut configs, ThetaCriterion::MinCv, |c| {
+        &mut c.protocol_theta_star
+    });
+    mark_theta_stars(&mut configs, scenario.file.sweep.theta_star, |c| {
+        &mut c.theta_star
+    });
 
-    let mut layouts: Vec<LayoutSize> = Vec::new();
-    let mut agents: Vec<SweepAgent> = Vec::new();
-    for config in &configs {
-        if !layouts.iter().any(|l| l.name == config.layout) {
-            layouts.push(LayoutSize {
-                name: config.layout.clone(),
-                containers: config.containers,
-            });
-        }
-        if !agents.contains(&config.agent) {
-            agents.push(config.agent);
-        }
-    }
-    agents.sort();
-
-    let sizing = agents
+    let mut layouts: Vec<LayoutSize> = grid
+        .layouts
         .iter()
-        .map(|agent| {
-            let points: Vec<SizingPoint> = configs
-                .iter()
-                .filter(|c| c.agent == *agent && c.is_reported())
-                .map(|c| {
-                    let upper = |metric: Metric| c.metric(metric).ci.hi;
-                    SizingPoint {
-                        layout: c.layout.clone(),
-                        containers: c.containers,
-                        overflow: upper(Metric::Overflow),
-                        safety_pct: upper(Metric::SafetyPct),
-                        collisions: upper(Metric::Collisions),
-                    }
-                })
-                .collect();
-            AgentSizing {
-                agent: *agent,
-                verdict: recommend_size(&points, &scenario.file.sizing),
-                points,
-            }
+        .map(|(name, containers)| LayoutSize {
+            name: name.clone(),
+            containers: *containers,
         })
         .collect();
+    layouts.sort_by(|a, b| a.containers.cmp(&b.containers).then(a.name.cmp(&b.name)));
+    let mut agents = grid.agents.clone();
+    agents.sort();
+
+    let mut sizing = Vec::new();
+    for &agent in &agents {
+        let groups: Vec<(&GroupKey, &GroupStatus)> = statuses
+            .iter()
+            .filter(|(g, _)| g.variant == name && g.agent == agent)
+            .collect();
+        let answers = groups
+            .first()
+            .map_or(&[][..], |(g, _)| crate::sweep::plan::answers(g));
+        for &answer in answers {
+            let evaluations: Vec<LayoutEvaluation> = groups
+                .iter()
+                .map(|(group, status)| layout_evaluation(group, status, answer, &configs))
+                .collect();
+            let verdict = recommend_size(&evaluations.iter().collect::<Vec<_>>());
+            sizing.push(AgentSizing {
+                agent,
+                answer,
+                evaluations,
+                verdict,
+            });
+        }
+    }
     VariantAnalysis {
-        name,
+        name: name.to_string(),
         layouts,
         agents,
         configs,
@@ -504,22 +694,72 @@ fn analyse_variant(
     }
 }
 
-/// Flags θ\* within each (layout, agent) run of override configurations.
-fn mark_theta_stars(configs: &mut [ConfigAnalysis], criterion: ThetaCriterion) {
-    for group in configs.chunk_by_mut(|a, b| a.layout == b.layout && a.agent == b.agent) {
-        let candidates: Vec<ThetaCandidate> = group
+fn layout_evaluation(
+    group: &GroupKey,
+    status: &GroupStatus,
+    answer: Answer,
+    configs: &[ConfigAnalysis],
+) -> LayoutEvaluation {
+    let shifts = configs
+        .iter()
+        .find(|c| c.layout == group.layout && c.agent == group.agent && c.answer == Some(answer))
+        .map_or(0, |c| c.episodes);
+    let (seed, theta, state) = match status {
+        GroupStatus::Tuning { missing } => (
+            None,
+            None,
+            EvaluationState::Untuned {
+                missing_cells: missing.len(),
+            },
+        ),
+        GroupStatus::Evaluating { choice, answers } => {
+            let Choice { theta, deployed } = choice;
+            let (seed, theta) = match answer {
+                Answer::Deployed => (group.agent.learned().map(|_| deployed.seed), deployed.theta),
+                Answer::Population => (None, *theta),
+            };
+            let state = match answers.iter().find(|(a, _)| *a == answer) {
+                Some((_, Sequential::Done(assessment))) => EvaluationState::Finished {
+                    assessment: assessment.clone(),
+                },
+                _ => EvaluationState::Unfinished { shifts },
+            };
+            (seed, theta, state)
+        }
+    };
+    LayoutEvaluation {
+        layout: group.layout.clone(),
+        containers: group.containers,
+        answer,
+        seed,
+        theta,
+        shifts,
+        state,
+    }
+}
+
+/// Flags θ\* by `criterion` within each (layout, agent) run of tuning
+/// configurations of override agents.
+fn mark_theta_stars(
+    configs: &mut [ConfigAnalysis],
+    criterion: ThetaCriterion,
+    flag: impl Fn(&mut ConfigAnalysis) -> &mut bool,
+) {
+    for group in configs
+        .chunk_by_mut(|a, b| a.layout == b.layout && a.agent == b.agent && a.answer == b.answer)
+    {
+        if group[0].answer.is_some() {
+            continue;
+        }
+        let candidates: Vec<Candidate> = group
             .iter()
-            .filter_map(|c| {
-                Some(ThetaCandidate {
-                    theta: c.theta?,
-                    cv_pct: c.metric(Metric::Collisions).summary.cv_pct,
-                    mean_collisions: c.metric(Metric::Collisions).summary.mean,
-                })
-            })
+            .filter(|c| c.theta.is_some())
+            .map(|c| c.candidate)
             .collect();
-        let star = select_theta_star(&candidates, criterion);
+        let star = select(&candidates, criterion).and_then(|c| c.theta);
         for config in group {
-            config.theta_star = config.theta.is_some() && config.theta == star;
+            let is_star = config.theta.is_some() && config.theta == star;
+            *flag(config) = is_star;
         }
     }
 }
@@ -528,23 +768,29 @@ fn mark_theta_stars(configs: &mut [ConfigAnalysis], criterion: ThetaCriterion) {
 fn analyse_config(scenario: &Scenario, episodes: &[&EpisodeRecord]) -> ConfigAnalysis {
     let key = &episodes[0].cell;
     let resamples = scenario.file.sweep.bootstrap_resamples;
+    let answer = Answer::of(key.stage);
     let metrics = Metric::ALL
         .iter()
         .enumerate()
-        .map(|(index, metric)| {
-            let values: Vec<f64> = episodes.iter().map(|e| metric_at(e, index)).collect();
-            let stream = format!("report-bootstrap/{}/{}", config_id(key), metric.name());
+        .map(|(index, &metric)| {
+            let stream = format!("report-interval/{}/{}", config_id(key), metric.name());
+            let (estimate, ci) = figure(
+                metric,
+                episodes,
+                scenario.file.sizing.rate_interval,
+                resamples,
+                derive_seed(scenario.file.seed, &stream, 0),
+            );
             MetricAnalysis {
-                summary: summarize(values.iter().copied()),
-                ci: bootstrap_mean_ci(
-                    &values,
-                    resamples,
-                    derive_seed(scenario.file.seed, &stream, 0),
-                ),
+                summary: summarize(episodes.iter().map(|e| metric_at(e, index))),
+                estimate,
+                ci,
             }
         })
         .collect();
-    let cells: Vec<CellAnalysis> = episodes
+    let mut by_seed: Vec<&EpisodeRecord> = episodes.to_vec();
+    by_seed.sort_by_key(|e| (e.cell.seed, e.episode));
+    let cells: Vec<CellAnalysis> = by_seed
         .chunk_by(|a, b| a.cell.seed == b.cell.seed)
         .map(|rollouts| CellAnalysis {
             seed: rollouts[0].cell.seed,
@@ -584,8 +830,10 @@ fn analyse_config(scenario: &Scenario, episodes: &[&EpisodeRecord]) -> ConfigAna
         containers: key.containers,
         agent: key.agent,
         theta: key.theta,
+        answer,
         episodes: episodes.len(),
         metrics,
+        protocol_theta_star: false,
         theta_star: false,
         seeds: select_seeds(&scores),
         cells,
@@ -596,13 +844,18 @@ fn analyse_config(scenario: &Scenario, episodes: &[&EpisodeRecord]) -> ConfigAna
         },
         empties_per_container: per_container_episode(|e| e.valid_per_container.as_slice()),
         invalid_per_container: per_container_episode(|e| e.invalid_per_container.as_slice()),
+        candidate: Candidate::new(key.theta, 0, episodes, &scenario.file.sizing),
     }
 }
 
-/// A configuration's stable text key (a cell id without the seed).
+/// A configuration's stable text key (a cell id without seed and batch).
 fn config_id(key: &CellKey) -> String {
     let theta = key.theta.map_or(String::new(), |t| format!("/theta={t}"));
-    format!("{}/{}/{}{theta}", key.layout, key.variant, key.agent)
+    let stage = Answer::of(key.stage).map_or("tuning", Answer::name);
+    format!(
+        "{stage}/{}/{}/{}{theta}",
+        key.layout, key.variant, key.agent
+    )
 }
 
 fn metric_index(metric: Metric) -> usize {
@@ -618,7 +871,9 @@ fn metric_at(episode: &EpisodeRecord, index: usize) -> f64 {
 }
 
 /// The report's order: variants as in the scenario, layouts by size, agents
-/// in [`SweepAgent`] order, θ ascending, seeds ascending.
+/// in [`SweepAgent`] order, tuning before evaluation (deployed, then
+/// population), θ ascending; tuning configurations split by θ, evaluation
+/// ones by answer only (their θ is fixed).
 struct Order {
     variants: Vec<String>,
 }
@@ -650,43 +905,98 @@ impl Order {
             (Some(t), Some(u)) => t.total_cmp(&u),
             (t, u) => t.is_some().cmp(&u.is_some()),
         };
+        let (answer_a, answer_b) = (Answer::of(a.stage), Answer::of(b.stage));
         self.variant(&a.variant, &b.variant)
             .then(a.containers.cmp(&b.containers))
             .then_with(|| a.layout.cmp(&b.layout))
             .then(a.agent.cmp(&b.agent))
-            .then_with(|| theta(a.theta, b.theta))
+            .then(answer_a.cmp(&answer_b))
+            .then_with(|| {
+                if answer_a.is_none() {
+                    theta(a.theta, b.theta)
+                } else {
+                    Ordering::Equal
+                }
+            })
     }
 
     fn cell(&self, a: &CellKey, b: &CellKey) -> Ordering {
-        self.config(a, b).then(a.seed.cmp(&b.seed))
+        self.config(a, b)
+            .then(a.stage.cmp(&b.stage))
+            .then(a.seed.cmp(&b.seed))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::decision::Side;
 
-    #[test]
-    fn a_layout_sharing_its_size_with_a_failing_one_is_not_recommended() {
-        let point = |layout: &str, containers, collisions| SizingPoint {
+    fn evaluation(layout: &str, containers: usize, verdict: Verdict) -> LayoutEvaluation {
+        let check = TargetCheck {
+            target: Target::Collisions,
+            limit: 120.0,
+            estimate: 100.0,
+            interval: ConfidenceInterval {
+                lo: 90.0,
+                hi: if verdict == Verdict::Pass {
+                    110.0
+                } else {
+                    130.0
+                },
+            },
+            verdict,
+        };
+        assert_eq!(check.target.side(), Side::AtMost);
+        LayoutEvaluation {
             layout: layout.into(),
             containers,
-            overflow: 0.0,
-            safety_pct: 0.0,
-            collisions,
-        };
-        let targets = SizingSettings::default();
-        let verdict = recommend_size(
-            &[
-                point("7b1p", 7, 10.0),
-                point("8a", 8, 10.0),
-                point("8b", 8, 500.0),
-            ],
-            &targets,
-        );
+            answer: Answer::Deployed,
+            seed: None,
+            theta: None,
+            shifts: 75,
+            state: EvaluationState::Finished {
+                assessment: Assessment {
+                    shifts: 75,
+                    level: 0.99,
+                    checks: vec![check],
+                    verdict,
+                },
+            },
+        }
+    }
+
+    #[test]
+    fn a_layout_sharing_its_size_with_an_undecided_one_is_not_recommended() {
+        let evaluations = [
+            evaluation("7b1p", 7, Verdict::Pass),
+            evaluation("8a", 8, Verdict::Pass),
+            evaluation("8b", 8, Verdict::Undecided),
+        ];
+        let verdict = recommend_size(&evaluations.iter().collect::<Vec<_>>());
         assert_eq!(verdict.largest, Some(7));
-        let failure = verdict.binding.expect("N = 8 fails");
-        assert_eq!(failure.containers, 8);
-        assert_eq!(failure.misses[0].upper, 500.0);
+        let stop = verdict.stop.as_ref().expect("N = 8 does not pass");
+        assert_eq!((stop.containers, stop.layout.as_str()), (8, "8b"));
+        assert_eq!(stop.verdict, Verdict::Undecided);
+        assert!(verdict.stop_text().starts_with("undecided at 8 (8b)"));
+    }
+
+    #[test]
+    fn when_every_layout_passes_the_answer_says_at_least() {
+        let evaluations = [
+            evaluation("7b1p", 7, Verdict::Pass),
+            evaluation("12b1p", 12, Verdict::Pass),
+        ];
+        let verdict = recommend_size(&evaluations.iter().collect::<Vec<_>>());
+        assert_eq!(
+            verdict.largest_text(),
+            "at least 12 (every studied layout passes)"
+        );
+        assert_eq!(verdict.binding.as_ref().unwrap().layout, "12b1p");
+        // Upper bound 110 against 120: 8% of the limit to spare.
+        assert_eq!(
+            verdict.margin_text(),
+            "collisions 110.0 ≤ 120.0 (margin 8%)"
+        );
     }
 }

@@ -4,10 +4,12 @@
 
 use anyhow::Context;
 
+use crate::decision::{Side, Target};
 use crate::metrics::Metric;
 use crate::render::chart::{self, LineSeries, Series};
-use crate::report::analysis::{ConfigAnalysis, SizingTarget, VariantAnalysis};
+use crate::report::analysis::{deciding_bound, describe_target, ConfigAnalysis, VariantAnalysis};
 use crate::scenario::Scenario;
+use crate::sweep::Answer;
 use crate::sweep::TraceRecord;
 
 /// Steps of a sample trace that are drawn: two hours show several fill
@@ -29,6 +31,8 @@ pub(crate) struct VariantCharts {
     /// Idle time, volume, safety and collisions.
     pub throughput: Vec<Chart>,
     pub cv_theta: Option<Chart>,
+    /// The threshold study, one chart per layout.
+    pub threshold: Vec<Chart>,
     pub traces: Vec<Chart>,
 }
 
@@ -37,6 +41,7 @@ impl VariantCharts {
         self.sizing
             .iter()
             .chain(&self.throughput)
+            .chain(&self.threshold)
             .chain(&self.cv_theta)
             .chain(&self.traces)
     }
@@ -83,6 +88,7 @@ pub(crate) fn variant_charts(
         sizing: sizing_chart(variant, &namer, scenario)?,
         throughput,
         cv_theta: cv_theta_chart(variant, &namer)?,
+        threshold: threshold_charts(variant, &namer, scenario)?,
         traces: trace_charts(variant, &namer, scenario, traces)?,
     })
 }
@@ -149,7 +155,7 @@ fn layout_bars(
             };
             Series {
                 name: agent.to_string(),
-                values: values(|c, m| c.metric(m).summary.mean),
+                values: values(|c, m| c.metric(m).estimate),
                 err_lo: Some(values(|c, m| c.metric(m).ci.lo)),
                 err_hi: Some(values(|c, m| c.metric(m).ci.hi)),
             }
@@ -159,7 +165,9 @@ fn layout_bars(
         return Ok(None);
     }
     let categories: Vec<String> = variant.layouts.iter().map(|l| l.name.clone()).collect();
-    let title = namer.title(&format!("{title}, mean and 95% CI"));
+    let title = namer.title(&format!(
+        "{title}, deployed policies, estimate and 95% interval"
+    ));
     let svg = chart::grouped_bars(&title, LAYOUT_AXIS, y_label, &categories, &series)?;
     Ok(Some(namer.chart(stem, &title, svg)))
 }
@@ -178,7 +186,7 @@ fn collisions_by_size(
                     let collisions = c.metric(Metric::Collisions);
                     let n = c.containers as f64;
                     (
-                        (n, collisions.summary.mean),
+                        (n, collisions.estimate),
                         (collisions.ci.lo, collisions.ci.hi),
                     )
                 })
@@ -193,7 +201,8 @@ fn collisions_by_size(
     if series.is_empty() {
         return Ok(None);
     }
-    let title = namer.title("Collision steps by layout size, mean and 95% CI");
+    let title =
+        namer.title("Collision steps by layout size, deployed policies, mean and 95% interval");
     let svg = chart::lines(&title, SIZE_AXIS, "collision steps per shift", &series, &[])?;
     Ok(Some(namer.chart("collisions", &title, svg)))
 }
@@ -237,8 +246,10 @@ fn cv_theta_chart(variant: &VariantAnalysis, namer: &ChartNamer) -> anyhow::Resu
     Ok(Some(namer.chart("cv_theta", &title, svg)))
 }
 
-/// One chart per target, stacked: each metric keeps its own unit and axis,
-/// with its target as a dashed line.
+/// One chart per target, stacked: per N, the bound of each agent's
+/// deployed policy that must meet the target (the upper end of its interval
+/// at the looks' level, the lower end for throughput), with the limit as a
+/// dashed line. Each metric keeps its own unit and axis.
 fn sizing_chart(
     variant: &VariantAnalysis,
     namer: &ChartNamer,
@@ -247,46 +258,137 @@ fn sizing_chart(
     let sized: Vec<_> = variant
         .sizing
         .iter()
-        .filter(|s| !s.points.is_empty())
+        .filter(|s| s.answer == Answer::Deployed)
+        .filter(|s| s.evaluations.iter().any(|e| e.state.assessment().is_some()))
         .collect();
     if sized.is_empty() {
         return Ok(None);
     }
-    let targets = &scenario.file.sizing;
     let mut charts = Vec::new();
-    for target in SizingTarget::ALL {
+    for target in Target::ALL {
         let metric = target.metric();
         let series: Vec<LineSeries> = sized
             .iter()
             .map(|s| LineSeries {
                 name: s.agent.to_string(),
                 points: s
-                    .points
+                    .evaluations
                     .iter()
-                    .map(|p| (p.containers as f64, p.upper(target)))
+                    .filter_map(|e| {
+                        let check = e.state.assessment()?.check(target);
+                        Some((e.containers as f64, deciding_bound(check)))
+                    })
                     .collect(),
                 err: None,
             })
             .collect();
+        let end = match target.side() {
+            Side::AtMost => "upper",
+            Side::AtLeast => "lower",
+        };
         let title = namer.title(&format!(
-            "Sizing: {}, upper end of the 95% CI",
+            "Sizing: {}, {end} end of the interval",
             metric.label()
         ));
-        let target_line = (target.describe(targets), target.limit(targets));
+        let target_line = (
+            describe_target(target, scenario),
+            target.limit(&scenario.file.sizing),
+        );
         charts.push(chart::lines(
             &title,
             SIZE_AXIS,
-            &format!("{} (CI upper bound)", metric.label()),
+            &format!("{} ({end} bound)", metric.label()),
             &series,
             &[target_line],
         )?);
     }
-    let title = namer.title("Sizing: CI upper bounds against the targets");
+    let title = namer.title("Sizing: interval bounds of the deployed policies against the targets");
     Ok(Some(namer.chart(
         "sizing",
         &title,
         stack_vertically(&charts)?,
     )))
+}
+
+/// Per layout, the threshold study on tuning shifts: collisions, overflow
+/// rate, volume, safety % and empties against θ with their 95% intervals,
+/// each override agent's θ\* as a marked point and the targets drawn.
+fn threshold_charts(
+    variant: &VariantAnalysis,
+    namer: &ChartNamer,
+    scenario: &Scenario,
+) -> anyhow::Result<Vec<Chart>> {
+    let agents = variant.override_agents();
+    let panels = [
+        (Metric::Collisions, Some(Target::Collisions)),
+        (Metric::Overflow, Some(Target::Overflow)),
+        (Metric::Volume, None),
+        (Metric::SafetyPct, Some(Target::Safety)),
+        (Metric::Empties, None),
+    ];
+    let mut charts = Vec::new();
+    for layout in &variant.layouts {
+        if !agents
+            .iter()
+            .any(|&a| variant.theta_curve(&layout.name, a).next().is_some())
+        {
+            continue;
+        }
+        let mut documents = Vec::new();
+        for (metric, target) in panels {
+            let mut series = Vec::new();
+            for &agent in &agents {
+                let curve: Vec<&ConfigAnalysis> =
+                    variant.theta_curve(&layout.name, agent).collect();
+                if curve.is_empty() {
+                    continue;
+                }
+                let point =
+                    |c: &ConfigAnalysis| (c.theta.unwrap_or(f64::NAN), c.metric(metric).estimate);
+                series.push(LineSeries {
+                    name: agent.to_string(),
+                    points: curve.iter().map(|c| point(c)).collect(),
+                    err: Some(
+                        curve
+                            .iter()
+                            .map(|c| (c.metric(metric).ci.lo, c.metric(metric).ci.hi))
+                            .collect(),
+                    ),
+                });
+                series.push(LineSeries {
+                    name: format!("θ* of {agent}"),
+                    points: curve
+                        .iter()
+                        .filter(|c| c.theta_star)
+                        .map(|c| point(c))
+                        .collect(),
+                    err: None,
+                });
+            }
+            let limits: Vec<(String, f64)> = target
+                .map(|t| (describe_target(t, scenario), t.limit(&scenario.file.sizing)))
+                .into_iter()
+                .collect();
+            let title = format!("{} against θ on {}", metric.label(), layout.name);
+            documents.push(chart::lines(
+                &title,
+                "override threshold θ",
+                metric.label(),
+                &series,
+                &limits,
+            )?);
+        }
+        let title = namer.title(&format!(
+            "Threshold study on {}: tuning shifts, estimate and 95% interval",
+            layout.name
+        ));
+        charts.push(namer.chart(
+            &format!("threshold-{}", file_safe(&layout.name)),
+            &title,
+            stack_vertically(&documents)?,
+        ));
+    }
+    Ok(charts)
 }
 
 /// Nests complete SVG documents one below the other in a new document.
@@ -344,7 +446,7 @@ fn trace_charts(
                 cell.variant == variant.name
                     && cell.layout == largest.name
                     && cell.agent == agent
-                    && cell.theta == config.theta
+                    && Answer::of(cell.stage) == Some(Answer::Deployed)
             })
             .min_by_key(|t| t.cell.seed)
         else {
@@ -372,9 +474,12 @@ fn trace_charts(
         let theta = config.theta.map_or(String::new(), |t| {
             format!(", θ* = {}", crate::report::format::theta(t))
         });
+        let seed = config
+            .deployed_seed()
+            .map_or(String::new(), |s| format!(", seed {s}"));
         let title = namer.title(&format!(
-            "Volume trace: {agent} on {}{theta}, seed {}",
-            largest.name, trace.cell.seed
+            "Volume trace: {agent}'s deployed policy on {}{theta}{seed}, first evaluation shift",
+            largest.name
         ));
         let reference = [
             ("higher peak".to_string(), 0.0),

@@ -2,11 +2,12 @@
 //! Markdown and the PDF exporters render the same elements.
 
 use crate::agent_kind::SweepAgent;
-use crate::report::analysis::{Analysis, SizingTarget, VariantAnalysis};
-use crate::report::charts::{Chart, VariantCharts, TRACE_WINDOW_STEPS};
+use crate::decision::{Looks, Target};
+use crate::report::analysis::{self, Analysis, VariantAnalysis};
+use crate::report::charts::{Chart, VariantCharts};
 use crate::report::format;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
-use crate::scenario::{Scenario, ThetaCriterion};
+use crate::scenario::{RateInterval, Scenario, ThetaCriterion};
 use crate::stats::CONFIDENCE_LEVEL;
 
 /// One piece of report content.
@@ -27,13 +28,16 @@ pub(crate) enum Element<'a> {
 
 /// Headings of the report's parts and sections, also checked by tests.
 pub(crate) mod headings {
+    pub const SUMMARY: &str = "Summary: containers per press";
     pub const SIZING: &str = "Sizing recommendation";
-    pub const MAIN: &str = "PPO-CL and PPO-CL-CM: best and median seed";
+    pub const EVALUATIONS: &str = "Sizing evaluations per layout";
+    pub const DEPLOYED: &str = "Deployed policies on evaluation shifts";
+    pub const POPULATION: &str = "Any trained seed on evaluation shifts";
     pub const PEAKS: &str = "Peak hits and actions per container";
-    pub const BASELINES: &str = "Rule-based baselines";
-    pub const THROUGHPUT: &str = "Throughput and safety";
-    pub const THETA: &str = "Override threshold θ";
+    pub const THROUGHPUT: &str = "Throughput and press time";
+    pub const THETA: &str = "Threshold study on tuning shifts";
     pub const TRACES: &str = "Sample volume traces";
+    pub const PROTOCOL: &str = "Published protocol: best and median seed";
 }
 
 /// The whole report; `charts` holds each variant's charts in analysis order.
@@ -42,17 +46,32 @@ pub(crate) fn document<'a>(
     analysis: &Analysis,
     charts: &'a [VariantCharts],
 ) -> Vec<Element<'a>> {
-    let mut elements = vec![
-        Element::Heading(1, format!("Sweep report: {}", scenario.file.name)),
-        Element::Bullets(overview(scenario, analysis)),
-    ];
-    if analysis.variants.is_empty() {
+    let mut elements = vec![Element::Heading(
+        1,
+        format!("Sweep report: {}", scenario.file.name),
+    )];
+    if !analysis.completeness.is_complete() {
+        elements.push(Element::Heading(
+            2,
+            format!("Warning: {}", analysis.completeness.text()),
+        ));
+        elements.push(Element::Paragraph(
+            "This store does not hold the whole sweep (a killed run or a single shard): every \
+             layout whose evaluation is missing or unfinished counts as undecided. Resume the \
+             sweep with `--resume`, or merge the shards, to finish it."
+                .into(),
+        ));
+    }
+    if analysis.episodes == 0 {
+        elements.push(Element::Bullets(overview(scenario, analysis)));
         elements.push(Element::Paragraph(
             "The sweep has no episodes yet: there is nothing to report.".into(),
         ));
         return elements;
     }
-    sizing_part(&mut elements, scenario, analysis, charts);
+    summary_part(&mut elements, scenario, analysis, charts);
+    elements.push(Element::Bullets(overview(scenario, analysis)));
+    sizing_part(&mut elements, scenario, analysis);
     for (index, (variant, charts)) in analysis.variants.iter().zip(charts).enumerate() {
         variant_part(&mut elements, scenario, variant, index == 0, charts);
     }
@@ -76,11 +95,14 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
         }
     }
     let hash: String = scenario.hash.chars().take(16).collect();
+    let looks = Looks::new(&file.sizing);
     vec![
         format!("Scenario: {} ({}), hash {hash}", file.name, scenario.source),
         format!(
-            "Results: {} cells, {} episodes",
-            analysis.cells, analysis.episodes
+            "Results: {} cells, {} episodes ({})",
+            analysis.cells,
+            analysis.episodes,
+            analysis.completeness.text()
         ),
         format!(
             "Variants: {} (the first is the main one)",
@@ -89,54 +111,124 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
         format!("Layouts: {}", join(layouts)),
         format!("Agents: {}", join(agents.iter().map(SweepAgent::to_string))),
         format!(
-            "Protocol: {} policy seeds × {} rollouts per configuration; θ grid {}; shift of {} steps of {} s",
+            "Tuning: {} policy seeds × {} shifts per configuration; θ grid {}; θ* and the deployed seed {}",
             file.evaluation.policy_seeds,
             file.evaluation.rollouts,
             join(file.collision.theta_grid.iter().map(|t| format::theta(*t))),
-            file.episode.steps,
-            file.episode.dt,
+            criterion_text(file.sweep.theta_star),
         ),
         format!(
-            "Statistics: {:.0}% percentile-bootstrap intervals of the mean from {} resamples; critical limit = higher peak + {}",
+            "Evaluation: fresh shifts of {} steps of {} s, looks after {} shifts, {:.2}% intervals at each look",
+            file.episode.steps,
+            file.episode.dt,
+            join(looks.sizes.iter().map(|n| n.to_string())),
+            100.0 * looks.level(),
+        ),
+        format!(
+            "Statistics: {:.0}% intervals in the tables ({} for the overflow rate, a bootstrap over shifts from {} resamples for pooled ratios, Student's t for means); critical limit = higher peak + {}",
             100.0 * CONFIDENCE_LEVEL,
+            rate_text(file.sizing.rate_interval),
             file.sweep.bootstrap_resamples,
             file.evaluation.safety_margin,
         ),
     ]
 }
 
+fn rate_text(rate: RateInterval) -> &'static str {
+    match rate {
+        RateInterval::Wilson => "Wilson",
+        RateInterval::ClopperPearson => "Clopper–Pearson",
+    }
+}
+
+fn criterion_text(criterion: ThetaCriterion) -> &'static str {
+    match criterion {
+        ThetaCriterion::Targets => {
+            "meet every sizing target with the most volume (`sweep.theta_star = \"targets\"`)"
+        }
+        ThetaCriterion::MinCv => {
+            "have the lowest CV of collision steps (the published rule, `sweep.theta_star = \"min_cv\"`)"
+        }
+        ThetaCriterion::MinCollisions => {
+            "have the fewest mean collision steps (`sweep.theta_star = \"min_collisions\"`)"
+        }
+    }
+}
+
 fn join(items: impl IntoIterator<Item = String>) -> String {
     items.into_iter().collect::<Vec<_>>().join(", ")
 }
 
-fn sizing_part<'a>(
+fn summary_part<'a>(
     elements: &mut Vec<Element<'a>>,
     scenario: &Scenario,
     analysis: &Analysis,
     charts: &'a [VariantCharts],
 ) {
-    let targets = &scenario.file.sizing;
+    let Some(main) = analysis.variants.first() else {
+        return;
+    };
+    elements.push(Element::Heading(2, headings::SUMMARY.into()));
+    elements.push(Element::Paragraph(format!(
+        "How many containers can one press serve (variant {})? Per agent: the largest N \
+         whose fresh evaluation shifts show, at every N up to it, every target met with the \
+         whole interval; \"any trained seed\" asks the same of the trained seeds taken in \
+         turn. The binding target is the one closest to its limit at that N. Targets: {}.",
+        main.name,
+        join(
+            Target::ALL
+                .iter()
+                .map(|&t| analysis::describe_target(t, scenario))
+        )
+    )));
+    push_table(elements, tables::summary(analysis), "No agent has results.");
+    elements.extend(
+        charts
+            .first()
+            .and_then(|c| c.sizing.as_ref())
+            .map(Element::Chart),
+    );
+}
+
+fn sizing_part(elements: &mut Vec<Element>, scenario: &Scenario, analysis: &Analysis) {
+    let looks = Looks::new(&scenario.file.sizing);
     elements.push(Element::Heading(2, headings::SIZING.into()));
-    elements.push(Element::Paragraph(
-        "The recommended size is the largest number of containers N such that this N and every \
-         smaller evaluated N meet every target with the upper end of their 95% confidence \
-         interval (layouts of equal N must all pass). Override agents are judged at their θ* of \
-         each layout. The binding target is the one that fails at the next larger evaluated N."
-            .into(),
-    ));
+    elements.push(Element::Paragraph(format!(
+        "θ* and the deployed seed are chosen on tuning shifts; every figure below comes from \
+         evaluation shifts drawn from a separate random stream. Each layout is evaluated in \
+         batches: after {} shifts, and after twice as many each time up to {}, every target \
+         is judged by its interval; a target passes when the whole interval is on the good \
+         side of its limit and fails when it is wholly on the other side. The layout passes \
+         when every target passes and fails as soon as one fails; when the cap is reached \
+         first it is undecided, which never counts as a pass. Each look uses a {:.2}% \
+         interval so that over all {} looks a wrong verdict stays below {:.0}%. The \
+         recommended N is the largest N such that it and every smaller studied N pass; the \
+         next N says why it stops.",
+        looks.sizes[0],
+        looks.cap(),
+        100.0 * looks.level(),
+        looks.sizes.len(),
+        100.0 * (1.0 - CONFIDENCE_LEVEL),
+    )));
     elements.push(Element::Bullets(
-        SizingTarget::ALL
+        Target::ALL
             .iter()
-            .map(|t| format!("target: {}", t.describe(targets)))
+            .map(|&t| format!("target: {}", analysis::describe_target(t, scenario)))
             .collect(),
     ));
     push_table(elements, tables::sizing(analysis), "No agent has results.");
-    elements.extend(
-        charts
-            .iter()
-            .filter_map(|c| c.sizing.as_ref())
-            .map(Element::Chart),
-    );
+    for variant in &analysis.variants {
+        elements.push(Element::Heading(
+            3,
+            format!("{} (variant {})", headings::EVALUATIONS, variant.name),
+        ));
+        elements.push(Element::Note(
+            "The deciding target is the failing or undecided one, or for a pass the one \
+             closest to its limit; its interval is at the looks' level."
+                .into(),
+        ));
+        push_table(elements, tables::evaluations(variant), "No results.");
+    }
 }
 
 fn variant_part<'a>(
@@ -151,51 +243,60 @@ fn variant_part<'a>(
         2,
         format!("Variant {}{main_note}", variant.name),
     ));
-    let seed_note = "Each seed is scored by its mean collision steps over its rollouts. The best \
-                     seed has the fewest; the median seed is the median of the other seeds (of \
-                     two middle ones the better). Cells are mean ± std over that seed's rollouts.";
+    let interval_note = &format!(
+        "Estimate [95% interval] over the evaluation shifts: the overflow rate with a {} \
+         interval; safety %, deviation %, throughput and higher-peak share pooled over shifts \
+         with a bootstrap over shifts (widened to the Wilson interval of the pooled counts for \
+         safety and higher-peak share); other figures as means per shift with a Student-t \
+         interval.",
+        rate_text(scenario.file.sizing.rate_interval)
+    );
 
-    section(elements, headings::MAIN, seed_note);
-    push_table(elements, tables::main(variant), &no_data(&MAIN_AGENTS));
+    section(elements, headings::DEPLOYED, interval_note);
+    let deployed = tables::deployed_targets(variant);
+    if deployed.is_empty() {
+        elements.push(Element::Paragraph("No evaluation results.".into()));
+    }
+    elements.extend(deployed.into_iter().map(Element::Table));
+
+    section(
+        elements,
+        headings::POPULATION,
+        &format!(
+            "The trained seeds in turn (shift j runs seed j mod {}), at the θ* chosen over \
+             every seed's tuning shifts. {}",
+            scenario.file.evaluation.policy_seeds, interval_note
+        ),
+    );
+    let population = tables::population_targets(variant);
+    if population.is_empty() {
+        elements.push(Element::Paragraph(
+            "No learned agent in this variant.".into(),
+        ));
+    }
+    elements.extend(population.into_iter().map(Element::Table));
 
     section(
         elements,
         headings::PEAKS,
-        "Higher/lower peak hits is Σ higher-peak hits / Σ lower-peak hits over all episodes \
-         (n/a without a lower-peak hit). Empties and lost requests are per container per shift.",
+        "Deployed policies on evaluation shifts. Higher/lower peak hits is Σ higher-peak hits \
+         / Σ lower-peak hits (n/a without a lower-peak hit). Empties and lost requests are per \
+         container per shift.",
     );
     push_table(elements, tables::peaks(variant), &no_data(&PEAK_AGENTS));
 
-    section(elements, headings::BASELINES, seed_note);
-    let baselines = tables::baselines(variant);
-    if baselines.is_empty() {
-        elements.push(Element::Paragraph(no_data(&BASELINE_AGENTS)));
-    }
-    elements.extend(baselines.into_iter().map(Element::Table));
-
-    section(
-        elements,
-        headings::THROUGHPUT,
-        "Mean [95% CI] over every episode of every seed (policy seeds × rollouts). Per-episode \
-         ratios that are undefined (no empties) are left out. With no overflow observed, the interval of the overflow \
-         rate collapses to [0, 0]; it does not prove the rate is zero.",
-    );
+    section(elements, headings::THROUGHPUT, interval_note);
     push_table(elements, tables::throughput(variant), "No results.");
     elements.extend(charts.throughput.iter().map(Element::Chart));
 
-    let criterion = match scenario.file.sweep.theta_star {
-        ThetaCriterion::MinCv => "the lowest CV (MODEL.md's rule, `sweep.theta_star = \"min_cv\"`)",
-        ThetaCriterion::MinCollisions => {
-            "the fewest mean collision steps (`sweep.theta_star = \"min_collisions\"`)"
-        }
-    };
     section(
         elements,
         headings::THETA,
         &format!(
-            "CV is the coefficient of variation of collision steps over all episodes; θ* (✓) is \
-             the θ with {criterion}; ties go to the smaller θ and an undefined figure (a θ \
-             without any collision step has no CV) ranks last. Other columns are means per shift."
+            "Every θ over every seed's tuning shifts, estimate [95% interval]. ✓ marks the \
+             sweep's θ*, the θ that {}; \"cv\" marks the published rule's θ* (lowest CV of \
+             collision steps).",
+            criterion_text(scenario.file.sweep.theta_star)
         ),
     );
     push_table(
@@ -203,16 +304,15 @@ fn variant_part<'a>(
         tables::theta_curve(variant),
         "No override agent in this variant.",
     );
-    elements.extend(charts.cv_theta.iter().map(Element::Chart));
+    elements.extend(charts.threshold.iter().map(Element::Chart));
 
     section(
         elements,
         headings::TRACES,
         &format!(
-            "One episode per agent on the largest layout (at θ* for override agents, the \
-             smallest seed with a stored trace), first {TRACE_WINDOW_STEPS} steps. Each line is \
-             a container's volume minus its higher peak: 0 is the higher peak, +{} the critical \
-             limit.",
+            "One evaluation shift per agent's deployed policy on the largest layout. Each line \
+             is a container's volume minus its higher peak: 0 is the higher peak, +{} the \
+             critical limit.",
             scenario.file.evaluation.safety_margin
         ),
     );
@@ -222,6 +322,23 @@ fn variant_part<'a>(
         ));
     }
     elements.extend(charts.traces.iter().map(Element::Chart));
+
+    let seed_note = format!(
+        "The published method's protocol, kept for comparison with the paper: {} seeds × {} \
+         tuning shifts, θ* by the lowest CV of collision steps, each seed scored by its mean \
+         collision steps; the best seed has the fewest, the median seed is the median of the \
+         others. Seeds and θ* are chosen on the very shifts shown, so these figures are biased \
+         in the agents' favour. Cells are mean ± std over that seed's shifts.",
+        scenario.file.evaluation.policy_seeds, scenario.file.evaluation.rollouts
+    );
+    section(elements, headings::PROTOCOL, &seed_note);
+    push_table(elements, tables::main(variant), &no_data(&MAIN_AGENTS));
+    let baselines = tables::baselines(variant);
+    if baselines.is_empty() {
+        elements.push(Element::Paragraph(no_data(&BASELINE_AGENTS)));
+    }
+    elements.extend(baselines.into_iter().map(Element::Table));
+    elements.extend(charts.cv_theta.iter().map(Element::Chart));
 }
 
 fn section(elements: &mut Vec<Element>, heading: &str, note: &str) {

@@ -7,14 +7,18 @@ use crate::report::analysis::{Analysis, ConfigAnalysis, VariantAnalysis};
 use crate::report::format::csv_float;
 
 /// Statistics `summary.csv` gives for every metric, as column suffixes.
-const STATISTICS: [&str; 6] = ["mean", "std", "se", "cv_pct", "ci_lo", "ci_hi"];
+/// `estimate` is the figure the interval is of (a rate, pooled ratio or
+/// mean); `mean` is the mean of the per-shift values.
+const STATISTICS: [&str; 7] = ["estimate", "mean", "std", "se", "cv_pct", "ci_lo", "ci_hi"];
 
-/// Keys of a configuration: variant, layout, containers, agent, theta.
-const CONFIG_COLUMNS: [&str; 5] = ["variant", "layout", "containers", "agent", "theta"];
+/// Keys of a configuration: variant, stage (`tuning`, `deployed` or
+/// `population`), layout, containers, agent, theta.
+const CONFIG_COLUMNS: [&str; 6] = ["variant", "stage", "layout", "containers", "agent", "theta"];
 
 fn config_fields(variant: &VariantAnalysis, config: &ConfigAnalysis) -> Vec<String> {
     vec![
         variant.name.clone(),
+        config.answer.map_or("tuning", |a| a.name()).to_string(),
         config.layout.clone(),
         config.containers.to_string(),
         config.agent.to_string(),
@@ -48,11 +52,11 @@ pub(crate) fn cells(analysis: &Analysis) -> String {
     document(header.collect(), rows)
 }
 
-/// Per configuration: episodes, θ\* flag and every metric's statistics.
+/// Per configuration: episodes, θ\* flags and every metric's statistics.
 pub(crate) fn summary(analysis: &Analysis) -> String {
     let header = CONFIG_COLUMNS
         .iter()
-        .chain(&["episodes", "theta_star"])
+        .chain(&["episodes", "theta_star", "protocol_theta_star"])
         .map(|s| s.to_string())
         .chain(Metric::ALL.iter().flat_map(|m| {
             STATISTICS
@@ -63,10 +67,21 @@ pub(crate) fn summary(analysis: &Analysis) -> String {
         let mut fields = config_fields(variant, config);
         fields.push(config.episodes.to_string());
         fields.push(config.theta_star.to_string());
+        fields.push(config.protocol_theta_star.to_string());
         for metric in &config.metrics {
             let s = &metric.summary;
-            fields
-                .extend([s.mean, s.std, s.se, s.cv_pct, metric.ci.lo, metric.ci.hi].map(csv_float));
+            fields.extend(
+                [
+                    metric.estimate,
+                    s.mean,
+                    s.std,
+                    s.se,
+                    s.cv_pct,
+                    metric.ci.lo,
+                    metric.ci.hi,
+                ]
+                .map(csv_float),
+            );
         }
         fields
     });

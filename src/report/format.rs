@@ -11,7 +11,7 @@ pub(crate) const MISSING: &str = "n/a";
 pub(crate) fn decimals(metric: Metric) -> usize {
     match metric {
         Metric::Overflow | Metric::RewardPerAction => 3,
-        Metric::DevPct | Metric::SafetyPct | Metric::CollisionsPer100 => 2,
+        Metric::DevPct | Metric::SafetyPct | Metric::CollisionsPer100 | Metric::PressHours => 2,
         _ => 1,
     }
 }

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::metrics::Metric;
-use crate::report::analysis::{Analysis, SizingPoint, SizingVerdict};
+use crate::report::analysis::{Analysis, Completeness, LayoutEvaluation, SizingVerdict};
 use crate::scenario::{Scenario, SizingSettings};
 use crate::stats::CONFIDENCE_LEVEL;
 
@@ -15,7 +15,8 @@ struct SummaryFile<'a> {
     scenario: ScenarioInfo<'a>,
     protocol: Protocol<'a>,
     targets: &'a SizingSettings,
-    /// The selected θ per variant, layout and override agent.
+    completeness: Completeness,
+    /// The sweep's θ per variant, layout and override agent, chosen on tuning shifts.
     theta_star: Vec<ThetaStar<'a>>,
     sizing: Vec<Sizing<'a>>,
     /// One object per variant, layout, agent and θ.
@@ -51,10 +52,13 @@ struct ThetaStar<'a> {
 struct Sizing<'a> {
     variant: &'a str,
     agent: &'a str,
+    answer: &'a str,
     #[serde(flatten)]
     verdict: &'a SizingVerdict,
+    recommendation: String,
     binding_text: String,
-    points: &'a [SizingPoint],
+    next_text: String,
+    evaluations: &'a [LayoutEvaluation],
 }
 
 #[derive(Serialize)]
@@ -63,16 +67,22 @@ struct ConfigSummary<'a> {
     layout: &'a str,
     containers: usize,
     agent: &'a str,
+    /// `tuning`, `deployed` or `population`.
+    stage: &'a str,
     theta: Option<f64>,
     episodes: usize,
-    /// True only for an override agent's selected θ.
+    /// Tuning only: this θ is the sweep's θ\*.
     theta_star: bool,
+    /// Tuning only: this θ is the published rule's θ\* (lowest CV).
+    protocol_theta_star: bool,
     metrics: BTreeMap<&'static str, MetricSummary>,
 }
 
 #[derive(Serialize)]
 struct MetricSummary {
     n: usize,
+    /// The figure: a rate, a pooled ratio or a mean; the interval is its own.
+    estimate: f64,
     mean: f64,
     std: f64,
     se: f64,
@@ -104,6 +114,7 @@ pub(crate) fn summary(scenario: &Scenario, analysis: &Analysis) -> anyhow::Resul
                     let s = &metric.summary;
                     let summary = MetricSummary {
                         n: s.n,
+                        estimate: metric.estimate,
                         mean: s.mean,
                         std: s.std,
                         se: s.se,
@@ -119,18 +130,23 @@ pub(crate) fn summary(scenario: &Scenario, analysis: &Analysis) -> anyhow::Resul
                 layout: &config.layout,
                 containers: config.containers,
                 agent: config.agent.name(),
+                stage: config.answer.map_or("tuning", |a| a.name()),
                 theta: config.theta,
                 episodes: config.episodes,
                 theta_star: config.theta_star,
+                protocol_theta_star: config.protocol_theta_star,
                 metrics,
             });
         }
         sizing.extend(variant.sizing.iter().map(|s| Sizing {
             variant: &variant.name,
             agent: s.agent.name(),
+            answer: s.answer.name(),
             verdict: &s.verdict,
-            binding_text: s.verdict.binding_text(),
-            points: &s.points,
+            recommendation: s.verdict.largest_text(),
+            binding_text: s.verdict.margin_text(),
+            next_text: s.verdict.stop_text(),
+            evaluations: &s.evaluations,
         }));
     }
     let document = SummaryFile {
@@ -148,6 +164,7 @@ pub(crate) fn summary(scenario: &Scenario, analysis: &Analysis) -> anyhow::Resul
             safety_margin: file.evaluation.safety_margin,
         },
         targets: &file.sizing,
+        completeness: analysis.completeness,
         theta_star,
         sizing,
         summary,

@@ -22,6 +22,7 @@ use std::path::{Path, PathBuf};
 
 use crate::agent_kind::SweepAgent;
 use crate::io::write_atomic;
+use crate::sweep::Answer;
 use analysis::{Analysis, SizingVerdict};
 
 pub use crate::sweep::SweepResults;
@@ -29,31 +30,40 @@ pub use crate::sweep::SweepResults;
 /// What a command prints once the report is written.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReportSummary {
-    /// Per variant (main first) and agent.
+    /// `complete: …` or `incomplete: …`, see [`analysis::Completeness`].
+    pub completeness: String,
+    /// Per variant (main first), agent and answer.
     pub sizing: Vec<SizingAnswer>,
     /// Every file written, in writing order.
     pub files: Vec<PathBuf>,
 }
 
-/// The sizing recommendation of one agent in one variant.
+/// The sizing recommendation of one agent in one variant, for one answer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SizingAnswer {
     pub variant: String,
     pub agent: SweepAgent,
+    pub answer: Answer,
     pub verdict: SizingVerdict,
 }
 
 impl fmt::Display for ReportSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "Sizing recommendation (largest N; binding target):")?;
+        writeln!(f, "Store {}", self.completeness)?;
+        writeln!(
+            f,
+            "Sizing recommendation (containers per press; binding target; next N):"
+        )?;
         for answer in &self.sizing {
             writeln!(
                 f,
-                "  {} / {}: {}; {}",
+                "  {} / {} / {}: {}; {}; {}",
                 answer.variant,
                 answer.agent,
+                answer.answer.name(),
                 answer.verdict.largest_text(),
-                answer.verdict.binding_text()
+                answer.verdict.margin_text(),
+                answer.verdict.stop_text()
             )?;
         }
         writeln!(f, "Wrote {} files:", self.files.len())?;
@@ -73,7 +83,7 @@ impl fmt::Display for ReportSummary {
 /// `idle-mu-x1.2.svg`.
 pub fn write_report(results: &SweepResults, dir: &Path) -> anyhow::Result<ReportSummary> {
     let scenario = &results.scenario;
-    let analysis = Analysis::new(scenario, &results.episodes);
+    let analysis = Analysis::new(scenario, &results.grid, &results.episodes);
     let variant_charts = analysis
         .variants
         .iter()
@@ -115,9 +125,14 @@ pub fn write_report(results: &SweepResults, dir: &Path) -> anyhow::Result<Report
             variant.sizing.iter().map(|s| SizingAnswer {
                 variant: variant.name.clone(),
                 agent: s.agent,
+                answer: s.answer,
                 verdict: s.verdict.clone(),
             })
         })
         .collect();
-    Ok(ReportSummary { sizing, files })
+    Ok(ReportSummary {
+        completeness: analysis.completeness.text(),
+        sizing,
+        files,
+    })
 }

@@ -2,11 +2,13 @@
 //! exporters so that both show the same numbers.
 
 use crate::agent_kind::SweepAgent;
+use crate::decision::Verdict;
 use crate::metrics::Metric;
 use crate::report::analysis::{
-    Analysis, CellAnalysis, ConfigAnalysis, LayoutSize, VariantAnalysis,
+    Analysis, CellAnalysis, ConfigAnalysis, EvaluationState, LayoutSize, VariantAnalysis,
 };
 use crate::report::format;
+use crate::sweep::Answer;
 
 /// A header row and body rows of text cells.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,7 +24,8 @@ impl Table {
     }
 }
 
-/// Agents of the main table: the curriculum agent without and with the override.
+/// Agents of the published protocol's main table: the curriculum agent
+/// without and with the override.
 pub(crate) const MAIN_AGENTS: [SweepAgent; 2] = [SweepAgent::PpoCl, SweepAgent::PpoClCm];
 pub(crate) const PEAK_AGENTS: [SweepAgent; 3] =
     [SweepAgent::NaivePpo, SweepAgent::PpoCl, SweepAgent::PpoClCm];
@@ -34,17 +37,20 @@ pub(crate) const BASELINE_AGENTS: [SweepAgent; 3] = [
 const MAIN_METRICS: [Metric; 3] = [Metric::Collisions, Metric::DevPct, Metric::RewardPerAction];
 /// What the baselines add to the main table's metrics.
 const SAFETY_METRICS: [Metric; 2] = [Metric::Overflow, Metric::SafetyPct];
+/// The sizing targets' figures, split in two tables that fit a PDF page.
+const TARGET_METRICS: [Metric; 3] = [Metric::Overflow, Metric::SafetyPct, Metric::Collisions];
+const QUALITY_METRICS: [Metric; 3] = [Metric::DevPct, Metric::Throughput, Metric::HigherPeakPct];
 const THROUGHPUT_METRICS: [Metric; 4] = [
     Metric::Idle,
     Metric::Volume,
-    Metric::Overflow,
-    Metric::SafetyPct,
+    Metric::Empties,
+    Metric::PressHours,
 ];
 const THETA_CURVE_METRICS: [Metric; 4] = [
     Metric::Collisions,
     Metric::Overflow,
     Metric::Volume,
-    Metric::Overrides,
+    Metric::SafetyPct,
 ];
 
 /// Key columns, then one column per metric. Metric labels break over two
@@ -72,25 +78,77 @@ fn two_lines(label: &str) -> String {
     }
 }
 
-/// θ\* of an override configuration, a dash for the others.
-fn theta_star(config: &ConfigAnalysis) -> String {
-    config.theta.map_or("—".to_string(), format::theta)
+/// θ of a configuration, a dash without an override.
+fn theta_text(theta: Option<f64>) -> String {
+    theta.map_or("—".to_string(), format::theta)
 }
 
-/// The reported configuration of each of `agents` on each layout, in
+/// The deployed seed of a learned agent, a dash for a rule.
+fn seed_text(seed: Option<u64>) -> String {
+    seed.map_or("—".to_string(), |s| s.to_string())
+}
+
+/// The configuration `pick` chooses for each of `agents` on each layout, in
 /// layout then agent order.
-fn reported<'a>(
+fn per_layout<'a>(
     variant: &'a VariantAnalysis,
     agents: &'a [SweepAgent],
+    pick: impl Fn(&'a VariantAnalysis, &str, SweepAgent) -> Option<&'a ConfigAnalysis> + Copy + 'a,
 ) -> impl Iterator<Item = (&'a LayoutSize, &'a ConfigAnalysis)> + 'a {
     variant.layouts.iter().flat_map(move |layout| {
         agents
             .iter()
-            .filter_map(move |&agent| Some((layout, variant.reported(&layout.name, agent)?)))
+            .filter_map(move |&agent| Some((layout, pick(variant, &layout.name, agent)?)))
     })
 }
 
-/// Largest N and binding target per variant and agent.
+/// Page 1: per agent of the main variant, both answers, θ\*, the deployed
+/// seed and the binding target with its margin.
+pub(crate) fn summary(analysis: &Analysis) -> Option<Table> {
+    let variant = analysis.variants.first()?;
+    let rows = variant
+        .agents
+        .iter()
+        .filter_map(|&agent| {
+            let deployed = variant.sizing_of(agent, Answer::Deployed)?;
+            let population = variant
+                .sizing_of(agent, Answer::Population)
+                .unwrap_or(deployed);
+            let at = |n: Option<usize>| {
+                deployed
+                    .evaluations
+                    .iter()
+                    .filter(|e| Some(e.containers) == n)
+                    .max_by_key(|e| e.containers)
+            };
+            let chosen = at(deployed.verdict.largest).or_else(|| deployed.evaluations.first());
+            Some(vec![
+                agent.to_string(),
+                deployed.verdict.largest_text(),
+                population.verdict.largest_text(),
+                chosen.map_or("—".into(), |e| theta_text(e.theta)),
+                chosen.map_or("—".into(), |e| seed_text(e.seed)),
+                deployed.verdict.margin_text(),
+            ])
+        })
+        .collect();
+    Table::new(
+        [
+            "agent",
+            "containers per press\n(deployed policy)",
+            "any trained seed",
+            "θ* at that N",
+            "deployed seed",
+            "binding target\n(margin)",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    )
+}
+
+/// Both answers per variant and agent: recommended N, what stops it, the
+/// binding target's margin and the evaluation shifts used per layout.
 pub(crate) fn sizing(analysis: &Analysis) -> Option<Table> {
     let rows = analysis
         .variants
@@ -100,22 +158,164 @@ pub(crate) fn sizing(analysis: &Analysis) -> Option<Table> {
                 vec![
                     variant.name.clone(),
                     sizing.agent.to_string(),
+                    sizing.answer.name().to_string(),
                     sizing.verdict.largest_text(),
-                    sizing.verdict.binding_text(),
+                    sizing.verdict.margin_text(),
+                    sizing.verdict.stop_text(),
+                    sizing
+                        .evaluations
+                        .iter()
+                        .map(|e| e.shifts.to_string())
+                        .collect::<Vec<_>>()
+                        .join(" / "),
                 ]
             })
         })
         .collect();
     Table::new(
-        ["variant", "agent", "largest N (layout)", "binding target"]
-            .map(String::from)
-            .to_vec(),
+        [
+            "variant",
+            "agent",
+            "answer",
+            "recommended N",
+            "binding target\n(margin)",
+            "next N",
+            "shifts used\n(per layout)",
+        ]
+        .map(String::from)
+        .to_vec(),
         rows,
     )
 }
 
-/// Best and median seed of `agents`, each `metrics` as mean ± std over the
-/// seed's rollouts.
+/// Per layout, agent and answer: the verdict and the interval of the
+/// target that decided it.
+pub(crate) fn evaluations(variant: &VariantAnalysis) -> Option<Table> {
+    let rows = variant
+        .sizing
+        .iter()
+        .flat_map(|sizing| sizing.evaluations.iter().map(move |e| (sizing, e)))
+        .map(|(sizing, e)| {
+            let (verdict, deciding) = match &e.state {
+                EvaluationState::Untuned { missing_cells } => (
+                    "undecided".to_string(),
+                    format!("tuning incomplete ({missing_cells} cells missing)"),
+                ),
+                EvaluationState::Unfinished { .. } => {
+                    ("undecided".to_string(), "evaluation unfinished".to_string())
+                }
+                EvaluationState::Finished { assessment } => {
+                    let deciding = assessment.binding().map_or(String::new(), |c| {
+                        let metric = c.target.metric();
+                        format!(
+                            "{} {}\n[{}, {}] vs {}",
+                            c.target.name(),
+                            format::metric_value(metric, c.estimate),
+                            format::metric_value(metric, c.interval.lo),
+                            format::metric_value(metric, c.interval.hi),
+                            format::metric_value(metric, c.limit)
+                        )
+                    });
+                    (verdict_text(assessment.verdict).to_string(), deciding)
+                }
+            };
+            vec![
+                e.layout.clone(),
+                sizing.agent.to_string(),
+                sizing.answer.name().to_string(),
+                seed_text(e.seed),
+                theta_text(e.theta),
+                e.shifts.to_string(),
+                verdict,
+                deciding,
+            ]
+        })
+        .collect();
+    Table::new(
+        [
+            "layout",
+            "agent",
+            "answer",
+            "seed",
+            "θ*",
+            "shifts",
+            "verdict",
+            "deciding target\n[interval] vs limit",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    )
+}
+
+fn verdict_text(verdict: Verdict) -> &'static str {
+    match verdict {
+        Verdict::Pass => "pass",
+        Verdict::Fail => "fail",
+        Verdict::Undecided => "undecided",
+    }
+}
+
+/// Estimate [95% interval] of `metrics` for every agent's `answer` per layout.
+pub(crate) fn evaluated(
+    variant: &VariantAnalysis,
+    answer: Answer,
+    metrics: &[Metric],
+) -> Option<Table> {
+    let agents: Vec<SweepAgent> = variant
+        .agents
+        .iter()
+        .copied()
+        .filter(|a| answer == Answer::Deployed || a.learned().is_some())
+        .collect();
+    let rows = per_layout(variant, &agents, move |v, layout, agent| {
+        v.evaluated(layout, agent, answer)
+    })
+    .map(|(layout, config)| {
+        [
+            layout.name.clone(),
+            config.agent.to_string(),
+            seed_text(config.deployed_seed()),
+            theta_text(config.theta),
+            config.episodes.to_string(),
+        ]
+        .into_iter()
+        .chain(metrics.iter().map(|&m| {
+            let metric = config.metric(m);
+            format::mean_ci(m, metric.estimate, &metric.ci)
+        }))
+        .collect()
+    })
+    .collect::<Vec<Vec<String>>>();
+    Table::new(
+        header(&["layout", "agent", "seed", "θ*", "shifts"], metrics),
+        rows,
+    )
+}
+
+/// The deployed policies' sizing figures.
+pub(crate) fn deployed_targets(variant: &VariantAnalysis) -> Vec<Table> {
+    [TARGET_METRICS.as_slice(), QUALITY_METRICS.as_slice()]
+        .into_iter()
+        .filter_map(|metrics| evaluated(variant, Answer::Deployed, metrics))
+        .collect()
+}
+
+/// The trained seeds' sizing figures, as a population.
+pub(crate) fn population_targets(variant: &VariantAnalysis) -> Vec<Table> {
+    [TARGET_METRICS.as_slice(), QUALITY_METRICS.as_slice()]
+        .into_iter()
+        .filter_map(|metrics| evaluated(variant, Answer::Population, metrics))
+        .collect()
+}
+
+/// Idle time, volume, empties and press hours of every deployed policy.
+pub(crate) fn throughput(variant: &VariantAnalysis) -> Option<Table> {
+    evaluated(variant, Answer::Deployed, &THROUGHPUT_METRICS)
+}
+
+/// Best and median seed of `agents` under the published protocol, each
+/// `metrics` as mean ± std over the seed's rollouts.
 pub(crate) fn seed_protocol(
     variant: &VariantAnalysis,
     agents: &[SweepAgent],
@@ -125,14 +325,14 @@ pub(crate) fn seed_protocol(
         [
             layout.name.clone(),
             config.agent.to_string(),
-            theta_star(config),
+            theta_text(config.theta),
             format!("{role} ({})", cell.seed),
         ]
         .into_iter()
         .chain(metrics.iter().map(|&m| format::mean_std(m, cell.metric(m))))
         .collect::<Vec<String>>()
     };
-    let rows = reported(variant, agents)
+    let rows = per_layout(variant, agents, VariantAnalysis::protocol)
         .flat_map(|(layout, config)| {
             [
                 ("best", config.best_seed()),
@@ -159,14 +359,15 @@ pub(crate) fn baselines(variant: &VariantAnalysis) -> Vec<Table> {
         .collect()
 }
 
-/// Higher/lower peak ratio and actions per container of the learned agents.
+/// Higher/lower peak ratio and actions per container of the learned
+/// agents' deployed policies.
 pub(crate) fn peaks(variant: &VariantAnalysis) -> Option<Table> {
-    let rows = reported(variant, &PEAK_AGENTS)
+    let rows = per_layout(variant, &PEAK_AGENTS, VariantAnalysis::reported)
         .map(|(layout, config)| {
             vec![
                 layout.name.clone(),
                 config.agent.to_string(),
-                theta_star(config),
+                theta_text(config.theta),
                 format::number(config.peak_ratio, 2),
                 format::number(config.empties_per_container, 2),
                 format::number(config.invalid_per_container, 2),
@@ -188,30 +389,9 @@ pub(crate) fn peaks(variant: &VariantAnalysis) -> Option<Table> {
     )
 }
 
-/// Idle time, volume, overflow and safety of every agent, mean [95% CI].
-pub(crate) fn throughput(variant: &VariantAnalysis) -> Option<Table> {
-    let rows = reported(variant, &variant.agents)
-        .map(|(layout, config)| {
-            [
-                layout.name.clone(),
-                config.agent.to_string(),
-                theta_star(config),
-            ]
-            .into_iter()
-            .chain(THROUGHPUT_METRICS.iter().map(|&m| {
-                let metric = config.metric(m);
-                format::mean_ci(m, metric.summary.mean, &metric.ci)
-            }))
-            .collect()
-        })
-        .collect();
-    Table::new(
-        header(&["layout", "agent", "θ*"], &THROUGHPUT_METRICS),
-        rows,
-    )
-}
-
-/// Every θ of every override agent and layout, θ\* marked.
+/// Every θ of every override agent and layout on tuning shifts, with
+/// intervals; the sweep's θ\* marked ✓, the published protocol's (lowest
+/// CV) marked "cv".
 pub(crate) fn theta_curve(variant: &VariantAnalysis) -> Option<Table> {
     let agents = variant.override_agents();
     let rows = variant
@@ -223,23 +403,30 @@ pub(crate) fn theta_curve(variant: &VariantAnalysis) -> Option<Table> {
                 .flat_map(move |&agent| variant.theta_curve(&layout.name, agent))
         })
         .map(|config| {
+            let marks = [
+                config.theta_star.then_some("✓"),
+                config.protocol_theta_star.then_some("cv"),
+            ];
             [
                 config.layout.clone(),
                 config.agent.to_string(),
                 config.theta.map_or_else(String::new, format::theta),
-                format::number(config.metric(Metric::Collisions).summary.cv_pct, 1),
             ]
             .into_iter()
-            .chain(
-                THETA_CURVE_METRICS
-                    .iter()
-                    .map(|&m| format::metric_value(m, config.metric(m).summary.mean)),
-            )
-            .chain([if config.theta_star { "✓" } else { "" }.to_string()])
+            .chain(THETA_CURVE_METRICS.iter().map(|&m| {
+                let metric = config.metric(m);
+                format::mean_ci(m, metric.estimate, &metric.ci)
+            }))
+            .chain([marks
+                .iter()
+                .flatten()
+                .copied()
+                .collect::<Vec<_>>()
+                .join(" ")])
             .collect()
         })
         .collect();
-    let mut columns = header(&["layout", "agent", "θ", "CV (%)"], &THETA_CURVE_METRICS);
+    let mut columns = header(&["layout", "agent", "θ"], &THETA_CURVE_METRICS);
     columns.push("θ*".to_string());
     Table::new(columns, rows)
 }

@@ -547,13 +547,17 @@ pub struct SweepSettings {
     pub theta_star: ThetaCriterion,
 }
 
-/// `min_cv`: the published method's lowest CV% of collision steps. `min_collisions`: the
-/// fewest mean collision steps (CV% = std/mean favours θ values with many
-/// collisions, whose mean is large).
+/// How θ\* is chosen on tuning shifts (docs/sweep.md, "Tuning and
+/// evaluation"). `targets`: among the θ that meet every sizing target, the
+/// one with the most volume processed. `min_cv`: the published method's
+/// lowest CV% of collision steps, which favours θ values with many
+/// collisions (CV% = std/mean). `min_collisions`: the fewest mean collision
+/// steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ThetaCriterion {
     #[default]
+    Targets,
     MinCv,
     MinCollisions,
 }
@@ -569,8 +573,8 @@ impl Default for SweepSettings {
     }
 }
 
-/// Targets of the sizing recommendation: the largest layout whose 95%
-/// confidence interval meets every one.
+/// Targets of the sizing recommendation and how many evaluation shifts may
+/// decide them (docs/sweep.md, "Sizing").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SizingSettings {
@@ -583,6 +587,27 @@ pub struct SizingSettings {
     /// Collision steps per shift.
     #[serde(default = "default_max_collisions")]
     pub max_collisions_per_shift: f64,
+    /// Volume deviation from the nearest ideal volume, in % of the volume
+    /// processed (bale quality).
+    #[serde(default = "default_max_dev_pct")]
+    pub max_dev_pct: f64,
+    /// Volume processed per hour of press time: small bales waste the
+    /// press's fixed transport time.
+    #[serde(default = "default_min_throughput")]
+    pub min_throughput: f64,
+    /// Empties within tolerance of the higher peak (the best bales), in % of
+    /// all empties.
+    #[serde(default = "default_min_higher_peak_pct")]
+    pub min_higher_peak_pct: f64,
+    /// The interval of the overflow rate.
+    #[serde(default)]
+    pub rate_interval: RateInterval,
+    /// Evaluation shifts of the first look; each further look doubles them.
+    #[serde(default = "default_first_look")]
+    pub first_look: usize,
+    /// Evaluation shifts after which a verdict still open is "undecided".
+    #[serde(default = "default_max_episodes")]
+    pub max_episodes: usize,
 }
 
 impl Default for SizingSettings {
@@ -591,8 +616,24 @@ impl Default for SizingSettings {
             max_overflow_rate: default_max_overflow_rate(),
             max_safety_pct: default_max_safety_pct(),
             max_collisions_per_shift: default_max_collisions(),
+            max_dev_pct: default_max_dev_pct(),
+            min_throughput: default_min_throughput(),
+            min_higher_peak_pct: default_min_higher_peak_pct(),
+            rate_interval: RateInterval::default(),
+            first_look: default_first_look(),
+            max_episodes: default_max_episodes(),
         }
     }
+}
+
+/// `wilson`: close to its nominal coverage for every rate. `clopper_pearson`:
+/// at least its nominal coverage, so wider (fewer layouts decided).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RateInterval {
+    #[default]
+    Wilson,
+    ClopperPearson,
 }
 
 fn default_sweep_agents() -> Vec<SweepAgent> {
@@ -619,4 +660,19 @@ fn default_max_safety_pct() -> f64 {
 }
 fn default_max_collisions() -> f64 {
     120.0
+}
+fn default_max_dev_pct() -> f64 {
+    50.0
+}
+fn default_min_throughput() -> f64 {
+    150.0
+}
+fn default_min_higher_peak_pct() -> f64 {
+    10.0
+}
+fn default_first_look() -> usize {
+    75
+}
+fn default_max_episodes() -> usize {
+    2000
 }

@@ -362,4 +362,31 @@ fn check_sweep(c: &mut Checker, s: &ScenarioFile) {
         "sizing.max_collisions_per_shift",
         s.sizing.max_collisions_per_shift,
     );
+    c.non_negative("sizing.max_dev_pct", s.sizing.max_dev_pct);
+    c.non_negative("sizing.min_throughput", s.sizing.min_throughput);
+    if !(0.0..=100.0).contains(&s.sizing.min_higher_peak_pct) {
+        c.fail(
+            "sizing.min_higher_peak_pct",
+            s.sizing.min_higher_peak_pct,
+            "must be a percentage in [0, 100]",
+        );
+    }
+    c.at_least("sizing.first_look", s.sizing.first_look, 10);
+    if s.sizing.max_episodes < s.sizing.first_look {
+        c.fail(
+            "sizing.max_episodes",
+            s.sizing.max_episodes,
+            "must be at least sizing.first_look",
+        );
+    }
+    if s.sizing.max_episodes > MAX_SIZING_EPISODES {
+        c.fail(
+            "sizing.max_episodes",
+            s.sizing.max_episodes,
+            &format!("must be at most {MAX_SIZING_EPISODES}"),
+        );
+    }
 }
+
+/// Evaluation shifts per layout and agent are kept in memory to decide.
+const MAX_SIZING_EPISODES: usize = 100_000;

@@ -1,14 +1,18 @@
-//! The sweep's grid: layouts × fill-rate variants × agents × θ (override
-//! agents only) × policy seeds, in one canonical order.
+//! The sweep's grid: layouts × fill-rate variants × agents (groups), each
+//! with θ (override agents only) × policy seeds of tuning cells, in one
+//! canonical order.
 
 use anyhow::Context;
 
-use super::record::CellKey;
+use serde::{Deserialize, Serialize};
+
+use super::record::GroupKey;
 use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::scenario::Scenario;
 
-/// What to sweep.
-#[derive(Debug, Clone)]
+/// What to sweep; stored with the results, so that a report knows what a
+/// complete store holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Grid {
     pub layouts: Vec<(String, usize)>,
     pub variants: Vec<String>,
@@ -74,33 +78,30 @@ impl Grid {
         self.agents.iter().any(|a| a.uses_override())
     }
 
-    /// Every cell, in canonical order: layout, variant, agent, θ, seed.
-    pub fn cells(&self) -> Vec<CellKey> {
-        let mut cells = Vec::new();
+    /// Every group, in canonical order: layout, variant, agent.
+    pub fn groups(&self) -> Vec<GroupKey> {
+        let mut groups = Vec::new();
         for (layout, containers) in &self.layouts {
             for variant in &self.variants {
                 for agent in &self.agents {
-                    let thetas: Vec<Option<f64>> = if agent.uses_override() {
-                        self.thetas.iter().copied().map(Some).collect()
-                    } else {
-                        vec![None]
-                    };
-                    for theta in thetas {
-                        for seed in 0..self.seeds {
-                            cells.push(CellKey {
-                                layout: layout.clone(),
-                                containers: *containers,
-                                variant: variant.clone(),
-                                agent: *agent,
-                                theta,
-                                seed,
-                            });
-                        }
-                    }
+                    groups.push(GroupKey {
+                        layout: layout.clone(),
+                        containers: *containers,
+                        variant: variant.clone(),
+                        agent: *agent,
+                    });
                 }
             }
         }
-        cells
+        groups
+    }
+
+    /// Tuning cells of every group.
+    pub fn tuning_cells(&self) -> usize {
+        self.groups()
+            .iter()
+            .map(|g| super::plan::tuning_cells(self, g).len())
+            .sum()
     }
 }
 
@@ -132,14 +133,15 @@ impl std::str::FromStr for Shard {
 }
 
 impl Shard {
-    /// Cells `index`, `index + count`, … of the canonical order: every shard
-    /// gets a mix of cheap and expensive cells.
-    pub fn select(&self, cells: Vec<CellKey>) -> Vec<CellKey> {
-        cells
+    /// Groups `index`, `index + count`, … of the canonical order: a group's
+    /// tuning decides its evaluation, so a group stays in one shard; every
+    /// shard gets a mix of cheap and expensive agents.
+    pub fn select(&self, groups: Vec<GroupKey>) -> Vec<GroupKey> {
+        groups
             .into_iter()
             .enumerate()
             .filter(|(i, _)| i % self.count == self.index)
-            .map(|(_, c)| c)
+            .map(|(_, g)| g)
             .collect()
     }
 }

@@ -1,11 +1,15 @@
 //! Sweeps: grid expansion, parallel execution and a resumable result store.
 
 pub mod grid;
+pub mod plan;
 pub mod record;
 pub mod run;
 pub mod store;
 
 pub use grid::{Grid, Shard};
-pub use record::{CellKey, EpisodeRecord, SweepResults, TraceContainer, TraceRecord};
+pub use plan::{Answer, GroupStatus};
+pub use record::{
+    CellKey, EpisodeRecord, GroupKey, Stage, SweepResults, TraceContainer, TraceRecord,
+};
 pub use run::{run_sweep, SweepOptions, SweepOutcome};
 pub use store::{store_path, Store};

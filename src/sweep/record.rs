@@ -5,13 +5,57 @@ use serde::{Deserialize, Serialize};
 
 use crate::agent_kind::SweepAgent;
 use crate::facility::ContainerSpec;
-use crate::metrics::Metric;
+use crate::metrics::{Metric, ShiftMetrics};
 
-/// One cell of the grid: an agent (at a threshold, for override agents) and
-/// a policy seed, on a layout under a fill-rate variant. A cell runs the
-/// scenario's `evaluation.rollouts` episodes.
+/// What a cell's shifts are for (docs/sweep.md, "Tuning and evaluation").
+/// Tuning and evaluation shifts come from disjoint random streams.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "stage", content = "batch")]
+pub enum Stage {
+    /// The grid: every θ and seed on `evaluation.rollouts` tuning shifts
+    /// each, from which θ\* and the deployed seed are chosen (and the
+    /// published protocol's tables are made).
+    Tuning,
+    /// Batch `k` of the sequential evaluation of the deployed policy.
+    Deployed(usize),
+    /// Batch `k` of the sequential evaluation of the trained seeds as a
+    /// population: shift `j` of the batch runs seed `j mod policy_seeds`.
+    Population(usize),
+}
+
+impl Stage {
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Tuning => "tuning",
+            Stage::Deployed(_) => "deployed",
+            Stage::Population(_) => "population",
+        }
+    }
+
+    /// The evaluation batch; `None` for tuning.
+    pub fn batch(self) -> Option<usize> {
+        match self {
+            Stage::Tuning => None,
+            Stage::Deployed(k) | Stage::Population(k) => Some(k),
+        }
+    }
+
+    /// From the store's `stage` and `batch` columns.
+    pub fn from_parts(name: &str, batch: Option<usize>) -> Option<Stage> {
+        match (name, batch) {
+            ("tuning", None) => Some(Stage::Tuning),
+            ("deployed", Some(k)) => Some(Stage::Deployed(k)),
+            ("population", Some(k)) => Some(Stage::Population(k)),
+            _ => None,
+        }
+    }
+}
+
+/// One cell: an agent (at a threshold, for override agents) and a policy
+/// seed, on a layout under a fill-rate variant, for one [`Stage`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CellKey {
+    pub stage: Stage,
     pub layout: String,
     /// Containers of the layout (the sizing axis).
     pub containers: usize,
@@ -26,14 +70,39 @@ pub struct CellKey {
 }
 
 impl CellKey {
-    /// A stable text key, e.g. `12b1p/nominal/ppo-cl-cm/theta=0.05/seed=3`.
+    /// A stable text key, e.g. `tuning/12b1p/nominal/ppo-cl-cm/theta=0.05/seed=3`
+    /// or `deployed-2/12b1p/nominal/ppo-cl/seed=7`.
     pub fn id(&self) -> String {
         let theta = self.theta.map_or(String::new(), |t| format!("/theta={t}"));
+        let stage = match self.stage.batch() {
+            None => self.stage.name().to_string(),
+            Some(k) => format!("{}-{k}", self.stage.name()),
+        };
         format!(
-            "{}/{}/{}{theta}/seed={}",
+            "{stage}/{}/{}/{}{theta}/seed={}",
             self.layout, self.variant, self.agent, self.seed
         )
     }
+
+    /// The (layout, variant, agent) group the cell belongs to.
+    pub fn group(&self) -> GroupKey {
+        GroupKey {
+            layout: self.layout.clone(),
+            containers: self.containers,
+            variant: self.variant.clone(),
+            agent: self.agent,
+        }
+    }
+}
+
+/// An agent on a layout under a variant: the unit of θ\* and seed choice,
+/// of sequential evaluation and of sharding.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct GroupKey {
+    pub layout: String,
+    pub containers: usize,
+    pub variant: String,
+    pub agent: SweepAgent,
 }
 
 /// One finished evaluation episode.
@@ -42,8 +111,11 @@ pub struct EpisodeRecord {
     pub cell: CellKey,
     /// 0-based rollout within the cell.
     pub rollout: usize,
-    /// The facility's episode index (shared by all agents: common random numbers).
+    /// The shift's index in its stage's stream (shared by all agents: common
+    /// random numbers).
     pub episode: u64,
+    /// The facility's seed of the shift (its fill noise and initial volumes).
+    pub shift_seed: u64,
     /// Values in [`Metric::ALL`] order (NaN where undefined).
     pub metrics: Vec<f64>,
     pub valid_per_container: Vec<usize>,
@@ -56,7 +128,13 @@ impl EpisodeRecord {
             .iter()
             .position(|&m| m == metric)
             .expect("every metric is in ALL");
-        self.metrics[index]
+        self.metrics.get(index).copied().unwrap_or(f64::NAN)
+    }
+}
+
+impl ShiftMetrics for EpisodeRecord {
+    fn metric(&self, metric: Metric) -> f64 {
+        EpisodeRecord::metric(self, metric)
     }
 }
 
@@ -94,6 +172,8 @@ pub struct TraceRecord {
 #[derive(Debug, Clone)]
 pub struct SweepResults {
     pub scenario: crate::scenario::Scenario,
+    /// The grid the sweep was made for: what a complete store holds.
+    pub grid: super::grid::Grid,
     pub episodes: Vec<EpisodeRecord>,
     pub traces: Vec<TraceRecord>,
 }

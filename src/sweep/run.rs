@@ -1,6 +1,7 @@
 //! Running a sweep: find the inputs that are missing or stale, load them,
-//! evaluate every pending cell in parallel, and commit each finished cell to
-//! the store.
+//! then in rounds evaluate every pending cell in parallel (the tuning
+//! cells, then each look of the sequential evaluation) and commit each
+//! finished cell to the store.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -11,14 +12,15 @@ use indicatif::ProgressBar;
 use rayon::prelude::*;
 
 use super::grid::Grid;
-use super::record::{CellKey, EpisodeRecord, TraceContainer, TraceRecord};
+use super::plan::{cell_shifts, GroupStatus};
+use super::record::{CellKey, EpisodeRecord, GroupKey, Stage, TraceContainer, TraceRecord};
 use super::store::{store_path, Store};
 use crate::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
 use crate::agent_kind::{Composition, LearnedAgent, OverrideBase};
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
-use crate::metrics::Metric;
+use crate::metrics::{EpisodeMetrics, Metric};
 use crate::ppo::artifacts::{load_policy, policy_dir, SeedFiles, TrainingSpec};
 use crate::ppo::seeds::SeedStatuses;
 use crate::progress::Bars;
@@ -40,7 +42,7 @@ pub struct SweepOptions {
 
 /// What a finished (or partly resumed) sweep did.
 pub struct SweepOutcome {
-    pub total_cells: usize,
+    /// Cells already in the store.
     pub skipped: usize,
     pub ran: usize,
     pub store: PathBuf,
@@ -182,27 +184,27 @@ fn load_inputs(
     Ok(inputs)
 }
 
-/// Runs the pending cells of `cells` and commits each to the store. The
-/// inputs must be there: see [`missing_inputs`].
+/// Runs `groups` to completion: their tuning cells, then their sequential
+/// evaluation batch by batch, committing each cell to the store as it
+/// finishes. The inputs must be there: see [`missing_inputs`].
 pub fn run_sweep(
     scenario: &Scenario,
     grid: &Grid,
-    cells: Vec<CellKey>,
+    groups: Vec<GroupKey>,
     options: &SweepOptions,
 ) -> anyhow::Result<SweepOutcome> {
     let path = store_path(&options.out_dir);
     let mut store = if options.resume && path.exists() {
-        Store::resume(&path, scenario)?
+        Store::resume(&path, scenario, grid)?
     } else {
-        Store::create(&path, scenario)?
+        Store::create(&path, scenario, grid)?
     };
-    let finished = store.finished_cells()?;
-    let total_cells = cells.len();
-    let pending: Vec<CellKey> = cells
-        .into_iter()
-        .filter(|c| !finished.contains(&c.id()))
-        .collect();
-    let skipped = total_cells - pending.len();
+    let mut finished = store.finished_cells()?;
+    let skipped = finished.len();
+    let mut records: BTreeMap<GroupKey, Vec<EpisodeRecord>> = BTreeMap::new();
+    for record in store.contents()?.episodes {
+        records.entry(record.cell.group()).or_default().push(record);
+    }
     let inputs = load_inputs(grid, scenario, &options.models_dir)?;
     let configs: BTreeMap<String, Arc<EnvConfig>> = grid
         .variants
@@ -220,41 +222,72 @@ pub fn run_sweep(
         .max_by_key(|(_, n)| *n)
         .map(|(name, _)| name.clone());
 
-    let bars = Progress::new(options.progress, &pending);
     let store = Mutex::new(&mut store);
     #[cfg(feature = "fault-injection")]
     let committed = std::sync::atomic::AtomicUsize::new(0);
-    pending
-        .par_iter()
-        .try_for_each(|cell| -> anyhow::Result<()> {
-            let input = &inputs[&cell.layout];
-            let (episodes, trace) = run_cell(
-                scenario,
-                cell,
-                input,
-                configs[&cell.variant].clone(),
-                largest.as_deref() == Some(&cell.layout),
-            )?;
-            store
-                .lock()
-                .expect("no panic while holding the store")
-                .commit_cell(cell, &episodes, trace.as_ref())?;
-            bars.finish_cell(cell);
-            #[cfg(feature = "fault-injection")]
-            {
-                let done = committed.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
-                if options.fail_after == Some(done) {
-                    eprintln!("fault injection: aborting after {done} committed cells");
-                    std::process::abort();
+    let mut ran = 0;
+    for round in 0.. {
+        let pending: Vec<CellKey> = groups
+            .par_iter()
+            .flat_map_iter(|group| {
+                let stored: Vec<&EpisodeRecord> = records
+                    .get(group)
+                    .map_or(Vec::new(), |r| r.iter().collect());
+                GroupStatus::new(scenario, grid, group, &stored)
+                    .next_cells(scenario, grid, group, &finished)
+            })
+            .collect();
+        if pending.is_empty() {
+            break;
+        }
+        let label = if round == 0 && pending.iter().all(|c| c.stage == Stage::Tuning) {
+            "tuning".to_string()
+        } else {
+            format!("evaluation {round}")
+        };
+        let bars = Progress::new(options.progress, &label, &pending);
+        let results = Mutex::new(Vec::new());
+        pending
+            .par_iter()
+            .try_for_each(|cell| -> anyhow::Result<()> {
+                let input = &inputs[&cell.layout];
+                let (episodes, trace) = run_cell(
+                    scenario,
+                    grid,
+                    cell,
+                    input,
+                    configs[&cell.variant].clone(),
+                    largest.as_deref() == Some(&cell.layout),
+                )?;
+                store
+                    .lock()
+                    .expect("no panic while holding the store")
+                    .commit_cell(cell, &episodes, trace.as_ref())?;
+                bars.finish_cell(cell);
+                #[cfg(feature = "fault-injection")]
+                {
+                    let done = committed.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+                    if options.fail_after == Some(done) {
+                        eprintln!("fault injection: aborting after {done} committed cells");
+                        std::process::abort();
+                    }
                 }
-            }
-            Ok(())
-        })?;
-    bars.finish();
+                results
+                    .lock()
+                    .expect("no panic while holding the results")
+                    .extend(episodes);
+                Ok(())
+            })?;
+        bars.finish();
+        ran += pending.len();
+        finished.extend(pending.iter().map(CellKey::id));
+        for record in results.into_inner().expect("workers are done") {
+            records.entry(record.cell.group()).or_default().push(record);
+        }
+    }
     Ok(SweepOutcome {
-        total_cells,
         skipped,
-        ran: pending.len(),
+        ran,
         store: path,
     })
 }
@@ -289,37 +322,55 @@ fn cell_policy(
     })
 }
 
-/// Runs a cell's rollouts. Episode `seed · rollouts + r` of the variant's
-/// stream: every agent meets the same facility randomness in the same
-/// (seed, rollout). Seed 0's first rollout on the largest layout is traced.
+/// Runs a cell's shifts ([`cell_shifts`]) from its stage's stream: every
+/// agent meets the same facility randomness in the same shift, and tuning
+/// and evaluation streams are disjoint. The first evaluation shift of a
+/// deployed policy on the largest layout is traced.
 fn run_cell(
     scenario: &Scenario,
+    grid: &Grid,
     cell: &CellKey,
     input: &LayoutInputs,
     config: Arc<EnvConfig>,
     trace_layout: bool,
 ) -> anyhow::Result<(Vec<EpisodeRecord>, Option<TraceRecord>)> {
-    let mut policy = cell_policy(cell, input, scenario)?;
+    let policy = cell_policy(cell, input, scenario)?;
     let evaluation = Evaluation {
         layout: input.layout.clone(),
         config: config.clone(),
-        root_seed: derive_seed(scenario.file.seed, &format!("sweep/{}", cell.variant), 0),
+        root_seed: stage_root_seed(scenario, cell.stage, &cell.variant),
         safety_margin: scenario.file.evaluation.safety_margin,
     };
-    let rollouts = scenario.file.evaluation.rollouts as u64;
-    let mut env = Env::new(input.layout.clone(), config);
-    let mut episodes = Vec::with_capacity(rollouts as usize);
+    let shifts = cell_shifts(scenario, grid.seeds, cell);
+    let traced = trace_layout && cell.stage == Stage::Deployed(0);
+    // A late evaluation batch is one cell of many shifts: its shifts run in
+    // parallel, each from its own seed, so the result does not depend on
+    // the thread count.
+    let runs: Vec<(EpisodeMetrics, Vec<Vec<f64>>)> = shifts
+        .par_iter()
+        .map_init(
+            || {
+                (
+                    policy.clone_box(),
+                    Env::new(input.layout.clone(), config.clone()),
+                )
+            },
+            |(policy, env), &index| {
+                let record_trace = traced && index == 0;
+                let mut volumes = Vec::new();
+                let metrics = evaluation.run_episode(env, policy.as_mut(), index, |env, _, _| {
+                    if record_trace {
+                        volumes.push(env.volumes().to_vec());
+                    }
+                });
+                (metrics, volumes)
+            },
+        )
+        .collect();
+    let mut episodes = Vec::with_capacity(shifts.len());
     let mut trace = None;
-    for r in 0..rollouts {
-        let index = cell.seed * rollouts + r;
-        let record_trace = trace_layout && cell.seed == 0 && r == 0;
-        let mut volumes = Vec::new();
-        let metrics = evaluation.run_episode(&mut env, policy.as_mut(), index, |env, _, _| {
-            if record_trace {
-                volumes.push(env.volumes().to_vec());
-            }
-        });
-        if record_trace {
+    for (rollout, (&index, (metrics, volumes))) in shifts.iter().zip(runs).enumerate() {
+        if traced && index == 0 {
             trace = Some(TraceRecord {
                 cell: cell.clone(),
                 containers: input
@@ -333,14 +384,25 @@ fn run_cell(
         }
         episodes.push(EpisodeRecord {
             cell: cell.clone(),
-            rollout: r as usize,
+            rollout,
             episode: index,
+            shift_seed: evaluation.episode_seed(index),
             metrics: Metric::ALL.iter().map(|&m| metrics.value(m)).collect(),
-            valid_per_container: metrics.valid_per_container.clone(),
-            invalid_per_container: metrics.invalid_per_container.clone(),
+            valid_per_container: metrics.valid_per_container,
+            invalid_per_container: metrics.invalid_per_container,
         });
     }
     Ok((episodes, trace))
+}
+
+/// The root of a stage's shift stream in a variant: tuning and evaluation
+/// shifts never share a seed.
+pub fn stage_root_seed(scenario: &Scenario, stage: Stage, variant: &str) -> u64 {
+    let purpose = match stage {
+        Stage::Tuning => "tuning",
+        Stage::Deployed(_) | Stage::Population(_) => "evaluation",
+    };
+    derive_seed(scenario.file.seed, &format!("{purpose}/{variant}"), 0)
 }
 
 /// An overall bar with ETA and a bar per layout.
@@ -351,12 +413,12 @@ struct Progress {
 }
 
 impl Progress {
-    fn new(visible: bool, pending: &[CellKey]) -> Self {
+    fn new(visible: bool, label: &str, pending: &[CellKey]) -> Self {
         let bars = Bars::new(visible);
         let overall = bars.overall(
             pending.len() as u64,
             "{prefix}  [{bar:30}] {pos}/{len} cells, {per_sec}, ETA {eta}",
-            "sweep",
+            label.to_string(),
         );
         let mut counts: BTreeMap<String, u64> = BTreeMap::new();
         for cell in pending {

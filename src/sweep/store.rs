@@ -9,11 +9,14 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, ensure, Context};
 use rusqlite::{params, Connection, OptionalExtension};
 
-use super::record::{CellKey, EpisodeRecord, SweepResults, TraceRecord};
+use super::grid::Grid;
+use super::record::{CellKey, EpisodeRecord, Stage, SweepResults, TraceRecord};
 use crate::metrics::Metric;
 use crate::scenario::Scenario;
 
 pub const STORE_FILE: &str = "results.sqlite";
+/// Bumped whenever the tables change; a store of another format is refused.
+const STORE_FORMAT: &str = "2";
 
 /// The store of `dir`.
 pub fn store_path(dir: &Path) -> PathBuf {
@@ -34,8 +37,8 @@ fn metric_columns() -> String {
 }
 
 impl Store {
-    /// Creates a new store for `scenario`; refuses to overwrite one.
-    pub fn create(path: &Path, scenario: &Scenario) -> anyhow::Result<Self> {
+    /// Creates a new store for `scenario` and `grid`; refuses to overwrite one.
+    pub fn create(path: &Path, scenario: &Scenario, grid: &Grid) -> anyhow::Result<Self> {
         ensure!(
             !path.exists(),
             "{} already exists: add --resume to continue that sweep, or remove it to start over",
@@ -49,10 +52,11 @@ impl Store {
         connection.execute_batch(&format!(
             "PRAGMA journal_mode = WAL;
              CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
-             CREATE TABLE cells (id TEXT PRIMARY KEY, layout TEXT NOT NULL, containers INTEGER NOT NULL,
+             CREATE TABLE cells (id TEXT PRIMARY KEY, stage TEXT NOT NULL, batch INTEGER,
+                 layout TEXT NOT NULL, containers INTEGER NOT NULL,
                  variant TEXT NOT NULL, agent TEXT NOT NULL, theta REAL, seed INTEGER NOT NULL);
              CREATE TABLE episodes (cell TEXT NOT NULL REFERENCES cells(id), rollout INTEGER NOT NULL,
-                 episode INTEGER NOT NULL, {}, valid_per_container TEXT NOT NULL,
+                 episode INTEGER NOT NULL, shift_seed INTEGER NOT NULL, {}, valid_per_container TEXT NOT NULL,
                  invalid_per_container TEXT NOT NULL, PRIMARY KEY (cell, rollout));
              CREATE TABLE traces (cell TEXT PRIMARY KEY REFERENCES cells(id), containers TEXT NOT NULL,
                  volumes TEXT NOT NULL);",
@@ -64,14 +68,17 @@ impl Store {
         connection.execute(insert, params!["scenario_text", scenario.text])?;
         connection.execute(insert, params!["roster_text", scenario.roster_text])?;
         connection.execute(insert, params!["crate_version", env!("CARGO_PKG_VERSION")])?;
+        connection.execute(insert, params!["store_format", STORE_FORMAT])?;
+        connection.execute(insert, params!["grid", serde_json::to_string(grid)?])?;
         Ok(Self {
             connection,
             path: path.to_path_buf(),
         })
     }
 
-    /// Opens an existing store to resume it; refuses one made from another scenario.
-    pub fn resume(path: &Path, scenario: &Scenario) -> anyhow::Result<Self> {
+    /// Opens an existing store to resume it; refuses one made from another
+    /// scenario or for another grid.
+    pub fn resume(path: &Path, scenario: &Scenario, grid: &Grid) -> anyhow::Result<Self> {
         let store = Self::open(path)?;
         let stored = store.meta("scenario_hash")?;
         ensure!(
@@ -82,7 +89,22 @@ impl Store {
             &scenario.hash[..16],
             scenario.source
         );
+        let stored = store.grid()?;
+        ensure!(
+            &stored == grid,
+            "{} was made for another grid (layouts {}, agents {}, variants {}): resuming would mix results; resume with the same --layouts/--agents/--variants, or start a new sweep in another folder",
+            path.display(),
+            stored.layouts.iter().map(|(l, _)| l.as_str()).collect::<Vec<_>>().join(","),
+            stored.agents.iter().map(|a| a.name()).collect::<Vec<_>>().join(","),
+            stored.variants.join(",")
+        );
         Ok(store)
+    }
+
+    /// The grid the store was made for.
+    pub fn grid(&self) -> anyhow::Result<Grid> {
+        serde_json::from_str(&self.meta("grid")?)
+            .with_context(|| format!("{}: unreadable grid", self.path.display()))
     }
 
     /// Opens an existing store for reading.
@@ -101,6 +123,12 @@ impl Store {
         store
             .meta("scenario_hash")
             .with_context(|| format!("{}: not a bunkerlab result store", path.display()))?;
+        let format = store.meta("store_format").unwrap_or_else(|_| "1".into());
+        ensure!(
+            format == STORE_FORMAT,
+            "{}: a result store of format {format}, made by another version of bunkerlab (this one reads format {STORE_FORMAT}); rerun the sweep into a new folder",
+            path.display()
+        );
         Ok(store)
     }
 
@@ -162,7 +190,7 @@ impl Store {
             .collect::<Vec<_>>()
             .join(", ");
         let mut statement = self.connection.prepare(&format!(
-            "SELECT cell, rollout, episode, {metrics}, valid_per_container, invalid_per_container
+            "SELECT cell, rollout, episode, shift_seed, {metrics}, valid_per_container, invalid_per_container
              FROM episodes ORDER BY cell, rollout"
         ))?;
         let n = Metric::ALL.len();
@@ -172,7 +200,7 @@ impl Store {
             let cell = cell_of(&cells, row.get(0)?)?;
             let metrics = (0..n)
                 .map(|i| {
-                    row.get::<_, Option<f64>>(3 + i)
+                    row.get::<_, Option<f64>>(4 + i)
                         .map(|v| v.unwrap_or(f64::NAN))
                 })
                 .collect::<Result<Vec<_>, _>>()?;
@@ -180,9 +208,10 @@ impl Store {
                 cell,
                 rollout: row.get::<_, i64>(1)? as usize,
                 episode: row.get::<_, i64>(2)? as u64,
+                shift_seed: row.get::<_, i64>(3)? as u64,
                 metrics,
-                valid_per_container: serde_json::from_str(&row.get::<_, String>(3 + n)?)?,
-                invalid_per_container: serde_json::from_str(&row.get::<_, String>(4 + n)?)?,
+                valid_per_container: serde_json::from_str(&row.get::<_, String>(4 + n)?)?,
+                invalid_per_container: serde_json::from_str(&row.get::<_, String>(5 + n)?)?,
             });
         }
         let mut statement = self
@@ -200,6 +229,7 @@ impl Store {
         }
         Ok(SweepResults {
             scenario,
+            grid: self.grid()?,
             episodes,
             traces,
         })
@@ -207,25 +237,30 @@ impl Store {
 
     fn cells(&self) -> anyhow::Result<BTreeMap<String, CellKey>> {
         let mut statement = self.connection.prepare(
-            "SELECT id, layout, containers, variant, agent, theta, seed FROM cells ORDER BY id",
+            "SELECT id, stage, batch, layout, containers, variant, agent, theta, seed FROM cells ORDER BY id",
         )?;
+        let conversion = |column: usize, e: Box<dyn std::error::Error + Send + Sync>| {
+            rusqlite::Error::FromSqlConversionFailure(column, rusqlite::types::Type::Text, e)
+        };
         let cells = statement
             .query_map([], |row| {
+                let stage: String = row.get(1)?;
+                let batch = row.get::<_, Option<i64>>(2)?.map(|b| b as usize);
                 Ok((
                     row.get::<_, String>(0)?,
                     CellKey {
-                        layout: row.get(1)?,
-                        containers: row.get::<_, i64>(2)? as usize,
-                        variant: row.get(3)?,
-                        agent: row.get::<_, String>(4)?.parse().map_err(|e| {
-                            rusqlite::Error::FromSqlConversionFailure(
-                                4,
-                                rusqlite::types::Type::Text,
-                                Box::new(e),
-                            )
+                        stage: Stage::from_parts(&stage, batch).ok_or_else(|| {
+                            conversion(1, format!("unknown stage {stage} {batch:?}").into())
                         })?,
-                        theta: row.get(5)?,
-                        seed: row.get::<_, i64>(6)? as u64,
+                        layout: row.get(3)?,
+                        containers: row.get::<_, i64>(4)? as usize,
+                        variant: row.get(5)?,
+                        agent: row
+                            .get::<_, String>(6)?
+                            .parse()
+                            .map_err(|e| conversion(6, Box::new(e)))?,
+                        theta: row.get(7)?,
+                        seed: row.get::<_, i64>(8)? as u64,
                     },
                 ))
             })?
@@ -265,6 +300,12 @@ impl Store {
                 &mine[..16.min(mine.len())]
             );
         }
+        ensure!(
+            self.grid()? == other.grid()?,
+            "{} was made for another grid than {}: refusing to merge (shards of one sweep share the grid)",
+            other.path.display(),
+            self.path.display()
+        );
         let have = self.finished_cells()?;
         let contents = other.contents()?;
         let mut added = 0;
@@ -295,7 +336,7 @@ impl Store {
         let contents = from.contents()?;
         let mut scenario = contents.scenario;
         scenario.source = from.meta("scenario_source")?;
-        Self::create(path, &scenario)
+        Self::create(path, &scenario, &contents.grid)
     }
 }
 
@@ -308,8 +349,8 @@ fn cell_of(cells: &BTreeMap<String, CellKey>, id: String) -> anyhow::Result<Cell
 
 fn insert_cell(tx: &rusqlite::Transaction, cell: &CellKey) -> anyhow::Result<()> {
     tx.execute(
-        "INSERT INTO cells (id, layout, containers, variant, agent, theta, seed) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-        params![cell.id(), cell.layout, cell.containers as i64, cell.variant, cell.agent.name(), cell.theta, cell.seed as i64],
+        "INSERT INTO cells (id, stage, batch, layout, containers, variant, agent, theta, seed) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+        params![cell.id(), cell.stage.name(), cell.stage.batch().map(|b| b as i64), cell.layout, cell.containers as i64, cell.variant, cell.agent.name(), cell.theta, cell.seed as i64],
     )?;
     Ok(())
 }
@@ -321,17 +362,18 @@ fn insert_episode(tx: &rusqlite::Transaction, e: &EpisodeRecord) -> anyhow::Resu
         .map(|m| m.name())
         .collect::<Vec<_>>()
         .join(", ");
-    let placeholders = (1..=n + 5)
+    let placeholders = (1..=n + 6)
         .map(|i| format!("?{i}"))
         .collect::<Vec<_>>()
         .join(", ");
     let sql = format!(
-        "INSERT INTO episodes (cell, rollout, episode, {names}, valid_per_container, invalid_per_container) VALUES ({placeholders})"
+        "INSERT INTO episodes (cell, rollout, episode, shift_seed, {names}, valid_per_container, invalid_per_container) VALUES ({placeholders})"
     );
     let mut values: Vec<rusqlite::types::Value> = vec![
         e.cell.id().into(),
         (e.rollout as i64).into(),
         (e.episode as i64).into(),
+        (e.shift_seed as i64).into(),
     ];
     values.extend(e.metrics.iter().map(|&v| {
         if v.is_finite() {

@@ -57,8 +57,13 @@ impl FontSet {
             .find(|dir| dir.join("DejaVuSans.ttf").is_file())
         {
             for file in ["DejaVuSans.ttf", "DejaVuSans-Bold.ttf"] {
-                // A missing or broken bold face only costs the bold weight.
-                let _ = db.load_font_file(dir.join(file));
+                // Held in memory: a face loaded from a file is mapped anew
+                // for every text run svg2pdf converts, which dominated the
+                // time of a report with many charts. A missing or broken
+                // bold face only costs the bold weight.
+                if let Ok(bytes) = std::fs::read(dir.join(file)) {
+                    db.load_font_data(bytes);
+                }
             }
         }
         let family = if query_face(&db, PREFERRED_FAMILY, Weight::Regular).is_some() {
