@@ -279,7 +279,10 @@ fn sizing_walks_up_until_a_layout_fails_or_stays_undecided_and_says_which() {
     );
     assert_eq!(verdict.stop_text(), "none within the studied layouts");
     // The binding target at N = 12: overflow, upper bound 0.02 of 0.05.
-    assert_eq!(verdict.margin_text(), "overflow 0.020 ≤ 0.050 (margin 60%)");
+    assert_eq!(
+        verdict.margin_text(),
+        "overflow 0.020 ≤ 0.050 (margin 60.0%)"
+    );
 
     let undecided = layout_evaluation("11b1p", 11, &[(Target::Overflow, 0.048, 0.031, 0.068)]);
     let stops = [pass("7b1p", 7), undecided, pass("12b1p", 12)];
@@ -303,7 +306,7 @@ fn sizing_walks_up_until_a_layout_fails_or_stays_undecided_and_says_which() {
     assert_eq!(verdict.largest_text(), "none (fails at 7)");
     assert_eq!(
         verdict.stop_text(),
-        "fails at 7 (7b1p): overflow 0.100–0.300 above limit 0.050, throughput 110.0–130.0 below limit 150.0 after 2000 shifts"
+        "fails at 7 (7b1p): overflow 0.100–0.300 above limit 0.050, throughput 110.0–130.0 below limit 140.0 after 2000 shifts"
     );
     assert_eq!(recommend_size(&[]).largest_text(), "no data");
 }
@@ -411,7 +414,7 @@ fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
 }
 
 /// The pages the synthetic two-variant report takes, checked by eye once.
-const SYNTHETIC_PDF_PAGES: usize = 41;
+const SYNTHETIC_PDF_PAGES: usize = 36;
 
 #[test]
 fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
@@ -492,7 +495,7 @@ fn every_output_file_has_its_expected_content() {
                 "safety-limit violations (%) ≤ 5.00",
                 "collision steps ≤ 120.0",
                 "volume deviation (%) ≤ 50.00",
-                "throughput (volume per press-hour) ≥ 150.0",
+                "throughput (volume per press-hour) ≥ 140.0",
                 "higher-peak bales (% of empties) ≥ 10.0",
                 "ppo-cl",
             ],

@@ -199,7 +199,7 @@ fn a_crashed_sweep_resumes_to_the_same_store(dir: &Path) {
             "--out",
             "crashed",
             "--fail-after",
-            "5",
+            "20",
         ],
     );
     assert!(!crashed.status.success(), "the fault injection aborts");
@@ -212,8 +212,9 @@ fn a_crashed_sweep_resumes_to_the_same_store(dir: &Path) {
         .finished_cells()
         .unwrap()
         .len();
+    // 16 tuning cells, then the crash in the middle of the evaluation.
     assert!(
-        partial.len() >= 5 && partial.len() < total,
+        partial.len() >= 20 && partial.len() < total,
         "{} of {total} cells survived the crash",
         partial.len()
     );

@@ -177,7 +177,7 @@ impl SizingVerdict {
     }
 
     /// The binding target at the recommended N and its margin, e.g.
-    /// `safety 3.10 ≤ 5.00 (margin 38%)`.
+    /// `safety 3.10 ≤ 5.00 (margin 38.0%)`.
     pub fn margin_text(&self) -> String {
         let Some(binding) = &self.binding else {
             return "—".to_string();
@@ -190,7 +190,7 @@ impl SizingVerdict {
             format::metric_value(metric, deciding_bound(check)),
             check.target.relation(),
             format::metric_value(metric, check.limit),
-            format::number(100.0 * check.margin(), 0)
+            format::number(100.0 * check.margin(), 1)
         )
     }
 
@@ -672,10 +672,15 @@ fn analyse_variant(
             .first()
             .map_or(&[][..], |(g, _)| crate::sweep::plan::answers(g));
         for &answer in answers {
-            let evaluations: Vec<LayoutEvaluation> = groups
+            let mut evaluations: Vec<LayoutEvaluation> = groups
                 .iter()
                 .map(|(group, status)| layout_evaluation(group, status, answer, &configs))
                 .collect();
+            evaluations.sort_by(|a, b| {
+                a.containers
+                    .cmp(&b.containers)
+                    .then_with(|| a.layout.cmp(&b.layout))
+            });
             let verdict = recommend_size(&evaluations.iter().collect::<Vec<_>>());
             sizing.push(AgentSizing {
                 agent,
@@ -996,7 +1001,7 @@ mod tests {
         // Upper bound 110 against 120: 8% of the limit to spare.
         assert_eq!(
             verdict.margin_text(),
-            "collisions 110.0 ≤ 120.0 (margin 8%)"
+            "collisions 110.0 ≤ 120.0 (margin 8.3%)"
         );
     }
 }

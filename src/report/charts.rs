@@ -2,11 +2,9 @@
 //! are 95% bootstrap confidence intervals of the mean; override agents are
 //! shown at their θ\* on every layout.
 
-use anyhow::Context;
-
 use crate::decision::{Side, Target};
 use crate::metrics::Metric;
-use crate::render::chart::{self, LineSeries, Series};
+use crate::render::chart::{self, LineSeries, Panel, Series};
 use crate::report::analysis::{deciding_bound, describe_target, ConfigAnalysis, VariantAnalysis};
 use crate::scenario::Scenario;
 use crate::sweep::Answer;
@@ -264,50 +262,40 @@ fn sizing_chart(
     if sized.is_empty() {
         return Ok(None);
     }
-    let mut charts = Vec::new();
-    for target in Target::ALL {
-        let metric = target.metric();
-        let series: Vec<LineSeries> = sized
-            .iter()
-            .map(|s| LineSeries {
-                name: s.agent.to_string(),
-                points: s
-                    .evaluations
+    let panels: Vec<Panel> = Target::ALL
+        .iter()
+        .map(|&target| {
+            let end = match target.side() {
+                Side::AtMost => "upper",
+                Side::AtLeast => "lower",
+            };
+            Panel {
+                title: format!("{} ({end} bound)", target.metric().label()),
+                series: sized
                     .iter()
-                    .filter_map(|e| {
-                        let check = e.state.assessment()?.check(target);
-                        Some((e.containers as f64, deciding_bound(check)))
+                    .map(|s| LineSeries {
+                        name: s.agent.to_string(),
+                        points: s
+                            .evaluations
+                            .iter()
+                            .filter_map(|e| {
+                                let check = e.state.assessment()?.check(target);
+                                Some((e.containers as f64, deciding_bound(check)))
+                            })
+                            .collect(),
+                        err: None,
                     })
                     .collect(),
-                err: None,
-            })
-            .collect();
-        let end = match target.side() {
-            Side::AtMost => "upper",
-            Side::AtLeast => "lower",
-        };
-        let title = namer.title(&format!(
-            "Sizing: {}, {end} end of the interval",
-            metric.label()
-        ));
-        let target_line = (
-            describe_target(target, scenario),
-            target.limit(&scenario.file.sizing),
-        );
-        charts.push(chart::lines(
-            &title,
-            SIZE_AXIS,
-            &format!("{} ({end} bound)", metric.label()),
-            &series,
-            &[target_line],
-        )?);
-    }
+                reference: vec![(
+                    describe_target(target, scenario),
+                    target.limit(&scenario.file.sizing),
+                )],
+            }
+        })
+        .collect();
     let title = namer.title("Sizing: interval bounds of the deployed policies against the targets");
-    Ok(Some(namer.chart(
-        "sizing",
-        &title,
-        stack_vertically(&charts)?,
-    )))
+    let svg = chart::panel_grid(&title, SIZE_AXIS, &panels, 3)?;
+    Ok(Some(namer.chart("sizing", &title, svg)))
 }
 
 /// Per layout, the threshold study on tuning shifts: collisions, overflow
@@ -334,7 +322,7 @@ fn threshold_charts(
         {
             continue;
         }
-        let mut documents = Vec::new();
+        let mut grid = Vec::new();
         for (metric, target) in panels {
             let mut series = Vec::new();
             for &agent in &agents {
@@ -365,60 +353,27 @@ fn threshold_charts(
                     err: None,
                 });
             }
-            let limits: Vec<(String, f64)> = target
-                .map(|t| (describe_target(t, scenario), t.limit(&scenario.file.sizing)))
-                .into_iter()
-                .collect();
-            let title = format!("{} against θ on {}", metric.label(), layout.name);
-            documents.push(chart::lines(
-                &title,
-                "override threshold θ",
-                metric.label(),
-                &series,
-                &limits,
-            )?);
+            grid.push(Panel {
+                title: metric.label().to_string(),
+                series,
+                reference: target
+                    .map(|t| (describe_target(t, scenario), t.limit(&scenario.file.sizing)))
+                    .into_iter()
+                    .collect(),
+            });
         }
         let title = namer.title(&format!(
             "Threshold study on {}: tuning shifts, estimate and 95% interval",
             layout.name
         ));
+        let svg = chart::panel_grid(&title, "override threshold θ", &grid, 3)?;
         charts.push(namer.chart(
             &format!("threshold-{}", file_safe(&layout.name)),
             &title,
-            stack_vertically(&documents)?,
+            svg,
         ));
     }
     Ok(charts)
-}
-
-/// Nests complete SVG documents one below the other in a new document.
-fn stack_vertically(documents: &[String]) -> anyhow::Result<String> {
-    let mut width = 0.0f64;
-    let mut height = 0.0;
-    let mut body = String::new();
-    for document in documents {
-        let (w, h) = svg_size(document).context("a chart SVG states its width and height")?;
-        let rest = document
-            .strip_prefix("<svg ")
-            .context("a chart SVG starts with its <svg> element")?;
-        body.push_str(&format!("<svg x=\"0\" y=\"{height}\" {rest}"));
-        width = width.max(w);
-        height += h;
-    }
-    Ok(format!(
-        "<svg width=\"{width}\" height=\"{height}\" viewBox=\"0 0 {width} {height}\" xmlns=\"http://www.w3.org/2000/svg\">\n{body}</svg>\n"
-    ))
-}
-
-/// `width` and `height` of the root element.
-fn svg_size(document: &str) -> Option<(f64, f64)> {
-    let open_tag = &document[..document.find('>')?];
-    let attribute = |name: &str| -> Option<f64> {
-        let start = open_tag.find(&format!(" {name}=\""))? + name.len() + 3;
-        let length = open_tag[start..].find('"')?;
-        open_tag[start..start + length].parse().ok()
-    };
-    Some((attribute("width")?, attribute("height")?))
 }
 
 /// One chart per agent: an episode on the largest layout, every container
@@ -520,15 +475,5 @@ mod tests {
     fn file_safe_names_are_portable() {
         assert_eq!(file_safe("greedy-dual+cm"), "greedy-dual+cm");
         assert_eq!(file_safe("mu x1.2/a"), "mu_x1.2_a");
-    }
-
-    #[test]
-    fn stacked_documents_keep_their_sizes() {
-        let chart = |h| {
-            format!("<svg width=\"800\" height=\"{h}\" viewBox=\"0 0 800 {h}\" xmlns=\"http://www.w3.org/2000/svg\">\n</svg>\n")
-        };
-        let stacked = stack_vertically(&[chart(480), chart(300)]).unwrap();
-        assert_eq!(svg_size(&stacked), Some((800.0, 780.0)));
-        assert!(stacked.contains("<svg x=\"0\" y=\"480\" width=\"800\" height=\"300\""));
     }
 }

@@ -665,7 +665,7 @@ fn default_max_dev_pct() -> f64 {
     50.0
 }
 fn default_min_throughput() -> f64 {
-    150.0
+    140.0
 }
 fn default_min_higher_peak_pct() -> f64 {
     10.0

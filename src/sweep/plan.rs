@@ -55,7 +55,7 @@ impl Answer {
 pub struct Choice {
     /// θ\* over every seed's tuning shifts (override agents only).
     pub theta: Option<f64>,
-    /// The deployed seed with its own θ\*, and its tuning figures.
+    /// The deployed seed (at θ\*), and its tuning figures.
     pub deployed: Candidate,
 }
 
@@ -94,7 +94,15 @@ pub fn choose(scenario: &Scenario, records: &[&EpisodeRecord]) -> Choice {
     let pooled = select(&candidates(scenario, &tuning, false), criterion)
         .expect("a group has tuning records");
     let deployed = if tuning[0].cell.agent.learned().is_some() {
-        select(&candidates(scenario, &tuning, true), criterion).expect("a group has tuning records")
+        // The seed is chosen at the group's θ*, itself chosen over every
+        // seed's shifts: choosing seed and θ jointly among every pair, on
+        // a few shifts each, picked pairs whose luck did not last on fresh
+        // shifts (docs/sweep.md, "Tuning and evaluation").
+        let at_theta: Vec<Candidate> = candidates(scenario, &tuning, true)
+            .into_iter()
+            .filter(|c| c.theta == pooled.theta)
+            .collect();
+        select(&at_theta, criterion).expect("a group has tuning records")
     } else {
         // A rule has no seed to choose: its tuning seeds are only groups of shifts.
         Candidate { seed: 0, ..pooled }

@@ -253,9 +253,17 @@ pub fn lines(
     Ok(svg)
 }
 
-/// A grid of line charts sharing both axes, e.g. one panel per layout, laid
-/// out `columns` wide (at least 1) with one legend for all panels. A series
-/// keeps its colour and marker in every panel because both are chosen by name.
+/// One panel of a [`panel_grid`]: its caption, its lines and its dashed
+/// reference lines (e.g. a target's limit).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Panel {
+    pub title: String,
+    pub series: Vec<LineSeries>,
+    pub reference: Vec<(String, f64)>,
+}
+
+/// Small multiples on one shared x and y axis, e.g. CV% against θ per
+/// layout: one panel per `(caption, series)`, `columns` per row, one legend.
 pub fn small_multiples(
     title: &str,
     x_label: &str,
@@ -263,9 +271,49 @@ pub fn small_multiples(
     panels: &[(String, Vec<LineSeries>)],
     columns: usize,
 ) -> anyhow::Result<String> {
-    let all_series = || panels.iter().flat_map(|(_, series)| series.iter());
+    let panels: Vec<Panel> = panels
+        .iter()
+        .map(|(title, series)| Panel {
+            title: title.clone(),
+            series: series.clone(),
+            reference: Vec::new(),
+        })
+        .collect();
+    draw_panels(title, x_label, Some(y_label), &panels, columns)
+}
+
+/// Panels on one shared x axis, each with its own y axis (its unit in its
+/// caption) and reference lines, `columns` per row, one legend: e.g. one
+/// panel per sizing target against the layout size.
+pub fn panel_grid(
+    title: &str,
+    x_label: &str,
+    panels: &[Panel],
+    columns: usize,
+) -> anyhow::Result<String> {
+    draw_panels(title, x_label, None, panels, columns)
+}
+
+/// With `shared_y_label`, every panel shares one y axis described by it;
+/// without, each panel has its own.
+fn draw_panels(
+    title: &str,
+    x_label: &str,
+    shared_y_label: Option<&str>,
+    panels: &[Panel],
+    columns: usize,
+) -> anyhow::Result<String> {
+    let all_series = || panels.iter().flat_map(|p| p.series.iter());
     let x_axis = Axis::covering(all_series().flat_map(LineSeries::x_values), false, 5);
-    let y_axis = Axis::covering(all_series().flat_map(LineSeries::y_extent), false, 4);
+    let y_axis_of = |panels: &mut dyn Iterator<Item = &Panel>| {
+        let mut values = Vec::new();
+        for panel in panels {
+            values.extend(panel.series.iter().flat_map(LineSeries::y_extent));
+            values.extend(panel.reference.iter().map(|(_, y)| *y));
+        }
+        Axis::covering(values.into_iter(), false, 4)
+    };
+    let shared_y = y_axis_of(&mut panels.iter());
     let mut names: Vec<&str> = Vec::new();
     for s in all_series() {
         if !names.contains(&s.name.as_str()) {
@@ -275,10 +323,10 @@ pub fn small_multiples(
 
     let columns = columns.clamp(1, panels.len().max(1));
     let rows = panels.len().div_ceil(columns).max(1);
-    const Y_DESC_STRIP: u32 = 30;
+    let y_desc_strip: u32 = if shared_y_label.is_some() { 30 } else { 0 };
     const X_DESC_STRIP: u32 = 32;
     let width = CHART_SIZE.0;
-    let panel_width = (width - Y_DESC_STRIP) as f64 / columns as f64;
+    let panel_width = (width - y_desc_strip) as f64 / columns as f64;
     let panel_height = (panel_width * 0.62).clamp(190.0, 320.0) as u32;
     let legend_rows = legend_row_count(&names, width);
     let height = title_height()
@@ -299,17 +347,19 @@ pub fn small_multiples(
             .collect();
         let body = draw_legend(&body, &legend)?;
 
-        let (y_desc_area, body) = body.split_horizontally(Y_DESC_STRIP);
+        let (y_desc_area, body) = body.split_horizontally(y_desc_strip);
         let (grid, x_desc_area) =
             body.split_vertically(body.dim_in_pixel().1.saturating_sub(X_DESC_STRIP));
-        let (_, desc_height) = y_desc_area.dim_in_pixel();
-        y_desc_area.draw(&Text::new(
-            y_label.to_string(),
-            (12, desc_height as i32 / 2),
-            text_style(AXIS_DESC_PX)
-                .transform(FontTransform::Rotate270)
-                .pos(Pos::new(HPos::Center, VPos::Center)),
-        ))?;
+        if let Some(y_label) = shared_y_label {
+            let (_, desc_height) = y_desc_area.dim_in_pixel();
+            y_desc_area.draw(&Text::new(
+                y_label.to_string(),
+                (12, desc_height as i32 / 2),
+                text_style(AXIS_DESC_PX)
+                    .transform(FontTransform::Rotate270)
+                    .pos(Pos::new(HPos::Center, VPos::Center)),
+            ))?;
+        }
         let (desc_width, _) = x_desc_area.dim_in_pixel();
         x_desc_area.draw(&Text::new(
             x_label.to_string(),
@@ -328,19 +378,26 @@ pub fn small_multiples(
             ))?;
         }
         let cells = grid.split_evenly((rows, columns));
-        for ((panel_title, series), cell) in panels.iter().zip(cells.iter()) {
+        for (panel, cell) in panels.iter().zip(cells.iter()) {
+            let y_axis = match shared_y_label {
+                Some(_) => shared_y.clone(),
+                None => y_axis_of(&mut std::iter::once(panel)),
+            };
             let caption_px =
-                fit_font_px(panel_title.chars().count(), panel_width - 16.0, 14.0, 8.0);
+                fit_font_px(panel.title.chars().count(), panel_width - 16.0, 14.0, 8.0);
             let mut chart = ChartBuilder::on(cell)
                 .margin(6)
                 .margin_right(16)
-                .caption(panel_title, text_style(caption_px))
+                .caption(&panel.title, text_style(caption_px))
                 .x_label_area_size(24)
                 .y_label_area_size(50)
                 .build_cartesian_2d(x_axis.clone(), y_axis.clone())?;
             draw_mesh(&mut chart, &x_axis, &y_axis, "", "", 11.0, 0.0)?;
             let plot = chart.plotting_area();
-            for line in series {
+            for (index, (label, y)) in panel.reference.iter().enumerate() {
+                draw_reference_line(plot, &x_axis, label, *y, index)?;
+            }
+            for line in &panel.series {
                 let style_index = names.iter().position(|n| *n == line.name).unwrap_or(0);
                 draw_line_series(plot, line, style_index, 4)?;
             }

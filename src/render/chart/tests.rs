@@ -177,6 +177,52 @@ fn small_multiples_contains_panel_titles_and_one_legend() {
 }
 
 #[test]
+fn panel_grids_give_each_panel_its_own_axis_and_reference_lines() {
+    let scaled = |factor: f64| -> Vec<LineSeries> {
+        theta_lines()
+            .into_iter()
+            .map(|mut s| {
+                s.points.iter_mut().for_each(|p| p.1 *= factor);
+                s.err = None;
+                s
+            })
+            .collect()
+    };
+    let panels = [
+        Panel {
+            title: "rate (upper bound)".into(),
+            series: scaled(0.001),
+            reference: vec![("rate ≤ 0.05".into(), 0.05)],
+        },
+        Panel {
+            title: "volume (lower bound)".into(),
+            series: scaled(100.0),
+            reference: vec![("volume ≥ 150".into(), 150.0)],
+        },
+    ];
+    let svg = panel_grid("Targets", "N", &panels, 3).unwrap();
+    let texts = texts(&svg);
+    for expected in [
+        "Targets",
+        "N",
+        "rate (upper bound)",
+        "volume (lower bound)",
+        "rate ≤ 0.05",
+        "volume ≥ 150",
+    ] {
+        assert!(
+            texts.iter().any(|t| t == expected),
+            "missing text {expected:?} in {texts:?}"
+        );
+    }
+    // Own y axes: the small rate panel has ticks below 0.1, the volume one above 100.
+    let ticks: Vec<f64> = texts.iter().filter_map(|t| t.parse().ok()).collect();
+    assert!(ticks.iter().any(|&t| t > 0.0 && t < 0.1), "{ticks:?}");
+    assert!(ticks.iter().any(|&t| t > 100.0), "{ticks:?}");
+    assert_eq!(texts.iter().filter(|t| *t == "agent A").count(), 1);
+}
+
+#[test]
 fn charts_are_deterministic() {
     let render_all = || {
         let panels = vec![
