@@ -217,6 +217,20 @@ pub enum Verdict {
     Fail,
 }
 
+impl Verdict {
+    /// A layout's verdict from its targets': fail if any fails, pass if
+    /// every one passes, else undecided.
+    pub fn of_layout(checks: &[TargetCheck]) -> Verdict {
+        if checks.iter().any(|c| c.verdict == Verdict::Fail) {
+            Verdict::Fail
+        } else if checks.iter().all(|c| c.verdict == Verdict::Pass) {
+            Verdict::Pass
+        } else {
+            Verdict::Undecided
+        }
+    }
+}
+
 /// One target judged on a set of shifts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TargetCheck {
@@ -258,7 +272,7 @@ pub struct Assessment {
     pub shifts: usize,
     pub level: f64,
     pub checks: Vec<TargetCheck>,
-    /// Fail if any target fails, pass if every target passes, else undecided.
+    /// [`Verdict::of_layout`] of the checks.
     pub verdict: Verdict,
 }
 
@@ -291,18 +305,11 @@ impl Assessment {
                 }
             })
             .collect();
-        let verdict = if checks.iter().any(|c| c.verdict == Verdict::Fail) {
-            Verdict::Fail
-        } else if checks.iter().all(|c| c.verdict == Verdict::Pass) {
-            Verdict::Pass
-        } else {
-            Verdict::Undecided
-        };
         Assessment {
             shifts: shifts.len(),
             level,
+            verdict: Verdict::of_layout(&checks),
             checks,
-            verdict,
         }
     }
 

@@ -243,13 +243,7 @@ fn layout_evaluation(
             }
         })
         .collect();
-    let verdict = if checks.iter().any(|c| c.verdict == Verdict::Fail) {
-        Verdict::Fail
-    } else if checks.iter().all(|c| c.verdict == Verdict::Pass) {
-        Verdict::Pass
-    } else {
-        Verdict::Undecided
-    };
+    let verdict = Verdict::of_layout(&checks);
     LayoutEvaluation {
         layout: layout.into(),
         containers,

@@ -68,17 +68,7 @@ pub fn tuning_cells(grid: &Grid, group: &GroupKey) -> Vec<CellKey> {
     };
     thetas
         .into_iter()
-        .flat_map(|theta| {
-            (0..grid.seeds).map(move |seed| CellKey {
-                stage: Stage::Tuning,
-                layout: group.layout.clone(),
-                containers: group.containers,
-                variant: group.variant.clone(),
-                agent: group.agent,
-                theta,
-                seed,
-            })
-        })
+        .flat_map(|theta| (0..grid.seeds).map(move |seed| group.cell(Stage::Tuning, theta, seed)))
         .collect()
 }
 
@@ -157,15 +147,7 @@ pub fn batch_cells(
     answer: Answer,
     k: usize,
 ) -> Vec<CellKey> {
-    let cell = |seed: u64, theta: Option<f64>| CellKey {
-        stage: answer.stage(k),
-        layout: group.layout.clone(),
-        containers: group.containers,
-        variant: group.variant.clone(),
-        agent: group.agent,
-        theta,
-        seed,
-    };
+    let cell = |seed: u64, theta: Option<f64>| group.cell(answer.stage(k), theta, seed);
     match answer {
         Answer::Deployed => vec![cell(choice.deployed.seed, choice.deployed.theta)],
         Answer::Population => (0..grid.seeds)

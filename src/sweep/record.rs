@@ -105,6 +105,21 @@ pub struct GroupKey {
     pub agent: SweepAgent,
 }
 
+impl GroupKey {
+    /// The group's cell of `stage` at `theta` with `seed`.
+    pub fn cell(&self, stage: Stage, theta: Option<f64>, seed: u64) -> CellKey {
+        CellKey {
+            stage,
+            layout: self.layout.clone(),
+            containers: self.containers,
+            variant: self.variant.clone(),
+            agent: self.agent,
+            theta,
+            seed,
+        }
+    }
+}
+
 /// One finished evaluation episode.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeRecord {
