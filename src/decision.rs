@@ -251,12 +251,21 @@ fn serialize_interval<S: serde::Serializer>(
 }
 
 impl TargetCheck {
+    /// The end of the interval that must meet the limit: the upper end for
+    /// an upper limit, the lower end for a lower one.
+    pub fn deciding_bound(&self) -> f64 {
+        match self.target.side() {
+            Side::AtMost => self.interval.hi,
+            Side::AtLeast => self.interval.lo,
+        }
+    }
+
     /// How far the interval's worse end is inside the limit, as a share of
     /// the limit (negative outside; `NaN` when undefined).
     pub fn margin(&self) -> f64 {
         let room = match self.target.side() {
-            Side::AtMost => self.limit - self.interval.hi,
-            Side::AtLeast => self.interval.lo - self.limit,
+            Side::AtMost => self.limit - self.deciding_bound(),
+            Side::AtLeast => self.deciding_bound() - self.limit,
         };
         if self.limit > 0.0 {
             room / self.limit

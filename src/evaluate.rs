@@ -62,9 +62,14 @@ impl Evaluation {
         }
     }
 
-    /// Runs episodes `indices` in parallel; results come back in index order
-    /// and do not depend on the number of threads.
-    pub fn run(&self, policy: &dyn Policy, indices: std::ops::Range<u64>) -> Vec<EpisodeMetrics> {
+    /// Runs episodes `indices` (a range, or any list of indices) in
+    /// parallel; results come back in the order of `indices` and do not
+    /// depend on the number of threads.
+    pub fn run(
+        &self,
+        policy: &dyn Policy,
+        indices: impl IntoParallelIterator<Item = u64>,
+    ) -> Vec<EpisodeMetrics> {
         indices
             .into_par_iter()
             .map_init(

@@ -101,6 +101,26 @@ fn t_interval_covers_mean_collision_steps() {
     }
 }
 
+/// `n` shifts of (events, empties): Poisson empties per shift, each an event
+/// with a probability drawn per shift from `q`, so events within a shift
+/// are correlated and only shifts are independent.
+fn clustered_shifts(
+    rng: &mut bunkerlab::rng::SimRng,
+    n: usize,
+    empties_per_shift: f64,
+    q: &Beta<f64>,
+) -> Vec<(f64, f64)> {
+    (0..n)
+        .map(|_| {
+            let empties = Poisson::new(empties_per_shift).unwrap().sample(rng);
+            let events = Binomial::new(empties as u64, q.sample(rng))
+                .unwrap()
+                .sample(rng);
+            (events as f64, empties)
+        })
+        .collect()
+}
+
 #[test]
 fn cluster_bootstrap_covers_a_pooled_ratio() {
     // Safety %: violations among a shift's empties, with a violation
@@ -111,15 +131,7 @@ fn cluster_bootstrap_covers_a_pooled_ratio() {
     for (n, samples, resamples) in [(75usize, 2_000, 1_000), (1000, 600, 400)] {
         let mut rng = seeded(derive_seed(3, &format!("ratio/{n}"), 0));
         let share = coverage(samples, |s| {
-            let shifts: Vec<(f64, f64)> = (0..n)
-                .map(|_| {
-                    let empties = Poisson::new(empties_per_shift).unwrap().sample(&mut rng);
-                    let violations = Binomial::new(empties as u64, q.sample(&mut rng))
-                        .unwrap()
-                        .sample(&mut rng);
-                    (violations as f64, empties)
-                })
-                .collect();
+            let shifts = clustered_shifts(&mut rng, n, empties_per_shift, &q);
             let ci = pooled_ratio_ci(
                 &shifts,
                 resamples,
@@ -151,15 +163,7 @@ fn count_ratio_intervals_never_collapse_at_zero_events_and_still_cover() {
     let q = Beta::new(1.0, 199.0).unwrap();
     let mut rng = seeded(derive_seed(5, "count-ratio", 0));
     let share = coverage(1_000, |s| {
-        let shifts: Vec<(f64, f64)> = (0..75)
-            .map(|_| {
-                let empties = Poisson::new(20.0).unwrap().sample(&mut rng);
-                let violations = Binomial::new(empties as u64, q.sample(&mut rng))
-                    .unwrap()
-                    .sample(&mut rng);
-                (violations as f64, empties)
-            })
-            .collect();
+        let shifts = clustered_shifts(&mut rng, 75, 20.0, &q);
         let ci = pooled_count_ratio_ci(
             &shifts,
             400,

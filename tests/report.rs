@@ -1,7 +1,7 @@
 //! The report generator on synthetic sweeps: statistics with known answers,
 //! byte-identical regeneration and the shape of every output file.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use rand::Rng;
@@ -166,7 +166,6 @@ fn synthetic_results(variants: &[&str]) -> SweepResults {
     let scenario = scenario();
     let grid = grid(variants);
     let mut records: BTreeMap<GroupKey, Vec<EpisodeRecord>> = BTreeMap::new();
-    let mut finished = BTreeSet::new();
     let mut traces = Vec::new();
     loop {
         let mut pending = Vec::new();
@@ -175,7 +174,7 @@ fn synthetic_results(variants: &[&str]) -> SweepResults {
                 .get(&group)
                 .map_or(Vec::new(), |r| r.iter().collect());
             let status = GroupStatus::new(&scenario, &grid, &group, &stored);
-            pending.extend(status.next_cells(&scenario, &grid, &group, &finished));
+            pending.extend(status.next_cells().iter().cloned());
         }
         if pending.is_empty() {
             break;
@@ -190,7 +189,6 @@ fn synthetic_results(variants: &[&str]) -> SweepResults {
             if cell.containers == 12 && cell.stage == Stage::Deployed(0) {
                 traces.push(trace(cell.clone(), &scenario));
             }
-            finished.insert(cell.id());
         }
     }
     SweepResults {

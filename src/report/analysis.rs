@@ -74,15 +74,6 @@ pub fn describe_target(target: Target, scenario: &Scenario) -> String {
     )
 }
 
-/// The bound of a check that must meet the limit: the upper end for an
-/// upper limit, the lower end for a lower one.
-pub fn deciding_bound(check: &TargetCheck) -> f64 {
-    match check.target.side() {
-        crate::decision::Side::AtMost => check.interval.hi,
-        crate::decision::Side::AtLeast => check.interval.lo,
-    }
-}
-
 /// Where the sequential evaluation of one answer on one layout stands.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "state", rename_all = "snake_case")]
@@ -187,7 +178,7 @@ impl SizingVerdict {
         format!(
             "{} {} {} {} (margin {}%)",
             check.target.name(),
-            format::metric_value(metric, deciding_bound(check)),
+            format::metric_value(metric, check.deciding_bound()),
             check.target.relation(),
             format::metric_value(metric, check.limit),
             format::number(100.0 * check.margin(), 1)
@@ -373,7 +364,8 @@ pub struct ConfigAnalysis {
     pub metrics: Vec<MetricAnalysis>,
     /// Tuning: this θ is the published protocol's θ\* (lowest CV%).
     pub protocol_theta_star: bool,
-    /// Tuning: this θ is the sweep's θ\* (by `sweep.theta_star`).
+    /// Tuning: this θ is the sweep's θ\*, the one its plan chose (by
+    /// `sweep.theta_star`) and evaluated.
     pub theta_star: bool,
     /// Sorted by seed.
     pub cells: Vec<CellAnalysis>,
@@ -643,12 +635,21 @@ fn analyse_variant(
         .par_iter()
         .map(|episodes| analyse_config(scenario, episodes))
         .collect();
-    mark_theta_stars(&mut configs, ThetaCriterion::MinCv, |c| {
-        &mut c.protocol_theta_star
-    });
-    mark_theta_stars(&mut configs, scenario.file.sweep.theta_star, |c| {
-        &mut c.theta_star
-    });
+    mark_protocol_theta_stars(&mut configs);
+    // The sweep's θ* is the one its plan chose and evaluated.
+    for config in configs.iter_mut().filter(|c| c.answer.is_none()) {
+        let chosen = statuses.iter().find_map(|(group, status)| match status {
+            GroupStatus::Evaluating { choice, .. }
+                if group.variant == name
+                    && group.layout == config.layout
+                    && group.agent == config.agent =>
+            {
+                Some(choice.theta)
+            }
+            _ => None,
+        });
+        config.theta_star = config.theta.is_some() && chosen == Some(config.theta);
+    }
 
     let mut layouts: Vec<LayoutSize> = grid
         .layouts
@@ -717,7 +718,9 @@ fn layout_evaluation(
                 missing_cells: missing.len(),
             },
         ),
-        GroupStatus::Evaluating { choice, answers } => {
+        GroupStatus::Evaluating {
+            choice, answers, ..
+        } => {
             let Choice { theta, deployed } = choice;
             let (seed, theta) = match answer {
                 Answer::Deployed => (group.agent.learned().map(|_| deployed.seed), deployed.theta),
@@ -743,13 +746,9 @@ fn layout_evaluation(
     }
 }
 
-/// Flags θ\* by `criterion` within each (layout, agent) run of tuning
-/// configurations of override agents.
-fn mark_theta_stars(
-    configs: &mut [ConfigAnalysis],
-    criterion: ThetaCriterion,
-    flag: impl Fn(&mut ConfigAnalysis) -> &mut bool,
-) {
+/// Flags the published protocol's θ\* (lowest CV%) within each (layout,
+/// agent) run of tuning configurations of override agents.
+fn mark_protocol_theta_stars(configs: &mut [ConfigAnalysis]) {
     for group in configs
         .chunk_by_mut(|a, b| a.layout == b.layout && a.agent == b.agent && a.answer == b.answer)
     {
@@ -761,10 +760,9 @@ fn mark_theta_stars(
             .filter(|c| c.theta.is_some())
             .map(|c| c.candidate)
             .collect();
-        let star = select(&candidates, criterion).and_then(|c| c.theta);
+        let star = select(&candidates, ThetaCriterion::MinCv).and_then(|c| c.theta);
         for config in group {
-            let is_star = config.theta.is_some() && config.theta == star;
-            *flag(config) = is_star;
+            config.protocol_theta_star = config.theta.is_some() && config.theta == star;
         }
     }
 }

@@ -5,7 +5,7 @@
 use crate::decision::{Side, Target};
 use crate::metrics::Metric;
 use crate::render::chart::{self, LineSeries, Panel, Series};
-use crate::report::analysis::{deciding_bound, describe_target, ConfigAnalysis, VariantAnalysis};
+use crate::report::analysis::{describe_target, ConfigAnalysis, VariantAnalysis};
 use crate::scenario::Scenario;
 use crate::sweep::Answer;
 use crate::sweep::TraceRecord;
@@ -244,10 +244,10 @@ fn cv_theta_chart(variant: &VariantAnalysis, namer: &ChartNamer) -> anyhow::Resu
     Ok(Some(namer.chart("cv_theta", &title, svg)))
 }
 
-/// One chart per target, stacked: per N, the bound of each agent's
-/// deployed policy that must meet the target (the upper end of its interval
-/// at the looks' level, the lower end for throughput), with the limit as a
-/// dashed line. Each metric keeps its own unit and axis.
+/// One panel per target: per N, the bound of each agent's deployed policy
+/// that must meet the target (the upper end of its interval at the looks'
+/// level, the lower end for a lower limit), with the limit as a dashed
+/// line. Each panel keeps its metric's unit and axis.
 fn sizing_chart(
     variant: &VariantAnalysis,
     namer: &ChartNamer,
@@ -280,22 +280,27 @@ fn sizing_chart(
                             .iter()
                             .filter_map(|e| {
                                 let check = e.state.assessment()?.check(target);
-                                Some((e.containers as f64, deciding_bound(check)))
+                                Some((e.containers as f64, check.deciding_bound()))
                             })
                             .collect(),
                         err: None,
                     })
                     .collect(),
-                reference: vec![(
-                    describe_target(target, scenario),
-                    target.limit(&scenario.file.sizing),
-                )],
+                reference: vec![target_line(target, scenario)],
             }
         })
         .collect();
     let title = namer.title("Sizing: interval bounds of the deployed policies against the targets");
     let svg = chart::panel_grid(&title, SIZE_AXIS, &panels, 3)?;
     Ok(Some(namer.chart("sizing", &title, svg)))
+}
+
+/// A target's limit as a labelled reference line.
+fn target_line(target: Target, scenario: &Scenario) -> (String, f64) {
+    (
+        describe_target(target, scenario),
+        target.limit(&scenario.file.sizing),
+    )
 }
 
 /// Per layout, the threshold study on tuning shifts: collisions, overflow
@@ -357,7 +362,7 @@ fn threshold_charts(
                 title: metric.label().to_string(),
                 series,
                 reference: target
-                    .map(|t| (describe_target(t, scenario), t.limit(&scenario.file.sizing)))
+                    .map(|t| target_line(t, scenario))
                     .into_iter()
                     .collect(),
             });

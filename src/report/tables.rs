@@ -114,14 +114,12 @@ pub(crate) fn summary(analysis: &Analysis) -> Option<Table> {
             let population = variant
                 .sizing_of(agent, Answer::Population)
                 .unwrap_or(deployed);
-            let at = |n: Option<usize>| {
-                deployed
-                    .evaluations
-                    .iter()
-                    .filter(|e| Some(e.containers) == n)
-                    .max_by_key(|e| e.containers)
-            };
-            let chosen = at(deployed.verdict.largest).or_else(|| deployed.evaluations.first());
+            // The deployed policy at the recommended N, else at the smallest.
+            let chosen = deployed
+                .evaluations
+                .iter()
+                .rfind(|e| Some(e.containers) == deployed.verdict.largest)
+                .or_else(|| deployed.evaluations.first());
             Some(vec![
                 agent.to_string(),
                 deployed.verdict.largest_text(),

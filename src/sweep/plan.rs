@@ -74,7 +74,7 @@ pub fn tuning_cells(grid: &Grid, group: &GroupKey) -> Vec<CellKey> {
 
 /// θ\* and the deployed seed, by `sweep.theta_star`, from a group's tuning
 /// records (all of them present).
-pub fn choose(scenario: &Scenario, records: &[&EpisodeRecord]) -> Choice {
+fn choose(scenario: &Scenario, records: &[&EpisodeRecord]) -> Choice {
     let criterion = scenario.file.sweep.theta_star;
     let tuning: Vec<&EpisodeRecord> = records
         .iter()
@@ -139,7 +139,7 @@ pub fn answers(group: &GroupKey) -> &'static [Answer] {
 
 /// The cells of batch `k` of an answer's sequential evaluation (empty
 /// population cells left out).
-pub fn batch_cells(
+fn batch_cells(
     scenario: &Scenario,
     grid: &Grid,
     group: &GroupKey,
@@ -184,7 +184,7 @@ fn range(looks: &Looks, k: usize) -> std::ops::Range<u64> {
 }
 
 /// An answer's evaluation shifts in shift order.
-pub fn answer_shifts<'a>(records: &[&'a EpisodeRecord], answer: Answer) -> Vec<&'a EpisodeRecord> {
+fn answer_shifts<'a>(records: &[&'a EpisodeRecord], answer: Answer) -> Vec<&'a EpisodeRecord> {
     let mut shifts: Vec<&EpisodeRecord> = records
         .iter()
         .copied()
@@ -196,7 +196,7 @@ pub fn answer_shifts<'a>(records: &[&'a EpisodeRecord], answer: Answer) -> Vec<&
 
 /// Judges the first shifts of an answer at a look, with a bootstrap stream
 /// of its own.
-pub fn assess(
+fn assess(
     scenario: &Scenario,
     group: &GroupKey,
     answer: Answer,
@@ -226,10 +226,12 @@ pub fn assess(
 pub enum GroupStatus {
     /// Tuning cells still missing.
     Tuning { missing: Vec<CellKey> },
-    /// Tuning done; per answer, its sequential state.
+    /// Tuning done; per answer, its sequential state, and the cells of the
+    /// batches due (none when every answer is done).
     Evaluating {
         choice: Choice,
         answers: Vec<(Answer, Sequential)>,
+        pending: Vec<CellKey>,
     },
 }
 
@@ -251,7 +253,7 @@ impl GroupStatus {
         }
         let choice = choose(scenario, records);
         let looks = Looks::new(&scenario.file.sizing);
-        let answers = answers(group)
+        let answers: Vec<(Answer, Sequential)> = answers(group)
             .iter()
             .map(|&answer| {
                 let shifts = answer_shifts(records, answer);
@@ -261,39 +263,29 @@ impl GroupStatus {
                 (answer, state)
             })
             .collect();
-        GroupStatus::Evaluating { choice, answers }
-    }
-
-    /// The cells to run next (none when the group is done).
-    pub fn next_cells(
-        &self,
-        scenario: &Scenario,
-        grid: &Grid,
-        group: &GroupKey,
-        finished: &BTreeSet<String>,
-    ) -> Vec<CellKey> {
-        match self {
-            GroupStatus::Tuning { missing } => missing.clone(),
-            GroupStatus::Evaluating { choice, answers } => answers
-                .iter()
-                .filter_map(|(answer, state)| match state {
-                    Sequential::Run(k) => {
-                        Some(batch_cells(scenario, grid, group, choice, *answer, *k))
-                    }
-                    Sequential::Done(_) => None,
-                })
-                .flatten()
-                .filter(|c| !finished.contains(&c.id()))
-                .collect(),
+        let pending = answers
+            .iter()
+            .filter_map(|(answer, state)| match state {
+                Sequential::Run(k) => {
+                    Some(batch_cells(scenario, grid, group, &choice, *answer, *k))
+                }
+                Sequential::Done(_) => None,
+            })
+            .flatten()
+            .filter(|c| !finished.contains(&c.id()))
+            .collect();
+        GroupStatus::Evaluating {
+            choice,
+            answers,
+            pending,
         }
     }
 
-    pub fn is_done(&self) -> bool {
+    /// The cells to run next (none when the group is done).
+    pub fn next_cells(&self) -> &[CellKey] {
         match self {
-            GroupStatus::Tuning { .. } => false,
-            GroupStatus::Evaluating { answers, .. } => answers
-                .iter()
-                .all(|(_, state)| matches!(state, Sequential::Done(_))),
+            GroupStatus::Tuning { missing } => missing,
+            GroupStatus::Evaluating { pending, .. } => pending,
         }
     }
 }

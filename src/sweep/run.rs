@@ -3,7 +3,7 @@
 //! cells, then each look of the sequential evaluation) and commit each
 //! finished cell to the store.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -20,7 +20,7 @@ use crate::agent_kind::{Composition, LearnedAgent, OverrideBase};
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
-use crate::metrics::{EpisodeMetrics, Metric};
+use crate::metrics::Metric;
 use crate::ppo::artifacts::{load_policy, policy_dir, SeedFiles, TrainingSpec};
 use crate::ppo::seeds::SeedStatuses;
 use crate::progress::Bars;
@@ -199,12 +199,17 @@ pub fn run_sweep(
     } else {
         Store::create(&path, scenario, grid)?
     };
-    let mut finished = store.finished_cells()?;
-    let skipped = finished.len();
     let mut records: BTreeMap<GroupKey, Vec<EpisodeRecord>> = BTreeMap::new();
     for record in store.contents()?.episodes {
         records.entry(record.cell.group()).or_default().push(record);
     }
+    // Every committed cell has its shifts, so the records name every one.
+    let skipped = records
+        .values()
+        .flatten()
+        .map(|r| r.cell.id())
+        .collect::<BTreeSet<_>>()
+        .len();
     let inputs = load_inputs(grid, scenario, &options.models_dir)?;
     let configs: BTreeMap<String, Arc<EnvConfig>> = grid
         .variants
@@ -226,17 +231,24 @@ pub fn run_sweep(
     #[cfg(feature = "fault-injection")]
     let committed = std::sync::atomic::AtomicUsize::new(0);
     let mut ran = 0;
+    // A group with nothing left to run stays so: its records do not change.
+    let mut open = groups;
     for round in 0.. {
-        let pending: Vec<CellKey> = groups
-            .par_iter()
-            .flat_map_iter(|group| {
+        let next: Vec<(GroupKey, Vec<CellKey>)> = open
+            .into_par_iter()
+            .map(|group| {
                 let stored: Vec<&EpisodeRecord> = records
-                    .get(group)
+                    .get(&group)
                     .map_or(Vec::new(), |r| r.iter().collect());
-                GroupStatus::new(scenario, grid, group, &stored)
-                    .next_cells(scenario, grid, group, &finished)
+                let cells = GroupStatus::new(scenario, grid, &group, &stored)
+                    .next_cells()
+                    .to_vec();
+                (group, cells)
             })
+            .filter(|(_, cells)| !cells.is_empty())
             .collect();
+        let pending: Vec<CellKey> = next.iter().flat_map(|(_, c)| c.clone()).collect();
+        open = next.into_iter().map(|(group, _)| group).collect();
         if pending.is_empty() {
             break;
         }
@@ -280,7 +292,6 @@ pub fn run_sweep(
             })?;
         bars.finish();
         ran += pending.len();
-        finished.extend(pending.iter().map(CellKey::id));
         for record in results.into_inner().expect("workers are done") {
             records.entry(record.cell.group()).or_default().push(record);
         }
@@ -342,36 +353,18 @@ fn run_cell(
         safety_margin: scenario.file.evaluation.safety_margin,
     };
     let shifts = cell_shifts(scenario, grid.seeds, cell);
-    let traced = trace_layout && cell.stage == Stage::Deployed(0);
-    // A late evaluation batch is one cell of many shifts: its shifts run in
-    // parallel, each from its own seed, so the result does not depend on
-    // the thread count.
-    let runs: Vec<(EpisodeMetrics, Vec<Vec<f64>>)> = shifts
-        .par_iter()
-        .map_init(
-            || {
-                (
-                    policy.clone_box(),
-                    Env::new(input.layout.clone(), config.clone()),
-                )
-            },
-            |(policy, env), &index| {
-                let record_trace = traced && index == 0;
-                let mut volumes = Vec::new();
-                let metrics = evaluation.run_episode(env, policy.as_mut(), index, |env, _, _| {
-                    if record_trace {
-                        volumes.push(env.volumes().to_vec());
-                    }
-                });
-                (metrics, volumes)
-            },
-        )
-        .collect();
-    let mut episodes = Vec::with_capacity(shifts.len());
-    let mut trace = None;
-    for (rollout, (&index, (metrics, volumes))) in shifts.iter().zip(runs).enumerate() {
-        if traced && index == 0 {
-            trace = Some(TraceRecord {
+    // A late evaluation batch is one cell of many shifts: they run in parallel.
+    let runs = evaluation.run(policy.as_ref(), shifts.clone());
+    let trace = (trace_layout && cell.stage == Stage::Deployed(0) && shifts.first() == Some(&0))
+        .then(|| {
+            // Shift 0 once more, recording its volumes: the same seed gives
+            // the same shift.
+            let mut env = Env::new(input.layout.clone(), config);
+            let mut volumes = Vec::new();
+            evaluation.run_episode(&mut env, policy.clone_box().as_mut(), 0, |env, _, _| {
+                volumes.push(env.volumes().to_vec())
+            });
+            TraceRecord {
                 cell: cell.clone(),
                 containers: input
                     .layout
@@ -380,9 +373,13 @@ fn run_cell(
                     .map(TraceContainer::from)
                     .collect(),
                 volumes,
-            });
-        }
-        episodes.push(EpisodeRecord {
+            }
+        });
+    let episodes = shifts
+        .iter()
+        .zip(runs)
+        .enumerate()
+        .map(|(rollout, (&index, metrics))| EpisodeRecord {
             cell: cell.clone(),
             rollout,
             episode: index,
@@ -390,14 +387,14 @@ fn run_cell(
             metrics: Metric::ALL.iter().map(|&m| metrics.value(m)).collect(),
             valid_per_container: metrics.valid_per_container,
             invalid_per_container: metrics.invalid_per_container,
-        });
-    }
+        })
+        .collect();
     Ok((episodes, trace))
 }
 
 /// The root of a stage's shift stream in a variant: tuning and evaluation
 /// shifts never share a seed.
-pub fn stage_root_seed(scenario: &Scenario, stage: Stage, variant: &str) -> u64 {
+fn stage_root_seed(scenario: &Scenario, stage: Stage, variant: &str) -> u64 {
     let purpose = match stage {
         Stage::Tuning => "tuning",
         Stage::Deployed(_) | Stage::Population(_) => "evaluation",
