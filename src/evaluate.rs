@@ -10,6 +10,11 @@ use crate::metrics::EpisodeMetrics;
 use crate::rng::derive_seed;
 use crate::sim::{Env, EnvConfig, Step};
 
+/// The facility's seed of episode `index` of the stream rooted at `root`.
+pub fn episode_seed(root: u64, index: u64) -> u64 {
+    derive_seed(root, "episode", index)
+}
+
 /// What to evaluate on: a layout, episode rules, and the seeds' root.
 #[derive(Clone)]
 pub struct Evaluation {
@@ -24,7 +29,7 @@ impl Evaluation {
     /// facility randomness in the same episode (common random numbers), so
     /// agent differences are not drowned by fill noise.
     pub fn episode_seed(&self, index: u64) -> u64 {
-        derive_seed(self.root_seed, "episode", index)
+        episode_seed(self.root_seed, index)
     }
 
     /// The policy's own seed (for sampling) of episode `index`.

@@ -12,6 +12,7 @@ pub mod decision;
 pub mod evaluate;
 pub mod facility;
 pub mod io;
+pub mod limits;
 pub mod metrics;
 pub mod nn;
 pub mod ppo;

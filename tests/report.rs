@@ -14,7 +14,7 @@ use bunkerlab::report::analysis::{
     recommend_size, select_seeds, Analysis, EvaluationState, LayoutEvaluation, SeedChoice,
     SeedScore,
 };
-use bunkerlab::report::{write_report, SweepResults};
+use bunkerlab::report::{write_report, IncompleteStore, SweepResults};
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::scenario::Scenario;
 use bunkerlab::stats::ConfidenceInterval;
@@ -419,9 +419,9 @@ fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
         tempfile::tempdir().unwrap(),
         tempfile::tempdir().unwrap(),
     );
-    let summary = write_report(&results, first.path()).unwrap();
-    write_report(&results, second.path()).unwrap();
-    write_report(&shuffled, third.path()).unwrap();
+    let summary = write_report(&results, first.path(), IncompleteStore::Refuse).unwrap();
+    write_report(&results, second.path(), IncompleteStore::Refuse).unwrap();
+    write_report(&shuffled, third.path(), IncompleteStore::Refuse).unwrap();
     let files = read_dir(first.path());
     assert_eq!(files.len(), summary.files.len());
     assert!(files.len() > 20, "{:?}", files.keys());
@@ -438,7 +438,7 @@ fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
 fn every_output_file_has_its_expected_content() {
     let results = synthetic_results(&["nominal", "mu-x1.2"]);
     let dir = tempfile::tempdir().unwrap();
-    let summary = write_report(&results, dir.path()).unwrap();
+    let summary = write_report(&results, dir.path(), IncompleteStore::Refuse).unwrap();
     let files = read_dir(dir.path());
     let text = |name: &str| String::from_utf8(files[name].clone()).unwrap();
 
@@ -650,9 +650,16 @@ fn an_incomplete_store_is_flagged_and_its_gaps_are_undecided() {
         !(ppo_cl_evaluation || greedy_tuning)
     });
     let dir = tempfile::tempdir().unwrap();
-    let summary = write_report(&results, dir.path()).unwrap();
     let flag = "incomplete: 89 of 90 tuning cells; 27 of 30 sizing evaluations finished";
-    assert_eq!(summary.completeness, flag);
+    let refusal = write_report(&results, dir.path(), IncompleteStore::Refuse).unwrap_err();
+    assert!(refusal.to_string().contains(flag), "{refusal}");
+    assert!(refusal.to_string().contains("--incomplete"), "{refusal}");
+    assert!(
+        read_dir(dir.path()).is_empty(),
+        "a refused report writes nothing"
+    );
+    let summary = write_report(&results, dir.path(), IncompleteStore::Mark).unwrap();
+    assert_eq!(summary.completeness.text(), flag);
     let markdown = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(
         markdown.contains(&format!("## Warning: {flag}")),
@@ -705,7 +712,7 @@ fn a_partial_sweep_still_makes_a_report() {
         traces: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
-    let summary = write_report(&results, dir.path()).unwrap();
+    let summary = write_report(&results, dir.path(), IncompleteStore::Mark).unwrap();
     let files = read_dir(dir.path());
     assert!(!files.contains_key("cv_theta.svg"));
     let markdown = String::from_utf8(files["report.md"].clone()).unwrap();
@@ -723,9 +730,10 @@ fn a_partial_sweep_still_makes_a_report() {
         traces: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
-    let summary = write_report(&empty, dir.path()).unwrap();
+    let summary = write_report(&empty, dir.path(), IncompleteStore::Mark).unwrap();
     assert!(summary
         .completeness
+        .text()
         .starts_with("incomplete: 0 of 1 tuning cells"));
     let markdown = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(markdown.contains("nothing to report"));

@@ -151,6 +151,7 @@ fn a_prepared_study_resumes_merges_rebuilds_and_flags_stale_policies() {
     a_crashed_sweep_resumes_to_the_same_store(dir);
     shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir);
     the_report_is_rebuilt_byte_for_byte_from_the_store(dir);
+    damaged_or_busy_stores_are_refused(dir);
     policies_from_other_training_settings_are_flagged(dir);
 }
 
@@ -248,16 +249,37 @@ fn shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir: &P
             ],
         ));
     }
-    // A single shard is reported, but flagged as incomplete.
-    let shard_report = ok(bunkerlab(dir, &["report", "shard0"]));
+    // A single shard is refused, and reported only when asked, flagged as incomplete.
+    let refused = bunkerlab(dir, &["report", "shard0"]);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success()
+            && err.contains("holds part of its grid")
+            && err.contains("--incomplete"),
+        "{err}"
+    );
+    assert!(
+        !dir.join("shard0/report.md").exists(),
+        "a refused report writes nothing"
+    );
+    let shard_report = ok(bunkerlab(dir, &["report", "shard0", "--incomplete"]));
     assert!(
         shard_report.contains("Store incomplete: ") && shard_report.contains("undecided"),
         "{shard_report}"
     );
     let markdown = std::fs::read_to_string(dir.join("shard0/report.md")).unwrap();
     assert!(markdown.contains("## Warning: incomplete: "), "{markdown}");
-    ok(bunkerlab(dir, &["merge", "merged", "shard0", "shard1"]));
+    let partial = ok(bunkerlab(dir, &["merge", "half", "shard0"]));
+    assert!(
+        partial.contains("warning: half/results.sqlite: incomplete"),
+        "{partial}"
+    );
+    let merged = ok(bunkerlab(dir, &["merge", "merged", "shard0", "shard1"]));
+    assert!(!merged.contains("warning"), "{merged}");
     assert_eq!(dump(&dir.join("merged")), dump(&dir.join("full")));
+    // Merging into an existing store adds the missing shard.
+    ok(bunkerlab(dir, &["merge", "half", "shard1"]));
+    assert_eq!(dump(&dir.join("half")), dump(&dir.join("full")));
     let merged_report = ok(bunkerlab(dir, &["report", "merged"]));
     assert!(
         merged_report.contains("Store complete: "),
@@ -340,6 +362,107 @@ fn the_report_is_rebuilt_byte_for_byte_from_the_store(dir: &Path) {
     );
     assert!(cells.lines().any(|l| l.contains(",deployed,")));
     assert!(cells.lines().any(|l| l.contains(",population,")));
+}
+
+/// A copy of `from`'s store in `to`, changed by `sql`.
+fn altered_copy(dir: &Path, from: &str, to: &str, sql: &str) {
+    std::fs::create_dir_all(dir.join(to)).unwrap();
+    std::fs::copy(store_path(&dir.join(from)), store_path(&dir.join(to))).unwrap();
+    let connection = rusqlite::Connection::open(store_path(&dir.join(to))).unwrap();
+    connection.execute_batch(sql).unwrap();
+}
+
+fn refused(out: Output, expected: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "accepted: {err}");
+    assert!(err.contains(expected), "expected `{expected}` in: {err}");
+}
+
+fn damaged_or_busy_stores_are_refused(dir: &Path) {
+    // Shifts deleted from a committed cell: every reader refuses the store.
+    altered_copy(
+        dir,
+        "full",
+        "truncated",
+        "DELETE FROM episodes WHERE rowid IN (SELECT rowid FROM episodes ORDER BY rowid LIMIT 1)",
+    );
+    refused(
+        bunkerlab(dir, &["report", "truncated", "--incomplete"]),
+        "holds 1 of its 2 shifts",
+    );
+    refused(
+        bunkerlab(
+            dir,
+            &["sweep", "small.toml", "--out", "truncated", "--resume"],
+        ),
+        "the store is damaged or was altered",
+    );
+    refused(
+        bunkerlab(dir, &["merge", "m1", "truncated"]),
+        "holds 1 of its 2 shifts",
+    );
+    assert!(!dir.join("m1").exists(), "a refused merge leaves nothing");
+    // A shift moved to another seed, a cell of a layout the grid lacks, no cells at all.
+    altered_copy(
+        dir,
+        "full",
+        "reseeded-shift",
+        "UPDATE episodes SET shift_seed = shift_seed + 1 WHERE rowid = 3",
+    );
+    refused(
+        bunkerlab(dir, &["report", "reseeded-shift"]),
+        "is not shift",
+    );
+    altered_copy(
+        dir,
+        "full",
+        "foreign-cell",
+        "UPDATE cells SET layout = '9b1p' WHERE rowid = 1",
+    );
+    refused(
+        bunkerlab(dir, &["report", "foreign-cell"]),
+        "holds the fields of",
+    );
+    altered_copy(
+        dir,
+        "full",
+        "emptied",
+        "DELETE FROM traces; DELETE FROM episodes; DELETE FROM cells",
+    );
+    refused(
+        bunkerlab(dir, &["report", "emptied"]),
+        "incomplete: 0 of 16 tuning cells",
+    );
+
+    // Two shards that disagree on a cell: refused, and the existing target is untouched.
+    altered_copy(
+        dir,
+        "shard0",
+        "shard0-edited",
+        "UPDATE episodes SET collisions = collisions + 1 WHERE rowid = 2",
+    );
+    let before = dump(&dir.join("merged"));
+    refused(
+        bunkerlab(dir, &["merge", "merged", "shard0-edited"]),
+        "with other results than a store merged before it",
+    );
+    assert_eq!(dump(&dir.join("merged")), before);
+    assert!(!store_path(&dir.join("merged"))
+        .with_extension("sqlite.partial")
+        .exists());
+
+    // A store in use by another run.
+    let writer = Store::open_to_write(&store_path(&dir.join("merged"))).unwrap();
+    refused(
+        bunkerlab(dir, &["sweep", "small.toml", "--out", "merged", "--resume"]),
+        "in use by another run",
+    );
+    refused(
+        bunkerlab(dir, &["report", "merged"]),
+        "in use by another run",
+    );
+    drop(writer);
+    ok(bunkerlab(dir, &["report", "merged"]));
 }
 
 fn policies_from_other_training_settings_are_flagged(dir: &Path) {

@@ -21,6 +21,18 @@ pub struct OverrideSettings {
     pub risk: RiskScore,
 }
 
+impl OverrideSettings {
+    /// The settings, refusing a θ outside [0, 1] (or NaN), which would
+    /// make the override fire always or never without saying so.
+    pub fn new(theta: f64, delta: f64, risk: RiskScore) -> anyhow::Result<Self> {
+        anyhow::ensure!(
+            (0.0..=1.0).contains(&theta),
+            "θ = {theta}: the override threshold must lie in [0, 1]"
+        );
+        Ok(Self { theta, delta, risk })
+    }
+}
+
 /// A policy with a collision-model override.
 #[derive(Clone)]
 pub struct CollisionOverride {

@@ -2,6 +2,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
+use anyhow::Context;
 use rayon::prelude::*;
 
 use crate::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
@@ -51,6 +52,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(model) = &args.override_model {
         return bench_override(&scenario, &args, model);
     }
+    anyhow::ensure!(
+        (1..=crate::limits::MAX_BENCH_STEPS).contains(&args.steps),
+        "--steps {}: must be from 1 to {}",
+        args.steps,
+        crate::limits::MAX_BENCH_STEPS
+    );
     let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     let threads = rayon::current_num_threads();
     println!(
@@ -145,14 +152,15 @@ fn bench_override(scenario: &Scenario, args: &Args, model: &std::path::Path) -> 
     let layout = Arc::new(scenario.layout(&args.layout)?);
     let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     let base = super::simulate::make_policy(&args.policy, &layout, false)?;
-    let settings = OverrideSettings {
-        theta: args.theta,
-        delta: scenario.file.collision.delta,
-        risk: scenario.file.collision.risk,
-    };
+    let settings = OverrideSettings::new(
+        args.theta,
+        scenario.file.collision.delta,
+        scenario.file.collision.risk,
+    )
+    .context("in --theta")?;
     let wrapped = CollisionOverride::new(
         base.clone(),
-        Arc::new(CollisionModel::load(model)?),
+        Arc::new(CollisionModel::load_for(model, &layout)?),
         settings,
     );
     let evaluation = Evaluation {

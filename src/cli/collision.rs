@@ -73,13 +73,21 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     let mut model = scenario.file.collision.model.clone();
     if let Some(r) = args.repetitions {
-        anyhow::ensure!(r >= 10, "--repetitions must be at least 10");
+        anyhow::ensure!(
+            (10..=crate::limits::MAX_REPETITIONS).contains(&r),
+            "--repetitions {r}: must be from 10 to {}",
+            crate::limits::MAX_REPETITIONS
+        );
         model.repetitions = r;
     }
     let layout = scenario.layout(&args.layout)?;
     let mut settings = GenerationSettings::new(&scenario, &layout, &model);
     if let Some(seed) = args.seed {
         settings.seed = seed;
+    }
+    crate::io::check_writable(&args.out)?;
+    if let Some(csv) = &args.csv {
+        crate::io::check_writable(csv)?;
     }
     let start = Instant::now();
     let data = generate_with_progress(&layout, &settings)?;
@@ -117,6 +125,7 @@ pub(crate) fn generate_with_progress(
 
 fn fit(args: FitArgs) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
+    crate::io::check_writable(&args.out)?;
     let data = data::load(&args.data)?;
     let report = fit_and_save(&scenario, &data, &args.out)?;
     println!(
@@ -174,6 +183,14 @@ fn eval(args: EvalArgs) -> anyhow::Result<()> {
         args.data.display(),
         data.settings.features,
         model.generation.features
+    );
+    anyhow::ensure!(
+        data.settings.layout == model.generation.layout
+            && data.settings.containers == model.generation.containers,
+        "{} holds pairs of layout {}, the model is of layout {}: evaluate a model on its own layout's data",
+        args.data.display(),
+        data.settings.layout,
+        model.generation.layout
     );
     let labels: Vec<f32> = data.labels.iter().map(|&l| f32::from(l)).collect();
     let evaluation = model.classifier.evaluate(&data.features, &labels)?;

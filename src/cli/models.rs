@@ -1,6 +1,8 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use crate::agent_kind::LearnedAgent;
+use crate::ppo::artifacts::{policy_dir, SeedFiles};
 use crate::ppo::comparison::LayoutComparison;
 
 #[derive(clap::Args)]
@@ -11,6 +13,11 @@ pub struct Args {
     /// Where the trained policies live.
     #[arg(long, default_value = "models")]
     models: PathBuf,
+    /// Record the digest of each seed's weights in a sidecar that has none
+    /// (seeds saved before digests existed), after checking the weights
+    /// load; then tabulate as usual.
+    #[arg(long)]
+    record_digests: bool,
 }
 
 /// Prints, per layout, the best, median and worst seed of each learned
@@ -20,6 +27,9 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
+    if args.record_digests {
+        record_digests(&scenario, &args.models)?;
+    }
     let mut out = String::new();
     for layout in &scenario.layouts {
         let comparison =
@@ -35,5 +45,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     print!("{out}");
+    Ok(())
+}
+
+/// Seeds 0, 1, … of every learned agent on every layout of the scenario
+/// whose sidecar lacks a digest get one.
+fn record_digests(
+    scenario: &crate::scenario::Scenario,
+    models: &std::path::Path,
+) -> anyhow::Result<()> {
+    let mut recorded = 0;
+    for layout in &scenario.layouts {
+        for agent in LearnedAgent::ALL {
+            let dir = policy_dir(models, &layout.name, agent);
+            for seed in 0.. {
+                let files = SeedFiles::new(&dir, seed);
+                if !files.meta.exists() {
+                    break;
+                }
+                recorded += usize::from(files.record_digest()?);
+            }
+        }
+    }
+    eprintln!("recorded the weights digest of {recorded} seeds");
     Ok(())
 }

@@ -9,6 +9,7 @@ use crate::agent_kind::BaselineKind;
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
+use crate::limits;
 use crate::metrics::{summarize_all, EpisodeMetrics, EpisodeSummaries};
 use crate::ppo::artifacts::load_policy;
 use crate::scenario::RiskScore;
@@ -69,22 +70,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         config = config.with_init_max(max);
     }
-    anyhow::ensure!(args.episodes >= 1, "--episodes must be at least 1");
+    anyhow::ensure!(
+        (1..=limits::MAX_EPISODES).contains(&args.episodes),
+        "--episodes {}: must be from 1 to {}",
+        args.episodes,
+        limits::MAX_EPISODES
+    );
+    if let Some(path) = &args.trace {
+        crate::io::check_writable(path).context("in --trace")?;
+    }
     let mut policy = make_policy(&args.policy, &layout, args.sample)?;
     if let Some(path) = &args.override_model {
-        let theta = args.theta.unwrap_or(0.5);
-        anyhow::ensure!(
-            (0.0..=1.0).contains(&theta),
-            "--theta {theta}: must lie in [0, 1]"
-        );
-        let model = CollisionModel::load(path)?;
-        let settings = OverrideSettings {
-            theta,
-            delta: scenario.file.collision.delta,
-            risk: args
-                .risk
+        let settings = OverrideSettings::new(
+            args.theta.unwrap_or(0.5),
+            scenario.file.collision.delta,
+            args.risk
                 .map_or(scenario.file.collision.risk, RiskArg::into),
-        };
+        )
+        .context("in --theta")?;
+        let model = CollisionModel::load_for(path, &layout)?;
         policy = Box::new(CollisionOverride::new(policy, Arc::new(model), settings));
     }
     let seed = args.seed.unwrap_or(scenario.file.seed);

@@ -7,10 +7,10 @@ use rayon::prelude::*;
 use crate::collision::data::GenerationSettings;
 use crate::decision::Looks;
 use crate::ppo::job::TrainJob;
-use crate::report::write_report;
+use crate::report::{write_report, IncompleteStore};
 use crate::scenario::Scenario;
 use crate::sweep::run::{missing_inputs, stale_policies, MissingInput, PolicySeeds};
-use crate::sweep::{run_sweep, store_path, Grid, Shard, Store, SweepOptions};
+use crate::sweep::{plan, run_sweep, store_path, Grid, Shard, Store, SweepOptions, SweepResults};
 
 #[derive(clap::Args)]
 pub struct SweepArgs {
@@ -22,8 +22,8 @@ pub struct SweepArgs {
     /// Continue an interrupted sweep in --out: finished cells are kept.
     #[arg(long)]
     resume: bool,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
+    /// Worker threads, 1 to 256 (default: one per core).
+    #[arg(long, value_parser = crate::limits::parse_jobs)]
     jobs: Option<usize>,
     /// Run shard K of N (0-based), e.g. a Slurm array task; merge the shards' stores with `bunkerlab merge`.
     #[arg(long, value_name = "K/N")]
@@ -129,7 +129,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         eprintln!("a shard's store holds part of the grid: merge the shards with `bunkerlab merge OUT SHARD_DIRS...`, then `bunkerlab report OUT`");
         return Ok(());
     }
-    report_dir(&out)
+    report_dir(&out, IncompleteStore::Refuse)
 }
 
 /// What is missing and the commands that make it, on two indented lines.
@@ -206,49 +206,122 @@ fn make_missing_inputs(
 pub struct ReportArgs {
     /// A sweep output folder (holding results.sqlite).
     dir: PathBuf,
+    /// Write the report of a store that holds part of its grid (a shard,
+    /// or an interrupted sweep), marked incomplete; without it such a store
+    /// is refused.
+    #[arg(long)]
+    incomplete: bool,
 }
 
 pub fn report(args: ReportArgs) -> anyhow::Result<()> {
-    report_dir(&args.dir)
+    let incomplete = if args.incomplete {
+        IncompleteStore::Mark
+    } else {
+        IncompleteStore::Refuse
+    };
+    report_dir(&args.dir, incomplete)
 }
 
-fn report_dir(dir: &std::path::Path) -> anyhow::Result<()> {
+fn report_dir(dir: &std::path::Path, incomplete: IncompleteStore) -> anyhow::Result<()> {
     let store = Store::open(&store_path(dir))?;
     let results = store.contents()?;
-    let summary = write_report(&results, dir)
-        .with_context(|| format!("writing the report in {}", dir.display()))?;
+    let summary = write_report(&results, dir, incomplete)
+        .with_context(|| format!("{}: no report written", dir.display()))?;
+    if !summary.completeness.is_complete() {
+        eprintln!(
+            "warning: {}: the store is {}; the report says so on its first page",
+            dir.display(),
+            summary.completeness.text()
+        );
+    }
     print!("{summary}");
     Ok(())
 }
 
 #[derive(clap::Args)]
 pub struct MergeArgs {
-    /// Output folder of the merged store.
+    /// Output folder of the merged store (an existing store there is
+    /// merged too).
     out: PathBuf,
     /// Shard output folders (or their results.sqlite files).
     #[arg(required = true)]
     shards: Vec<PathBuf>,
 }
 
+/// Merges into a new file beside the target and renames it into place at
+/// the end, so a refused or interrupted merge leaves the target as it was.
 pub fn merge(args: MergeArgs) -> anyhow::Result<()> {
     let path_of = |p: &PathBuf| if p.is_dir() { store_path(p) } else { p.clone() };
-    let first = Store::open(&path_of(&args.shards[0]))?;
     let target = store_path(&args.out);
-    let mut merged = if target.exists() {
-        Store::open(&target)?
-    } else {
-        Store::create_like(&target, &first)?
-    };
-    for shard in &args.shards {
-        let store = Store::open(&path_of(shard))?;
-        let added = merged.merge_from(&store)?;
-        eprintln!("{}: {added} cells merged", shard.display());
+    let partial = target.with_extension("sqlite.partial");
+    if partial.exists() {
+        // Left by a merge that was killed: nothing else writes this name.
+        std::fs::remove_file(&partial)
+            .with_context(|| format!("removing {}", partial.display()))?;
     }
-    eprintln!(
-        "{}: {} cells; build the report with `bunkerlab report {}`",
-        target.display(),
-        merged.finished_cells()?.len(),
-        args.out.display()
+    let new_folder = !args.out.exists();
+    let result = merge_into(&args, &target, &partial, path_of);
+    if result.is_err() {
+        let _ = std::fs::remove_file(&partial);
+        if new_folder {
+            let _ = std::fs::remove_dir(&args.out);
+        }
+    }
+    let results = result?;
+    let statuses = plan::statuses(
+        &results.scenario,
+        &results.grid,
+        &results.episodes.iter().collect::<Vec<_>>(),
     );
+    let completeness = plan::Completeness::of(&results.grid, &statuses);
+    if completeness.is_complete() {
+        eprintln!(
+            "{}: {}; build the report with `bunkerlab report {}`",
+            target.display(),
+            completeness.text(),
+            args.out.display()
+        );
+    } else {
+        eprintln!(
+            "warning: {}: {}; merge the remaining shards into it before `bunkerlab report {}` (which refuses an incomplete store without --incomplete)",
+            target.display(),
+            completeness.text(),
+            args.out.display()
+        );
+    }
     Ok(())
+}
+
+/// The merge proper: the shards (and the store already at `target`) into
+/// `partial`, then `partial` renamed to `target`; the merged contents.
+fn merge_into(
+    args: &MergeArgs,
+    target: &std::path::Path,
+    partial: &std::path::Path,
+    path_of: impl Fn(&PathBuf) -> PathBuf,
+) -> anyhow::Result<SweepResults> {
+    let shards = args
+        .shards
+        .iter()
+        .map(|shard| Store::open(&path_of(shard)))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let existing = target
+        .exists()
+        .then(|| Store::open_to_write(target))
+        .transpose()?;
+    let mut merged = Store::create_like(partial, existing.as_ref().unwrap_or(&shards[0]))?;
+    for (store, name) in existing
+        .iter()
+        .map(|s| (s, target.to_path_buf()))
+        .chain(shards.iter().zip(args.shards.iter().cloned()))
+    {
+        let added = merged.merge_from(store)?;
+        eprintln!("{}: {added} cells merged", name.display());
+    }
+    let results = merged.contents()?;
+    drop(merged);
+    drop(existing);
+    std::fs::rename(partial, target)
+        .with_context(|| format!("moving {} to {}", partial.display(), target.display()))?;
+    Ok(results)
 }

@@ -5,6 +5,7 @@ use anyhow::Context;
 use rayon::prelude::*;
 
 use crate::agent_kind::LearnedAgent;
+use crate::limits;
 use crate::metrics::Metric;
 use crate::ppo::artifacts::{policy_dir, TrainingSpec};
 use crate::ppo::job::TrainJob;
@@ -41,12 +42,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let seeds = parse_seeds(&args.seeds)?;
     let mut schedule = agent.schedule(&scenario);
     if let Some(budget) = args.budget {
-        anyhow::ensure!(budget >= 1, "--budget must be at least 1");
+        // One rollout batch per phase at least, or a phase would see no update.
+        let batch = (scenario.file.ppo.num_envs * scenario.file.ppo.num_steps) as u64;
+        let least = batch * schedule.phases.len() as u64;
+        anyhow::ensure!(
+            (least..=limits::MAX_TRAINING_STEPS).contains(&budget),
+            "--budget {budget}: must be from {least} (one batch of {batch} steps for each of the {} phases) to {}",
+            schedule.phases.len(),
+            limits::MAX_TRAINING_STEPS
+        );
         schedule = schedule.with_total_budget(budget);
     }
     let dir = args
         .out
         .unwrap_or_else(|| policy_dir(Path::new("models"), &layout.name, agent));
+    crate::io::check_writable(&dir.join("seed.json"))
+        .with_context(|| format!("--out {}", dir.display()))?;
     // A finished seed counts only if it was trained with these settings and
     // this schedule; one from other settings is retrained, not silently kept.
     let spec = TrainingSpec::new(&scenario, &schedule)?;
@@ -65,6 +76,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "{}: seeds {stale:?} were trained with other settings or another budget; retraining them",
             dir.display()
         );
+    }
+    for (seed, why) in statuses.damaged() {
+        eprintln!("warning: seed {seed} is damaged, retraining it: {why}");
     }
     let budget = schedule.total_budget();
     let bars = Bars::new(true);
@@ -116,20 +130,39 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `"0..15"` → 0, 1, …, 14; `"1,4,7"` → 1, 4, 7.
+/// `"0..15"` → 0, 1, …, 14; `"1,4,7"` → 1, 4, 7; at most
+/// [`limits::MAX_POLICY_SEEDS`] seeds, none twice.
 pub(crate) fn parse_seeds(text: &str) -> anyhow::Result<Vec<u64>> {
     let bad = || format!("--seeds `{text}`: use a range A..B (B excluded) or a list 1,4,7");
+    let too_many = || {
+        format!(
+            "--seeds `{text}`: at most {} seeds at once",
+            limits::MAX_POLICY_SEEDS
+        )
+    };
     let seeds: Vec<u64> = if let Some((a, b)) = text.split_once("..") {
         let (a, b): (u64, u64) = (
             a.trim().parse().with_context(bad)?,
             b.trim().parse().with_context(bad)?,
         );
+        anyhow::ensure!(
+            b.saturating_sub(a) <= limits::MAX_POLICY_SEEDS as u64,
+            "{}",
+            too_many()
+        );
         (a..b).collect()
     } else {
-        text.split(',')
+        let seeds: Vec<u64> = text
+            .split(',')
             .map(|s| s.trim().parse())
             .collect::<Result<_, _>>()
-            .with_context(bad)?
+            .with_context(bad)?;
+        anyhow::ensure!(seeds.len() <= limits::MAX_POLICY_SEEDS, "{}", too_many());
+        let mut seen = std::collections::BTreeSet::new();
+        if let Some(twice) = seeds.iter().find(|s| !seen.insert(**s)) {
+            anyhow::bail!("--seeds `{text}`: seed {twice} is named twice");
+        }
+        seeds
     };
     anyhow::ensure!(!seeds.is_empty(), "{}", bad());
     Ok(seeds)
@@ -145,5 +178,14 @@ mod tests {
         assert_eq!(parse_seeds("4, 9").unwrap(), vec![4, 9]);
         assert!(parse_seeds("3..3").is_err());
         assert!(parse_seeds("x").is_err());
+        assert!(parse_seeds("1,1")
+            .unwrap_err()
+            .to_string()
+            .contains("twice"));
+        assert!(parse_seeds("0..18446744073709551615")
+            .unwrap_err()
+            .to_string()
+            .contains("at most 1000"));
+        assert_eq!(parse_seeds("5..1005").unwrap().len(), 1000);
     }
 }

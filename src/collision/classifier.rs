@@ -489,6 +489,11 @@ impl FlatForest {
             "prediction_iteration {tree_count} exceeds the {} trees stored",
             booster.trees.len()
         );
+        ensure!(
+            (1..=crate::limits::MAX_TREES).contains(&tree_count),
+            "{tree_count} trees: a model predicts with 1 to {} (one without trees predicts the base rate for every pair)",
+            crate::limits::MAX_TREES
+        );
         let mut forest = FlatForest {
             base_score: booster.base_score,
             tree_count,

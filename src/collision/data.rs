@@ -22,6 +22,9 @@ use crate::sim::{fill, in_collision, Press};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GenerationSettings {
     pub layout: String,
+    /// The layout's containers by name, in order: a model is used only on
+    /// the layout it was made for.
+    pub containers: Vec<String>,
     pub scenario_hash: String,
     pub seed: u64,
     pub repetitions: u64,
@@ -38,6 +41,7 @@ impl GenerationSettings {
     pub fn new(scenario: &Scenario, layout: &Layout, model: &CollisionModelSettings) -> Self {
         Self {
             layout: layout.name.clone(),
+            containers: layout.containers.iter().map(|k| k.name.clone()).collect(),
             scenario_hash: scenario.hash.clone(),
             seed: scenario.file.seed,
             repetitions: model.repetitions,
@@ -298,7 +302,8 @@ pub fn load(path: &Path) -> anyhow::Result<Dataset> {
 fn parse(bytes: &[u8]) -> anyhow::Result<Dataset> {
     let mut at = 0usize;
     let mut take = |n: usize| -> anyhow::Result<&[u8]> {
-        let slice = bytes.get(at..at + n).context("the file is truncated")?;
+        let end = at.checked_add(n).context("the file is truncated")?;
+        let slice = bytes.get(at..end).context("the file is truncated")?;
         at += n;
         Ok(slice)
     };
@@ -311,9 +316,20 @@ fn parse(bytes: &[u8]) -> anyhow::Result<Dataset> {
     let meta_len = u64::from_le_bytes(take(8)?.try_into()?) as usize;
     let settings: GenerationSettings =
         serde_json::from_slice(take(meta_len)?).context("bad settings header")?;
-    let rows = u64::from_le_bytes(take(8)?.try_into()?) as usize;
+    let rows = u64::from_le_bytes(take(8)?.try_into()?);
+    ensure!(
+        rows <= crate::limits::MAX_REPETITIONS,
+        "{rows} rows: at most {} (one per repetition)",
+        crate::limits::MAX_REPETITIONS
+    );
+    let rows = rows as usize;
     let n_features = settings.feature_count();
-    let features = take(rows * n_features * 4)?
+    ensure!(
+        settings.features == feature_names(settings.use_press_time),
+        "the features {:?} are not the ones this version computes",
+        settings.features
+    );
+    let features: Vec<f32> = take(rows * n_features * 4)?
         .chunks_exact(4)
         .map(|b| f32::from_le_bytes(b.try_into().expect("chunks of 4")))
         .collect();
@@ -321,6 +337,10 @@ fn parse(bytes: &[u8]) -> anyhow::Result<Dataset> {
     if labels.iter().any(|&l| l > 1) {
         bail!("labels must be 0 or 1");
     }
+    ensure!(
+        features.iter().all(|x: &f32| !x.is_infinite()),
+        "a feature is infinite (a missing one is NaN)"
+    );
     ensure!(at == bytes.len(), "{} trailing bytes", bytes.len() - at);
     Ok(Dataset {
         settings,

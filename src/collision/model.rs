@@ -12,6 +12,7 @@ use super::classifier::{fit, Classifier, Evaluation, GbtParams};
 use super::data::{Dataset, GenerationSettings};
 use super::features::{feature_names, MAX_FEATURES};
 use super::PairRisk;
+use crate::facility::Layout;
 use crate::render::chart::{lines, LineSeries};
 use crate::scenario::CollisionModelSettings;
 
@@ -106,15 +107,33 @@ impl CollisionModel {
         crate::io::write_atomic(path, self.classifier.to_json(&meta)?.as_bytes())
     }
 
+    /// Loads the model to use on `layout`, refusing one made for another
+    /// layout (by name or by containers).
+    pub fn load_for(path: &Path, layout: &Layout) -> anyhow::Result<Self> {
+        let model = Self::load(path)?;
+        let containers: Vec<&str> = layout.containers.iter().map(|k| k.name.as_str()).collect();
+        ensure!(
+            model.generation.layout == layout.name && model.generation.containers == containers,
+            "{}: a collision model of layout {} (containers {}), not of {} (containers {}): fit one for {} with `bunkerlab collision generate --layout {}` and `bunkerlab collision fit`",
+            path.display(),
+            model.generation.layout,
+            model.generation.containers.join(", "),
+            layout.name,
+            containers.join(", "),
+            layout.name,
+            layout.name
+        );
+        Ok(model)
+    }
+
     /// Loads a model, refusing one whose recorded features are not the ones
     /// this build computes.
     pub fn load(path: &Path) -> anyhow::Result<Self> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let text = crate::io::read_bounded_text(path, crate::limits::MAX_MODEL_BYTES)?;
         let what = || format!("{}: not a usable collision model", path.display());
         let (classifier, meta) = Classifier::from_json(&text).with_context(what)?;
         let generation: GenerationSettings = serde_json::from_value(meta)
-            .context("its metadata lacks the generation settings")
+            .context("its metadata lacks the generation settings (a model made before models recorded their containers: refit it with `bunkerlab collision fit`)")
             .with_context(what)?;
         let expected = feature_names(generation.use_press_time);
         ensure!(

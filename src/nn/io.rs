@@ -6,7 +6,6 @@
 //! 0, 2, 4, so loading into one needs a key remap).
 
 use std::collections::{BTreeMap, HashMap};
-use std::fs;
 use std::path::Path;
 
 use anyhow::{anyhow, bail, ensure, Result};
@@ -28,6 +27,13 @@ pub fn save_safetensors(
     nets: &[(&str, &Mlp)],
     metadata: &BTreeMap<String, String>,
 ) -> Result<()> {
+    for (name, net) in nets {
+        ensure!(
+            net.params().iter().all(|p| p.is_finite()),
+            "cannot save networks to {}: network '{name}' has weights that are NaN or infinite (the training diverged)",
+            path.display()
+        );
+    }
     let bytes = serialize(nets, metadata)
         .map_err(|e| anyhow!("cannot save networks to {}: {e:#}", path.display()))?;
     crate::io::write_atomic(path, &bytes)
@@ -37,12 +43,22 @@ pub fn save_safetensors(
 /// same naming). Returns the networks sorted by name, with sizes reconstructed from the
 /// tensor shapes, and the metadata (empty if the file has none).
 ///
-/// Errors, naming the file, if it cannot be read, is not a valid or complete safetensors
-/// file, contains tensors outside the naming scheme or not F32, or a network has missing
-/// layers or inconsistent shapes.
+/// Errors, naming the file, if it cannot be read, is larger than
+/// [`crate::limits::MAX_MODEL_BYTES`], is not a valid or complete safetensors file,
+/// contains tensors outside the naming scheme or not F32, a network has missing layers or
+/// inconsistent shapes, or a weight is NaN or infinite.
 pub fn load_safetensors(path: &Path) -> Result<LoadedCheckpoint> {
-    let bytes = fs::read(path).map_err(|e| anyhow!("cannot read {}: {e}", path.display()))?;
-    deserialize(&bytes).map_err(|e| anyhow!("cannot load networks from {}: {e:#}", path.display()))
+    let bytes = crate::io::read_bounded(path, crate::limits::MAX_MODEL_BYTES)?;
+    let loaded = deserialize(&bytes)
+        .map_err(|e| anyhow!("cannot load networks from {}: {e:#}", path.display()))?;
+    for (name, net) in &loaded.0 {
+        ensure!(
+            net.params().iter().all(|p| p.is_finite()),
+            "cannot load networks from {}: network '{name}' has weights that are NaN or infinite (a diverged training or a damaged file)",
+            path.display()
+        );
+    }
+    Ok(loaded)
 }
 
 fn serialize(nets: &[(&str, &Mlp)], metadata: &BTreeMap<String, String>) -> Result<Vec<u8>> {
@@ -211,6 +227,7 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_pcg::Pcg64;
+    use std::fs;
 
     fn sample_nets() -> (Mlp, Mlp) {
         let mut rng = Pcg64::seed_from_u64(5);
@@ -218,7 +235,7 @@ mod tests {
         // Values a lossy encoding would not preserve bit for bit.
         policy.params_mut()[0] = -0.0;
         policy.params_mut()[1] = f32::from_bits(1); // smallest subnormal
-        policy.params_mut()[2] = f32::from_bits(0x7fc0_1234); // NaN with payload
+        policy.params_mut()[2] = f32::MIN_POSITIVE;
         policy.params_mut()[3] = f32::MAX;
         let value = Mlp::new(&[60, 64, 64, 1], 1.0, &mut rng);
         (policy, value)
@@ -285,6 +302,27 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(entries, ["agent.safetensors"]);
+    }
+
+    #[test]
+    fn weights_that_are_not_finite_are_neither_saved_nor_loaded() {
+        let dir = tempfile::tempdir().unwrap();
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let (mut policy, value) = sample_nets();
+            policy.params_mut()[7] = bad;
+            let path = dir.path().join("bad.safetensors");
+            let refused = save_safetensors(&path, &[("policy", &policy)], &BTreeMap::new());
+            assert!(
+                refused.unwrap_err().to_string().contains("NaN or infinite"),
+                "{bad}"
+            );
+            assert!(!path.exists(), "nothing written for {bad}");
+            // The same weights written by another program are refused on load.
+            let bytes =
+                serialize(&[("policy", &policy), ("value", &value)], &BTreeMap::new()).unwrap();
+            let message = load_error(dir.path(), "foreign.safetensors", &bytes);
+            assert!(message.contains("NaN or infinite"), "{message}");
+        }
     }
 
     #[test]

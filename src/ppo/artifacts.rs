@@ -5,7 +5,9 @@
 //!
 //! Each file is written atomically and the JSON last, so a seed counts as
 //! complete only when its JSON exists: an interrupted run never leaves a
-//! half seed that looks finished.
+//! half seed that looks finished. The JSON records the SHA-256 of the
+//! weights file, so weights that were truncated or replaced after training
+//! are found ([`SeedFiles::check`]) instead of trusted by their sidecar.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -48,13 +50,63 @@ impl SeedFiles {
         }
     }
 
-    /// The metadata of a finished seed (for any scenario).
-    pub fn finished_meta(&self) -> Option<PolicyMeta> {
-        if !self.weights.is_file() {
-            return None;
+    /// The metadata of a finished seed whose weights are the ones it
+    /// was saved with (for any scenario).
+    pub fn check(&self) -> Result<PolicyMeta, SeedProblem> {
+        if !self.meta.exists() {
+            // No sidecar: never finished (it is written last).
+            return Err(SeedProblem::Absent);
         }
-        read_meta(&self.meta).ok()
+        let damaged = |why: String| Err(SeedProblem::Damaged(why));
+        let meta = match read_meta(&self.meta) {
+            Ok(meta) => meta,
+            Err(e) => return damaged(format!("{e:#}")),
+        };
+        if meta.weights_sha256.is_empty() {
+            return damaged(format!(
+                "{} records no digest of its weights (it predates digests: `bunkerlab models --record-digests` records them)",
+                self.meta.display()
+            ));
+        }
+        match file_sha256(&self.weights) {
+            Err(e) => damaged(format!("{e:#}")),
+            Ok(digest) if digest != meta.weights_sha256 => damaged(format!(
+                "{} does not match the digest in {} (truncated or replaced after training)",
+                self.weights.display(),
+                self.meta.display()
+            )),
+            Ok(_) => Ok(meta),
+        }
     }
+
+    /// Records the digest of the weights in a sidecar that has none (one
+    /// written before digests existed), once the weights load as a valid
+    /// network; `false` when it already had one.
+    pub fn record_digest(&self) -> anyhow::Result<bool> {
+        let mut meta = read_meta(&self.meta)?;
+        if !meta.weights_sha256.is_empty() {
+            return Ok(false);
+        }
+        load_safetensors(&self.weights)?;
+        meta.weights_sha256 = file_sha256(&self.weights)?;
+        write_meta(&self.meta, &meta)?;
+        Ok(true)
+    }
+}
+
+/// Why a seed's files do not make a finished seed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SeedProblem {
+    /// Not trained, or its training was interrupted.
+    Absent,
+    /// Its files exist but do not agree: this says how.
+    Damaged(String),
+}
+
+/// The SHA-256 of a file's bytes, in hex.
+pub fn file_sha256(path: &Path) -> anyhow::Result<String> {
+    let bytes = crate::io::read_bounded(path, crate::limits::MAX_MODEL_BYTES)?;
+    Ok(crate::scenario::sha256_hex(&bytes))
 }
 
 /// Everything recorded about a trained seed.
@@ -79,6 +131,10 @@ pub struct PolicyMeta {
     /// The convergence curve (absent in seeds trained before it existed).
     #[serde(default)]
     pub checkpoints: Vec<Checkpoint>,
+    /// SHA-256 of the `.safetensors` file as saved (empty in seeds saved
+    /// before digests existed, which [`SeedFiles::check`] refuses).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub weights_sha256: String,
 }
 
 /// What a finished seed must have been trained with to count as the model

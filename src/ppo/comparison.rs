@@ -79,6 +79,15 @@ impl LayoutComparison {
             let statuses =
                 SeedStatuses::read_finished(&policy_dir(models, &layout.name, agent), &spec);
             let stale = statuses.stale();
+            for (seed, why) in statuses.damaged() {
+                notes.push(format!(
+                    "{} seed {seed} is left out, its files are damaged: {why}; retrain it with `bunkerlab train{} --layout {} --agent {} --seeds {seed}`.",
+                    agent.name(),
+                    scenario.scenario_flag(),
+                    layout.name,
+                    agent.name()
+                ));
+            }
             let metas = statuses.into_finished();
             let Some(range) = rank_by_operation(&metas) else {
                 continue;

@@ -69,19 +69,21 @@ impl Schedule {
     }
 
     /// The same phases with every budget scaled so the total is `budget`
-    /// (`--budget`: shorter studies keep the schedule's proportions).
+    /// (`--budget`: shorter studies keep the schedule's proportions). Every
+    /// phase keeps at least one step, so none is skipped.
     pub fn with_total_budget(&self, budget: u64) -> Self {
         let total = self.total_budget().max(1) as f64;
         let mut phases = self.phases.clone();
-        let mut assigned = 0;
+        let mut assigned: u64 = 0;
         let last = phases.len() - 1;
         for (i, phase) in phases.iter_mut().enumerate() {
-            phase.budget = if i == last {
+            let share = if i == last {
                 budget.saturating_sub(assigned)
             } else {
                 (phase.budget as f64 * budget as f64 / total).round() as u64
             };
-            assigned += phase.budget;
+            phase.budget = share.max(1);
+            assigned = assigned.saturating_add(phase.budget);
         }
         Self { phases }
     }

@@ -15,20 +15,27 @@ pub fn learning_curve_svg(meta: &PolicyMeta, log: &[UpdateLog]) -> anyhow::Resul
     let mut series: Vec<LineSeries> = Vec::new();
     for phase in 1..=log.iter().map(|r| r.phase).max().unwrap_or(0) {
         let rows: Vec<&UpdateLog> = log.iter().filter(|r| r.phase == phase).collect();
+        let Some(first) = rows.first() else {
+            // A phase of no update (a budget too small to reach it) has no curve.
+            continue;
+        };
         let points = rows
             .chunks(SMOOTHING)
-            .map(|chunk| {
+            .filter_map(|chunk| {
                 let returns: Vec<f64> = chunk
                     .iter()
                     .map(|r| r.episode_return)
                     .filter(|x| x.is_finite())
                     .collect();
-                let mean = returns.iter().sum::<f64>() / returns.len() as f64;
-                (chunk[chunk.len() - 1].env_steps as f64, mean)
+                // Updates in which no episode ended have no return to plot.
+                (!returns.is_empty()).then(|| {
+                    let mean = returns.iter().sum::<f64>() / returns.len() as f64;
+                    (chunk[chunk.len() - 1].env_steps as f64, mean)
+                })
             })
             .collect();
         series.push(LineSeries {
-            name: format!("phase {phase} (reward {})", rows[0].reward_phase),
+            name: format!("phase {phase} (reward {})", first.reward_phase),
             points,
             err: None,
         });

@@ -4,7 +4,9 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::artifacts::{save_weights, write_log, write_meta, PolicyMeta, SeedFiles, POLICY_FORMAT};
+use super::artifacts::{
+    file_sha256, save_weights, write_log, write_meta, PolicyMeta, SeedFiles, POLICY_FORMAT,
+};
 use super::{Schedule, Trainer};
 use crate::agent::PpoPolicy;
 use crate::agent_kind::LearnedAgent;
@@ -91,6 +93,7 @@ impl TrainJob<'_> {
             wall_time_s: start.elapsed().as_secs_f64(),
             evaluation: EpisodeSummaries::of(&episodes),
             checkpoints: trained.checkpoints.clone(),
+            weights_sha256: String::new(),
         };
         let files = SeedFiles::new(dir, self.seed);
         write_log(&files.log, &trained.log)?;
@@ -99,6 +102,10 @@ impl TrainJob<'_> {
             super::curve::learning_curve_svg(&meta, &trained.log)?.as_bytes(),
         )?;
         save_weights(&files.weights, &trained.policy, &trained.value, &meta)?;
+        let meta = PolicyMeta {
+            weights_sha256: file_sha256(&files.weights)?,
+            ..meta
+        };
         write_meta(&files.meta, &meta)?;
         Ok(meta)
     }

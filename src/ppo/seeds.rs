@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use super::artifacts::{PolicyMeta, SeedFiles, TrainingSpec};
+use super::artifacts::{PolicyMeta, SeedFiles, SeedProblem, TrainingSpec};
 use crate::metrics::Metric;
 
 /// A seed in a policy folder against the [`TrainingSpec`] asked for.
@@ -16,14 +16,17 @@ pub enum SeedStatus {
     Stale(PolicyMeta),
     /// Not finished (an interrupted run leaves no metadata).
     Missing,
+    /// Its files disagree (why): trained again by `train`, named by `models`.
+    Damaged(String),
 }
 
 impl SeedStatus {
     pub fn read(dir: &Path, seed: u64, spec: &TrainingSpec) -> Self {
-        match SeedFiles::new(dir, seed).finished_meta() {
-            Some(meta) if spec.matches(&meta) => Self::Done(meta),
-            Some(meta) => Self::Stale(meta),
-            None => Self::Missing,
+        match SeedFiles::new(dir, seed).check() {
+            Ok(meta) if spec.matches(&meta) => Self::Done(meta),
+            Ok(meta) => Self::Stale(meta),
+            Err(SeedProblem::Absent) => Self::Missing,
+            Err(SeedProblem::Damaged(why)) => Self::Damaged(why),
         }
     }
 }
@@ -65,7 +68,23 @@ impl SeedStatuses {
         self.seeds_where(|status| matches!(status, SeedStatus::Missing))
     }
 
-    /// The seeds to train for the spec: the stale and the missing ones.
+    /// The seeds a sweep cannot use: missing or damaged.
+    pub fn unusable(&self) -> Vec<u64> {
+        self.seeds_where(|status| matches!(status, SeedStatus::Missing | SeedStatus::Damaged(_)))
+    }
+
+    /// The damaged seeds with what is wrong with each.
+    pub fn damaged(&self) -> Vec<(u64, &str)> {
+        self.seeds
+            .iter()
+            .filter_map(|(seed, status)| match status {
+                SeedStatus::Damaged(why) => Some((*seed, why.as_str())),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// The seeds to train for the spec: the stale, damaged and missing ones.
     pub fn to_train(&self) -> Vec<u64> {
         self.seeds_where(|status| !matches!(status, SeedStatus::Done(_)))
     }
@@ -76,7 +95,7 @@ impl SeedStatuses {
             .into_iter()
             .filter_map(|(_, status)| match status {
                 SeedStatus::Done(meta) | SeedStatus::Stale(meta) => Some(meta),
-                SeedStatus::Missing => None,
+                SeedStatus::Missing | SeedStatus::Damaged(_) => None,
             })
             .collect()
     }

@@ -33,7 +33,7 @@ use crate::scenario::{RateInterval, Scenario, ThetaCriterion};
 use crate::stats::{
     mean, nan_last, summarize, t_interval, ConfidenceInterval, Summary, CONFIDENCE_LEVEL,
 };
-use crate::sweep::plan::Choice;
+use crate::sweep::plan::{Choice, Completeness};
 use crate::sweep::{Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus};
 
 /// A policy seed scored by its mean collision steps over its rollouts.
@@ -502,38 +502,6 @@ impl VariantAnalysis {
     }
 }
 
-/// How much of the grid the store holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct Completeness {
-    pub tuning_cells: usize,
-    pub tuning_cells_expected: usize,
-    pub evaluations_finished: usize,
-    pub evaluations_expected: usize,
-}
-
-impl Completeness {
-    pub fn is_complete(&self) -> bool {
-        self.tuning_cells == self.tuning_cells_expected
-            && self.evaluations_finished == self.evaluations_expected
-    }
-
-    /// E.g. `incomplete: 220 of 660 tuning cells; 12 of 54 sizing evaluations finished`.
-    pub fn text(&self) -> String {
-        format!(
-            "{}: {} of {} tuning cells; {} of {} sizing evaluations finished",
-            if self.is_complete() {
-                "complete"
-            } else {
-                "incomplete"
-            },
-            self.tuning_cells,
-            self.tuning_cells_expected,
-            self.evaluations_finished,
-            self.evaluations_expected
-        )
-    }
-}
-
 /// The statistics of a whole sweep, variants in scenario order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Analysis {
@@ -560,45 +528,8 @@ impl Analysis {
         let cells = sorted
             .chunk_by(|a, b| order.cell(&a.cell, &b.cell).is_eq())
             .count();
-        let mut by_group: BTreeMap<GroupKey, Vec<&EpisodeRecord>> = BTreeMap::new();
-        for record in &sorted {
-            by_group
-                .entry(record.cell.group())
-                .or_default()
-                .push(record);
-        }
-        let statuses: BTreeMap<GroupKey, GroupStatus> = grid
-            .groups()
-            .into_par_iter()
-            .map(|group| {
-                let records = by_group.get(&group).map_or(&[][..], Vec::as_slice);
-                let status = GroupStatus::new(scenario, grid, &group, records);
-                (group, status)
-            })
-            .collect();
-        let mut completeness = Completeness {
-            tuning_cells: 0,
-            tuning_cells_expected: grid.tuning_cells(),
-            evaluations_finished: 0,
-            evaluations_expected: 0,
-        };
-        for (group, status) in &statuses {
-            let tuning = crate::sweep::plan::tuning_cells(grid, group).len();
-            let answers = crate::sweep::plan::answers(group).len();
-            completeness.evaluations_expected += answers;
-            match status {
-                GroupStatus::Tuning { missing } => {
-                    completeness.tuning_cells += tuning - missing.len();
-                }
-                GroupStatus::Evaluating { answers, .. } => {
-                    completeness.tuning_cells += tuning;
-                    completeness.evaluations_finished += answers
-                        .iter()
-                        .filter(|(_, s)| matches!(s, Sequential::Done(_)))
-                        .count();
-                }
-            }
-        }
+        let statuses = crate::sweep::plan::statuses(scenario, grid, &sorted);
+        let completeness = Completeness::of(grid, &statuses);
         let variants = grid
             .variants
             .iter()

@@ -6,9 +6,10 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::metrics::Metric;
-use crate::report::analysis::{Analysis, Completeness, LayoutEvaluation, SizingVerdict};
+use crate::report::analysis::{Analysis, LayoutEvaluation, SizingVerdict};
 use crate::scenario::{Scenario, SizingSettings};
 use crate::stats::CONFIDENCE_LEVEL;
+use crate::sweep::plan::Completeness;
 
 #[derive(Serialize)]
 struct SummaryFile<'a> {

@@ -22,6 +22,7 @@ use std::path::{Path, PathBuf};
 
 use crate::agent_kind::SweepAgent;
 use crate::io::write_atomic;
+use crate::sweep::plan::Completeness;
 use crate::sweep::Answer;
 use analysis::{Analysis, SizingVerdict};
 
@@ -30,8 +31,8 @@ pub use crate::sweep::SweepResults;
 /// What a command prints once the report is written.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReportSummary {
-    /// `complete: …` or `incomplete: …`, see [`analysis::Completeness`].
-    pub completeness: String,
+    /// How much of its grid the store held.
+    pub completeness: Completeness,
     /// Per variant (main first), agent and answer.
     pub sizing: Vec<SizingAnswer>,
     /// Every file written, in writing order.
@@ -49,7 +50,7 @@ pub struct SizingAnswer {
 
 impl fmt::Display for ReportSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "Store {}", self.completeness)?;
+        writeln!(f, "Store {}", self.completeness.text())?;
         writeln!(
             f,
             "Sizing recommendation (containers per press; binding target; next N):"
@@ -74,16 +75,39 @@ impl fmt::Display for ReportSummary {
     }
 }
 
+/// What a report does with a store that holds part of its grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IncompleteStore {
+    /// Writes nothing and says what is missing: the default, since a
+    /// report from part of a grid reads like a whole one.
+    Refuse,
+    /// Writes the report with an "incomplete" warning on its first page and
+    /// every unfinished sizing marked as such (`report --incomplete`).
+    Mark,
+}
+
 /// Writes every report file into `dir` (created if needed): `report.md`,
 /// `cells.csv`, `summary.csv`, `summary.json`, the SVG charts and
-/// `report.pdf`. The same input gives byte-identical files.
+/// `report.pdf`. The same input gives byte-identical files. An incomplete
+/// store is refused or marked, by `incomplete`.
 ///
 /// Charts of the main (first) variant are named `idle.svg`, `sizing.svg`,
 /// `trace-<agent>.svg`, …; those of another variant carry its name, as in
 /// `idle-mu-x1.2.svg`.
-pub fn write_report(results: &SweepResults, dir: &Path) -> anyhow::Result<ReportSummary> {
+pub fn write_report(
+    results: &SweepResults,
+    dir: &Path,
+    incomplete: IncompleteStore,
+) -> anyhow::Result<ReportSummary> {
     let scenario = &results.scenario;
     let analysis = Analysis::new(scenario, &results.grid, &results.episodes);
+    anyhow::ensure!(
+        analysis.completeness.is_complete() || incomplete == IncompleteStore::Mark,
+        "the store holds part of its grid ({}); a report from it would answer from that part. \
+Finish the sweep (the same `bunkerlab sweep` command with --resume), or merge the missing shards; \
+or add --incomplete to write a report marked incomplete",
+        analysis.completeness.text()
+    );
     let variant_charts = analysis
         .variants
         .iter()
@@ -131,7 +155,7 @@ pub fn write_report(results: &SweepResults, dir: &Path) -> anyhow::Result<Report
         })
         .collect();
     Ok(ReportSummary {
-        completeness: analysis.completeness.text(),
+        completeness: analysis.completeness,
         sizing,
         files,
     })

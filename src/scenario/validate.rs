@@ -7,6 +7,7 @@
 use std::fmt;
 
 use super::schema::{LayoutEntry, PhaseSettings, RosterFile, ScenarioFile};
+use crate::limits;
 
 /// One broken rule.
 #[derive(Debug, Clone, PartialEq)]
@@ -74,9 +75,38 @@ impl<'a> Checker<'a> {
         }
     }
 
-    pub(crate) fn at_least(&mut self, key: impl Into<String>, value: usize, min: usize) {
-        if value < min {
-            self.fail(key, value, &format!("must be an integer >= {min}"));
+    /// A count within `min ..= max` (see [`crate::limits`]).
+    pub(crate) fn within<T: PartialOrd + fmt::Display>(
+        &mut self,
+        key: impl Into<String>,
+        value: T,
+        min: T,
+        max: T,
+    ) {
+        if value < min || value > max {
+            self.fail(
+                key,
+                &value,
+                &format!("must be an integer from {min} to {max}"),
+            );
+        }
+    }
+
+    /// A name that becomes part of a file path ([`limits::NAME_RULE`]).
+    pub(crate) fn path_name(&mut self, key: impl Into<String>, name: &str) {
+        if !limits::is_path_name(name) {
+            self.fail(key, format!("{name:?}"), limits::NAME_RULE);
+        }
+    }
+
+    /// A list of at most `max` entries.
+    pub(crate) fn at_most_entries(&mut self, key: &str, len: usize, max: usize) {
+        if len > max {
+            self.fail(
+                key,
+                format!("{len} entries"),
+                &format!("must list at most {max}"),
+            );
         }
     }
 }
@@ -87,11 +117,17 @@ pub(crate) fn check_roster(file: &str, roster: &RosterFile) -> Vec<Violation> {
     if roster.containers.is_empty() {
         c.fail("container", "[]", "must list at least one [[container]]");
     }
+    c.at_most_entries("container", roster.containers.len(), limits::MAX_CONTAINERS);
     let mut seen = std::collections::BTreeSet::new();
     for (i, k) in roster.containers.iter().enumerate() {
         let key = |field: &str| format!("container[{i}].{field}");
-        if k.name.trim().is_empty() {
-            c.fail(key("name"), "\"\"", "must be a non-empty name");
+        if k.name.trim().is_empty() || k.name.len() > limits::MAX_NAME_CHARS || k.name.contains(',')
+        {
+            c.fail(
+                key("name"),
+                format!("{:?}", k.name),
+                "must be a non-empty name of at most 64 bytes without commas",
+            );
         } else if !seen.insert(k.name.as_str()) {
             c.fail(
                 key("name"),
@@ -124,15 +160,9 @@ pub(crate) fn check_roster(file: &str, roster: &RosterFile) -> Vec<Violation> {
 
 pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) -> Vec<Violation> {
     let mut c = Checker::new(file);
-    if s.name.trim().is_empty() || s.name.contains(['/', '\\']) {
-        c.fail(
-            "name",
-            format!("\"{}\"", s.name),
-            "must be a non-empty name without path separators",
-        );
-    }
+    c.path_name("name", &s.name);
     c.positive("episode.dt", s.episode.dt);
-    c.at_least("episode.steps", s.episode.steps, 1);
+    c.within("episode.steps", s.episode.steps, 1, limits::MAX_STEPS);
     c.non_negative("init.max", s.init.max);
 
     c.finite("reward.r_pen", s.reward.r_pen);
@@ -146,21 +176,47 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) ->
     c.non_negative("reward.phase3.tolerance", s.reward.phase3.tolerance);
 
     c.non_negative("collision.delta", s.collision.delta);
-    c.at_least("collision.min_waiting", s.collision.min_waiting, 1);
+    c.within(
+        "collision.min_waiting",
+        s.collision.min_waiting,
+        1,
+        limits::MAX_CONTAINERS,
+    );
+    if s.collision.theta_grid.is_empty() {
+        c.fail("collision.theta_grid", "[]", "must list at least one θ");
+    }
+    c.at_most_entries(
+        "collision.theta_grid",
+        s.collision.theta_grid.len(),
+        limits::MAX_THETAS,
+    );
+    let mut thetas = s.collision.theta_grid.clone();
+    thetas.sort_by(f64::total_cmp);
+    if thetas.windows(2).any(|w| w[0] == w[1]) {
+        c.fail(
+            "collision.theta_grid",
+            format!("{:?}", s.collision.theta_grid),
+            "must not repeat a θ",
+        );
+    }
     for (i, theta) in s.collision.theta_grid.iter().enumerate() {
         c.unit_interval(format!("collision.theta_grid[{i}]"), *theta);
     }
 
     let m = &s.collision.model;
-    if m.repetitions < 10 {
-        c.fail(
-            "collision.model.repetitions",
-            m.repetitions,
-            "must be an integer >= 10",
-        );
-    }
-    c.at_least("collision.model.horizon", m.horizon, 1);
-    c.at_least("collision.model.lead_steps", m.lead_steps, 1);
+    c.within(
+        "collision.model.repetitions",
+        m.repetitions,
+        10,
+        limits::MAX_REPETITIONS,
+    );
+    c.within("collision.model.horizon", m.horizon, 1, limits::MAX_STEPS);
+    c.within(
+        "collision.model.lead_steps",
+        m.lead_steps,
+        1,
+        limits::MAX_STEPS,
+    );
     if !(0.0..1.0).contains(&m.rate_spread) {
         c.fail(
             "collision.model.rate_spread",
@@ -171,26 +227,52 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) ->
     if !(m.holdout > 0.0 && m.holdout < 1.0) {
         c.fail("collision.model.holdout", m.holdout, "must lie in (0, 1)");
     }
-    c.at_least("collision.model.iterations", m.iterations, 1);
+    c.within(
+        "collision.model.iterations",
+        m.iterations,
+        1,
+        limits::MAX_TREES,
+    );
     c.positive("collision.model.learning_rate", m.learning_rate);
-    c.at_least("collision.model.max_depth", m.max_depth, 1);
+    c.within(
+        "collision.model.max_depth",
+        m.max_depth,
+        1,
+        limits::MAX_TREE_DEPTH,
+    );
 
     check_ppo(&mut c, s);
     check_sweep(&mut c, s);
 
-    c.at_least("evaluation.policy_seeds", s.evaluation.policy_seeds, 1);
-    c.at_least("evaluation.rollouts", s.evaluation.rollouts, 1);
+    c.within(
+        "evaluation.policy_seeds",
+        s.evaluation.policy_seeds,
+        1,
+        limits::MAX_POLICY_SEEDS,
+    );
+    c.within(
+        "evaluation.rollouts",
+        s.evaluation.rollouts,
+        1,
+        limits::MAX_ROLLOUTS,
+    );
     c.non_negative("evaluation.safety_margin", s.evaluation.safety_margin);
 
     if s.layouts.is_empty() {
         c.fail("layouts", "[]", "must list at least one layout");
     }
+    c.at_most_entries("layouts", s.layouts.len(), limits::MAX_LAYOUTS);
     let mut layout_names = std::collections::BTreeSet::new();
     for (i, entry) in s.layouts.iter().enumerate() {
         let name = match entry {
             LayoutEntry::Prefix(text) => {
                 match super::parse_prefix_layout(text) {
-                    Some(n) if (1..=roster_len).contains(&n) => {}
+                    Some(n) if (1..=roster_len).contains(&n) && text == &format!("{n}b1p") => {}
+                    Some(n) if (1..=roster_len).contains(&n) => c.fail(
+                        format!("layouts[{i}]"),
+                        format!("\"{text}\""),
+                        &format!("must be written \"{n}b1p\", so one layout has one name"),
+                    ),
                     Some(n) => c.fail(
                         format!("layouts[{i}]"),
                         format!("\"{text}\""),
@@ -214,6 +296,12 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) ->
                         "must name at least one roster container",
                     );
                 }
+                c.path_name(format!("layouts[{i}].name"), &layout.name);
+                c.at_most_entries(
+                    &format!("layouts[{i}].containers"),
+                    layout.containers.len(),
+                    limits::MAX_CONTAINERS,
+                );
                 let mut seen = std::collections::BTreeSet::new();
                 for (j, name) in layout.containers.iter().enumerate() {
                     if !seen.insert(name) {
@@ -239,9 +327,11 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) ->
     if s.variants.is_empty() {
         c.fail("variant", "[]", "must list at least one [[variant]]");
     }
+    c.at_most_entries("variant", s.variants.len(), limits::MAX_VARIANTS);
     let mut variant_names = std::collections::BTreeSet::new();
     for (i, v) in s.variants.iter().enumerate() {
         let key = |field: &str| format!("variant[{i}].{field}");
+        c.path_name(key("name"), &v.name);
         if !variant_names.insert(v.name.as_str()) {
             c.fail(
                 key("name"),
@@ -259,36 +349,70 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) ->
 
 fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
     let p = &s.ppo;
-    c.at_least("ppo.num_envs", p.num_envs, 1);
-    c.at_least("ppo.num_steps", p.num_steps, 1);
-    c.at_least("ppo.num_minibatches", p.num_minibatches, 1);
-    if p.num_minibatches > p.num_envs * p.num_steps {
+    c.within("ppo.num_envs", p.num_envs, 1, limits::MAX_NUM_ENVS);
+    c.within("ppo.num_steps", p.num_steps, 1, limits::MAX_BATCH);
+    let batch = p.num_envs.saturating_mul(p.num_steps);
+    if batch > limits::MAX_BATCH {
+        c.fail(
+            "ppo.num_steps",
+            format!("a batch of num_envs · num_steps = {batch}"),
+            &format!("the batch must be at most {}", limits::MAX_BATCH),
+        );
+    }
+    if !(1..=batch.max(1)).contains(&p.num_minibatches) {
         c.fail(
             "ppo.num_minibatches",
             p.num_minibatches,
-            &format!(
-                "must be at most the batch size num_envs · num_steps = {}",
-                p.num_envs * p.num_steps
-            ),
+            &format!("must be from 1 to the batch size num_envs · num_steps = {batch}"),
         );
     }
-    c.at_least("ppo.update_epochs", p.update_epochs, 1);
+    c.within(
+        "ppo.update_epochs",
+        p.update_epochs,
+        1,
+        limits::MAX_UPDATE_EPOCHS,
+    );
     c.unit_interval("ppo.gamma", p.gamma);
     c.unit_interval("ppo.gae_lambda", p.gae_lambda);
     c.non_negative("ppo.ent_coef", p.ent_coef);
     c.non_negative("ppo.vf_coef", p.vf_coef);
     c.positive("ppo.max_grad_norm", p.max_grad_norm);
     c.positive("ppo.adam_eps", p.adam_eps);
-    if p.hidden.is_empty() || p.hidden.contains(&0) {
+    if p.hidden.is_empty()
+        || p.hidden.len() > limits::MAX_HIDDEN_LAYERS
+        || p.hidden
+            .iter()
+            .any(|&w| !(1..=limits::MAX_HIDDEN_WIDTH).contains(&w))
+    {
         c.fail(
             "ppo.hidden",
             format!("{:?}", p.hidden),
-            "must list one or more layer sizes >= 1",
+            &format!(
+                "must list 1 to {} layer sizes from 1 to {}",
+                limits::MAX_HIDDEN_LAYERS,
+                limits::MAX_HIDDEN_WIDTH
+            ),
         );
     }
-    c.at_least("ppo.eval_episodes", p.eval_episodes as usize, 1);
+    c.within(
+        "ppo.eval_episodes",
+        p.eval_episodes,
+        1,
+        limits::MAX_EVAL_EPISODES,
+    );
     if p.checkpoint_every > 0 {
-        c.at_least("ppo.checkpoint_episodes", p.checkpoint_episodes as usize, 1);
+        c.within(
+            "ppo.checkpoint_every",
+            p.checkpoint_every,
+            batch as u64,
+            limits::MAX_TRAINING_STEPS,
+        );
+        c.within(
+            "ppo.checkpoint_episodes",
+            p.checkpoint_episodes,
+            1,
+            limits::MAX_EVAL_EPISODES,
+        );
     }
     let schedules = [
         ("curriculum.ppo-cl", &s.curriculum.ppo_cl),
@@ -303,9 +427,7 @@ fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
             if !(1..=3).contains(&phase.reward) {
                 c.fail(key("reward"), phase.reward, "must be 1, 2 or 3");
             }
-            if phase.budget < 1 {
-                c.fail(key("budget"), phase.budget, "must be an integer >= 1");
-            }
+            c.within(key("budget"), phase.budget, 1, limits::MAX_TRAINING_STEPS);
             if !(0.0..1.0).contains(&phase.frozen_fraction) {
                 c.fail(
                     key("frozen_fraction"),
@@ -320,8 +442,21 @@ fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
             }
         }
     }
-    let total = |phases: &[PhaseSettings]| phases.iter().map(|p| p.budget).sum::<u64>();
+    let total = |phases: &[PhaseSettings]| {
+        phases
+            .iter()
+            .fold(0u64, |sum, p| sum.saturating_add(p.budget))
+    };
     let (cl, naive) = (total(&s.curriculum.ppo_cl), total(&s.curriculum.naive_ppo));
+    for (name, total) in [("curriculum.ppo-cl", cl), ("curriculum.naive-ppo", naive)] {
+        if total > limits::MAX_TRAINING_STEPS {
+            c.fail(
+                name,
+                format!("total budget {total}"),
+                &format!("must be at most {} steps", limits::MAX_TRAINING_STEPS),
+            );
+        }
+    }
     if cl != naive {
         c.fail(
             "curriculum.naive-ppo",
@@ -351,10 +486,22 @@ fn check_sweep(c: &mut Checker, s: &ScenarioFile) {
             );
         }
     }
-    c.at_least(
+    let shifts = sweep_shifts(s);
+    if shifts > limits::MAX_SWEEP_SHIFTS {
+        c.fail(
+            "sweep",
+            format!("a full sweep of up to {shifts} shifts"),
+            &format!(
+                "must hold at most {} shifts (layouts × variants × agents × θ × policy_seeds × rollouts, plus sizing.max_episodes per agent and layout): narrow the grid",
+                limits::MAX_SWEEP_SHIFTS
+            ),
+        );
+    }
+    c.within(
         "sweep.bootstrap_resamples",
         s.sweep.bootstrap_resamples,
         100,
+        limits::MAX_BOOTSTRAP_RESAMPLES,
     );
     c.unit_interval("sizing.max_overflow_rate", s.sizing.max_overflow_rate);
     c.non_negative("sizing.max_safety_pct", s.sizing.max_safety_pct);
@@ -371,22 +518,42 @@ fn check_sweep(c: &mut Checker, s: &ScenarioFile) {
             "must be a percentage in [0, 100]",
         );
     }
-    c.at_least("sizing.first_look", s.sizing.first_look, 10);
-    if s.sizing.max_episodes < s.sizing.first_look {
-        c.fail(
-            "sizing.max_episodes",
-            s.sizing.max_episodes,
-            "must be at least sizing.first_look",
-        );
-    }
-    if s.sizing.max_episodes > MAX_SIZING_EPISODES {
-        c.fail(
-            "sizing.max_episodes",
-            s.sizing.max_episodes,
-            &format!("must be at most {MAX_SIZING_EPISODES}"),
-        );
-    }
+    c.within(
+        "sizing.first_look",
+        s.sizing.first_look,
+        10,
+        limits::MAX_SIZING_EPISODES,
+    );
+    c.within(
+        "sizing.max_episodes",
+        s.sizing.max_episodes,
+        s.sizing.first_look.max(10),
+        limits::MAX_SIZING_EPISODES,
+    );
 }
 
-/// Evaluation shifts per layout and agent are kept in memory to decide.
-const MAX_SIZING_EPISODES: usize = 100_000;
+/// The most shifts the scenario's full grid can store: every tuning shift,
+/// and both answers of every group at their cap.
+fn sweep_shifts(s: &ScenarioFile) -> u64 {
+    let variants = if s.sweep.variants.is_empty() {
+        s.variants.len()
+    } else {
+        s.sweep.variants.len()
+    } as u64;
+    let thetas = s.collision.theta_grid.len().max(1) as u64;
+    let per_layout_variant: u64 = s
+        .sweep
+        .agents
+        .iter()
+        .map(|agent| {
+            let cells = if agent.uses_override() { thetas } else { 1 };
+            let tuning = cells
+                .saturating_mul(s.evaluation.policy_seeds as u64)
+                .saturating_mul(s.evaluation.rollouts as u64);
+            tuning.saturating_add(2u64.saturating_mul(s.sizing.max_episodes as u64))
+        })
+        .fold(0, u64::saturating_add);
+    (s.layouts.len() as u64)
+        .saturating_mul(variants)
+        .saturating_mul(per_layout_variant)
+}

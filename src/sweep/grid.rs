@@ -36,13 +36,15 @@ impl Grid {
                 .iter()
                 .map(|l| (l.name.clone(), l.len()))
                 .collect(),
-            Some(list) => split(list)
+            Some(list) => split(list, "--layouts")?
+                .into_iter()
                 .map(|name| scenario.layout(name).map(|l| (l.name.clone(), l.len())))
                 .collect::<anyhow::Result<_>>()?,
         };
         let variants: Vec<String> = match variants {
             Some("all") => f.variants.iter().map(|v| v.name.clone()).collect(),
-            Some(list) => split(list)
+            Some(list) => split(list, "--variants")?
+                .into_iter()
                 .map(|v| scenario.variant(Some(v)).map(|v| v.name))
                 .collect::<anyhow::Result<_>>()?,
             None if f.sweep.variants.is_empty() => {
@@ -51,7 +53,8 @@ impl Grid {
             None => f.sweep.variants.clone(),
         };
         let agents = match agents {
-            Some(list) => split(list)
+            Some(list) => split(list, "--agents")?
+                .into_iter()
                 .map(str::parse)
                 .collect::<Result<Vec<SweepAgent>, _>>()
                 .context("in --agents")?,
@@ -105,8 +108,24 @@ impl Grid {
     }
 }
 
-fn split(list: &str) -> impl Iterator<Item = &str> {
-    list.split(',').map(str::trim).filter(|s| !s.is_empty())
+/// The names of a comma-separated `flag`, refusing an empty list (which
+/// would sweep nothing and look like success) and a repeated name (which
+/// would run cells twice).
+fn split<'a>(list: &'a str, flag: &str) -> anyhow::Result<Vec<&'a str>> {
+    let names: Vec<&str> = list
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .collect();
+    anyhow::ensure!(
+        !names.is_empty(),
+        "{flag} `{list}`: name at least one, or leave the flag out for the scenario's"
+    );
+    let mut seen = std::collections::BTreeSet::new();
+    if let Some(repeated) = names.iter().find(|n| !seen.insert(**n)) {
+        anyhow::bail!("{flag} `{list}`: {repeated} is named twice");
+    }
+    Ok(names)
 }
 
 /// `--shard K/N`: shard K (0-based, as Slurm's `SLURM_ARRAY_TASK_ID` with

@@ -1,6 +1,7 @@
 //! Sweeps: grid expansion, parallel execution and a resumable result store.
 
 pub mod grid;
+pub mod integrity;
 pub mod plan;
 pub mod record;
 pub mod run;

@@ -6,6 +6,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use super::grid::Grid;
@@ -175,6 +176,21 @@ pub fn cell_shifts(scenario: &Scenario, seeds: u64, cell: &CellKey) -> Vec<u64> 
     }
 }
 
+/// The root of a stage's shift stream in a variant: tuning and evaluation
+/// shifts never share a seed.
+pub fn stage_root_seed(scenario: &Scenario, stage: Stage, variant: &str) -> u64 {
+    let purpose = match stage {
+        Stage::Tuning => "tuning",
+        Stage::Deployed(_) | Stage::Population(_) => "evaluation",
+    };
+    derive_seed(scenario.file.seed, &format!("{purpose}/{variant}"), 0)
+}
+
+/// The facility seed of shift `index` of a cell's stream.
+pub fn shift_seed(scenario: &Scenario, cell: &CellKey, index: u64) -> u64 {
+    crate::evaluate::episode_seed(stage_root_seed(scenario, cell.stage, &cell.variant), index)
+}
+
 fn range(looks: &Looks, k: usize) -> std::ops::Range<u64> {
     if k >= looks.sizes.len() {
         return 0..0;
@@ -287,5 +303,87 @@ impl GroupStatus {
             GroupStatus::Tuning { missing } => missing,
             GroupStatus::Evaluating { pending, .. } => pending,
         }
+    }
+}
+
+/// The status of every group of `grid` from a store's records.
+pub fn statuses(
+    scenario: &Scenario,
+    grid: &Grid,
+    records: &[&EpisodeRecord],
+) -> BTreeMap<GroupKey, GroupStatus> {
+    let mut by_group: BTreeMap<GroupKey, Vec<&EpisodeRecord>> = BTreeMap::new();
+    for &record in records {
+        by_group
+            .entry(record.cell.group())
+            .or_default()
+            .push(record);
+    }
+    grid.groups()
+        .into_par_iter()
+        .map(|group| {
+            let records = by_group.get(&group).map_or(&[][..], Vec::as_slice);
+            let status = GroupStatus::new(scenario, grid, &group, records);
+            (group, status)
+        })
+        .collect()
+}
+
+/// How much of the grid the store holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Completeness {
+    pub tuning_cells: usize,
+    pub tuning_cells_expected: usize,
+    pub evaluations_finished: usize,
+    pub evaluations_expected: usize,
+}
+
+impl Completeness {
+    /// What `statuses` (one per group of `grid`) hold.
+    pub fn of(grid: &Grid, statuses: &BTreeMap<GroupKey, GroupStatus>) -> Completeness {
+        let mut completeness = Completeness {
+            tuning_cells: 0,
+            tuning_cells_expected: grid.tuning_cells(),
+            evaluations_finished: 0,
+            evaluations_expected: 0,
+        };
+        for (group, status) in statuses {
+            let tuning = tuning_cells(grid, group).len();
+            completeness.evaluations_expected += answers(group).len();
+            match status {
+                GroupStatus::Tuning { missing } => {
+                    completeness.tuning_cells += tuning - missing.len();
+                }
+                GroupStatus::Evaluating { answers, .. } => {
+                    completeness.tuning_cells += tuning;
+                    completeness.evaluations_finished += answers
+                        .iter()
+                        .filter(|(_, s)| matches!(s, Sequential::Done(_)))
+                        .count();
+                }
+            }
+        }
+        completeness
+    }
+
+    pub fn is_complete(&self) -> bool {
+        self.tuning_cells == self.tuning_cells_expected
+            && self.evaluations_finished == self.evaluations_expected
+    }
+
+    /// E.g. `incomplete: 220 of 660 tuning cells; 12 of 54 sizing evaluations finished`.
+    pub fn text(&self) -> String {
+        format!(
+            "{}: {} of {} tuning cells; {} of {} sizing evaluations finished",
+            if self.is_complete() {
+                "complete"
+            } else {
+                "incomplete"
+            },
+            self.tuning_cells,
+            self.tuning_cells_expected,
+            self.evaluations_finished,
+            self.evaluations_expected
+        )
     }
 }

@@ -12,7 +12,7 @@ use indicatif::ProgressBar;
 use rayon::prelude::*;
 
 use super::grid::Grid;
-use super::plan::{cell_shifts, GroupStatus};
+use super::plan::{cell_shifts, stage_root_seed, GroupStatus};
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage, TraceContainer, TraceRecord};
 use super::store::{store_path, Store};
 use crate::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
@@ -24,7 +24,6 @@ use crate::metrics::Metric;
 use crate::ppo::artifacts::{load_policy, policy_dir, SeedFiles, TrainingSpec};
 use crate::ppo::seeds::SeedStatuses;
 use crate::progress::Bars;
-use crate::rng::derive_seed;
 use crate::scenario::Scenario;
 use crate::sim::{Env, EnvConfig};
 
@@ -107,7 +106,7 @@ pub fn missing_inputs(
 ) -> anyhow::Result<Vec<MissingInput>> {
     let mut missing = Vec::new();
     for (layout, _) in &grid.layouts {
-        let policies = policy_seeds(scenario, grid, models, layout, SeedStatuses::missing)?;
+        let policies = policy_seeds(scenario, grid, models, layout, SeedStatuses::unusable)?;
         missing.extend(policies.into_iter().map(MissingInput::Policies));
         let path = collision_model_path(models, layout);
         if grid.uses_override() && !path.is_file() {
@@ -166,9 +165,10 @@ fn load_inputs(
             }
         }
         let collision = if grid.uses_override() {
-            Some(Arc::new(CollisionModel::load(&collision_model_path(
-                models, name,
-            ))?))
+            Some(Arc::new(CollisionModel::load_for(
+                &collision_model_path(models, name),
+                &layout,
+            )?))
         } else {
             None
         };
@@ -323,11 +323,11 @@ fn cell_policy(
                 .collision
                 .clone()
                 .context("override agent without a collision model")?;
-            let settings = OverrideSettings {
-                theta: cell.theta.context("override cell without θ")?,
-                delta: scenario.file.collision.delta,
-                risk: scenario.file.collision.risk,
-            };
+            let settings = OverrideSettings::new(
+                cell.theta.context("override cell without θ")?,
+                scenario.file.collision.delta,
+                scenario.file.collision.risk,
+            )?;
             Box::new(CollisionOverride::new(base(b), model, settings))
         }
     })
@@ -390,16 +390,6 @@ fn run_cell(
         })
         .collect();
     Ok((episodes, trace))
-}
-
-/// The root of a stage's shift stream in a variant: tuning and evaluation
-/// shifts never share a seed.
-fn stage_root_seed(scenario: &Scenario, stage: Stage, variant: &str) -> u64 {
-    let purpose = match stage {
-        Stage::Tuning => "tuning",
-        Stage::Deployed(_) | Stage::Population(_) => "evaluation",
-    };
-    derive_seed(scenario.file.seed, &format!("{purpose}/{variant}"), 0)
 }
 
 /// An overall bar with ETA and a bar per layout.

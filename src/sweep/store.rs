@@ -10,13 +10,14 @@ use anyhow::{bail, ensure, Context};
 use rusqlite::{params, Connection, OptionalExtension};
 
 use super::grid::Grid;
+use super::integrity;
 use super::record::{CellKey, EpisodeRecord, Stage, SweepResults, TraceRecord};
 use crate::metrics::Metric;
 use crate::scenario::Scenario;
 
 pub const STORE_FILE: &str = "results.sqlite";
 /// Bumped whenever the tables change; a store of another format is refused.
-const STORE_FORMAT: &str = "2";
+const STORE_FORMAT: &str = "3";
 
 /// The store of `dir`.
 pub fn store_path(dir: &Path) -> PathBuf {
@@ -26,6 +27,36 @@ pub fn store_path(dir: &Path) -> PathBuf {
 pub struct Store {
     connection: Connection,
     path: PathBuf,
+    /// An advisory lock on the store file, held while the store is open:
+    /// exclusive for a writer, shared for a reader, so two runs never write
+    /// one store and a report never reads one being written.
+    _lock: std::fs::File,
+}
+
+/// Whether a store is opened to read it or to add cells.
+#[derive(Clone, Copy, PartialEq)]
+enum Access {
+    Read,
+    Write,
+}
+
+/// Takes the advisory lock of `path` for `access`, or says who holds it.
+fn lock(path: &Path, access: Access) -> anyhow::Result<std::fs::File> {
+    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let taken = match access {
+        Access::Read => file.try_lock_shared(),
+        Access::Write => file.try_lock(),
+    };
+    match taken {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => bail!(
+            "{} is in use by another run (a sweep, merge or report): wait for it to finish",
+            path.display()
+        ),
+        Err(std::fs::TryLockError::Error(e)) => {
+            Err(e).with_context(|| format!("locking {}", path.display()))
+        }
+    }
 }
 
 fn metric_columns() -> String {
@@ -49,12 +80,14 @@ impl Store {
         }
         let connection =
             Connection::open(path).with_context(|| format!("creating {}", path.display()))?;
+        let lock = lock(path, Access::Write)?;
         connection.execute_batch(&format!(
             "PRAGMA journal_mode = WAL;
              CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
              CREATE TABLE cells (id TEXT PRIMARY KEY, stage TEXT NOT NULL, batch INTEGER,
                  layout TEXT NOT NULL, containers INTEGER NOT NULL,
-                 variant TEXT NOT NULL, agent TEXT NOT NULL, theta REAL, seed INTEGER NOT NULL);
+                 variant TEXT NOT NULL, agent TEXT NOT NULL, theta REAL, seed INTEGER NOT NULL,
+                 digest TEXT NOT NULL);
              CREATE TABLE episodes (cell TEXT NOT NULL REFERENCES cells(id), rollout INTEGER NOT NULL,
                  episode INTEGER NOT NULL, shift_seed INTEGER NOT NULL, {}, valid_per_container TEXT NOT NULL,
                  invalid_per_container TEXT NOT NULL, PRIMARY KEY (cell, rollout));
@@ -69,17 +102,23 @@ impl Store {
         connection.execute(insert, params!["roster_text", scenario.roster_text])?;
         connection.execute(insert, params!["crate_version", env!("CARGO_PKG_VERSION")])?;
         connection.execute(insert, params!["store_format", STORE_FORMAT])?;
-        connection.execute(insert, params!["grid", serde_json::to_string(grid)?])?;
+        let grid = serde_json::to_string(grid)?;
+        connection.execute(insert, params!["grid", grid])?;
+        connection.execute(
+            insert,
+            params!["meta_sha256", meta_digest(&scenario.hash, &grid)],
+        )?;
         Ok(Self {
             connection,
             path: path.to_path_buf(),
+            _lock: lock,
         })
     }
 
     /// Opens an existing store to resume it; refuses one made from another
     /// scenario or for another grid.
     pub fn resume(path: &Path, scenario: &Scenario, grid: &Grid) -> anyhow::Result<Self> {
-        let store = Self::open(path)?;
+        let store = Self::open_for(path, Access::Write)?;
         let stored = store.meta("scenario_hash")?;
         ensure!(
             stored == scenario.hash,
@@ -109,16 +148,29 @@ impl Store {
 
     /// Opens an existing store for reading.
     pub fn open(path: &Path) -> anyhow::Result<Self> {
+        Self::open_for(path, Access::Read)
+    }
+
+    /// Opens an existing store to add cells to it (`merge` into it).
+    pub fn open_to_write(path: &Path) -> anyhow::Result<Self> {
+        Self::open_for(path, Access::Write)
+    }
+
+    fn open_for(path: &Path, access: Access) -> anyhow::Result<Self> {
         ensure!(
             path.is_file(),
             "{}: no result store there (run `bunkerlab sweep` first)",
             path.display()
         );
+        let lock = lock(path, access)?;
+        // Never created here: a missing store is the error above.
         let connection =
-            Connection::open(path).with_context(|| format!("opening {}", path.display()))?;
+            Connection::open_with_flags(path, rusqlite::OpenFlags::SQLITE_OPEN_READ_WRITE)
+                .with_context(|| format!("opening {}", path.display()))?;
         let store = Self {
             connection,
             path: path.to_path_buf(),
+            _lock: lock,
         };
         store
             .meta("scenario_hash")
@@ -158,7 +210,7 @@ impl Store {
         trace: Option<&TraceRecord>,
     ) -> anyhow::Result<()> {
         let tx = self.connection.transaction()?;
-        insert_cell(&tx, cell)?;
+        insert_cell(&tx, cell, &cell_digest(&cell.id(), episodes.iter(), trace))?;
         for episode in episodes {
             insert_episode(&tx, episode)?;
         }
@@ -169,8 +221,45 @@ impl Store {
         Ok(())
     }
 
-    /// Everything in the store, in canonical order (by cell id, then rollout).
+    /// Everything in the store, in canonical order (by cell id, then
+    /// rollout), once its rows pass [`integrity::problems`].
     pub fn contents(&self) -> anyhow::Result<SweepResults> {
+        let (results, cells) = self
+            .rows()
+            .with_context(|| format!("{}: unreadable rows", self.path.display()))?;
+        let mut problems = Vec::new();
+        let (hash, grid) = (self.meta("scenario_hash")?, self.meta("grid")?);
+        if results.scenario.hash != hash || self.meta("meta_sha256")? != meta_digest(&hash, &grid) {
+            problems.push("its scenario or grid is not the one it was made with".to_string());
+        }
+        let digests = self.cell_digests()?;
+        let episodes = by_cell_ref(&results.episodes);
+        let traces: BTreeMap<String, &TraceRecord> =
+            results.traces.iter().map(|t| (t.cell.id(), t)).collect();
+        for (id, digest) in &digests {
+            let rows = episodes.get(id).map_or(&[][..], Vec::as_slice);
+            if *digest != cell_digest(id, rows.iter().copied(), traces.get(id).copied()) {
+                problems.push(format!("cell {id}: its rows do not match their digest"));
+            }
+        }
+        problems.extend(integrity::problems(
+            &results.scenario,
+            &results.grid,
+            &cells,
+            &results.episodes,
+            &results.traces,
+        ));
+        ensure!(
+            problems.is_empty(),
+            "{}: the store is damaged or was altered ({} problems); refusing to read it:{}\nrerun the sweep into a new folder (or, for a shard, rerun that shard)",
+            self.path.display(),
+            problems.len(),
+            integrity::describe(&problems)
+        );
+        Ok(results)
+    }
+
+    fn rows(&self) -> anyhow::Result<(SweepResults, BTreeMap<String, CellKey>)> {
         let scenario = Scenario::from_texts(
             &self.meta("scenario_source")?,
             &self.meta("scenario_text")?,
@@ -227,12 +316,21 @@ impl Store {
                 volumes: serde_json::from_str(&row.get::<_, String>(2)?)?,
             });
         }
-        Ok(SweepResults {
+        let results = SweepResults {
             scenario,
             grid: self.grid()?,
             episodes,
             traces,
-        })
+        };
+        Ok((results, cells))
+    }
+
+    fn cell_digests(&self) -> anyhow::Result<BTreeMap<String, String>> {
+        let mut statement = self.connection.prepare("SELECT id, digest FROM cells")?;
+        let digests = statement
+            .query_map([], |row| Ok((row.get(0)?, row.get(1)?)))?
+            .collect::<Result<_, _>>()?;
+        Ok(digests)
     }
 
     fn cells(&self) -> anyhow::Result<BTreeMap<String, CellKey>> {
@@ -287,8 +385,9 @@ impl Store {
         Ok(lines)
     }
 
-    /// Copies every cell of `other` (a shard's store of the same scenario)
-    /// that this store lacks.
+    /// Copies every cell of `other` (a shard's store of the same scenario
+    /// and grid) that this store lacks; a cell both hold must hold the same
+    /// shifts, or the merge is refused.
     pub fn merge_from(&mut self, other: &Store) -> anyhow::Result<usize> {
         let (mine, theirs) = (self.meta("scenario_hash")?, other.meta("scenario_hash")?);
         if mine != theirs {
@@ -306,26 +405,35 @@ impl Store {
             other.path.display(),
             self.path.display()
         );
-        let have = self.finished_cells()?;
-        let contents = other.contents()?;
+        let mine = self.contents()?;
+        let have = by_cell_ref(&mine.episodes);
+        let theirs = other.contents()?;
+        let traces: BTreeMap<String, &TraceRecord> =
+            theirs.traces.iter().map(|t| (t.cell.id(), t)).collect();
         let mut added = 0;
         let tx = self.connection.transaction()?;
-        let mut inserted = BTreeSet::new();
-        for episode in &contents.episodes {
-            let id = episode.cell.id();
-            if have.contains(&id) {
-                continue;
+        for (id, episodes) in by_cell_ref(&theirs.episodes) {
+            match have.get(&id) {
+                Some(kept) if !same_shifts(kept, &episodes) => bail!(
+                    "{} holds cell {id} with other results than a store merged before it: refusing to merge (shards of one sweep never share a cell; was one of them run with other code, or edited?)",
+                    other.path.display()
+                ),
+                Some(_) => continue,
+                None => {}
             }
-            if inserted.insert(id) {
-                insert_cell(&tx, &episode.cell)?;
-                added += 1;
+            let trace = traces.get(&id).copied();
+            insert_cell(
+                &tx,
+                &episodes[0].cell,
+                &cell_digest(&id, episodes.iter().copied(), trace),
+            )?;
+            for episode in &episodes {
+                insert_episode(&tx, episode)?;
             }
-            insert_episode(&tx, episode)?;
-        }
-        for trace in &contents.traces {
-            if !have.contains(&trace.cell.id()) {
+            if let Some(trace) = trace {
                 insert_trace(&tx, trace)?;
             }
+            added += 1;
         }
         tx.commit()?;
         Ok(added)
@@ -340,6 +448,21 @@ impl Store {
     }
 }
 
+/// Whether two stores' copies of a cell agree bit for bit (a missing
+/// metric, stored as NULL, reads as the same NaN from both).
+fn same_shifts(a: &[&EpisodeRecord], b: &[&EpisodeRecord]) -> bool {
+    let bits = |e: &EpisodeRecord| e.metrics.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(x, y)| {
+            x.rollout == y.rollout
+                && x.episode == y.episode
+                && x.shift_seed == y.shift_seed
+                && bits(x) == bits(y)
+                && x.valid_per_container == y.valid_per_container
+                && x.invalid_per_container == y.invalid_per_container
+        })
+}
+
 fn cell_of(cells: &BTreeMap<String, CellKey>, id: String) -> anyhow::Result<CellKey> {
     cells
         .get(&id)
@@ -347,12 +470,55 @@ fn cell_of(cells: &BTreeMap<String, CellKey>, id: String) -> anyhow::Result<Cell
         .with_context(|| format!("a row refers to unknown cell {id}"))
 }
 
-fn insert_cell(tx: &rusqlite::Transaction, cell: &CellKey) -> anyhow::Result<()> {
+fn insert_cell(tx: &rusqlite::Transaction, cell: &CellKey, digest: &str) -> anyhow::Result<()> {
     tx.execute(
-        "INSERT INTO cells (id, stage, batch, layout, containers, variant, agent, theta, seed) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
-        params![cell.id(), cell.stage.name(), cell.stage.batch().map(|b| b as i64), cell.layout, cell.containers as i64, cell.variant, cell.agent.name(), cell.theta, cell.seed as i64],
+        "INSERT INTO cells (id, stage, batch, layout, containers, variant, agent, theta, seed, digest) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
+        params![cell.id(), cell.stage.name(), cell.stage.batch().map(|b| b as i64), cell.layout, cell.containers as i64, cell.variant, cell.agent.name(), cell.theta, cell.seed as i64, digest],
     )?;
     Ok(())
+}
+
+/// SHA-256 over a cell's rows as they read back (a non-finite metric is
+/// stored as NULL and reads as NaN): a row edited, dropped or damaged after
+/// the commit no longer matches.
+fn cell_digest<'a>(
+    id: &str,
+    episodes: impl Iterator<Item = &'a EpisodeRecord>,
+    trace: Option<&TraceRecord>,
+) -> String {
+    use sha2::{Digest, Sha256};
+    let mut hasher = Sha256::new();
+    hasher.update(id.as_bytes());
+    for e in episodes {
+        hasher.update(format!("\n{} {} {}", e.rollout, e.episode, e.shift_seed));
+        for v in &e.metrics {
+            let stored = if v.is_finite() { *v } else { f64::NAN };
+            hasher.update(stored.to_bits().to_le_bytes());
+        }
+        hasher.update(format!(
+            "{:?}{:?}",
+            e.valid_per_container, e.invalid_per_container
+        ));
+    }
+    if let Some(trace) = trace {
+        hasher.update(serde_json::to_string(&trace.containers).unwrap_or_default());
+        hasher.update(serde_json::to_string(&trace.volumes).unwrap_or_default());
+    }
+    crate::scenario::sha256_hex(&hasher.finalize())
+}
+
+/// SHA-256 binding the store's scenario hash to its grid.
+fn meta_digest(scenario_hash: &str, grid: &str) -> String {
+    crate::scenario::sha256_hex(format!("{scenario_hash}\0{grid}").as_bytes())
+}
+
+/// Episodes by cell id, each cell's in rollout order.
+fn by_cell_ref(episodes: &[EpisodeRecord]) -> BTreeMap<String, Vec<&EpisodeRecord>> {
+    let mut cells: BTreeMap<String, Vec<&EpisodeRecord>> = BTreeMap::new();
+    for episode in episodes {
+        cells.entry(episode.cell.id()).or_default().push(episode);
+    }
+    cells
 }
 
 fn insert_episode(tx: &rusqlite::Transaction, e: &EpisodeRecord) -> anyhow::Result<()> {

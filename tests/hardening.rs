@@ -1,0 +1,669 @@
+//! Bad input and damaged files (docs/limits.md): the command line refuses
+//! each with its own message and a non-zero exit, before any work and
+//! without writing anything; random mutations of scenario and roster files
+//! and random corruptions of model files and result stores never panic.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::{Arc, OnceLock};
+
+use proptest::prelude::*;
+
+use bunkerlab::agent::Baseline;
+use bunkerlab::agent_kind::BaselineKind;
+use bunkerlab::collision::CollisionModel;
+use bunkerlab::evaluate::Evaluation;
+use bunkerlab::ppo::artifacts::{load_policy, SeedFiles, SeedProblem};
+use bunkerlab::scenario::Scenario;
+use bunkerlab::sweep::{run_sweep, store_path, Grid, Store, SweepOptions};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(ROOT).join(path)
+}
+
+fn bunkerlab(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bunkerlab"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+/// The command failed with exit 2 and an `error:` line containing `expected`.
+fn refused(out: Output, expected: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "not refused: {err}");
+    assert!(
+        err.starts_with("error: ") && err.contains(expected),
+        "expected `{expected}` in: {err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+/// A folder with the paper roster and a scenario made from paper.toml by
+/// replacing `from` with `to` (each must occur).
+fn scenario_dir(replacements: &[(&str, &str)]) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = std::fs::read_to_string(repo("scenarios/paper.toml")).unwrap();
+    for (from, to) in replacements {
+        assert!(text.contains(from), "fixture: `{from}` not in paper.toml");
+        text = text.replacen(from, to, 1);
+    }
+    std::fs::write(dir.path().join("s.toml"), text).unwrap();
+    std::fs::copy(
+        repo("scenarios/roster.toml"),
+        dir.path().join("roster.toml"),
+    )
+    .unwrap();
+    dir
+}
+
+#[test]
+fn counts_beyond_their_limits_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let here = dir.path();
+    let cases: [(&[&str], &str); 9] = [
+        (
+            &[
+                "simulate",
+                "--layout",
+                "7b1p",
+                "--policy",
+                "greedy-high",
+                "--episodes",
+                "18446744073709551615",
+            ],
+            "--episodes 18446744073709551615: must be from 1 to 100000",
+        ),
+        (
+            &[
+                "simulate",
+                "--layout",
+                "7b1p",
+                "--policy",
+                "greedy-high",
+                "--episodes",
+                "2000000000",
+            ],
+            "must be from 1 to 100000",
+        ),
+        (
+            &[
+                "collision",
+                "generate",
+                "--layout",
+                "7b1p",
+                "--repetitions",
+                "18446744073709551615",
+                "--out",
+                "x.bin",
+            ],
+            "--repetitions 18446744073709551615: must be from 10 to 10000000",
+        ),
+        (
+            &["sweep", "--jobs", "100000"],
+            "100000 threads: use 1 to 256",
+        ),
+        (&["sweep", "--jobs", "0"], "0 threads: use 1 to 256"),
+        (
+            &[
+                "train", "--layout", "7b1p", "--agent", "ppo-cl", "--budget", "1", "--out", "m",
+            ],
+            "--budget 1: must be from 6144",
+        ),
+        (
+            &[
+                "train",
+                "--layout",
+                "7b1p",
+                "--agent",
+                "ppo-cl",
+                "--seeds",
+                "0..18446744073709551615",
+            ],
+            "at most 1000 seeds",
+        ),
+        (
+            &[
+                "train", "--layout", "7b1p", "--agent", "ppo-cl", "--seeds", "1,1",
+            ],
+            "seed 1 is named twice",
+        ),
+        (&["bench", "--steps", "0"], "--steps 0: must be from 1"),
+    ];
+    for (args, expected) in cases {
+        refused(bunkerlab(here, args), expected);
+    }
+    assert_eq!(
+        std::fs::read_dir(here).unwrap().count(),
+        0,
+        "nothing written"
+    );
+
+    for (key, value, expected) in [
+        (
+            "rollouts = 5 ",
+            "rollouts = 1000000000000 ",
+            "`evaluation.rollouts` = 1000000000000: must be an integer from 1 to 10000",
+        ),
+        (
+            "policy_seeds = 15",
+            "policy_seeds = 1000000000000",
+            "`evaluation.policy_seeds` = 1000000000000: must be an integer from 1 to 1000",
+        ),
+        (
+            "repetitions = 2_000_000",
+            "repetitions = 18446744073709551615",
+            "s.toml",
+        ),
+        (
+            "theta_grid = [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 0.9]",
+            "theta_grid = []",
+            "`collision.theta_grid` = []",
+        ),
+        (
+            "theta_grid = [0.05, 0.1,",
+            "theta_grid = [0.1, 0.1,",
+            "must not repeat a θ",
+        ),
+        (
+            "bootstrap_resamples = 2000",
+            "bootstrap_resamples = 1000000000",
+            "must be an integer from 100 to 100000",
+        ),
+        (
+            "hidden = [64, 64]",
+            "hidden = [1000000, 64]",
+            "`ppo.hidden`",
+        ),
+        (
+            "num_envs = 16",
+            "num_envs = 1000000",
+            "`ppo.num_envs` = 1000000",
+        ),
+    ] {
+        let study = scenario_dir(&[(key, value)]);
+        refused(bunkerlab(study.path(), &["validate", "s.toml"]), expected);
+        refused(
+            bunkerlab(study.path(), &["sweep", "s.toml", "--out", "r"]),
+            expected,
+        );
+        assert!(!study.path().join("r").exists());
+    }
+}
+
+#[test]
+fn names_that_would_leave_their_folder_are_refused() {
+    for (from, to) in [
+        ("name = \"paper\"", "name = \"..\""),
+        ("name = \"paper\"", "name = \".\""),
+        ("name = \"paper\"", "name = \"\""),
+        ("name = \"nominal\"", "name = \"../up\""),
+        (
+            "layouts = [\"7b1p\",",
+            "layouts = [{ name = \"../../evil\", containers = [\"C1-20\"] }, \"7b1p\",",
+        ),
+        (
+            "layouts = [\"7b1p\",",
+            "layouts = [{ name = \"\", containers = [\"C1-20\"] }, \"7b1p\",",
+        ),
+        ("layouts = [\"7b1p\",", "layouts = [\"07b1p\","),
+    ] {
+        let study = scenario_dir(&[(from, to)]);
+        let out = bunkerlab(study.path(), &["sweep", "s.toml", "--train-missing"]);
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        refused(out, "s.toml");
+        assert!(
+            err.contains("it becomes part of file paths")
+                || err.contains("so one layout has one name"),
+            "{to}: {err}"
+        );
+        let entries: Vec<_> = std::fs::read_dir(study.path()).unwrap().collect();
+        assert_eq!(
+            entries.len(),
+            2,
+            "{to}: only the scenario and roster remain"
+        );
+    }
+}
+
+#[test]
+fn foreign_or_broken_models_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let here = dir.path();
+    let model_12 = repo("models/cm-12b1p.json");
+    let model_12 = model_12.to_str().unwrap();
+    refused(
+        bunkerlab(
+            here,
+            &[
+                "simulate",
+                "--layout",
+                "7b1p",
+                "--policy",
+                "greedy-high",
+                "--override",
+                model_12,
+                "--episodes",
+                "1",
+            ],
+        ),
+        "a collision model of layout 12b1p",
+    );
+    // Copied under another layout's name, the model still names its own.
+    let paper = Scenario::embedded();
+    std::fs::copy(model_12, here.join("cm-7b1p.json")).unwrap();
+    let error =
+        CollisionModel::load_for(&here.join("cm-7b1p.json"), &paper.layout("7b1p").unwrap())
+            .unwrap_err();
+    assert!(format!("{error:#}").contains("not of 7b1p"), "{error:#}");
+    // A model without trees.
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(model_12).unwrap()).unwrap();
+    json["booster"]["trees"] = serde_json::json!([]);
+    std::fs::write(here.join("empty.json"), json.to_string()).unwrap();
+    let error = CollisionModel::load(&here.join("empty.json")).unwrap_err();
+    assert!(format!("{error:#}").contains("0 trees"), "{error:#}");
+    // θ outside [0, 1] is refused by bench as by simulate.
+    let model_7 = repo("models/cm-7b1p.json");
+    refused(
+        bunkerlab(
+            here,
+            &[
+                "bench",
+                "--override",
+                model_7.to_str().unwrap(),
+                "--layout",
+                "7b1p",
+                "--theta",
+                "5",
+            ],
+        ),
+        "θ = 5: the override threshold must lie in [0, 1]",
+    );
+    refused(
+        bunkerlab(here, &["sweep", "--agents", ""]),
+        "--agents ``: name at least one",
+    );
+    refused(
+        bunkerlab(here, &["sweep", "--layouts", "7b1p,7b1p"]),
+        "7b1p is named twice",
+    );
+    refused(
+        bunkerlab(
+            here,
+            &[
+                "train",
+                "--layout",
+                "7b1p",
+                "--agent",
+                "ppo-cl",
+                "--out",
+                "/proc/version/x",
+            ],
+        ),
+        "--out /proc/version/x",
+    );
+}
+
+/// A copy of seed 0 of the committed ppo-cl policies on 7b1p in a folder of its own.
+fn seed_copy() -> (tempfile::TempDir, SeedFiles) {
+    let dir = tempfile::tempdir().unwrap();
+    let from = SeedFiles::new(&repo("models/7b1p/ppo-cl"), 0);
+    let to = SeedFiles::new(dir.path(), 0);
+    std::fs::copy(&from.weights, &to.weights).unwrap();
+    std::fs::copy(&from.meta, &to.meta).unwrap();
+    (dir, to)
+}
+
+#[test]
+fn a_seed_whose_files_disagree_is_damaged_not_finished() {
+    let (_dir, files) = seed_copy();
+    assert!(files.check().is_ok(), "the committed seed is sound");
+    let weights = std::fs::read(&files.weights).unwrap();
+    std::fs::write(&files.weights, &weights[..weights.len() / 2]).unwrap();
+    let Err(SeedProblem::Damaged(why)) = files.check() else {
+        panic!("a truncated weights file passed");
+    };
+    assert!(why.contains("does not match the digest"), "{why}");
+
+    let (_dir, files) = seed_copy();
+    let meta = std::fs::read(&files.meta).unwrap();
+    std::fs::write(&files.meta, &meta[..meta.len() / 2]).unwrap();
+    assert!(matches!(files.check(), Err(SeedProblem::Damaged(_))));
+    // `models` names the damaged seed instead of tabulating the others silently.
+    let models = tempfile::tempdir().unwrap();
+    let target = models.path().join("7b1p/ppo-cl");
+    std::fs::create_dir_all(&target).unwrap();
+    for seed in 0..2 {
+        let from = SeedFiles::new(&repo("models/7b1p/ppo-cl"), seed);
+        let to = SeedFiles::new(&target, seed);
+        std::fs::copy(&from.weights, &to.weights).unwrap();
+        std::fs::copy(&from.meta, &to.meta).unwrap();
+    }
+    std::fs::write(SeedFiles::new(&target, 1).meta, "{").unwrap();
+    let out = bunkerlab(
+        models.path(),
+        &["models", "--models", models.path().to_str().unwrap()],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("ppo-cl seed 1 is left out, its files are damaged"),
+        "{err}"
+    );
+}
+
+/// `text` with 1 to 3 random mutations applied.
+#[derive(Debug, Clone)]
+enum Mutation {
+    /// Replace the `leaf`-th value (mod the count) with extreme `value`.
+    Replace { leaf: usize, value: usize },
+    /// Drop the `leaf`-th key or array entry.
+    Drop { leaf: usize },
+    /// Empty the `array`-th array.
+    Empty { array: usize },
+    /// Repeat the entries of the `array`-th array `times` over.
+    Lengthen { array: usize, times: usize },
+    /// Duplicate the `line`-th line of the text (a duplicated key, or a
+    /// repeated table).
+    DuplicateLine { line: usize },
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        (any::<usize>(), any::<usize>())
+            .prop_map(|(leaf, value)| Mutation::Replace { leaf, value }),
+        any::<usize>().prop_map(|leaf| Mutation::Drop { leaf }),
+        any::<usize>().prop_map(|array| Mutation::Empty { array }),
+        (any::<usize>(), 2..40usize).prop_map(|(array, times)| Mutation::Lengthen { array, times }),
+        any::<usize>().prop_map(|line| Mutation::DuplicateLine { line }),
+    ]
+}
+
+fn extremes() -> Vec<toml::Value> {
+    use toml::Value;
+    vec![
+        Value::Float(f64::NAN),
+        Value::Float(f64::INFINITY),
+        Value::Float(f64::NEG_INFINITY),
+        Value::Float(1e300),
+        Value::Float(-1e300),
+        Value::Float(-0.0),
+        Value::Integer(0),
+        Value::Integer(-1),
+        Value::Integer(i64::MAX),
+        Value::Integer(1_000_000_000_000),
+        Value::String(String::new()),
+        Value::String(".".into()),
+        Value::String("..".into()),
+        Value::String("../../evil".into()),
+        Value::String("/etc".into()),
+        Value::String("a,b".into()),
+        Value::String("x".repeat(5000)),
+        Value::Boolean(true),
+        Value::Array(Vec::new()),
+        Value::Table(toml::map::Map::new()),
+    ]
+}
+
+/// Paths to every value (leaves and containers) of a TOML document.
+#[derive(Debug, Clone)]
+enum Step {
+    Key(String),
+    Index(usize),
+}
+
+fn paths(value: &toml::Value, at: &mut Vec<Step>, out: &mut Vec<Vec<Step>>) {
+    match value {
+        toml::Value::Table(table) => {
+            for (key, child) in table {
+                at.push(Step::Key(key.clone()));
+                out.push(at.clone());
+                paths(child, at, out);
+                at.pop();
+            }
+        }
+        toml::Value::Array(items) => {
+            for (i, child) in items.iter().enumerate() {
+                at.push(Step::Index(i));
+                out.push(at.clone());
+                paths(child, at, out);
+                at.pop();
+            }
+        }
+        _ => {}
+    }
+}
+
+fn parent_mut<'a>(root: &'a mut toml::Value, path: &[Step]) -> &'a mut toml::Value {
+    path.iter().fold(root, |value, step| match step {
+        Step::Key(key) => value.get_mut(key.as_str()).unwrap(),
+        Step::Index(i) => value.get_mut(*i).unwrap(),
+    })
+}
+
+fn mutate(text: &str, mutations: &[Mutation]) -> Option<String> {
+    let mut doc: toml::Value = toml::from_str(text).unwrap();
+    let mut lines: Option<usize> = None;
+    for m in mutations {
+        let mut all = Vec::new();
+        paths(&doc, &mut Vec::new(), &mut all);
+        let arrays: Vec<&Vec<Step>> = all
+            .iter()
+            .filter(|p| parent_mut(&mut doc.clone(), p).is_array())
+            .collect();
+        match *m {
+            Mutation::Replace { leaf, value } => {
+                let path = &all[leaf % all.len()];
+                let extremes = extremes();
+                *parent_mut(&mut doc, path) = extremes[value % extremes.len()].clone();
+            }
+            Mutation::Drop { leaf } => {
+                let path = &all[leaf % all.len()];
+                let (last, parent) = path.split_last().unwrap();
+                match (parent_mut(&mut doc, parent), last) {
+                    (toml::Value::Table(t), Step::Key(k)) => {
+                        t.remove(k);
+                    }
+                    (toml::Value::Array(a), Step::Index(i)) => {
+                        a.remove(*i);
+                    }
+                    _ => unreachable!("paths follow the document"),
+                }
+            }
+            Mutation::Empty { array } if !arrays.is_empty() => {
+                let path = arrays[array % arrays.len()].clone();
+                *parent_mut(&mut doc, &path) = toml::Value::Array(Vec::new());
+            }
+            Mutation::Lengthen { array, times } if !arrays.is_empty() => {
+                let path = arrays[array % arrays.len()].clone();
+                let target = parent_mut(&mut doc, &path);
+                let items = target.as_array().unwrap().clone();
+                *target = toml::Value::Array(std::iter::repeat_n(items, times).flatten().collect());
+            }
+            Mutation::DuplicateLine { line } => lines = Some(line),
+            _ => {}
+        }
+    }
+    let mut out = toml::to_string(&doc).ok()?;
+    if let Some(line) = lines {
+        let all: Vec<&str> = out.lines().collect();
+        let chosen = all[line % all.len()].to_string();
+        out = all
+            .iter()
+            .flat_map(|l| if *l == chosen { vec![*l, *l] } else { vec![*l] })
+            .collect::<Vec<_>>()
+            .join("\n");
+    }
+    Some(out)
+}
+
+/// A scenario that validates runs a shift; one that does not is refused
+/// with the tool's own message naming the file.
+fn validate_or_run(scenario_text: &str, roster_text: &str) -> Result<(), TestCaseError> {
+    match Scenario::from_texts("s.toml", scenario_text, "r.toml", roster_text) {
+        Ok(scenario) => {
+            let grid = Grid::from_scenario(&scenario, None, None, None).unwrap();
+            prop_assert!(grid.tuning_cells() >= 1);
+            let layout = Arc::new(scenario.layouts[0].clone());
+            let config = Arc::new(scenario.env_config(&scenario.variant(None).unwrap()));
+            let evaluation = Evaluation {
+                layout,
+                config,
+                root_seed: 1,
+                safety_margin: scenario.file.evaluation.safety_margin,
+            };
+            let shift = evaluation.run(&Baseline::new(BaselineKind::GreedyHigh), 0..1u64);
+            prop_assert_eq!(shift.len(), 1);
+        }
+        Err(error) => {
+            let message = error.to_string();
+            prop_assert!(
+                message.contains("s.toml") || message.contains("r.toml"),
+                "{}",
+                message
+            );
+        }
+    }
+    Ok(())
+}
+
+fn paper_texts() -> (String, String) {
+    (
+        std::fs::read_to_string(repo("scenarios/paper.toml")).unwrap(),
+        std::fs::read_to_string(repo("scenarios/roster.toml")).unwrap(),
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 192, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn mutated_scenarios_validate_and_run_or_are_refused(
+        mutations in proptest::collection::vec(mutation(), 1..4)
+    ) {
+        let (scenario, roster) = paper_texts();
+        if let Some(text) = mutate(&scenario, &mutations) {
+            validate_or_run(&text, &roster)?;
+        }
+    }
+
+    #[test]
+    fn mutated_rosters_validate_and_run_or_are_refused(
+        mutations in proptest::collection::vec(mutation(), 1..4)
+    ) {
+        let (scenario, roster) = paper_texts();
+        if let Some(text) = mutate(&roster, &mutations) {
+            validate_or_run(&scenario, &text)?;
+        }
+    }
+}
+
+/// Byte edits: `(position, byte)` overwrites, then an optional cut.
+fn corrupt(bytes: &[u8], edits: &[(usize, u8)], cut: Option<usize>) -> Vec<u8> {
+    let mut out = bytes.to_vec();
+    for &(at, byte) in edits {
+        let at = at % out.len();
+        out[at] = byte;
+    }
+    if let Some(cut) = cut {
+        out.truncate(cut % (out.len() + 1));
+    }
+    out
+}
+
+fn edits() -> impl Strategy<Value = (Vec<(usize, u8)>, Option<usize>)> {
+    (
+        proptest::collection::vec((any::<usize>(), any::<u8>()), 0..6),
+        proptest::option::of(any::<usize>()),
+    )
+}
+
+/// A small finished store (one rule-based agent on 2 containers), made once.
+fn small_store() -> &'static (tempfile::TempDir, Vec<u8>) {
+    static STORE: OnceLock<(tempfile::TempDir, Vec<u8>)> = OnceLock::new();
+    STORE.get_or_init(|| {
+        let study = scenario_dir(&[
+            (
+                "layouts = [\"7b1p\", \"8b1p\", \"9b1p\", \"10b1p\", \"11b1p\", \"12b1p\"]",
+                "layouts = [\"2b1p\"]",
+            ),
+            ("policy_seeds = 15", "policy_seeds = 2"),
+            ("rollouts = 5 ", "rollouts = 2 "),
+            ("first_look = 75 ", "first_look = 10 "),
+            ("max_episodes = 2000 ", "max_episodes = 20 "),
+        ]);
+        let scenario = Scenario::load(&study.path().join("s.toml")).unwrap();
+        let grid = Grid::from_scenario(&scenario, None, None, Some("greedy-high")).unwrap();
+        let options = SweepOptions {
+            out_dir: study.path().join("out"),
+            models_dir: study.path().join("models"),
+            resume: false,
+            fail_after: None,
+            progress: false,
+        };
+        run_sweep(&scenario, &grid, grid.groups(), &options).unwrap();
+        let bytes = std::fs::read(store_path(&study.path().join("out"))).unwrap();
+        (study, bytes)
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn corrupted_policy_files_are_refused_or_load_and_never_pass_as_finished(
+        (edits, cut) in edits()
+    ) {
+        let (_dir, files) = seed_copy();
+        let original = std::fs::read(&files.weights).unwrap();
+        let corrupted = corrupt(&original, &edits, cut);
+        std::fs::write(&files.weights, &corrupted).unwrap();
+        let layout = Scenario::embedded().layout("7b1p").unwrap();
+        if let Err(error) = load_policy(&files.weights, &layout, false) {
+            prop_assert!(format!("{error:#}").contains("seed0.safetensors"), "{:#}", error);
+        }
+        prop_assert_eq!(files.check().is_ok(), corrupted == original);
+    }
+
+    #[test]
+    fn corrupted_collision_models_are_refused_or_load(
+        (edits, cut) in edits()
+    ) {
+        let dir = tempfile::tempdir().unwrap();
+        let original = std::fs::read(repo("models/cm-7b1p.json")).unwrap();
+        let path = dir.path().join("cm-7b1p.json");
+        std::fs::write(&path, corrupt(&original, &edits, cut)).unwrap();
+        let layout = Scenario::embedded().layout("7b1p").unwrap();
+        if let Err(error) = CollisionModel::load_for(&path, &layout) {
+            prop_assert!(format!("{error:#}").contains("cm-7b1p.json"), "{:#}", error);
+        }
+    }
+
+    #[test]
+    fn corrupted_stores_are_refused_or_read_the_same(
+        (edits, cut) in edits()
+    ) {
+        let (study, original) = small_store();
+        let expected = Store::open(&store_path(&study.path().join("out")))
+            .unwrap()
+            .contents()
+            .unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = store_path(dir.path());
+        std::fs::write(&path, corrupt(original, &edits, cut)).unwrap();
+        match Store::open(&path).and_then(|store| store.contents()) {
+            Ok(read) => {
+                prop_assert_eq!(read.scenario.hash, expected.scenario.hash);
+                prop_assert_eq!(read.grid, expected.grid);
+                prop_assert_eq!(format!("{:?}", read.episodes), format!("{:?}", expected.episodes));
+                prop_assert_eq!(read.traces, expected.traces);
+            }
+            Err(error) => {
+                prop_assert!(format!("{error:#}").contains("results.sqlite"), "{:#}", error);
+            }
+        }
+    }
+}
