@@ -213,7 +213,7 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
     let out = dir.to_str().unwrap();
     let log = bunkerlab(
         &[
-            "train", "--layout", "3b1p", "--agent", "ppo-cl", "--seeds", "0", "--budget", "4096",
+            "train", "--layout", "3b1p", "--agent", "ppo-cl", "--seeds", "0", "--budget", "6144",
             "--out", out,
         ],
         None,
@@ -234,18 +234,19 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("seed0.json")).unwrap()).unwrap();
     assert_eq!(meta["layout"], "3b1p");
-    // 4096 steps over three phases (1024, 1024, 2048): a phase runs whole
-    // rollouts of 16 × 128 = 2048 steps, so one each.
-    assert_eq!(meta["env_steps"], 3 * 2048);
+    // 6144 steps (the least: one rollout per phase) over three phases
+    // (1536, 1536, 3072): a phase runs whole rollouts of 16 × 128 = 2048
+    // steps until its budget is reached, so one, one and two.
+    assert_eq!(meta["env_steps"], 4 * 2048);
     assert!(meta["hyperparameters"]["gamma"].is_number() && meta["schedule"]["phases"].is_array());
     // Checkpoints: before training and at the end (250k steps never came).
     let checkpoints = meta["checkpoints"].as_array().unwrap();
     assert_eq!(checkpoints.len(), 2);
-    assert_eq!(checkpoints[1]["env_steps"], 3 * 2048);
+    assert_eq!(checkpoints[1]["env_steps"], 4 * 2048);
     // One CSV row per update, every field a number of at most five
     // significant digits (the log is committed; more digits are noise).
     let log_text = std::fs::read_to_string(dir.join("seed0.log.csv")).unwrap();
-    assert_eq!(log_text.lines().count(), 1 + 3);
+    assert_eq!(log_text.lines().count(), 1 + 4);
     for row in log_text.lines().skip(1) {
         let fields: Vec<&str> = row.split(',').collect();
         assert_eq!(fields.len(), 14, "{row}");
@@ -263,7 +264,7 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
     // Re-running skips the finished seed.
     let again = bunkerlab(
         &[
-            "train", "--layout", "3b1p", "--agent", "ppo-cl", "--seeds", "0", "--budget", "4096",
+            "train", "--layout", "3b1p", "--agent", "ppo-cl", "--seeds", "0", "--budget", "6144",
             "--out", out,
         ],
         None,

@@ -4,10 +4,13 @@
 //! and random corruptions of model files and result stores never panic.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::{Arc, OnceLock};
 
 use proptest::prelude::*;
+
+mod common;
+use common::bunkerlab_in as bunkerlab;
 
 use bunkerlab::agent::Baseline;
 use bunkerlab::agent_kind::BaselineKind;
@@ -21,14 +24,6 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn repo(path: &str) -> PathBuf {
     Path::new(ROOT).join(path)
-}
-
-fn bunkerlab(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bunkerlab"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
 }
 
 /// The command failed with exit 2 and an `error:` line containing `expected`.
@@ -538,25 +533,18 @@ fn paper_texts() -> (String, String) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 192, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 384, failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
-    fn mutated_scenarios_validate_and_run_or_are_refused(
+    fn mutated_scenario_and_roster_files_validate_and_run_or_are_refused(
+        roster_mutated in any::<bool>(),
         mutations in proptest::collection::vec(mutation(), 1..4)
     ) {
-        let (scenario, roster) = paper_texts();
-        if let Some(text) = mutate(&scenario, &mutations) {
-            validate_or_run(&text, &roster)?;
-        }
-    }
-
-    #[test]
-    fn mutated_rosters_validate_and_run_or_are_refused(
-        mutations in proptest::collection::vec(mutation(), 1..4)
-    ) {
-        let (scenario, roster) = paper_texts();
-        if let Some(text) = mutate(&roster, &mutations) {
-            validate_or_run(&scenario, &text)?;
+        let (mut scenario, mut roster) = paper_texts();
+        let target = if roster_mutated { &mut roster } else { &mut scenario };
+        if let Some(text) = mutate(target, &mutations) {
+            *target = text;
+            validate_or_run(&scenario, &roster)?;
         }
     }
 }

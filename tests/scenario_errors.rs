@@ -40,7 +40,11 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
             &["bad.toml", "episode.dt", "= 0", "> 0"],
         ),
         ("dt = 60.0", "dt = -5.0", &["episode.dt", "-5"]),
-        ("steps = 600", "steps = 0", &["episode.steps", ">= 1"]),
+        (
+            "steps = 600",
+            "steps = 0",
+            &["episode.steps", "from 1 to 100000"],
+        ),
         ("max = 30.0", "max = -1.0", &["init.max", ">= 0"]),
         ("w = 2.0", "w = 0.0", &["reward.phase1.w", "> 0"]),
         ("w_lo = 1.0", "w_lo = -1.0", &["reward.phase2.w_lo"]),
@@ -53,7 +57,7 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
         (
             "min_waiting = 1",
             "min_waiting = 0",
-            &["collision.min_waiting", ">= 1"],
+            &["collision.min_waiting", "from 1 to 64"],
         ),
         (
             "0.05, 0.1,",
@@ -91,7 +95,7 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
         (
             "name = \"paper\"",
             "name = \"a/b\"",
-            &["`name`", "path separators"],
+            &["`name`", "it becomes part of file paths"],
         ),
         (
             "layouts = [",

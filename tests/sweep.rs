@@ -3,20 +3,15 @@
 
 use std::collections::BTreeSet;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use bunkerlab::scenario::Scenario;
 use bunkerlab::sweep::plan::tuning_cells;
 use bunkerlab::sweep::{store_path, Grid, GroupKey, Shard, Stage, Store};
 use tempfile::TempDir;
 
-fn bunkerlab(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bunkerlab"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
+mod common;
+use common::bunkerlab_in as bunkerlab;
 
 fn ok(out: Output) -> String {
     assert!(
@@ -434,7 +429,9 @@ fn damaged_or_busy_stores_are_refused(dir: &Path) {
         "incomplete: 0 of 16 tuning cells",
     );
 
-    // Two shards that disagree on a cell: refused, and the existing target is untouched.
+    // An edited shard is refused by its digest; a sound store that disagrees
+    // with the target on a cell is refused by the merge, which leaves the
+    // target untouched.
     altered_copy(
         dir,
         "shard0",
@@ -444,6 +441,24 @@ fn damaged_or_busy_stores_are_refused(dir: &Path) {
     let before = dump(&dir.join("merged"));
     refused(
         bunkerlab(dir, &["merge", "merged", "shard0-edited"]),
+        "its rows do not match their digest",
+    );
+    let shard = Store::open(&store_path(&dir.join("shard0"))).unwrap();
+    let contents = shard.contents().unwrap();
+    let cell = contents.episodes[0].cell.clone();
+    let mut episodes: Vec<_> = contents
+        .episodes
+        .iter()
+        .filter(|e| e.cell == cell)
+        .cloned()
+        .collect();
+    episodes[0].metrics[0] += 1.0;
+    std::fs::create_dir_all(dir.join("disagreeing")).unwrap();
+    let mut other = Store::create_like(&store_path(&dir.join("disagreeing")), &shard).unwrap();
+    other.commit_cell(&cell, &episodes, None).unwrap();
+    drop((other, shard));
+    refused(
+        bunkerlab(dir, &["merge", "merged", "disagreeing"]),
         "with other results than a store merged before it",
     );
     assert_eq!(dump(&dir.join("merged")), before);

@@ -199,7 +199,7 @@ mod tests {
     }
 
     #[test]
-    fn a_folder_sorts_into_done_stale_and_missing_seeds() {
+    fn a_folder_sorts_into_done_stale_missing_and_damaged_seeds() {
         let scenario = Scenario::embedded();
         let schedule = LearnedAgent::PpoCl.schedule(&scenario);
         let spec = TrainingSpec::new(&scenario, &schedule).unwrap();
@@ -213,19 +213,33 @@ mod tests {
             ..own(seed)
         };
         let dir = tempfile::tempdir().unwrap();
-        for meta in [own(0), other(1), own(3), own(4)] {
+        for meta in [own(0), other(1), own(3), own(4), own(5)] {
             let files = SeedFiles::new(dir.path(), meta.seed);
-            std::fs::write(&files.weights, b"").unwrap();
+            let weights = format!("weights of seed {}", meta.seed);
+            std::fs::write(&files.weights, &weights).unwrap();
+            let meta = PolicyMeta {
+                weights_sha256: crate::scenario::sha256_hex(weights.as_bytes()),
+                ..meta
+            };
             write_meta(&files.meta, &meta).unwrap();
         }
-        // Metadata without weights is an interrupted seed.
+        // Weights removed or changed after their metadata was written.
         std::fs::remove_file(SeedFiles::new(dir.path(), 4).weights).unwrap();
+        std::fs::write(SeedFiles::new(dir.path(), 5).weights, "other weights").unwrap();
+        // Weights without metadata are an interrupted seed.
+        std::fs::write(SeedFiles::new(dir.path(), 6).weights, "half a seed").unwrap();
 
-        let statuses = SeedStatuses::read(dir.path(), &spec, 0..5);
+        let statuses = SeedStatuses::read(dir.path(), &spec, 0..7);
         assert_eq!(statuses.done(), [0, 3]);
         assert_eq!(statuses.stale(), [1]);
-        assert_eq!(statuses.missing(), [2, 4]);
-        assert_eq!(statuses.to_train(), [1, 2, 4]);
+        assert_eq!(statuses.missing(), [2, 6]);
+        let damaged: Vec<u64> = statuses.damaged().iter().map(|(seed, _)| *seed).collect();
+        assert_eq!(damaged, [4, 5]);
+        assert!(statuses.damaged()[1]
+            .1
+            .contains("does not match the digest"));
+        assert_eq!(statuses.to_train(), [1, 2, 4, 5, 6]);
+        assert_eq!(statuses.unusable(), [2, 4, 5, 6]);
 
         let finished = SeedStatuses::read_finished(dir.path(), &spec);
         assert_eq!(finished.stale(), [1]);

@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use std::path::Path;
+use std::process::{Command, Output};
 use std::sync::Arc;
 
 use bunkerlab::facility::{ContainerSpec, Layout};
@@ -40,4 +42,13 @@ pub fn paper_env(layout: &str) -> Env {
         Arc::new(s.layout(layout).unwrap()),
         Arc::new(paper_config()),
     )
+}
+
+/// The binary run with `args` in `dir`.
+pub fn bunkerlab_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bunkerlab"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
 }
