@@ -28,7 +28,7 @@ pub const MAX_SWEEP_SHIFTS: u64 = 4_000_000;
 pub const MAX_SIZING_EPISODES: usize = 100_000;
 /// Bootstrap resamples, `sweep.bootstrap_resamples` [2000].
 pub const MAX_BOOTSTRAP_RESAMPLES: usize = 100_000;
-/// Shifts of one `simulate` or `bench --override` run [400]: each keeps its metrics.
+/// Shifts of one `simulate` run [400]: each keeps its metrics.
 pub const MAX_EPISODES: u64 = 100_000;
 /// Monte Carlo repetitions of the collision data [2,000,000]: one row of
 /// features each, held in memory while the model is fitted.
@@ -75,6 +75,21 @@ pub fn is_path_name(name: &str) -> bool {
         && chars.all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.' | '+'))
 }
 
+/// A count given by a command-line `flag`, refused outside `min ..= max`
+/// before the command does any work.
+pub fn check_flag<T: PartialOrd + std::fmt::Display>(
+    flag: &str,
+    value: T,
+    min: T,
+    max: T,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        min <= value && value <= max,
+        "{flag} {value}: must be from {min} to {max}"
+    );
+    Ok(())
+}
+
 /// `--jobs`: a thread count within [`MAX_JOBS`], for clap.
 pub fn parse_jobs(text: &str) -> Result<usize, String> {
     let jobs: usize = text
@@ -106,6 +121,17 @@ mod tests {
             assert!(!is_path_name(bad), "{bad:?}");
         }
         assert!(is_path_name(&"a".repeat(MAX_NAME_CHARS)));
+    }
+
+    #[test]
+    fn flag_counts_are_checked_inclusively_with_their_range_named() {
+        assert!(check_flag("--n", 1u64, 1, 5).is_ok() && check_flag("--n", 5u64, 1, 5).is_ok());
+        for bad in [0u64, 6, u64::MAX] {
+            assert_eq!(
+                check_flag("--n", bad, 1, 5).unwrap_err().to_string(),
+                format!("--n {bad}: must be from 1 to 5")
+            );
+        }
     }
 
     #[test]

@@ -52,12 +52,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(model) = &args.override_model {
         return bench_override(&scenario, &args, model);
     }
-    anyhow::ensure!(
-        (1..=crate::limits::MAX_BENCH_STEPS).contains(&args.steps),
-        "--steps {}: must be from 1 to {}",
-        args.steps,
-        crate::limits::MAX_BENCH_STEPS
-    );
+    crate::limits::check_flag("--steps", args.steps, 1, crate::limits::MAX_BENCH_STEPS)?;
     let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     let threads = rayon::current_num_threads();
     println!(

@@ -73,11 +73,7 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     let mut model = scenario.file.collision.model.clone();
     if let Some(r) = args.repetitions {
-        anyhow::ensure!(
-            (10..=crate::limits::MAX_REPETITIONS).contains(&r),
-            "--repetitions {r}: must be from 10 to {}",
-            crate::limits::MAX_REPETITIONS
-        );
+        crate::limits::check_flag("--repetitions", r, 10, crate::limits::MAX_REPETITIONS)?;
         model.repetitions = r;
     }
     let layout = scenario.layout(&args.layout)?;

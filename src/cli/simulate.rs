@@ -70,12 +70,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         config = config.with_init_max(max);
     }
-    anyhow::ensure!(
-        (1..=limits::MAX_EPISODES).contains(&args.episodes),
-        "--episodes {}: must be from 1 to {}",
-        args.episodes,
-        limits::MAX_EPISODES
-    );
+    limits::check_flag("--episodes", args.episodes, 1, limits::MAX_EPISODES)?;
     if let Some(path) = &args.trace {
         crate::io::check_writable(path).context("in --trace")?;
     }

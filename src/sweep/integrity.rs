@@ -15,12 +15,13 @@ use crate::scenario::Scenario;
 /// How many problems a refusal names before it says "and N more".
 const SHOWN: usize = 8;
 
-/// The problems of a store's rows; empty when every row is sound.
+/// The problems of a store's rows (`episodes` by cell id, in rollout
+/// order); empty when every row is sound.
 pub fn problems(
     scenario: &Scenario,
     grid: &Grid,
     cells: &BTreeMap<String, CellKey>,
-    episodes: &[EpisodeRecord],
+    episodes: &BTreeMap<String, Vec<&EpisodeRecord>>,
     traces: &[TraceRecord],
 ) -> Vec<String> {
     let mut problems = Vec::new();
@@ -33,12 +34,8 @@ pub fn problems(
             problems.push(format!("cell {id} is not in the store's grid: {why}"));
         }
     }
-    let mut by_cell: BTreeMap<String, Vec<&EpisodeRecord>> = BTreeMap::new();
-    for episode in episodes {
-        by_cell.entry(episode.cell.id()).or_default().push(episode);
-    }
     for (id, cell) in cells {
-        let stored = by_cell.get(id).map_or(&[][..], Vec::as_slice);
+        let stored = episodes.get(id).map_or(&[][..], Vec::as_slice);
         let expected = cell_shifts(scenario, grid.seeds, cell);
         if stored.len() != expected.len() {
             problems.push(format!(

@@ -246,7 +246,7 @@ impl Store {
             &results.scenario,
             &results.grid,
             &cells,
-            &results.episodes,
+            &episodes,
             &results.traces,
         ));
         ensure!(
