@@ -532,8 +532,51 @@ fn paper_texts() -> (String, String) {
     )
 }
 
+/// SQLite keeps a value's type per row: a flipped byte can turn a text column
+/// into a blob, which the store must report as its own damage.
+#[test]
+fn a_store_value_of_the_wrong_type_is_refused_naming_the_store() {
+    let (_study, original) = small_store();
+    let dir = tempfile::tempdir().unwrap();
+    let path = store_path(dir.path());
+    for edit in [
+        "UPDATE cells SET digest = x'00ff'",
+        "UPDATE meta SET value = x'00ff' WHERE key = 'grid'",
+    ] {
+        std::fs::write(&path, original).unwrap();
+        rusqlite::Connection::open(&path)
+            .unwrap()
+            .execute(edit, [])
+            .unwrap();
+        let error = Store::open(&path)
+            .and_then(|store| store.contents())
+            .unwrap_err();
+        assert!(
+            format!("{error:#}").contains("results.sqlite"),
+            "{edit}: {error:#}"
+        );
+    }
+}
+
+/// The same cases on every run, so a CI failure reproduces from its log; a
+/// wider search by hand sets `PROPTEST_RNG_SEED` (one such search, 1500 cases
+/// of each corruption test, found the unlabelled SQLite error fixed in 2026-12).
+fn fixed_cases(cases: u32) -> ProptestConfig {
+    let default = ProptestConfig::default();
+    let rng_seed = match default.rng_seed {
+        proptest::test_runner::RngSeed::Random => proptest::test_runner::RngSeed::Fixed(13),
+        chosen => chosen,
+    };
+    ProptestConfig {
+        cases,
+        failure_persistence: None,
+        rng_seed,
+        ..default
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 384, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(fixed_cases(384))]
 
     #[test]
     fn mutated_scenario_and_roster_files_validate_and_run_or_are_refused(
@@ -599,7 +642,7 @@ fn small_store() -> &'static (tempfile::TempDir, Vec<u8>) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(fixed_cases(64))]
 
     #[test]
     fn corrupted_policy_files_are_refused_or_load_and_never_pass_as_finished(

@@ -189,7 +189,8 @@ impl Store {
             .query_row("SELECT value FROM meta WHERE key = ?1", [key], |row| {
                 row.get(0)
             })
-            .optional()?
+            .optional()
+            .with_context(|| format!("{}: unreadable `{key}`", self.path.display()))?
             .with_context(|| format!("{}: missing `{key}`", self.path.display()))
     }
 
@@ -232,7 +233,9 @@ impl Store {
         if results.scenario.hash != hash || self.meta("meta_sha256")? != meta_digest(&hash, &grid) {
             problems.push("its scenario or grid is not the one it was made with".to_string());
         }
-        let digests = self.cell_digests()?;
+        let digests = self
+            .cell_digests()
+            .with_context(|| format!("{}: unreadable cell digests", self.path.display()))?;
         let episodes = by_cell_ref(&results.episodes);
         let traces: BTreeMap<String, &TraceRecord> =
             results.traces.iter().map(|t| (t.cell.id(), t)).collect();
