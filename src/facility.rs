@@ -29,17 +29,20 @@ impl ContainerSpec {
     }
 }
 
-/// A set of containers that share one press.
+/// A set of containers that share `presses` identical presses.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layout {
     pub name: String,
     pub containers: Vec<ContainerSpec>,
+    /// At least 1 (docs/model.md, "Several presses").
+    pub presses: usize,
     /// The longest press time of any container emptied at capacity; the
     /// observation divides the press timer by it.
     pub max_press_time: f64,
 }
 
 impl Layout {
+    /// A layout with one press; [`Layout::with_presses`] gives it more.
     pub fn new(name: String, containers: Vec<ContainerSpec>) -> Self {
         let max_press_time = containers
             .iter()
@@ -48,8 +51,15 @@ impl Layout {
         Self {
             name,
             containers,
+            presses: 1,
             max_press_time,
         }
+    }
+
+    pub fn with_presses(mut self, presses: usize) -> Self {
+        assert!(presses >= 1, "a layout has at least one press");
+        self.presses = presses;
+        self
     }
 
     pub fn len(&self) -> usize {
@@ -62,6 +72,6 @@ impl Layout {
 
     /// Length of the observation vector the networks see.
     pub fn observation_size(&self) -> usize {
-        3 * self.len() + 1
+        3 * self.len() + self.presses
     }
 }

@@ -7,8 +7,10 @@
 //! every product of them fits in memory and in 64 bits.
 
 /// Containers in the roster and in a layout [12]: the observation has
-/// 3n + 1 entries and the override asks the model about n² pairs a step.
+/// 3n + M entries and the override asks the model about n² pairs a step.
 pub const MAX_CONTAINERS: usize = 64;
+/// Presses of a layout [1, 2]: at most one per container.
+pub const MAX_PRESSES: usize = 16;
 /// Layouts of a scenario [6].
 pub const MAX_LAYOUTS: usize = 256;
 /// Fill-rate variants of a scenario [4].

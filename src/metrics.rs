@@ -13,8 +13,9 @@ use crate::stats::{summarize, Summary};
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EpisodeMetrics {
     pub steps: usize,
-    /// Steps that began with the press free.
-    pub idle: usize,
+    /// Steps that began with a press free, per press: press-steps idle / M
+    /// (docs/model.md, "Metrics"), so layouts with different M compare.
+    pub idle: f64,
     /// Steps that began in the collision state.
     pub collisions: usize,
     pub empties: usize,
@@ -43,7 +44,7 @@ impl EpisodeMetrics {
     pub fn new(containers: usize) -> Self {
         Self {
             steps: 0,
-            idle: 0,
+            idle: 0.0,
             collisions: 0,
             empties: 0,
             volume: 0.0,
@@ -72,7 +73,7 @@ impl EpisodeMetrics {
     ) {
         let events = &step.events;
         self.steps += 1;
-        self.idle += usize::from(events.idle);
+        self.idle += events.idle_presses as f64 / layout.presses as f64;
         self.collisions += usize::from(events.collision);
         if let Some((i, e)) = events.emptied {
             let k = &layout.containers[i];
@@ -120,7 +121,7 @@ impl EpisodeMetrics {
         let empties = self.empties as f64;
         match metric {
             Metric::Steps => self.steps as f64,
-            Metric::Idle => self.idle as f64,
+            Metric::Idle => self.idle,
             Metric::Collisions => self.collisions as f64,
             Metric::CollisionsPer100 => 100.0 * ratio(self.collisions as f64, self.steps as f64),
             Metric::Empties => empties,
@@ -238,7 +239,7 @@ impl Metric {
     pub fn label(self) -> &'static str {
         match self {
             Metric::Steps => "steps survived",
-            Metric::Idle => "press idle (steps)",
+            Metric::Idle => "press idle (steps per press)",
             Metric::Collisions => "collision steps",
             Metric::CollisionsPer100 => "collisions per 100 steps",
             Metric::Empties => "empties",

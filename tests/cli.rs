@@ -127,7 +127,7 @@ fn the_table_and_the_trace() {
     let mut lines = csv.lines();
     let header = lines.next().unwrap();
     assert!(header.starts_with("step,action,emptied_container"));
-    assert!(header.contains("volume_C1-20") && header.ends_with("press_remaining_s"));
+    assert!(header.contains("volume_C1-20") && header.ends_with(",press1_remaining_s"));
     let rows: Vec<&str> = lines.collect();
     let steps_line = table
         .lines()
@@ -184,7 +184,11 @@ fn unknown_names_are_clear_errors() {
         ),
         (
             vec!["simulate", "--layout", "99b1p", "--policy", "noop"],
-            "unknown layout `99b1p`",
+            "layout `99b1p` uses 99 containers (allowed: 1 ..= 64)",
+        ),
+        (
+            vec!["simulate", "--layout", "seven", "--policy", "noop"],
+            "unknown layout `seven`",
         ),
         (
             vec![
@@ -226,7 +230,7 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
     for file in [
         "seed0.safetensors",
         "seed0.json",
-        "seed0.log.csv",
+        "seed0.log.csv.gz",
         "seed0.curve.svg",
     ] {
         assert!(dir.join(file).is_file(), "{file} written");
@@ -245,7 +249,14 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
     assert_eq!(checkpoints[1]["env_steps"], 4 * 2048);
     // One CSV row per update, every field a number of at most five
     // significant digits (the log is committed; more digits are noise).
-    let log_text = std::fs::read_to_string(dir.join("seed0.log.csv")).unwrap();
+    let mut log_text = String::new();
+    std::io::Read::read_to_string(
+        &mut flate2::read::GzDecoder::new(
+            std::fs::File::open(dir.join("seed0.log.csv.gz")).unwrap(),
+        ),
+        &mut log_text,
+    )
+    .unwrap();
     assert_eq!(log_text.lines().count(), 1 + 4);
     for row in log_text.lines().skip(1) {
         let fields: Vec<&str> = row.split(',').collect();

@@ -120,8 +120,8 @@ fn pair_simulator_and_a_two_container_env_share_one_physics() {
             sim.step(&mut state, noise);
             assert_eq!(step.events.emptied.map(|(k, _)| k), emptied);
             assert_eq!(env.volumes(), &state.volumes[..]);
-            assert_eq!(env.press_remaining(), state.press.remaining);
-            assert_eq!(env.pressing(), state.press.pressing);
+            assert_eq!(env.presses()[0].remaining, state.press.remaining);
+            assert_eq!(env.presses()[0].pressing, state.press.pressing);
             assert_eq!(env.in_collision(), state.in_collision(sim.pair, sim.delta));
             empties += usize::from(emptied.is_some());
             collisions += usize::from(env.in_collision());
@@ -156,7 +156,7 @@ fn inference_features_equal_training_features_on_the_same_state() {
         volumes: [env.volumes()[i], env.volumes()[j]],
         previous: [env.previous_volumes()[i], env.previous_volumes()[j]],
         press: Press {
-            remaining: env.press_remaining(),
+            remaining: env.presses()[0].remaining,
             pressing: None,
         },
     };
@@ -237,7 +237,7 @@ fn the_override_never_fires_while_the_press_is_busy() {
     for k in 0..20 {
         env.reset(eval.episode_seed(k));
         loop {
-            let busy = !env.press_is_free();
+            let busy = !env.a_press_is_free();
             let action = policy.act(&env);
             if busy {
                 busy_steps += 1;
@@ -269,7 +269,7 @@ fn the_override_fires_before_an_imminent_collision() {
     let mut volumes: Vec<f64> = layout.containers.iter().map(|k| k.lo * 0.3).collect();
     volumes[0] = layout.containers[0].hi - 0.8;
     volumes[7] = layout.containers[7].hi - 0.8;
-    env.set_state(&volumes, 0.0, None);
+    env.set_state(&volumes, &[Press::default()]);
     assert_eq!(
         Baseline::new(BaselineKind::GreedyHigh).act(&env),
         0,
@@ -287,7 +287,7 @@ fn the_override_fires_before_an_imminent_collision() {
     );
     // All containers low and far from any peak: no candidate, no override.
     let low: Vec<f64> = layout.containers.iter().map(|k| k.lo * 0.3).collect();
-    env.set_state(&low, 0.0, None);
+    env.set_state(&low, &[Press::default()]);
     assert_eq!(policy.act(&env), 0);
     assert!(!policy.last_overridden());
 }

@@ -3,6 +3,7 @@
 mod common;
 
 use bunkerlab::facility::ContainerSpec;
+use bunkerlab::sim::Press;
 use common::*;
 
 #[test]
@@ -17,7 +18,7 @@ fn fill_increments_have_the_specified_mean_and_variance() {
         ..container("C1-80", mu, sigma)
     };
     let mut env = env_with(vec![spec], config);
-    env.set_state(&[1e4], 0.0, None);
+    env.set_state(&[1e4], &[Press::default()]);
     let n = 150_000usize;
     let mut increments = Vec::with_capacity(n);
     for _ in 0..n {
@@ -66,7 +67,7 @@ fn a_lognormal_variant_draws_rates_per_episode_with_the_stated_cv() {
     let drifts: Vec<f64> = (0..episodes)
         .map(|seed| {
             env.reset(seed);
-            env.set_state(&[10.0], 0.0, None);
+            env.set_state(&[10.0], &[Press::default()]);
             env.step(0);
             (env.volumes()[0] - 10.0) / dt
         })

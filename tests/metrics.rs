@@ -26,7 +26,7 @@ fn metrics_of_a_hand_built_episode() {
     );
     let config = paper_config();
     let idle = StepEvents {
-        idle: true,
+        idle_presses: 1,
         ..Default::default()
     };
     let busy = StepEvents::default();

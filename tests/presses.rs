@@ -11,7 +11,7 @@ use bunkerlab::agent_kind::BaselineKind;
 use bunkerlab::collision::CollisionModel;
 use bunkerlab::ppo::artifacts::load_policy;
 use bunkerlab::scenario::{RiskScore, Scenario};
-use bunkerlab::sim::Env;
+use bunkerlab::sim::{Env, Press};
 use common::paper_config;
 use sha2::{Digest, Sha256};
 
@@ -45,15 +45,18 @@ fn step_digest(layout: &str, policy: &mut dyn Policy, episodes: u64) -> String {
                 step.truncated,
                 e.emptied.map(|(i, v)| (i, v.to_bits())),
                 e.invalid_request,
-                e.idle,
+                e.idle_presses > 0,
                 e.collision,
                 e.overflow
             ));
             for v in env.volumes() {
                 hash.update(v.to_bits().to_le_bytes());
             }
-            hash.update(env.press_remaining().to_bits().to_le_bytes());
-            hash.update(format!("{:?}", env.pressing()));
+            let [press] = env.presses() else {
+                panic!("one press")
+            };
+            hash.update(press.remaining.to_bits().to_le_bytes());
+            hash.update(format!("{:?}", press.pressing));
             if step.done() {
                 break;
             }
@@ -164,5 +167,213 @@ fn one_press_layouts_step_exactly_as_before_presses_were_counted() {
                 "{layout} {name}"
             );
         }
+    }
+}
+
+fn two_press_env(containers: usize) -> Env {
+    let layout = Scenario::embedded()
+        .layout(&format!("{containers}b2p"))
+        .unwrap();
+    Env::new(Arc::new(layout), Arc::new(paper_config()))
+}
+
+#[test]
+fn a_request_is_lost_only_when_every_press_is_busy() {
+    let mut env = two_press_env(3);
+    env.set_state(&[20.0, 20.0, 20.0], &[Press::default(), Press::default()]);
+    let first = env.step(1).events;
+    assert_eq!(
+        (first.emptied.map(|(i, _)| i), first.idle_presses),
+        (Some(0), 2)
+    );
+    assert_eq!(
+        env.presses()[0].pressing,
+        Some(0),
+        "the lowest-index free press"
+    );
+    let second = env.step(2).events;
+    assert_eq!(
+        (second.emptied.map(|(i, _)| i), second.idle_presses),
+        (Some(1), 1)
+    );
+    assert_eq!(env.presses()[1].pressing, Some(1));
+    let third = env.step(3).events;
+    assert!(third.invalid_request && third.emptied.is_none());
+    assert_eq!(third.idle_presses, 0);
+}
+
+#[test]
+fn a_collision_step_needs_every_press_busy() {
+    let mut env = two_press_env(3);
+    let his: Vec<f64> = env.layout().containers.iter().map(|k| k.hi).collect();
+    let waiting = [0.0, 0.0, his[2]];
+    env.set_state(&waiting, &[Press::busy(600.0, Some(0)), Press::default()]);
+    assert!(!env.in_collision(), "one press is free");
+    env.set_state(
+        &waiting,
+        &[Press::busy(600.0, Some(0)), Press::busy(600.0, Some(1))],
+    );
+    assert!(env.in_collision());
+    // A container a press works on does not wait.
+    env.set_state(
+        &waiting,
+        &[Press::busy(600.0, Some(2)), Press::busy(600.0, Some(1))],
+    );
+    assert!(!env.in_collision());
+}
+
+#[test]
+fn at_most_m_containers_are_pressed_at_once() {
+    for (layout, presses) in [("24b2p", 2), ("12b3p", 3)] {
+        let s = Scenario::embedded();
+        let layout = Arc::new(s.layout(layout).unwrap());
+        assert_eq!(layout.presses, presses);
+        let mut env = Env::new(layout, Arc::new(paper_config()));
+        let mut policy = Baseline::new(BaselineKind::Random);
+        let (mut busiest, mut lost) = (0, 0);
+        for episode in 0..50 {
+            env.reset(episode);
+            policy.begin_episode(episode);
+            loop {
+                let free_before = env.a_press_is_free();
+                let action = policy.act(&env);
+                let empty_before = action > 0 && env.volumes()[action - 1] == 0.0;
+                let step = env.step(action);
+                let busy = env
+                    .presses()
+                    .iter()
+                    .filter(|p| p.pressing.is_some())
+                    .count();
+                assert!(busy <= presses);
+                busiest = busiest.max(busy);
+                if step.events.invalid_request {
+                    lost += 1;
+                    assert!(!free_before || empty_before, "lost with a press free");
+                }
+                if step.done() {
+                    break;
+                }
+            }
+        }
+        assert_eq!(
+            busiest, presses,
+            "the random policy keeps every press busy at times"
+        );
+        assert!(lost > 100, "the random policy loses requests: {lost}");
+    }
+}
+
+/// Presses are identical: which press holds which job changes nothing but
+/// the press indices.
+#[test]
+fn the_order_of_the_presses_does_not_change_the_results() {
+    let mut runs = Vec::new();
+    for order in [[0, 1], [1, 0]] {
+        let jobs = [Press::busy(300.0, Some(3)), Press::busy(90.0, Some(5))];
+        let mut env = two_press_env(12);
+        env.reset(42);
+        let volumes = env.volumes().to_vec();
+        env.set_state(&volumes, &[jobs[order[0]], jobs[order[1]]]);
+        let mut policy = Baseline::new(BaselineKind::Random);
+        policy.begin_episode(9);
+        let mut observation = vec![0.0f32; env.layout().observation_size()];
+        let mut trajectory = Vec::new();
+        loop {
+            env.observe(&mut observation);
+            let step = env.step(policy.act(&env));
+            let mut remaining: Vec<u64> = env
+                .presses()
+                .iter()
+                .map(|p| p.remaining.to_bits())
+                .collect();
+            remaining.sort_unstable();
+            trajectory.push(format!(
+                "{observation:?} {step:?} {:?} {remaining:?}",
+                env.volumes()
+            ));
+            if step.done() {
+                break;
+            }
+        }
+        runs.push(trajectory);
+    }
+    assert!(runs[0].len() > 100);
+    assert_eq!(runs[0], runs[1]);
+}
+
+#[test]
+fn the_observation_holds_each_press_timer_sorted() {
+    let mut env = two_press_env(3);
+    env.set_state(
+        &[1.0, 2.0, 3.0],
+        &[Press::busy(300.0, Some(0)), Press::busy(60.0, Some(1))],
+    );
+    let layout = env.layout().clone();
+    let mut observation = vec![0.0f32; layout.observation_size()];
+    assert_eq!(observation.len(), 3 * 3 + 2);
+    env.observe(&mut observation);
+    let timer = |s: f64| (s / layout.max_press_time) as f32;
+    assert_eq!(&observation[3..5], &[timer(60.0), timer(300.0)]);
+    assert_eq!(observation[5], (layout.containers[0].hi / 40.0) as f32);
+    assert_eq!(observation[8], (layout.containers[0].lo / 40.0) as f32);
+}
+
+#[test]
+fn idle_time_is_press_steps_idle_per_press() {
+    let s = Scenario::embedded();
+    for name in ["12b1p", "12b2p"] {
+        let layout = Arc::new(s.layout(name).unwrap());
+        let evaluation = bunkerlab::evaluate::Evaluation {
+            layout: layout.clone(),
+            config: Arc::new(paper_config()),
+            root_seed: 5,
+            safety_margin: 5.0,
+        };
+        let mut env = Env::new(layout.clone(), evaluation.config.clone());
+        let mut policy = Baseline::new(BaselineKind::GreedyHigh);
+        let mut press_steps_idle = 0;
+        let metrics = evaluation.run_episode(&mut env, &mut policy, 0, |_, _, step| {
+            press_steps_idle += step.events.idle_presses;
+        });
+        assert_eq!(
+            metrics.idle,
+            press_steps_idle as f64 / layout.presses as f64
+        );
+        assert!(metrics.idle <= metrics.steps as f64);
+    }
+}
+
+#[test]
+fn layouts_past_the_roster_cycle_and_name_the_copies() {
+    let s = Scenario::embedded();
+    let layout = s.layout("26b2p").unwrap();
+    let names: Vec<&str> = layout.containers.iter().map(|k| k.name.as_str()).collect();
+    assert_eq!(names.len(), 26);
+    assert_eq!(&names[..2], &["C1-20", "C1-30"]);
+    assert_eq!(&names[12..14], &["C1-20#2", "C1-30#2"]);
+    assert_eq!(&names[24..], &["C1-20#3", "C1-30#3"]);
+    assert_eq!(layout.containers[12].mu, layout.containers[0].mu);
+    assert_eq!(layout.presses, 2);
+    let explicit = Scenario::from_texts(
+        "s.toml",
+        &bunkerlab::scenario::EMBEDDED_SCENARIO.replace(
+            "layouts = [",
+            "layouts = [{ name = \"pair\", containers = [\"C2-20\", \"C2-20\"], presses = 2 }, ",
+        ),
+        "r.toml",
+        bunkerlab::scenario::EMBEDDED_ROSTER,
+    )
+    .unwrap();
+    let pair = explicit.layout("pair").unwrap();
+    assert_eq!(
+        pair.containers
+            .iter()
+            .map(|k| k.name.as_str())
+            .collect::<Vec<_>>(),
+        ["C2-20", "C2-20#2"]
+    );
+    assert_eq!(pair.presses, 2);
+    for refused in ["12b0p", "3b4p", "65b1p", "12b2"] {
+        assert!(s.layout(refused).is_err(), "{refused}");
     }
 }

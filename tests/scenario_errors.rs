@@ -72,10 +72,20 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
         ("rollouts = 5", "rollouts = 0", &["evaluation.rollouts"]),
         (
             "\"12b1p\"]",
-            "\"13b1p\"]",
-            &["layouts[5]", "13b1p", "roster has 12"],
+            "\"65b1p\"]",
+            &["layouts[5]", "65b1p", "1 ..= 64"],
         ),
-        ("\"7b1p\",", "\"seven\",", &["layouts[0]", "Nb1p"]),
+        (
+            "\"12b1p\"]",
+            "\"12b13p\"]",
+            &["layouts[5]", "13 presses", "at most one per container"],
+        ),
+        (
+            "\"12b1p\"]",
+            "\"12b02p\"]",
+            &["layouts[5]", "must be written \"12b2p\""],
+        ),
+        ("\"7b1p\",", "\"seven\",", &["layouts[0]", "NbMp"]),
         ("\"8b1p\",", "\"7b1p\",", &["layouts[1]", "unique"]),
         (
             "mu_scale = 1.2",
@@ -104,8 +114,8 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
         ),
         (
             "layouts = [",
-            "layouts = [{ name = \"dup\", containers = [\"C1-20\", \"C1-20\"] }, ",
-            &["layouts[0].containers[1]", "repeat"],
+            "layouts = [{ name = \"two\", containers = [\"C1-20\", \"C1-20\"], presses = 3 }, ",
+            &["layouts[0].presses", "from 1 to 2"],
         ),
     ];
     for (from, to, needles) in cases {
@@ -156,6 +166,11 @@ fn invalid_roster_data_names_the_container_key() {
             "name = \"C1-30\"",
             "name = \"C1-20\"",
             &["container[1].name", "unique"],
+        ),
+        (
+            "name = \"C1-30\"",
+            "name = \"C1-20#2\"",
+            &["container[1].name", "without commas or `#`"],
         ),
     ];
     for (from, to, needles) in cases {

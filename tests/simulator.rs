@@ -4,6 +4,7 @@ mod common;
 
 use bunkerlab::agent::{Baseline, Policy};
 use bunkerlab::agent_kind::BaselineKind;
+use bunkerlab::sim::Press;
 use common::*;
 
 #[test]
@@ -44,16 +45,16 @@ fn press_busy_time_is_offset_plus_slope_times_bales() {
         env.reset(i as u64);
         let mut volumes = env.volumes().to_vec();
         volumes[i] = 17.3 + i as f64;
-        env.set_state(&volumes, 0.0, None);
+        env.set_state(&volumes, &[Press::default()]);
         let step = env.step(i + 1);
         let (emptied, e) = step.events.emptied.expect("a valid empty");
         assert_eq!((emptied, e), (i, volumes[i]));
         let k = &env.layout().containers[i];
         let expected = k.press_offset + k.press_slope * e / k.bale_size;
         // The counter already ran for one step of dt seconds.
-        let busy = env.press_remaining() + env.config().dt;
+        let busy = env.presses()[0].remaining + env.config().dt;
         assert!((busy - expected).abs() < 1e-9, "{busy} vs {expected}");
-        assert_eq!(env.pressing(), Some(i));
+        assert_eq!(env.presses()[0].pressing, Some(i));
     }
 }
 
@@ -65,15 +66,15 @@ fn a_request_while_busy_is_lost_and_the_container_keeps_filling() {
         vec![container("a", 0.01, 0.0), container("b", 0.02, 0.0)],
         config,
     );
-    env.set_state(&[5.0, 21.0], 500.0, Some(0));
+    env.set_state(&[5.0, 21.0], &[Press::busy(500.0, Some(0))]);
     let step = env.step(2);
     assert!(step.events.invalid_request);
     assert_eq!(step.events.emptied, None);
     assert_eq!(step.reward, r_pen);
     assert!((env.volumes()[1] - (21.0 + 0.02 * dt)).abs() < 1e-12);
-    assert!((env.press_remaining() - (500.0 - dt)).abs() < 1e-12);
+    assert!((env.presses()[0].remaining - (500.0 - dt)).abs() < 1e-12);
     // Requesting an empty container is lost too.
-    env.set_state(&[0.0, 1.0], 0.0, None);
+    env.set_state(&[0.0, 1.0], &[Press::default()]);
     let step = env.step(1);
     assert!(step.events.invalid_request);
     assert_eq!(step.reward, r_pen);
@@ -87,7 +88,7 @@ fn overflow_ends_the_episode_with_its_penalty() {
         vec![container("a", 0.1, 0.0), container("b", 0.0, 0.0)],
         config,
     );
-    env.set_state(&[39.0, 1.0], 0.0, None);
+    env.set_state(&[39.0, 1.0], &[Press::default()]);
     let step = env.step(0);
     assert!(step.terminated && !step.truncated);
     assert_eq!(step.events.overflow, Some(0));
@@ -131,7 +132,10 @@ fn same_seed_same_episode_and_different_seed_different_episode() {
 fn observation_is_normalised_as_specified() {
     let mut env = paper_env("2b1p");
     let layout = env.layout().clone();
-    env.set_state(&[20.0, 10.0], layout.max_press_time / 2.0, Some(0));
+    env.set_state(
+        &[20.0, 10.0],
+        &[Press::busy(layout.max_press_time / 2.0, Some(0))],
+    );
     let mut obs = vec![0.0f32; layout.observation_size()];
     env.observe(&mut obs);
     let k = &layout.containers;

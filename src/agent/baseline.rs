@@ -52,7 +52,7 @@ impl Policy for Baseline {
 }
 
 fn greedy_high(env: &Env) -> usize {
-    if !env.press_is_free() {
+    if !env.a_press_is_free() {
         return 0;
     }
     let mut best = 0;
@@ -85,11 +85,15 @@ fn time_to(v: f64, target: f64, mu: f64) -> f64 {
 
 fn greedy_dual(env: &Env) -> usize {
     let high = greedy_high(env);
-    if high != 0 || !env.press_is_free() {
+    if high != 0 || !env.a_press_is_free() {
         return high;
     }
     let containers = &env.layout().containers;
     let volumes = env.volumes();
+    // The press free now goes to whichever container reaches its higher
+    // peak first; a container that gets there while that press is busy
+    // collides only if every other press is still busy too.
+    let others_busy_for = env.second_press_free_in();
     // Among containers near their lower peak, take the one whose foreseen
     // collision comes soonest.
     let mut best = 0;
@@ -106,7 +110,7 @@ fn greedy_dual(env: &Env) -> usize {
             }
             let reach_j = time_to(volumes[j], kj.hi - GREEDY_HIGH_MARGIN, kj.mu);
             reach_j < reach_c && reach_c < reach_j + kj.press_time(kj.hi)
-        });
+        }) && reach_c < others_busy_for;
         if collides && reach_c < best_time {
             best = c + 1;
             best_time = reach_c;
@@ -122,6 +126,7 @@ mod tests {
     use super::*;
     use crate::facility::Layout;
     use crate::scenario::Scenario;
+    use crate::sim::Press;
 
     fn env(layout: &str) -> Env {
         let s = Scenario::embedded();
@@ -141,11 +146,10 @@ mod tests {
         // Container 0 is below its margin; 1 and 2 are past it, 2 relatively more.
         e.set_state(
             &[peaks[0].0 - 1.0, peaks[1].0 - 0.4, peaks[2].0 + 0.5],
-            0.0,
-            None,
+            &[Press::default()],
         );
         assert_eq!(Baseline::new(BaselineKind::GreedyHigh).act(&e), 3);
-        e.set_state(&[peaks[0].0 - 1.0, 1.0, 1.0], 0.0, None);
+        e.set_state(&[peaks[0].0 - 1.0, 1.0, 1.0], &[Press::default()]);
         assert_eq!(Baseline::new(BaselineKind::GreedyHigh).act(&e), 0);
     }
 
@@ -153,12 +157,16 @@ mod tests {
     fn greedy_waits_while_the_press_is_busy() {
         let mut e = env("2b1p");
         let peaks = layout_peaks(&e);
-        e.set_state(&[peaks[0].0 + 1.0, 0.0], 100.0, Some(1));
+        e.set_state(&[peaks[0].0 + 1.0, 0.0], &[Press::busy(100.0, Some(1))]);
         assert_eq!(Baseline::new(BaselineKind::GreedyHigh).act(&e), 0);
         assert_eq!(Baseline::new(BaselineKind::GreedyDual).act(&e), 0);
     }
 
     fn two_container_env(mu_b: f64) -> Env {
+        two_container_env_with(mu_b, 1)
+    }
+
+    fn two_container_env_with(mu_b: f64, presses: usize) -> Env {
         let spec = |name: &str, mu: f64| crate::facility::ContainerSpec {
             name: name.into(),
             capacity: 40.0,
@@ -172,7 +180,8 @@ mod tests {
         };
         let s = Scenario::embedded();
         let config = s.env_config(&s.variant(None).unwrap());
-        let layout = Layout::new("ab".into(), vec![spec("a", 0.01), spec("b", mu_b)]);
+        let layout =
+            Layout::new("ab".into(), vec![spec("a", 0.01), spec("b", mu_b)]).with_presses(presses);
         Env::new(Arc::new(layout), Arc::new(config))
     }
 
@@ -182,17 +191,28 @@ mod tests {
         // the press for 100 + 100·20/10 = 300 s. B sits 0.5 above its lower
         // peak and needs (20 − 10.5)/mu_b seconds to reach its higher peak.
         let mut fast_b = two_container_env(0.05); // 190 s: inside A's press window
-        fast_b.set_state(&[19.4, 10.5], 0.0, None);
+        fast_b.set_state(&[19.4, 10.5], &[Press::default()]);
         assert_eq!(Baseline::new(BaselineKind::GreedyDual).act(&fast_b), 2);
         assert_eq!(Baseline::new(BaselineKind::GreedyHigh).act(&fast_b), 0);
 
         let mut slow_b = two_container_env(0.01); // 950 s: after A's press window
-        slow_b.set_state(&[19.4, 10.5], 0.0, None);
+        slow_b.set_state(&[19.4, 10.5], &[Press::default()]);
         assert_eq!(Baseline::new(BaselineKind::GreedyDual).act(&slow_b), 0);
 
         // Outside the ±1 band around the lower peak there is no fallback.
-        fast_b.set_state(&[19.4, 8.5], 0.0, None);
+        fast_b.set_state(&[19.4, 8.5], &[Press::default()]);
         assert_eq!(Baseline::new(BaselineKind::GreedyDual).act(&fast_b), 0);
+    }
+
+    #[test]
+    fn greedy_dual_foresees_a_collision_only_if_every_other_press_is_still_busy() {
+        // As above, B reaches its higher peak in 190 s, inside A's window.
+        let mut env = two_container_env_with(0.05, 2);
+        let free = Press::default();
+        env.set_state(&[19.4, 10.5], &[free, Press::busy(100.0, None)]);
+        assert_eq!(Baseline::new(BaselineKind::GreedyDual).act(&env), 0);
+        env.set_state(&[19.4, 10.5], &[Press::busy(1000.0, None), free]);
+        assert_eq!(Baseline::new(BaselineKind::GreedyDual).act(&env), 2);
     }
 
     #[test]

@@ -90,7 +90,7 @@ pub fn pair_features(env: &Env, i: usize, j: usize, use_press_time: bool, out: &
     write_features(
         &side(i),
         &side(j),
-        env.press_remaining(),
+        env.first_press_free_in(),
         use_press_time,
         out,
     );
@@ -108,7 +108,7 @@ impl Policy for CollisionOverride {
     fn act(&mut self, env: &Env) -> usize {
         self.overridden = false;
         let action = self.base.act(env);
-        if action != 0 || !env.press_is_free() || self.settings.theta >= 1.0 {
+        if action != 0 || !env.a_press_is_free() || self.settings.theta >= 1.0 {
             return action;
         }
         let delta = self.settings.delta;

@@ -33,9 +33,10 @@ pub struct Args {
     /// of `--policy` with and without the override in one run.
     #[arg(long = "override", value_name = "MODEL.json")]
     override_model: Option<PathBuf>,
-    /// Layout of `--train` and `--override`.
-    #[arg(long, default_value = "12b1p")]
-    layout: String,
+    /// Layout to measure, any `NbMp` included (default: every layout of
+    /// the scenario; 12b1p for `--train` and `--override`).
+    #[arg(long)]
+    layout: Option<String>,
     /// Base policy of `--override` (a baseline name or a *.safetensors file).
     #[arg(long, default_value = "greedy-high")]
     policy: String,
@@ -44,10 +45,13 @@ pub struct Args {
     theta: f64,
 }
 
+/// The layout `--train` and `--override` measure unless told.
+const DEFAULT_LAYOUT: &str = "12b1p";
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     if args.train {
-        return bench_training(&scenario, &args.layout);
+        return bench_training(&scenario, args.layout.as_deref().unwrap_or(DEFAULT_LAYOUT));
     }
     if let Some(model) = &args.override_model {
         return bench_override(&scenario, &args, model);
@@ -63,8 +67,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "{:<8} {:<12} {:>16} {:>16}",
         "layout", "policy", "1 thread", "all cores"
     );
-    for layout in &scenario.layouts {
-        let layout = Arc::new(layout.clone());
+    let layouts = match &args.layout {
+        Some(name) => vec![scenario.layout(name)?],
+        None => scenario.layouts.clone(),
+    };
+    for layout in layouts {
+        let layout = Arc::new(layout);
         for kind in [BaselineKind::Random, BaselineKind::GreedyHigh] {
             let single = steps_per_second(&layout, &config, kind, args.steps, 1);
             let all = steps_per_second(&layout, &config, kind, args.steps, threads);
@@ -144,7 +152,7 @@ fn bench_training(scenario: &Scenario, layout: &str) -> anyhow::Result<()> {
 
 /// Evaluation episodes/s of a policy with and without the override.
 fn bench_override(scenario: &Scenario, args: &Args, model: &std::path::Path) -> anyhow::Result<()> {
-    let layout = Arc::new(scenario.layout(&args.layout)?);
+    let layout = Arc::new(scenario.layout(args.layout.as_deref().unwrap_or(DEFAULT_LAYOUT))?);
     let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     let base = super::simulate::make_policy(&args.policy, &layout, false)?;
     let settings = OverrideSettings::new(

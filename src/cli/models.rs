@@ -18,6 +18,10 @@ pub struct Args {
     /// load; then tabulate as usual.
     #[arg(long)]
     record_digests: bool,
+    /// Rewrite each seed's plain `seedK.log.csv` (seeds saved before logs
+    /// were compressed) as `seedK.log.csv.gz`; then tabulate as usual.
+    #[arg(long)]
+    compress_logs: bool,
 }
 
 /// Prints, per layout, the best, median and worst seed of each learned
@@ -28,7 +32,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     if args.record_digests {
-        record_digests(&scenario, &args.models)?;
+        let recorded = for_each_seed(&scenario, &args.models, SeedFiles::record_digest)?;
+        eprintln!("recorded the weights digest of {recorded} seeds");
+    }
+    if args.compress_logs {
+        let compressed = for_each_seed(&scenario, &args.models, SeedFiles::compress_log)?;
+        eprintln!("compressed the training logs of {compressed} seeds");
     }
     let mut out = String::new();
     for layout in &scenario.layouts {
@@ -48,13 +57,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Seeds 0, 1, … of every learned agent on every layout of the scenario
-/// whose sidecar lacks a digest get one.
-fn record_digests(
+/// Runs `upgrade` on seeds 0, 1, … of every learned agent on every layout
+/// of the scenario, up to the first seed without a sidecar; how many it
+/// changed.
+fn for_each_seed(
     scenario: &crate::scenario::Scenario,
     models: &std::path::Path,
-) -> anyhow::Result<()> {
-    let mut recorded = 0;
+    upgrade: impl Fn(&SeedFiles) -> anyhow::Result<bool>,
+) -> anyhow::Result<usize> {
+    let mut changed = 0;
     for layout in &scenario.layouts {
         for agent in LearnedAgent::ALL {
             let dir = policy_dir(models, &layout.name, agent);
@@ -63,10 +74,9 @@ fn record_digests(
                 if !files.meta.exists() {
                     break;
                 }
-                recorded += usize::from(files.record_digest()?);
+                changed += usize::from(upgrade(&files)?);
             }
         }
     }
-    eprintln!("recorded the weights digest of {recorded} seeds");
-    Ok(())
+    Ok(changed)
 }

@@ -175,12 +175,15 @@ fn print_table(
 fn write_trace(path: &Path, evaluation: &Evaluation, policy: &dyn Policy) -> anyhow::Result<()> {
     let layout = &evaluation.layout;
     let mut out = String::from(
-        "step,action,emptied_container,emptied_volume,invalid_request,reward,press_free_before,collision_before,overflow",
+        "step,action,emptied_container,emptied_volume,invalid_request,reward,presses_free_before,collision_before,overflow",
     );
     for k in &layout.containers {
         out.push_str(&format!(",volume_{}", k.name));
     }
-    out.push_str(",press_remaining_s\n");
+    for press in 1..=layout.presses {
+        out.push_str(&format!(",press{press}_remaining_s"));
+    }
+    out.push('\n');
     let mut env = Env::new(layout.clone(), evaluation.config.clone());
     let mut policy = policy.clone_box();
     evaluation.run_episode(
@@ -198,7 +201,7 @@ fn write_trace(path: &Path, evaluation: &Evaluation, policy: &dyn Policy) -> any
                 env.t(),
                 u8::from(e.invalid_request),
                 step.reward,
-                u8::from(e.idle),
+                e.idle_presses,
                 u8::from(e.collision),
                 e.overflow
                     .map_or(String::new(), |i| layout.containers[i].name.clone()),
@@ -206,7 +209,10 @@ fn write_trace(path: &Path, evaluation: &Evaluation, policy: &dyn Policy) -> any
             for v in env.volumes() {
                 out.push_str(&format!(",{v}"));
             }
-            out.push_str(&format!(",{}\n", env.press_remaining()));
+            for press in env.presses() {
+                out.push_str(&format!(",{}", press.remaining));
+            }
+            out.push('\n');
         },
     );
     crate::io::write_atomic(path, out.as_bytes())

@@ -107,7 +107,13 @@ impl PairState {
     /// The pair's collision state: the press is busy and a container of the
     /// pair that it does not work on waits at or above `hi − delta`.
     pub fn in_collision(&self, pair: [&ContainerSpec; 2], delta: f64) -> bool {
-        in_collision(&self.volumes, pair, &self.press, delta, PAIR_MIN_WAITING)
+        in_collision(
+            &self.volumes,
+            pair,
+            std::slice::from_ref(&self.press),
+            delta,
+            PAIR_MIN_WAITING,
+        )
     }
 }
 
@@ -235,6 +241,14 @@ pub fn generate(
         layout.len() >= 2,
         "layout `{}` has fewer than two containers: no pairs",
         layout.name
+    );
+    // The pair simulation shares one press; with more, a pair collides only
+    // while the other presses are busy too, which it does not model yet.
+    ensure!(
+        layout.presses == 1,
+        "layout `{}` has {} presses: the pairwise collision data model one press so far (docs/collision.md)",
+        layout.name,
+        layout.presses
     );
     const CHUNK: u64 = 16_384;
     let n_features = settings.feature_count();

@@ -1,6 +1,7 @@
 //! A trained seed on disk: `seedK.safetensors` (weights, with the facts
 //! needed to refuse a wrong layout in its own metadata), `seedK.json`
-//! (everything about the run), `seedK.log.csv` (one row per update) and
+//! (everything about the run), `seedK.log.csv.gz` (one row per update,
+//! gzipped: the logs are most of a models folder's bytes) and
 //! `seedK.curve.svg` (learning curves).
 //!
 //! Each file is written atomically and the JSON last, so a seed counts as
@@ -45,7 +46,7 @@ impl SeedFiles {
         Self {
             weights: file(".safetensors"),
             meta: file(".json"),
-            log: file(".log.csv"),
+            log: file(".log.csv.gz"),
             curve: file(".curve.svg"),
         }
     }
@@ -90,6 +91,21 @@ impl SeedFiles {
         load_safetensors(&self.weights)?;
         meta.weights_sha256 = file_sha256(&self.weights)?;
         write_meta(&self.meta, &meta)?;
+        Ok(true)
+    }
+
+    /// Rewrites a plain `seedK.log.csv` (seeds saved before logs were
+    /// compressed) as `seedK.log.csv.gz` at the log's precision; `false`
+    /// when there is none.
+    pub fn compress_log(&self) -> anyhow::Result<bool> {
+        let plain = self.log.with_extension("");
+        if !plain.exists() {
+            return Ok(false);
+        }
+        let text = crate::io::read_bounded_text(&plain, crate::limits::MAX_MODEL_BYTES)?;
+        let log = parse_log(&text).with_context(|| format!("reading {}", plain.display()))?;
+        write_log(&self.log, &log)?;
+        std::fs::remove_file(&plain).with_context(|| format!("removing {}", plain.display()))?;
         Ok(true)
     }
 }
@@ -209,11 +225,12 @@ fn significant(value: f64, digits: i32) -> String {
     }
 }
 
-/// Writes the training log as CSV.
+const LOG_HEADER: &str = "env_steps,phase,reward_phase,policy_frozen,episode_return,episode_length,overflow_rate,approx_kl,clip_frac,value_loss,entropy,explained_variance,epochs,learning_rate";
+
+/// Writes the training log as gzipped CSV (`zcat` or any CSV reader that
+/// takes gzip reads it).
 pub fn write_log(path: &Path, log: &[UpdateLog]) -> anyhow::Result<()> {
-    let mut out = String::from(
-        "env_steps,phase,reward_phase,policy_frozen,episode_return,episode_length,overflow_rate,approx_kl,clip_frac,value_loss,entropy,explained_variance,epochs,learning_rate\n",
-    );
+    let mut out = format!("{LOG_HEADER}\n");
     let statistic = |value: f64| significant(value, LOG_SIGNIFICANT_DIGITS);
     for r in log {
         out.push_str(&format!(
@@ -234,7 +251,57 @@ pub fn write_log(path: &Path, log: &[UpdateLog]) -> anyhow::Result<()> {
             statistic(r.learning_rate)
         ));
     }
-    crate::io::write_atomic(path, out.as_bytes())
+    let mut gzip = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    std::io::Write::write_all(&mut gzip, out.as_bytes())?;
+    crate::io::write_atomic(path, &gzip.finish()?)
+}
+
+/// Reads a log [`write_log`] wrote.
+pub fn read_log(path: &Path) -> anyhow::Result<Vec<UpdateLog>> {
+    let bytes = crate::io::read_bounded(path, crate::limits::MAX_MODEL_BYTES)?;
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(&bytes[..]), &mut text)
+        .with_context(|| format!("{}: not a gzipped training log", path.display()))?;
+    parse_log(&text).with_context(|| format!("reading {}", path.display()))
+}
+
+fn parse_log(text: &str) -> anyhow::Result<Vec<UpdateLog>> {
+    let mut lines = text.lines();
+    anyhow::ensure!(
+        lines.next() == Some(LOG_HEADER),
+        "the header is not `{LOG_HEADER}`"
+    );
+    lines
+        .enumerate()
+        .map(|(i, line)| {
+            let row = || format!("row {}", i + 1);
+            let cells: Vec<&str> = line.split(',').collect();
+            anyhow::ensure!(
+                cells.len() == 14,
+                "{}: {} columns, not 14",
+                row(),
+                cells.len()
+            );
+            let int = |c: usize| cells[c].parse::<u64>().with_context(row);
+            let real = |c: usize| cells[c].parse::<f64>().with_context(row);
+            Ok(UpdateLog {
+                env_steps: int(0)?,
+                phase: int(1)? as usize,
+                reward_phase: int(2)? as u8,
+                policy_frozen: int(3)? == 1,
+                episode_return: real(4)?,
+                episode_length: real(5)?,
+                overflow_rate: real(6)?,
+                approx_kl: real(7)?,
+                clip_frac: real(8)?,
+                value_loss: real(9)?,
+                entropy: real(10)?,
+                explained_variance: real(11)?,
+                epochs: int(12)? as usize,
+                learning_rate: real(13)?,
+            })
+        })
+        .collect()
 }
 
 pub fn write_meta(path: &Path, meta: &PolicyMeta) -> anyhow::Result<()> {
@@ -300,7 +367,7 @@ pub fn read_meta(path: &Path) -> anyhow::Result<PolicyMeta> {
 
 #[cfg(test)]
 mod tests {
-    use super::{read_meta, significant};
+    use super::{read_log, read_meta, significant, SeedFiles, LOG_HEADER};
 
     #[test]
     fn committed_seed_files_read_and_write_back_byte_for_byte() {
@@ -356,5 +423,38 @@ mod tests {
             let rounded: f64 = significant(value, 5).parse().unwrap();
             assert!(((rounded - value) / value).abs() <= 5e-5, "{value}");
         }
+    }
+
+    #[test]
+    fn a_plain_log_is_rewritten_gzipped_at_the_log_precision() {
+        let dir = tempfile::tempdir().unwrap();
+        let files = SeedFiles::new(dir.path(), 3);
+        let plain = dir.path().join("seed3.log.csv");
+        let rows = [
+            "2048,1,1,0,-17.027630121338905,86.42857142857143,1,0.011654400994302705,0.12255859375,2.8680002987384796,2.067923828959465,-0.0067747605281074375,4,0.0003",
+            "4096,2,2,1,NaN,600,0,0.0058652,0,1.7317517008632421,2.057420864701271,0.0028063867812576637,2,0.00029979519999999996",
+        ];
+        std::fs::write(&plain, format!("{LOG_HEADER}\n{}\n", rows.join("\n"))).unwrap();
+        assert!(files.compress_log().unwrap());
+        assert!(!plain.exists() && files.log.is_file());
+        assert!(!files.compress_log().unwrap(), "nothing left to compress");
+        let log = read_log(&files.log).unwrap();
+        assert_eq!(log.len(), 2);
+        assert_eq!(
+            (log[0].env_steps, log[0].phase, log[0].epochs),
+            (2048, 1, 4)
+        );
+        assert_eq!(log[0].episode_return, -17.028);
+        assert_eq!(log[1].learning_rate, 0.0002998);
+        assert!(log[1].policy_frozen && log[1].episode_return.is_nan());
+        // The file is gzip: its first bytes are gzip's magic.
+        assert_eq!(&std::fs::read(&files.log).unwrap()[..2], &[0x1f, 0x8b]);
+
+        std::fs::write(&plain, "step,return\n1,2\n").unwrap();
+        let error = format!("{:#}", files.compress_log().unwrap_err());
+        assert!(
+            error.contains("seed3.log.csv") && error.contains("header"),
+            "{error}"
+        );
     }
 }

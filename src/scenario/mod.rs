@@ -12,6 +12,7 @@ pub use schema::*;
 pub use validate::Violation;
 
 use crate::facility::{ContainerSpec, Layout};
+use crate::limits;
 use crate::reward::RewardPhase;
 use crate::sim::EnvConfig;
 
@@ -147,11 +148,7 @@ impl Scenario {
     ) -> Result<Self, ScenarioError> {
         let roster_file: RosterFile = parse(roster_source, roster_text)?;
         let mut violations = validate::check_roster(roster_source, &roster_file);
-        violations.extend(validate::check_scenario(
-            &source,
-            &file,
-            roster_file.containers.len(),
-        ));
+        violations.extend(validate::check_scenario(&source, &file));
         let roster: Vec<ContainerSpec> = roster_file
             .containers
             .iter()
@@ -220,18 +217,16 @@ impl Scenario {
         sha256_hex(relevant.to_string().as_bytes())
     }
 
-    /// A layout of the study by name, or any `Nb1p` / roster prefix layout.
+    /// A layout of the study by name, or any `NbMp` layout of the roster.
     pub fn layout(&self, name: &str) -> anyhow::Result<Layout> {
         if let Some(layout) = self.layouts.iter().find(|l| l.name == name) {
             return Ok(layout.clone());
         }
-        match parse_prefix_layout(name) {
-            Some(n) if (1..=self.roster.len()).contains(&n) => Ok(Layout::new(
-                name.to_string(),
-                self.roster[..n].to_vec(),
-            )),
-            _ => anyhow::bail!(
-                "unknown layout `{name}`: the scenario defines {}; `Nb1p` with N in 1..={} also works",
+        match parse_prefix_layout(name).map(|shape| check_prefix_layout(name, shape)) {
+            Some(Ok(())) => Ok(prefix_layout(name, &self.roster)),
+            Some(Err(why)) => anyhow::bail!("layout `{name}` {why}"),
+            None => anyhow::bail!(
+                "unknown layout `{name}`: the scenario defines {}; `NbMp` (the first N roster containers, cycling past the {}th, and M presses) also works",
                 self.layouts.iter().map(|l| l.name.as_str()).collect::<Vec<_>>().join(", "),
                 self.roster.len()
             ),
@@ -285,17 +280,62 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
         .collect()
 }
 
-/// `"12b1p"` → 12.
-pub(crate) fn parse_prefix_layout(text: &str) -> Option<usize> {
-    text.strip_suffix("b1p")?.parse().ok()
+/// `"12b1p"` → (12, 1), `"24b2p"` → (24, 2).
+pub(crate) fn parse_prefix_layout(text: &str) -> Option<(usize, usize)> {
+    let (containers, presses) = text.strip_suffix('p')?.split_once('b')?;
+    Some((containers.parse().ok()?, presses.parse().ok()?))
+}
+
+/// Why an `NbMp` name cannot be a layout, if it cannot: the allowed
+/// ranges, and one spelling per layout.
+pub(crate) fn check_prefix_layout(text: &str, (n, m): (usize, usize)) -> Result<(), String> {
+    if !(1..=limits::MAX_CONTAINERS).contains(&n) {
+        return Err(format!(
+            "uses {n} containers (allowed: 1 ..= {})",
+            limits::MAX_CONTAINERS
+        ));
+    }
+    if !(1..=n.min(limits::MAX_PRESSES)).contains(&m) {
+        return Err(format!(
+            "has {m} presses (allowed: 1 ..= {}, at most one per container)",
+            n.min(limits::MAX_PRESSES)
+        ));
+    }
+    if text != format!("{n}b{m}p") {
+        return Err(format!(
+            "must be written \"{n}b{m}p\", so one layout has one name"
+        ));
+    }
+    Ok(())
+}
+
+/// The first N roster containers, cycling through the roster past its end.
+fn prefix_layout(text: &str, roster: &[ContainerSpec]) -> Layout {
+    // Clamped: this also runs on names the checker refuses.
+    let (n, m) = parse_prefix_layout(text).unwrap_or((0, 1));
+    let n = n.min(limits::MAX_CONTAINERS);
+    let containers = roster.iter().cycle().take(n).cloned().collect();
+    Layout::new(text.to_string(), with_copy_names(containers))
+        .with_presses(m.clamp(1, limits::MAX_PRESSES))
+}
+
+/// Names a container's second and later copies in a layout `NAME#2`,
+/// `NAME#3`, … (the roster refuses `#` in names, so these are unique).
+fn with_copy_names(mut containers: Vec<ContainerSpec>) -> Vec<ContainerSpec> {
+    let mut copies = std::collections::BTreeMap::<String, usize>::new();
+    for k in &mut containers {
+        let copy = copies.entry(k.name.clone()).or_insert(0);
+        *copy += 1;
+        if *copy > 1 {
+            k.name = format!("{}#{copy}", k.name);
+        }
+    }
+    containers
 }
 
 fn resolve_layout(entry: &LayoutEntry, roster: &[ContainerSpec]) -> Result<Layout, String> {
     match entry {
-        LayoutEntry::Prefix(text) => {
-            let n = parse_prefix_layout(text).unwrap_or(0).min(roster.len());
-            Ok(Layout::new(text.clone(), roster[..n].to_vec()))
-        }
+        LayoutEntry::Prefix(text) => Ok(prefix_layout(text, roster)),
         LayoutEntry::Explicit(layout) => {
             let containers = layout
                 .containers
@@ -308,7 +348,10 @@ fn resolve_layout(entry: &LayoutEntry, roster: &[ContainerSpec]) -> Result<Layou
                         .ok_or_else(|| name.clone())
                 })
                 .collect::<Result<Vec<_>, _>>()?;
-            Ok(Layout::new(layout.name.clone(), containers))
+            Ok(
+                Layout::new(layout.name.clone(), with_copy_names(containers))
+                    .with_presses(layout.presses.clamp(1, limits::MAX_PRESSES)),
+            )
         }
     }
 }

@@ -51,7 +51,8 @@ pub struct ScenarioFile {
     pub roster: String,
     /// Root of every random stream of the study.
     pub seed: u64,
-    /// `Nb1p` (first N roster containers) or a table with explicit names.
+    /// `NbMp` (first N roster containers, cycling, and M presses) or a
+    /// table with explicit names.
     pub layouts: Vec<LayoutEntry>,
     pub episode: EpisodeSettings,
     #[serde(default)]
@@ -75,7 +76,8 @@ pub struct ScenarioFile {
     pub variants: Vec<VariantSettings>,
 }
 
-/// A layout is either `"Nb1p"` or `{ name = "...", containers = [...] }`.
+/// A layout is either `"NbMp"` or `{ name = "...", containers = [...],
+/// presses = M }`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum LayoutEntry {
@@ -87,7 +89,14 @@ pub enum LayoutEntry {
 #[serde(deny_unknown_fields)]
 pub struct ExplicitLayout {
     pub name: String,
+    /// Roster names; a name may repeat (the copies are `NAME#2`, …).
     pub containers: Vec<String>,
+    #[serde(default = "one_press")]
+    pub presses: usize,
+}
+
+fn one_press() -> usize {
+    1
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -121,12 +121,14 @@ pub(crate) fn check_roster(file: &str, roster: &RosterFile) -> Vec<Violation> {
     let mut seen = std::collections::BTreeSet::new();
     for (i, k) in roster.containers.iter().enumerate() {
         let key = |field: &str| format!("container[{i}].{field}");
-        if k.name.trim().is_empty() || k.name.len() > limits::MAX_NAME_CHARS || k.name.contains(',')
+        if k.name.trim().is_empty()
+            || k.name.len() > limits::MAX_NAME_CHARS
+            || k.name.contains([',', '#'])
         {
             c.fail(
                 key("name"),
                 format!("{:?}", k.name),
-                "must be a non-empty name of at most 64 bytes without commas",
+                "must be a non-empty name of at most 64 bytes without commas or `#` (layouts name a container's copies NAME#2, …)",
             );
         } else if !seen.insert(k.name.as_str()) {
             c.fail(
@@ -158,7 +160,7 @@ pub(crate) fn check_roster(file: &str, roster: &RosterFile) -> Vec<Violation> {
     c.violations
 }
 
-pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) -> Vec<Violation> {
+pub(crate) fn check_scenario(file: &str, s: &ScenarioFile) -> Vec<Violation> {
     let mut c = Checker::new(file);
     c.path_name("name", &s.name);
     c.positive("episode.dt", s.episode.dt);
@@ -266,25 +268,13 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) ->
     for (i, entry) in s.layouts.iter().enumerate() {
         let name = match entry {
             LayoutEntry::Prefix(text) => {
-                match super::parse_prefix_layout(text) {
-                    Some(n) if (1..=roster_len).contains(&n) && text == &format!("{n}b1p") => {}
-                    Some(n) if (1..=roster_len).contains(&n) => c.fail(
-                        format!("layouts[{i}]"),
-                        format!("\"{text}\""),
-                        &format!("must be written \"{n}b1p\", so one layout has one name"),
-                    ),
-                    Some(n) => c.fail(
-                        format!("layouts[{i}]"),
-                        format!("\"{text}\""),
-                        &format!(
-                            "uses {n} containers, but the roster has {roster_len} (allowed: 1b1p ..= {roster_len}b1p)"
-                        ),
-                    ),
-                    None => c.fail(
-                        format!("layouts[{i}]"),
-                        format!("\"{text}\""),
-                        "must be \"Nb1p\" (the first N roster containers) or { name = ..., containers = [...] }",
-                    ),
+                let shape = super::parse_prefix_layout(text)
+                    .ok_or_else(|| {
+                        "must be \"NbMp\" (the first N roster containers, cycling, and M presses) or { name = ..., containers = [...] }".to_string()
+                    })
+                    .and_then(|shape| super::check_prefix_layout(text, shape));
+                if let Err(why) = shape {
+                    c.fail(format!("layouts[{i}]"), format!("\"{text}\""), &why);
                 }
                 text.clone()
             }
@@ -302,16 +292,12 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile, roster_len: usize) ->
                     layout.containers.len(),
                     limits::MAX_CONTAINERS,
                 );
-                let mut seen = std::collections::BTreeSet::new();
-                for (j, name) in layout.containers.iter().enumerate() {
-                    if !seen.insert(name) {
-                        c.fail(
-                            format!("layouts[{i}].containers[{j}]"),
-                            format!("\"{name}\""),
-                            "must not repeat a container",
-                        );
-                    }
-                }
+                c.within(
+                    format!("layouts[{i}].presses"),
+                    layout.presses,
+                    1,
+                    layout.containers.len().clamp(1, limits::MAX_PRESSES),
+                );
                 layout.name.clone()
             }
         };

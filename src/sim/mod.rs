@@ -1,4 +1,5 @@
-//! The facility: containers that fill as random walks and share one press.
+//! The facility: containers that fill as random walks and share the
+//! layout's presses.
 //!
 //! [`Env`] follows Gymnasium's contract: [`Env::reset`] with a seed starts an
 //! episode, [`Env::step`] applies one action and reports the reward, whether
@@ -60,11 +61,11 @@ pub struct FillVariant {
 pub struct StepEvents {
     /// Container index and volume of a valid emptying.
     pub emptied: Option<(usize, f64)>,
-    /// The request was lost: press busy, or the container was empty.
+    /// The request was lost: every press busy, or the container was empty.
     pub invalid_request: bool,
-    /// The press was free at the start of the step.
-    pub idle: bool,
-    /// The press was busy at the start of the step while enough other
+    /// Presses free at the start of the step.
+    pub idle_presses: usize,
+    /// Every press was busy at the start of the step while enough other
     /// containers waited at their higher peak (docs/model.md, "Metrics").
     pub collision: bool,
     /// The first container found above capacity after the step.
@@ -86,7 +87,7 @@ impl Step {
     }
 }
 
-/// The press: its remaining busy time and the container it works on while
+/// A press: its remaining busy time and the container it works on while
 /// busy (`None` for a container outside the simulated set, as at the start
 /// of a collision-model pair simulation).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -96,6 +97,14 @@ pub struct Press {
 }
 
 impl Press {
+    /// A press busy for `remaining` seconds (free if `remaining` is 0).
+    pub fn busy(remaining: f64, pressing: Option<usize>) -> Self {
+        Self {
+            remaining,
+            pressing: pressing.filter(|_| remaining > 0.0),
+        }
+    }
+
     pub fn is_free(&self) -> bool {
         self.remaining <= 0.0
     }
@@ -136,33 +145,34 @@ pub fn fill(
     }
 }
 
-/// Containers waiting at or above `hi - delta`, not counting the one the
-/// press works on (docs/model.md, "Metrics").
+/// Containers waiting at or above `hi - delta`, not counting those a press
+/// works on (docs/model.md, "Metrics").
 fn waiting_count<'a>(
     volumes: &[f64],
     containers: impl IntoIterator<Item = &'a ContainerSpec>,
-    press: &Press,
+    presses: &[Press],
     delta: f64,
 ) -> usize {
     volumes
         .iter()
         .zip(containers)
         .enumerate()
-        .filter(|(i, (v, k))| Some(*i) != press.pressing && **v >= k.hi - delta)
+        .filter(|(i, (v, k))| **v >= k.hi - delta && presses.iter().all(|p| p.pressing != Some(*i)))
         .count()
 }
 
-/// The collision state: the press busy while at least `min_waiting`
-/// containers wait for it (counted only when the press is busy: this runs
-/// at every step).
+/// The collision state: every press busy while at least `min_waiting`
+/// containers wait for one (counted only when all are busy: this runs at
+/// every step).
 pub fn in_collision<'a>(
     volumes: &[f64],
     containers: impl IntoIterator<Item = &'a ContainerSpec>,
-    press: &Press,
+    presses: &[Press],
     delta: f64,
     min_waiting: usize,
 ) -> bool {
-    !press.is_free() && waiting_count(volumes, containers, press, delta) >= min_waiting
+    presses.iter().all(|p| !p.is_free())
+        && waiting_count(volumes, containers, presses, delta) >= min_waiting
 }
 
 /// One facility in one episode.
@@ -176,7 +186,9 @@ pub struct Env {
     drift_per_step: Vec<f64>,
     /// This episode's fill noise per step (`sigma·sqrt(dt)`), after the variant.
     noise_per_step: Vec<f64>,
-    press: Press,
+    /// One per press of the layout, in index order: a request goes to the
+    /// lowest-index free one.
+    presses: Vec<Press>,
     t: usize,
     rng: SimRng,
 }
@@ -185,13 +197,13 @@ impl Env {
     pub fn new(layout: Arc<Layout>, config: Arc<EnvConfig>) -> Self {
         let n = layout.len();
         let mut env = Self {
+            presses: vec![Press::default(); layout.presses],
             layout,
             config,
             volumes: vec![0.0; n],
             previous_volumes: vec![0.0; n],
             drift_per_step: vec![0.0; n],
             noise_per_step: vec![0.0; n],
-            press: Press::default(),
             t: 0,
             rng: seeded(0),
         };
@@ -223,7 +235,7 @@ impl Env {
             self.volumes[i] = upper * self.rng.gen::<f64>();
         }
         self.previous_volumes.copy_from_slice(&self.volumes);
-        self.press = Press::default();
+        self.presses.fill(Press::default());
         self.t = 0;
     }
 
@@ -232,7 +244,7 @@ impl Env {
         debug_assert!(action <= self.layout.len(), "action {action} out of range");
         let config = &*self.config;
         let mut events = StepEvents {
-            idle: self.press_is_free(),
+            idle_presses: self.presses.iter().filter(|p| p.is_free()).count(),
             collision: self.in_collision(),
             ..StepEvents::default()
         };
@@ -242,9 +254,10 @@ impl Env {
         if action > 0 {
             let i = action - 1;
             let volume = self.volumes[i];
-            if self.press.is_free() && volume > 0.0 {
+            let free = self.presses.iter_mut().find(|p| p.is_free());
+            if let Some(press) = free.filter(|_| volume > 0.0) {
                 let k = &self.layout.containers[i];
-                self.press.start(i, k.press_time(volume));
+                press.start(i, k.press_time(volume));
                 self.volumes[i] = 0.0;
                 events.emptied = Some((i, volume));
                 reward = config.reward.empty_reward(config.phase, volume, k.hi, k.lo);
@@ -262,7 +275,9 @@ impl Env {
             events.emptied.map(|(i, _)| i),
             |_| StandardNormal.sample(rng),
         );
-        self.press.count_down(config.dt);
+        for press in &mut self.presses {
+            press.count_down(config.dt);
+        }
         self.t += 1;
 
         events.overflow = self
@@ -282,27 +297,32 @@ impl Env {
         }
     }
 
-    /// Writes the observation (docs/model.md, "Agents"): volumes / capacity, press timer
-    /// / the layout's longest press time, higher peaks / capacity, lower
-    /// peaks / capacity.
+    /// Writes the observation (docs/model.md, "Agents"): volumes / capacity,
+    /// each press's timer / the layout's longest press time (sorted
+    /// ascending: presses are interchangeable), higher peaks / capacity,
+    /// lower peaks / capacity.
     pub fn observe(&self, out: &mut [f32]) {
-        let n = self.layout.len();
-        assert_eq!(out.len(), 3 * n + 1, "observation buffer size");
+        let (n, m) = (self.layout.len(), self.presses.len());
+        assert_eq!(out.len(), 3 * n + m, "observation buffer size");
         for (i, k) in self.layout.containers.iter().enumerate() {
             out[i] = (self.volumes[i] / k.capacity) as f32;
-            out[n + 1 + i] = (k.hi / k.capacity) as f32;
-            out[2 * n + 1 + i] = (k.lo / k.capacity) as f32;
+            out[n + m + i] = (k.hi / k.capacity) as f32;
+            out[2 * n + m + i] = (k.lo / k.capacity) as f32;
         }
-        out[n] = (self.press.remaining / self.layout.max_press_time) as f32;
+        let timers = &mut out[n..n + m];
+        for (timer, press) in timers.iter_mut().zip(&self.presses) {
+            *timer = (press.remaining / self.layout.max_press_time) as f32;
+        }
+        timers.sort_unstable_by(f32::total_cmp);
     }
 
     /// Number of containers waiting at or above `hi - delta`, not counting
-    /// the one the press works on.
+    /// those a press works on.
     pub fn waiting_count(&self) -> usize {
         waiting_count(
             &self.volumes,
             &self.layout.containers,
-            &self.press,
+            &self.presses,
             self.config.delta,
         )
     }
@@ -312,14 +332,45 @@ impl Env {
         in_collision(
             &self.volumes,
             &self.layout.containers,
-            &self.press,
+            &self.presses,
             self.config.delta,
             self.config.collision_min_waiting,
         )
     }
 
-    pub fn press_is_free(&self) -> bool {
-        self.press.is_free()
+    /// Whether some press would take a request now.
+    pub fn a_press_is_free(&self) -> bool {
+        self.presses.iter().any(Press::is_free)
+    }
+
+    /// Seconds until the first press is free (0 when one is).
+    pub fn first_press_free_in(&self) -> f64 {
+        self.presses
+            .iter()
+            .map(|p| p.remaining)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Seconds until a second press is free, besides the first: how long
+    /// the presses can take one more request after the next (infinite with
+    /// one press).
+    pub fn second_press_free_in(&self) -> f64 {
+        let first = self
+            .presses
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.remaining.total_cmp(&b.1.remaining))
+            .map(|(i, _)| i);
+        self.presses
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| Some(*i) != first)
+            .map(|(_, p)| p.remaining)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    pub fn presses(&self) -> &[Press] {
+        &self.presses
     }
 
     pub fn volumes(&self) -> &[f64] {
@@ -329,14 +380,6 @@ impl Env {
     /// Volumes before the last step (equal to the current ones after reset).
     pub fn previous_volumes(&self) -> &[f64] {
         &self.previous_volumes
-    }
-
-    pub fn press_remaining(&self) -> f64 {
-        self.press.remaining
-    }
-
-    pub fn pressing(&self) -> Option<usize> {
-        self.press.pressing
     }
 
     /// Steps taken in this episode.
@@ -361,18 +404,15 @@ impl Env {
         }
     }
 
-    /// Puts the facility in a given state (tests and constructed cases).
-    pub fn set_state(&mut self, volumes: &[f64], press_remaining: f64, pressing: Option<usize>) {
+    /// Puts the facility in a given state (tests and constructed cases):
+    /// the volumes and one [`Press`] per press of the layout.
+    pub fn set_state(&mut self, volumes: &[f64], presses: &[Press]) {
+        assert_eq!(presses.len(), self.presses.len(), "one state per press");
         self.volumes.copy_from_slice(volumes);
         self.previous_volumes.copy_from_slice(volumes);
-        self.press = Press {
-            remaining: press_remaining,
-            pressing: if press_remaining > 0.0 {
-                pressing
-            } else {
-                None
-            },
-        };
+        for (press, given) in self.presses.iter_mut().zip(presses) {
+            *press = Press::busy(given.remaining, given.pressing);
+        }
     }
 }
 
