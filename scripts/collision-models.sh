@@ -1,12 +1,18 @@
 #!/usr/bin/env bash
-# Makes the committed collision models: Monte Carlo pair data (data/, not
-# committed) and a fitted classifier per layout (models/cm-<layout>.json with
-# its metrics JSON and reliability SVG).
-# Usage: scripts/collision-models.sh [BUNKERLAB_BINARY]
+# Makes the committed collision models of a scenario's layouts: Monte Carlo
+# pair data (data/, not committed) and a fitted classifier per layout
+# (models/cm-<layout>.json with its metrics JSON and reliability SVG).
+# scenarios/paper.toml: the six one-press models; scenarios/two-presses.toml:
+# the seven two-press ones.
+# Usage: scripts/collision-models.sh [SCENARIO] [BUNKERLAB_BINARY]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=${1:-target/release/bunkerlab}
-for layout in 7b1p 8b1p 9b1p 10b1p 11b1p 12b1p; do
-  "$bin" collision generate --scenario scenarios/paper.toml --layout "$layout" --out "data/cm-$layout.bin"
-  "$bin" collision fit --scenario scenarios/paper.toml --data "data/cm-$layout.bin" --out "models/cm-$layout.json"
+scenario=${1:-scenarios/paper.toml}
+bin=${2:-target/release/bunkerlab}
+# The scenario's one-line `layouts = ["7b1p", ...]`.
+layouts=$(sed -n 's/^layouts = \[\(.*\)\]/\1/p' "$scenario" | tr -d '"' | tr ',' ' ')
+mkdir -p data
+for layout in $layouts; do
+  "$bin" collision generate --scenario "$scenario" --layout "$layout" --out "data/cm-$layout.bin"
+  "$bin" collision fit --scenario "$scenario" --data "data/cm-$layout.bin" --out "models/cm-$layout.json"
 done

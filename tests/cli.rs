@@ -1,6 +1,10 @@
 //! The command line end to end, through the built binary.
 
+mod common;
+
 use std::process::{Command, Output};
+
+use common::bunkerlab_in;
 
 fn bunkerlab(args: &[&str], threads: Option<&str>) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_bunkerlab"));
@@ -18,6 +22,10 @@ fn stdout(out: &Output) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8(out.stdout.clone()).unwrap()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 const SIMULATE: &[&str] = &[
@@ -470,4 +478,100 @@ fn models_tabulates_the_seeds_and_charts_their_convergence() {
             && svg.contains("greedy-high"),
         "{svg}"
     );
+}
+
+#[test]
+fn two_press_collision_data_record_their_load_and_fit_only_with_their_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    let here = dir.path();
+    let repo = env!("CARGO_MANIFEST_DIR");
+    let two_presses = format!("{repo}/scenarios/two-presses.toml");
+    let generate = bunkerlab_in(
+        here,
+        &[
+            "collision",
+            "generate",
+            "--scenario",
+            &two_presses,
+            "--layout",
+            "12b2p",
+            "--repetitions",
+            "20000",
+            "--out",
+            "pairs.bin",
+        ],
+    );
+    assert!(generate.status.success(), "{}", stderr(&generate));
+    assert!(
+        stderr(&generate).contains("12b2p: presses busy"),
+        "{}",
+        stderr(&generate)
+    );
+    // Fitting with another scenario's settings is refused, naming the file.
+    let wrong = bunkerlab_in(
+        here,
+        &[
+            "collision",
+            "fit",
+            "--data",
+            "pairs.bin",
+            "--out",
+            "cm.json",
+        ],
+    );
+    assert!(!wrong.status.success());
+    assert!(
+        stderr(&wrong).contains("pairs.bin was generated from another scenario"),
+        "{}",
+        stderr(&wrong)
+    );
+    assert!(!here.join("cm.json").exists());
+    let fit = bunkerlab_in(
+        here,
+        &[
+            "collision",
+            "fit",
+            "--scenario",
+            &two_presses,
+            "--data",
+            "pairs.bin",
+            "--out",
+            "cm.json",
+        ],
+    );
+    assert!(fit.status.success(), "{}", stderr(&fit));
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(here.join("cm.metrics.json")).unwrap())
+            .unwrap();
+    let generation = &metrics["generation"];
+    assert_eq!(generation["presses"], 2);
+    let occupancy = generation["background"]["occupancy"].as_f64().unwrap();
+    assert!(occupancy > 0.1 && occupancy < 0.9, "{occupancy}");
+    assert_eq!(
+        generation["features"].as_array().unwrap().last().unwrap(),
+        "second_press_free_in_s"
+    );
+    // The model runs the override on its layout.
+    let run = bunkerlab_in(
+        here,
+        &[
+            "simulate",
+            "--scenario",
+            &two_presses,
+            "--layout",
+            "12b2p",
+            "--policy",
+            "greedy-high",
+            "--override",
+            "cm.json",
+            "--theta",
+            "0.05",
+            "--episodes",
+            "5",
+            "--json",
+        ],
+    );
+    assert!(run.status.success(), "{}", stderr(&run));
+    let summary: serde_json::Value = serde_json::from_str(&stdout(&run)).unwrap();
+    assert!(summary["metrics"]["overrides"]["mean"].as_f64().unwrap() > 1.0);
 }

@@ -6,12 +6,15 @@ use std::sync::{Arc, OnceLock};
 
 use bunkerlab::agent::{pair_features, Baseline, CollisionOverride, OverrideSettings, Policy};
 use bunkerlab::agent_kind::BaselineKind;
-use bunkerlab::collision::data::{self, GenerationSettings, PairSimulator, PairState};
-use bunkerlab::collision::features::MAX_FEATURES;
+use bunkerlab::collision::data::{
+    self, BackgroundLoad, GenerationSettings, PairSimulator, PairState,
+};
+use bunkerlab::collision::features::{FeatureSet, MAX_FEATURES};
 use bunkerlab::collision::model::{fit_with_holdout, gbt_params, FitReport};
 use bunkerlab::collision::{CollisionModel, PairRisk};
 use bunkerlab::evaluate::Evaluation;
 use bunkerlab::facility::Layout;
+use bunkerlab::metrics::EpisodeMetrics;
 use bunkerlab::rng::seeded;
 use bunkerlab::scenario::{RiskScore, Scenario};
 use bunkerlab::sim::Press;
@@ -20,12 +23,27 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 fn settings(repetitions: u64) -> (Layout, GenerationSettings) {
+    settings_of("12b1p", repetitions)
+}
+
+/// The pair data settings of `layout`; with several presses, with the
+/// background load measured on 40 greedy-high shifts.
+fn settings_of(layout: &str, repetitions: u64) -> (Layout, GenerationSettings) {
     let s = Scenario::embedded();
-    let layout = s.layout("12b1p").unwrap();
+    let layout = s.layout(layout).unwrap();
     let mut model = s.file.collision.model.clone();
     model.repetitions = repetitions;
-    let settings = GenerationSettings::new(&s, &layout, &model);
+    let mut settings = GenerationSettings::new(&s, &layout, &model);
+    if layout.presses > 1 {
+        settings.background = Some(greedy_high_load(&layout));
+    }
     (layout, settings)
+}
+
+fn greedy_high_load(layout: &Layout) -> BackgroundLoad {
+    let mut env = bunkerlab::sim::Env::new(Arc::new(layout.clone()), Arc::new(paper_config()));
+    let mut policy = Baseline::new(BaselineKind::GreedyHigh);
+    BackgroundLoad::measure(&mut env, "greedy-high", 40, 7, |e| policy.act(e)).unwrap()
 }
 
 /// One model for the tests that need a real one: 200k repetitions of 12b1p.
@@ -53,13 +71,11 @@ fn labels_of_hand_built_pair_trajectories() {
         sigma: [0.0, 0.0],
         delta: 1.0,
         dt: 60.0,
+        background: None,
     };
-    let start = |vb: f64| PairState {
-        volumes: [19.5, vb],
-        previous: [19.5, vb],
-        press: Press::default(),
-    };
-    let quiet = || [0.0, 0.0];
+    let start = |vb: f64| PairState::new([19.5, vb], [19.5, vb], &[Press::default()]);
+    // Noise-free containers: the normals drawn from it change nothing.
+    let quiet = &mut seeded(0);
     // b at 10: after step 1 it is at 13, 16, 19 after step 3 while the
     // press (295 s) is still busy with a: a collision within 3 steps.
     assert_eq!(sim.label(&start(10.0), 3, quiet), 1);
@@ -68,14 +84,7 @@ fn labels_of_hand_built_pair_trajectories() {
     // b far below: 1 → 19 takes 6 steps, the press is free after 5.
     assert_eq!(sim.label(&start(1.0), 20, quiet), 0);
     // The press busy for an outside container counts too: both wait.
-    let busy = PairState {
-        volumes: [19.5, 1.0],
-        previous: [19.5, 1.0],
-        press: Press {
-            remaining: 600.0,
-            pressing: None,
-        },
-    };
+    let busy = PairState::new([19.5, 1.0], [19.5, 1.0], &[Press::busy(600.0, None)]);
     assert!(busy.in_collision([&a, &b], 1.0));
     assert_eq!(sim.label(&busy, 1, quiet), 1);
 }
@@ -95,6 +104,7 @@ fn pair_simulator_and_a_two_container_env_share_one_physics() {
         sigma: [pair[0].sigma, pair[1].sigma],
         delta: config.delta,
         dt: config.dt,
+        background: None,
     };
     let mut env = env_with(pair.to_vec(), config);
     let (mut empties, mut collisions) = (0, 0);
@@ -103,11 +113,10 @@ fn pair_simulator_and_a_two_container_env_share_one_physics() {
         let mut rng = seeded(seed);
         // What reset drew: one initial volume per container (nominal rates).
         rng.gen::<[f64; 2]>();
-        let mut state = PairState {
-            volumes: [env.volumes()[0], env.volumes()[1]],
-            previous: [env.volumes()[0], env.volumes()[1]],
-            press: Press::default(),
-        };
+        let volumes = [env.volumes()[0], env.volumes()[1]];
+        let mut state = PairState::new(volumes, volumes, &[Press::default()]);
+        // One press: the pair simulation draws nothing for a background.
+        let unused = &mut seeded(u64::MAX);
         loop {
             let emptied = sim.greedy_choice(&state);
             let mut noise = [0.0; 2];
@@ -117,11 +126,10 @@ fn pair_simulator_and_a_two_container_env_share_one_physics() {
                 }
             }
             let step = env.step(emptied.map_or(0, |k| k + 1));
-            sim.step(&mut state, noise);
+            sim.step(&mut state, noise, unused);
             assert_eq!(step.events.emptied.map(|(k, _)| k), emptied);
             assert_eq!(env.volumes(), &state.volumes[..]);
-            assert_eq!(env.presses()[0].remaining, state.press.remaining);
-            assert_eq!(env.presses()[0].pressing, state.press.pressing);
+            assert_eq!(env.presses(), state.presses());
             assert_eq!(env.in_collision(), state.in_collision(sim.pair, sim.delta));
             empties += usize::from(emptied.is_some());
             collisions += usize::from(env.in_collision());
@@ -151,19 +159,18 @@ fn inference_features_equal_training_features_on_the_same_state() {
         sigma: [layout.containers[i].sigma, layout.containers[j].sigma],
         delta: 1.0,
         dt: 60.0,
+        background: None,
     };
-    let state = PairState {
-        volumes: [env.volumes()[i], env.volumes()[j]],
-        previous: [env.previous_volumes()[i], env.previous_volumes()[j]],
-        press: Press {
-            remaining: env.presses()[0].remaining,
-            pressing: None,
-        },
-    };
+    let state = PairState::new(
+        [env.volumes()[i], env.volumes()[j]],
+        [env.previous_volumes()[i], env.previous_volumes()[j]],
+        &[Press::busy(env.presses()[0].remaining, None)],
+    );
     for use_press_time in [true, false] {
+        let set = FeatureSet::new(use_press_time, 1);
         let (mut training, mut inference) = ([0.0f32; MAX_FEATURES], [0.0f32; MAX_FEATURES]);
-        sim.features(&state, use_press_time, &mut training);
-        pair_features(&env, i, j, use_press_time, &mut inference);
+        sim.features(&state, set, &mut training);
+        pair_features(&env, i, j, set, &mut inference);
         assert_eq!(training, inference);
     }
     assert_ne!(
@@ -199,8 +206,8 @@ impl PairRisk for Constant {
     fn probability(&self, _: &[f32]) -> f32 {
         self.0
     }
-    fn uses_press_time(&self) -> bool {
-        true
+    fn features(&self) -> FeatureSet {
+        FeatureSet::new(true, 1)
     }
 }
 
@@ -278,8 +285,8 @@ fn the_override_fires_before_an_imminent_collision() {
     let mut policy = wrap(model.clone(), 0.3);
     let action = policy.act(&env);
     let mut features = [0.0f32; MAX_FEATURES];
-    pair_features(&env, 0, 7, true, &mut features);
-    let risk = model.probability(&features);
+    pair_features(&env, 0, 7, FeatureSet::new(true, 1), &mut features);
+    let risk = model.probability(&features[..model.feature_count()]);
     assert!(policy.last_overridden(), "risk {risk} was below 0.3");
     assert!(
         action == 1 || action == 8,
@@ -338,7 +345,13 @@ fn corrupted_or_truncated_model_files_are_clear_errors() {
 
 #[test]
 fn generation_is_identical_across_thread_counts_and_survives_a_round_trip() {
-    let (layout, settings) = settings(30_000);
+    for layout in ["12b1p", "12b2p"] {
+        generation_is_reproducible(layout);
+    }
+}
+
+fn generation_is_reproducible(layout: &str) {
+    let (layout, settings) = settings_of(layout, 30_000);
     let with_threads = |n| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -350,7 +363,8 @@ fn generation_is_identical_across_thread_counts_and_survives_a_round_trip() {
     assert_eq!(one, with_threads(2));
     assert_eq!(one.rows(), 30_000);
     let rate = one.positive_rate();
-    assert!(rate > 0.05 && rate < 0.5, "positive rate {rate}");
+    // 0.15 with one press, 0.05 with two (docs/collision.md).
+    assert!(rate > 0.02 && rate < 0.5, "positive rate {rate}");
 
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("pairs.bin");
@@ -360,4 +374,199 @@ fn generation_is_identical_across_thread_counts_and_survives_a_round_trip() {
     std::fs::write(&path, &bytes[..bytes.len() - 7]).unwrap();
     let err = format!("{:#}", data::load(&path).unwrap_err());
     assert!(err.contains("truncated"), "{err}");
+}
+
+#[test]
+fn with_two_presses_a_pair_collides_only_while_both_presses_are_busy() {
+    let (a, b) = (container("a", 0.0, 0.0), container("b", 0.05, 0.0));
+    let sim = PairSimulator {
+        pair: [&a, &b],
+        mu: [0.0, 0.05],
+        sigma: [0.0, 0.0],
+        delta: 1.0,
+        dt: 60.0,
+        background: None,
+    };
+    let quiet = &mut seeded(0);
+    // b waits at its hi − δ + 0.5 while press 0 presses a: press 1 is free,
+    // so this is no collision, and the operator hands b to press 1.
+    let one_free = PairState::new(
+        [0.0, 19.5],
+        [0.0, 19.5],
+        &[Press::busy(300.0, Some(0)), Press::default()],
+    );
+    assert!(!one_free.in_collision(sim.pair, 1.0));
+    let mut after = one_free;
+    sim.step(&mut after, [0.0; 2], quiet);
+    assert_eq!(after.volumes[1], 0.0);
+    assert_eq!(after.presses()[1].pressing, Some(1));
+    assert_eq!(after.presses()[0].remaining, 240.0);
+    // Press 1 busy with an outside job for 2 more steps: b waits, a
+    // collision; then it is free before a's press is.
+    let both_busy = PairState::new(
+        [0.0, 19.5],
+        [0.0, 19.5],
+        &[Press::busy(300.0, Some(0)), Press::busy(120.0, None)],
+    );
+    assert!(both_busy.in_collision(sim.pair, 1.0));
+    assert_eq!(sim.label(&both_busy, 1, quiet), 1);
+    let mut s = both_busy;
+    sim.step(&mut s, [0.0; 2], quiet);
+    sim.step(&mut s, [0.0; 2], quiet);
+    assert!(s.presses()[1].is_free() && !s.presses()[0].is_free());
+    assert!(!s.in_collision(sim.pair, 1.0));
+}
+
+#[test]
+fn background_presses_are_busy_about_as_often_as_the_layouts_presses() {
+    let s = Scenario::embedded();
+    let layout = s.layout("12b2p").unwrap();
+    let load = greedy_high_load(&layout);
+    assert!(
+        load.occupancy > 0.1 && load.occupancy < 0.9,
+        "greedy-high keeps 12b2p's presses busy {}",
+        load.occupancy
+    );
+    assert_eq!(load.job_seconds.len(), data::JOB_QUANTILES);
+    assert!(load.job_seconds.windows(2).all(|w| w[0] <= w[1]));
+    let press_time = |v: fn(&bunkerlab::facility::ContainerSpec) -> f64| {
+        layout.containers.iter().map(move |k| k.press_time(v(k)))
+    };
+    let shortest = press_time(|_| 0.0).fold(f64::INFINITY, f64::min);
+    let longest = press_time(|k| k.capacity).fold(0.0, f64::max);
+    assert!(
+        load.job_seconds[0] >= shortest && load.job_seconds[data::JOB_QUANTILES - 1] <= longest
+    );
+    // A pair that never fills leaves press 1 to the background alone: it
+    // must then be busy at the measured share of step starts.
+    let idle = container("idle", 0.0, 0.0);
+    let sim = PairSimulator {
+        pair: [&idle, &idle],
+        mu: [0.0; 2],
+        sigma: [0.0; 2],
+        delta: 1.0,
+        dt: 60.0,
+        background: Some(&load),
+    };
+    let mut state = PairState::new([0.0; 2], [0.0; 2], &[Press::default(); 2]);
+    let mut rng = seeded(3);
+    let steps = 200_000;
+    let mut busy = 0;
+    for _ in 0..steps {
+        busy += usize::from(!state.presses()[1].is_free());
+        sim.step(&mut state, [0.0; 2], &mut rng);
+        assert!(
+            state.presses()[0].is_free(),
+            "press 0 carries no background"
+        );
+    }
+    let share = busy as f64 / steps as f64;
+    assert!(
+        (share - load.occupancy).abs() < 0.02,
+        "background press busy {share}, the layout's presses {}",
+        load.occupancy
+    );
+}
+
+#[test]
+fn two_press_inference_features_equal_training_features() {
+    let mut env = paper_env("12b2p");
+    let mut policy = Baseline::new(BaselineKind::GreedyHigh);
+    env.reset(11);
+    let mut compared = 0;
+    let set = FeatureSet::new(true, 2);
+    assert_eq!(set.count(), MAX_FEATURES);
+    let layout = env.layout().clone();
+    let (i, j) = (2, 9);
+    for _ in 0..300 {
+        let presses: Vec<Press> = env
+            .presses()
+            .iter()
+            .map(|p| Press::busy(p.remaining, None))
+            .collect();
+        let sim = PairSimulator {
+            pair: [&layout.containers[i], &layout.containers[j]],
+            mu: [layout.containers[i].mu, layout.containers[j].mu],
+            sigma: [layout.containers[i].sigma, layout.containers[j].sigma],
+            delta: 1.0,
+            dt: 60.0,
+            background: None,
+        };
+        let state = PairState::new(
+            [env.volumes()[i], env.volumes()[j]],
+            [env.previous_volumes()[i], env.previous_volumes()[j]],
+            &presses,
+        );
+        let (mut training, mut inference) = ([0.0f32; MAX_FEATURES], [0.0f32; MAX_FEATURES]);
+        sim.features(&state, set, &mut training);
+        pair_features(&env, i, j, set, &mut inference);
+        assert_eq!(training, inference);
+        if env.presses().iter().all(|p| !p.is_free()) {
+            compared += 1;
+            assert!(inference[11] >= inference[10] && inference[10] > 0.0);
+        }
+        if env.step(policy.act(&env)).done() {
+            break;
+        }
+    }
+    assert!(compared > 5, "both presses busy at only {compared} steps");
+}
+
+#[test]
+fn two_press_data_without_a_background_load_are_refused() {
+    let (layout, mut settings) = settings_of("12b2p", 100);
+    settings.background = None;
+    let err = format!(
+        "{:#}",
+        data::generate(&layout, &settings, |_| {}).unwrap_err()
+    );
+    assert!(err.contains("background load"), "{err}");
+    let (one_press, _) = settings_of("12b1p", 100);
+    let (_, two_press_settings) = settings_of("12b2p", 100);
+    let err = format!(
+        "{:#}",
+        data::generate(&one_press, &two_press_settings, |_| {}).unwrap_err()
+    );
+    assert!(err.contains("2 presses"), "{err}");
+}
+
+#[test]
+fn the_override_cuts_collisions_and_overflows_on_a_two_press_layout() {
+    let (layout, settings) = settings_of("24b2p", 200_000);
+    let data = data::generate(&layout, &settings, |_| {}).unwrap();
+    let s = Scenario::embedded();
+    let (model, report) =
+        fit_with_holdout(&data, &gbt_params(&s.file.collision.model, 1), 0.1).unwrap();
+    assert!(
+        report.holdout.auc.unwrap() > 0.75,
+        "AUC {:?}",
+        report.holdout.auc
+    );
+    let eval = Evaluation {
+        layout: Arc::new(layout),
+        config: Arc::new(paper_config()),
+        root_seed: 5,
+        safety_margin: 5.0,
+    };
+    let base = eval.run(&Baseline::new(BaselineKind::GreedyHigh), 0..40);
+    let overridden = eval.run(&wrap(Arc::new(model), 0.1), 0..40);
+    let mean = |runs: &[EpisodeMetrics], f: fn(&EpisodeMetrics) -> f64| {
+        runs.iter().map(f).sum::<f64>() / runs.len() as f64
+    };
+    let collisions = |m: &EpisodeMetrics| m.collisions as f64;
+    let overflows = |m: &EpisodeMetrics| f64::from(u8::from(m.overflow_step.is_some()));
+    // Measured on 200 shifts (docs/collision.md): 138 → 95 collision steps,
+    // overflow rate 0.77 → 0.03.
+    assert!(
+        mean(&overridden, collisions) < 0.85 * mean(&base, collisions),
+        "collisions {} with the override, {} without",
+        mean(&overridden, collisions),
+        mean(&base, collisions)
+    );
+    assert!(
+        mean(&overridden, overflows) + 0.3 < mean(&base, overflows),
+        "overflow rate {} with the override, {} without",
+        mean(&overridden, overflows),
+        mean(&base, overflows)
+    );
 }

@@ -377,3 +377,33 @@ fn layouts_past_the_roster_cycle_and_name_the_copies() {
         assert!(s.layout(refused).is_err(), "{refused}");
     }
 }
+
+/// SHA-256 of the saved pair data file of 20,000 repetitions of `layout`.
+fn pair_data_digest(layout: &str) -> String {
+    use bunkerlab::collision::data::{self, GenerationSettings};
+    let s = Scenario::embedded();
+    let layout = s.layout(layout).unwrap();
+    let mut model = s.file.collision.model.clone();
+    model.repetitions = 20_000;
+    let settings = GenerationSettings::new(&s, &layout, &model);
+    let data = data::generate(&layout, &settings, |_| {}).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("pairs.bin");
+    data::save(&data, &path).unwrap();
+    format!("{:x}", Sha256::digest(std::fs::read(path).unwrap()))
+}
+
+#[test]
+fn one_press_pair_data_are_byte_identical_to_before_presses_were_counted() {
+    // Recorded with commit 7141c09's `bunkerlab collision generate --layout
+    // L --repetitions 20000`, before the pair simulation knew of presses:
+    // the committed one-press models stay reproducible.
+    assert_eq!(
+        pair_data_digest("12b1p"),
+        "8f8fa9a1c173585ab84eefc08edda8faca6c0726ca23f43e65d13199421bac78"
+    );
+    assert_eq!(
+        pair_data_digest("7b1p"),
+        "9238815b754534c3599bc1066c8acefd69f3a9007b0e27876471e7989a195ef7"
+    );
+}

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use super::Policy;
-use crate::collision::features::{write_features, PairSide, MAX_FEATURES};
+use crate::collision::features::{write_features, FeatureSet, PairSide, PressTimes, MAX_FEATURES};
 use crate::collision::PairRisk;
 use crate::scenario::RiskScore;
 use crate::sim::Env;
@@ -59,12 +59,12 @@ impl CollisionOverride {
     /// The risk score of container `i` against every other container.
     /// Only pairs that involve a candidate are ever queried.
     fn risk(&self, env: &Env, i: usize, features: &mut [f32; MAX_FEATURES]) -> f64 {
-        let use_press_time = self.model.uses_press_time();
-        let count = self.model.feature_count();
+        let set = self.model.features();
+        let count = set.count();
         let mut max = 0.0f64;
         let mut none = 1.0f64;
         for j in (0..env.layout().len()).filter(|&j| j != i) {
-            pair_features(env, i, j, use_press_time, features);
+            pair_features(env, i, j, set, features);
             let p = f64::from(self.model.probability(&features[..count]));
             max = max.max(p);
             none *= 1.0 - p;
@@ -78,7 +78,7 @@ impl CollisionOverride {
 
 /// The features of pair `(i, j)` in the facility's current state, with the
 /// roster's nominal rates (an operator knows those, not an episode's draw).
-pub fn pair_features(env: &Env, i: usize, j: usize, use_press_time: bool, out: &mut [f32]) {
+pub fn pair_features(env: &Env, i: usize, j: usize, set: FeatureSet, out: &mut [f32]) {
     let containers = &env.layout().containers;
     let side = |k: usize| PairSide {
         volume: env.volumes()[k],
@@ -87,13 +87,11 @@ pub fn pair_features(env: &Env, i: usize, j: usize, use_press_time: bool, out: &
         mu: containers[k].mu,
         sigma: containers[k].sigma,
     };
-    write_features(
-        &side(i),
-        &side(j),
-        env.first_press_free_in(),
-        use_press_time,
-        out,
-    );
+    let presses = PressTimes {
+        first_free_in: env.first_press_free_in(),
+        second_free_in: env.second_press_free_in(),
+    };
+    write_features(&side(i), &side(j), presses, set, out);
 }
 
 impl Policy for CollisionOverride {

@@ -1,14 +1,19 @@
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::Context;
 use clap::Subcommand;
 
-use crate::collision::data::{self, GenerationSettings};
+use crate::agent::{Baseline, Policy};
+use crate::agent_kind::BaselineKind;
+use crate::collision::data::{self, BackgroundLoad, GenerationSettings, JOB_QUANTILES};
 use crate::collision::model::{fit_with_holdout, gbt_params, reliability_svg};
 use crate::collision::CollisionModel;
+use crate::facility::Layout;
 use crate::progress;
-use crate::scenario::Scenario;
+use crate::scenario::{CollisionModelSettings, Scenario};
+use crate::sim::Env;
 
 #[derive(Subcommand)]
 pub enum Command {
@@ -77,10 +82,8 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         model.repetitions = r;
     }
     let layout = scenario.layout(&args.layout)?;
-    let mut settings = GenerationSettings::new(&scenario, &layout, &model);
-    if let Some(seed) = args.seed {
-        settings.seed = seed;
-    }
+    let seed = args.seed.unwrap_or(scenario.file.seed);
+    let settings = generation_settings(&scenario, &layout, &model, seed)?;
     crate::io::check_writable(&args.out)?;
     if let Some(csv) = &args.csv {
         crate::io::check_writable(csv)?;
@@ -105,9 +108,47 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Shifts of the base policy that measure a layout's press load.
+const BACKGROUND_SHIFTS: u64 = 200;
+
+/// The base policy whose press load a pair's background presses carry.
+const BACKGROUND_POLICY: BaselineKind = BaselineKind::GreedyHigh;
+
+/// The generation settings of `layout`'s pair data with root seed `seed`;
+/// with several presses, with the background load measured on
+/// [`BACKGROUND_SHIFTS`] nominal shifts of the layout under greedy-high.
+pub(crate) fn generation_settings(
+    scenario: &Scenario,
+    layout: &Layout,
+    model: &CollisionModelSettings,
+    seed: u64,
+) -> anyhow::Result<GenerationSettings> {
+    let mut settings = GenerationSettings::new(scenario, layout, model);
+    settings.seed = seed;
+    if layout.presses > 1 {
+        let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
+        let mut env = Env::new(Arc::new(layout.clone()), config);
+        let mut policy = Baseline::new(BACKGROUND_POLICY);
+        let load =
+            BackgroundLoad::measure(&mut env, &policy.name(), BACKGROUND_SHIFTS, seed, |env| {
+                policy.act(env)
+            })?;
+        eprintln!(
+            "{}: presses busy {:.1}% of the time under {} ({} shifts), median job {:.0} s",
+            layout.name,
+            100.0 * load.occupancy,
+            load.policy,
+            load.shifts,
+            load.job_seconds[JOB_QUANTILES / 2]
+        );
+        settings.background = Some(load);
+    }
+    Ok(settings)
+}
+
 /// Generates pair data with a progress bar.
 pub(crate) fn generate_with_progress(
-    layout: &crate::facility::Layout,
+    layout: &Layout,
     settings: &GenerationSettings,
 ) -> anyhow::Result<data::Dataset> {
     let bar = progress::lone(
@@ -123,6 +164,13 @@ fn fit(args: FitArgs) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     crate::io::check_writable(&args.out)?;
     let data = data::load(&args.data)?;
+    anyhow::ensure!(
+        data.settings.scenario_hash == scenario.hash,
+        "{} was generated from another scenario (hash {}) than the one given to fit it (hash {}): pass the scenario it was made with (`--scenario`), so the model records the settings it was fitted with",
+        args.data.display(),
+        data.settings.scenario_hash,
+        scenario.hash
+    );
     let report = fit_and_save(&scenario, &data, &args.out)?;
     println!(
         "{}: AUC {:.4}, Brier {:.4}, log-loss {:.4}, base rate {:.4} on {} held-out rows; fitted on {} rows in {:.1} s",

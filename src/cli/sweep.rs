@@ -4,7 +4,6 @@ use std::time::Instant;
 use anyhow::Context;
 use rayon::prelude::*;
 
-use crate::collision::data::GenerationSettings;
 use crate::decision::Looks;
 use crate::ppo::job::TrainJob;
 use crate::report::{write_report, IncompleteStore};
@@ -192,8 +191,12 @@ fn make_missing_inputs(
             MissingInput::CollisionModel { layout, path } => {
                 eprintln!("fitting the collision model of {layout}");
                 let layout = scenario.layout(&layout)?;
-                let settings =
-                    GenerationSettings::new(scenario, &layout, &scenario.file.collision.model);
+                let settings = super::collision::generation_settings(
+                    scenario,
+                    &layout,
+                    &scenario.file.collision.model,
+                    scenario.file.seed,
+                )?;
                 let data = super::collision::generate_with_progress(&layout, &settings)?;
                 super::collision::fit_and_save(scenario, &data, &path)?;
             }

@@ -1,7 +1,9 @@
 //! Monte Carlo pair data (docs/collision.md): short simulations of two
-//! containers sharing a press under a greedy operator, one labelled row per
-//! repetition, on the simulator's own physics ([`crate::sim::fill`],
-//! [`Press`], [`crate::sim::in_collision`]).
+//! containers sharing the presses under a greedy operator, one labelled row
+//! per repetition, on the simulator's own physics ([`crate::sim::fill`],
+//! [`Press`], [`crate::sim::in_collision`]). With several presses, the
+//! presses the pair does not hold run a background load measured on the
+//! layout itself ([`BackgroundLoad`]).
 
 use std::io::{Read, Write};
 use std::path::Path;
@@ -12,11 +14,12 @@ use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::features::{feature_count, feature_names, write_features, PairSide, MAX_FEATURES};
+use super::features::{write_features, FeatureSet, PairSide, PressTimes, MAX_FEATURES};
 use crate::facility::{ContainerSpec, Layout};
+use crate::limits::MAX_PRESSES;
 use crate::rng::{derive_seed, seeded, SimRng};
 use crate::scenario::{CollisionModelSettings, Scenario};
-use crate::sim::{fill, in_collision, Press};
+use crate::sim::{fill, first_free_in, in_collision, second_free_in, Env, Press};
 
 /// How a data set was made; stored in the file and in the model fitted on it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -35,6 +38,22 @@ pub struct GenerationSettings {
     pub dt: f64,
     pub use_press_time: bool,
     pub features: Vec<String>,
+    /// The layout's presses; absent (1) in files of one-press layouts, so
+    /// those read and write as before presses were counted.
+    #[serde(default = "one_press", skip_serializing_if = "is_one_press")]
+    pub presses: usize,
+    /// The load on the presses the pair does not hold; present exactly when
+    /// `presses` > 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub background: Option<BackgroundLoad>,
+}
+
+fn one_press() -> usize {
+    1
+}
+
+fn is_one_press(presses: &usize) -> bool {
+    *presses == 1
 }
 
 impl GenerationSettings {
@@ -51,12 +70,105 @@ impl GenerationSettings {
             delta: scenario.file.collision.delta,
             dt: scenario.file.episode.dt,
             use_press_time: model.use_press_time,
-            features: feature_names(model.use_press_time),
+            features: FeatureSet::new(model.use_press_time, layout.presses).names(),
+            presses: layout.presses,
+            background: None,
         }
     }
 
+    pub fn feature_set(&self) -> FeatureSet {
+        FeatureSet::new(self.use_press_time, self.presses)
+    }
+
     pub fn feature_count(&self) -> usize {
-        feature_count(self.use_press_time)
+        self.feature_set().count()
+    }
+}
+
+/// How many evenly spaced quantiles of the press-job lengths a
+/// [`BackgroundLoad`] keeps.
+pub const JOB_QUANTILES: usize = 64;
+
+/// The outside load on presses 1.. of a pair simulation with several
+/// presses: at each step, each of those presses that is free takes an
+/// outside job with probability `start_probability`, of a length drawn from
+/// `job_seconds`. Both are measured on whole shifts of the layout under a
+/// base policy, so that those presses are busy about as often, and for as
+/// long at a time, as the layout's presses are (docs/collision.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BackgroundLoad {
+    /// The base policy it was measured under.
+    pub policy: String,
+    pub shifts: u64,
+    /// The share of press-steps that began with the press busy.
+    pub occupancy: f64,
+    /// Press-job lengths, seconds: `JOB_QUANTILES` quantiles at (q + ½) / Q.
+    pub job_seconds: Vec<f64>,
+    pub start_probability: f64,
+}
+
+impl BackgroundLoad {
+    /// Runs `shifts` shifts of `env` under `act` (seeded from `seed`) and
+    /// measures its press occupancy and job lengths.
+    pub fn measure(
+        env: &mut Env,
+        policy: &str,
+        shifts: u64,
+        seed: u64,
+        mut act: impl FnMut(&Env) -> usize,
+    ) -> anyhow::Result<Self> {
+        let presses = env.presses().len();
+        let (mut busy, mut press_steps) = (0usize, 0usize);
+        let mut jobs = Vec::new();
+        for shift in 0..shifts {
+            env.reset(derive_seed(seed, "collision-background", shift));
+            loop {
+                let step = env.step(act(env));
+                busy += presses - step.events.idle_presses;
+                press_steps += presses;
+                if let Some((k, volume)) = step.events.emptied {
+                    jobs.push(env.layout().containers[k].press_time(volume));
+                }
+                if step.done() {
+                    break;
+                }
+            }
+        }
+        ensure!(
+            !jobs.is_empty(),
+            "{policy} emptied no container in {shifts} shifts of {}: no press load to measure",
+            env.layout().name
+        );
+        jobs.sort_by(f64::total_cmp);
+        let job_seconds: Vec<f64> = (0..JOB_QUANTILES)
+            .map(|q| jobs[(q * 2 + 1) * jobs.len() / (2 * JOB_QUANTILES)])
+            .collect();
+        let occupancy = busy as f64 / press_steps as f64;
+        // A job of L seconds started at a step keeps its press busy at the
+        // next ceil(L / dt) - 1 step starts; a free press waits 1 / p step
+        // starts on average, so p sets the share of busy step starts.
+        let dt = env.config().dt;
+        let busy_starts = job_seconds
+            .iter()
+            .map(|l| ((l / dt).ceil() - 1.0).max(0.0))
+            .sum::<f64>()
+            / JOB_QUANTILES as f64;
+        let start_probability = if occupancy >= 1.0 || busy_starts == 0.0 {
+            1.0
+        } else {
+            (occupancy / ((1.0 - occupancy) * busy_starts)).min(1.0)
+        };
+        Ok(Self {
+            policy: policy.to_string(),
+            shifts,
+            occupancy,
+            job_seconds,
+            start_probability,
+        })
+    }
+
+    fn job(&self, rng: &mut SimRng) -> f64 {
+        self.job_seconds[rng.gen_range(0..self.job_seconds.len())]
     }
 }
 
@@ -90,13 +202,14 @@ pub struct PairRow {
     pub label: u8,
 }
 
-/// The state of a simulated pair; the press's `pressing` is `None` when it
-/// works for a container outside the pair (as at the start of a repetition).
+/// The state of a simulated pair; a press's `pressing` is `None` when it
+/// works for a container outside the pair.
 #[derive(Debug, Clone, Copy)]
 pub struct PairState {
     pub volumes: [f64; 2],
     pub previous: [f64; 2],
-    pub press: Press,
+    presses: [Press; MAX_PRESSES],
+    press_count: usize,
 }
 
 /// A pair is in collision as soon as one of its containers waits for the
@@ -104,16 +217,26 @@ pub struct PairState {
 const PAIR_MIN_WAITING: usize = 1;
 
 impl PairState {
-    /// The pair's collision state: the press is busy and a container of the
-    /// pair that it does not work on waits at or above `hi − delta`.
+    /// At most [`MAX_PRESSES`] presses.
+    pub fn new(volumes: [f64; 2], previous: [f64; 2], presses: &[Press]) -> Self {
+        let mut all = [Press::default(); MAX_PRESSES];
+        all[..presses.len()].copy_from_slice(presses);
+        Self {
+            volumes,
+            previous,
+            presses: all,
+            press_count: presses.len(),
+        }
+    }
+
+    pub fn presses(&self) -> &[Press] {
+        &self.presses[..self.press_count]
+    }
+
+    /// The pair's collision state: every press is busy and a container of
+    /// the pair that none works on waits at or above `hi − delta`.
     pub fn in_collision(&self, pair: [&ContainerSpec; 2], delta: f64) -> bool {
-        in_collision(
-            &self.volumes,
-            pair,
-            std::slice::from_ref(&self.press),
-            delta,
-            PAIR_MIN_WAITING,
-        )
+        in_collision(&self.volumes, pair, self.presses(), delta, PAIR_MIN_WAITING)
     }
 }
 
@@ -124,13 +247,15 @@ pub struct PairSimulator<'a> {
     pub sigma: [f64; 2],
     pub delta: f64,
     pub dt: f64,
+    /// The load on presses 1..; `None` with one press.
+    pub background: Option<&'a BackgroundLoad>,
 }
 
 impl PairSimulator<'_> {
-    /// The greedy pair operator: when the press is free, the container
+    /// The greedy pair operator: when a press is free, the container
     /// further past its `hi − delta`, if either is and it holds material.
     pub fn greedy_choice(&self, s: &PairState) -> Option<usize> {
-        if !s.press.is_free() {
+        if !s.presses().iter().any(Press::is_free) {
             return None;
         }
         let over = |k: usize| s.volumes[k] - (self.pair[k].hi - self.delta);
@@ -139,32 +264,42 @@ impl PairSimulator<'_> {
     }
 
     /// One step of the facility's physics under the greedy pair operator:
-    /// the emptying, the other container's fill with standard normal
+    /// the emptying (on the lowest-index free press), the background jobs
+    /// (drawn from `rng`), the other container's fill with standard normal
     /// `noise`, the press countdown.
-    pub fn step(&self, s: &mut PairState, noise: [f64; 2]) {
+    pub fn step(&self, s: &mut PairState, noise: [f64; 2], rng: &mut SimRng) {
         s.previous = s.volumes;
         let emptied = self.greedy_choice(s);
+        let count = s.press_count;
         if let Some(k) = emptied {
-            s.press.start(k, self.pair[k].press_time(s.volumes[k]));
+            let press = s.presses[..count]
+                .iter_mut()
+                .find(|p| p.is_free())
+                .expect("the operator empties only with a press free");
+            press.start(k, self.pair[k].press_time(s.volumes[k]));
             s.volumes[k] = 0.0;
+        }
+        if let Some(load) = self.background {
+            for press in &mut s.presses[1..count] {
+                if press.is_free() && rng.gen::<f64>() < load.start_probability {
+                    *press = Press::busy(load.job(rng), None);
+                }
+            }
         }
         let drift = self.mu.map(|mu| mu * self.dt);
         let scale = self.sigma.map(|sigma| sigma * self.dt.sqrt());
         fill(&mut s.volumes, &drift, &scale, emptied, |k| noise[k]);
-        s.press.count_down(self.dt);
+        for press in &mut s.presses[..count] {
+            press.count_down(self.dt);
+        }
     }
 
     /// 1 if the pair is in its collision state at any of the `horizon` states
-    /// after `from`, driven by `noise(step)`; the trajectory is not changed.
-    pub fn label(
-        &self,
-        from: &PairState,
-        horizon: usize,
-        mut noise: impl FnMut() -> [f64; 2],
-    ) -> u8 {
+    /// after `from`, driven by `rng`; the trajectory is not changed.
+    pub fn label(&self, from: &PairState, horizon: usize, rng: &mut SimRng) -> u8 {
         let mut s = *from;
         for _ in 0..horizon {
-            self.step(&mut s, noise());
+            self.step(&mut s, normals(rng), rng);
             if s.in_collision(self.pair, self.delta) {
                 return 1;
             }
@@ -172,7 +307,7 @@ impl PairSimulator<'_> {
         0
     }
 
-    pub fn features(&self, s: &PairState, use_press_time: bool, out: &mut [f32]) {
+    pub fn features(&self, s: &PairState, set: FeatureSet, out: &mut [f32]) {
         let side = |k: usize| PairSide {
             volume: s.volumes[k],
             previous_volume: s.previous[k],
@@ -180,7 +315,11 @@ impl PairSimulator<'_> {
             mu: self.mu[k],
             sigma: self.sigma[k],
         };
-        write_features(&side(0), &side(1), s.press.remaining, use_press_time, out);
+        let presses = PressTimes {
+            first_free_in: first_free_in(s.presses()),
+            second_free_in: second_free_in(s.presses()),
+        };
+        write_features(&side(0), &side(1), presses, set, out);
     }
 }
 
@@ -189,8 +328,10 @@ fn normals(rng: &mut SimRng) -> [f64; 2] {
 }
 
 /// Repetition `index`: a random ordered pair with rates within ±spread of
-/// the roster, random volumes below the higher peaks and a random press
-/// time, run for a random `1..=lead_steps` steps, then labelled.
+/// the roster, random volumes below the higher peaks, press 0 busy for a
+/// random time (and each background press busy with the measured occupancy,
+/// for a random part of a job), run for a random `1..=lead_steps` steps,
+/// then labelled.
 pub fn repetition(layout: &Layout, settings: &GenerationSettings, index: u64) -> PairRow {
     let mut rng = seeded(derive_seed(settings.seed, "collision-data", index));
     let n = layout.len();
@@ -208,26 +349,29 @@ pub fn repetition(layout: &Layout, settings: &GenerationSettings, index: u64) ->
         ],
         delta: settings.delta,
         dt: settings.dt,
+        background: settings.background.as_ref(),
     };
     let volumes = [pair[0].hi * rng.gen::<f64>(), pair[1].hi * rng.gen::<f64>()];
     let longest = pair[0]
         .press_time(pair[0].hi)
         .max(pair[1].press_time(pair[1].hi));
-    let mut state = PairState {
-        volumes,
-        previous: volumes,
-        press: Press {
-            remaining: longest * rng.gen::<f64>(),
-            pressing: None,
-        },
-    };
+    let mut presses = [Press::default(); MAX_PRESSES];
+    presses[0] = Press::busy(longest * rng.gen::<f64>(), None);
+    if let Some(load) = sim.background {
+        for press in &mut presses[1..settings.presses] {
+            if rng.gen::<f64>() < load.occupancy {
+                *press = Press::busy(load.job(&mut rng) * rng.gen::<f64>(), None);
+            }
+        }
+    }
+    let mut state = PairState::new(volumes, volumes, &presses[..settings.presses]);
     let lead = rng.gen_range(1..=settings.lead_steps);
     for _ in 0..lead {
-        sim.step(&mut state, normals(&mut rng));
+        sim.step(&mut state, normals(&mut rng), &mut rng);
     }
     let mut features = [0.0f32; MAX_FEATURES];
-    sim.features(&state, settings.use_press_time, &mut features);
-    let label = sim.label(&state, settings.horizon, || normals(&mut rng));
+    sim.features(&state, settings.feature_set(), &mut features);
+    let label = sim.label(&state, settings.horizon, &mut rng);
     PairRow { features, label }
 }
 
@@ -242,11 +386,16 @@ pub fn generate(
         "layout `{}` has fewer than two containers: no pairs",
         layout.name
     );
-    // The pair simulation shares one press; with more, a pair collides only
-    // while the other presses are busy too, which it does not model yet.
     ensure!(
-        layout.presses == 1,
-        "layout `{}` has {} presses: the pairwise collision data model one press so far (docs/collision.md)",
+        settings.presses == layout.presses && (1..=MAX_PRESSES).contains(&settings.presses),
+        "the generation settings are for {} presses, layout `{}` has {}",
+        settings.presses,
+        layout.name,
+        layout.presses
+    );
+    ensure!(
+        (settings.presses > 1) == settings.background.is_some(),
+        "layout `{}` has {} press(es): a background load is needed exactly with more than one (docs/collision.md)",
         layout.name,
         layout.presses
     );
@@ -336,10 +485,21 @@ fn parse(bytes: &[u8]) -> anyhow::Result<Dataset> {
         "{rows} rows: at most {} (one per repetition)",
         crate::limits::MAX_REPETITIONS
     );
+    ensure!(
+        (1..=MAX_PRESSES).contains(&settings.presses)
+            && (settings.presses > 1) == settings.background.is_some(),
+        "{} presses {} a background load: one press has none, several need one",
+        settings.presses,
+        if settings.background.is_some() {
+            "with"
+        } else {
+            "without"
+        }
+    );
     let rows = rows as usize;
     let n_features = settings.feature_count();
     ensure!(
-        settings.features == feature_names(settings.use_press_time),
+        settings.features == settings.feature_set().names(),
         "the features {:?} are not the ones this version computes",
         settings.features
     );

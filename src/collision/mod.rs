@@ -12,8 +12,8 @@ pub use model::CollisionModel;
 /// features of [`features::write_features`].
 pub trait PairRisk: Send + Sync {
     fn probability(&self, features: &[f32]) -> f32;
-    fn uses_press_time(&self) -> bool;
+    fn features(&self) -> features::FeatureSet;
     fn feature_count(&self) -> usize {
-        features::feature_count(self.uses_press_time())
+        self.features().count()
     }
 }

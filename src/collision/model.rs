@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use super::classifier::{fit, Classifier, Evaluation, GbtParams};
 use super::data::{Dataset, GenerationSettings};
-use super::features::{feature_names, MAX_FEATURES};
+use super::features::{FeatureSet, MAX_FEATURES};
 use super::PairRisk;
 use crate::facility::Layout;
 use crate::render::chart::{lines, LineSeries};
@@ -28,8 +28,8 @@ impl PairRisk for CollisionModel {
         self.classifier.predict_proba_one(features)
     }
 
-    fn uses_press_time(&self) -> bool {
-        self.generation.use_press_time
+    fn features(&self) -> FeatureSet {
+        self.generation.feature_set()
     }
 }
 
@@ -113,13 +113,17 @@ impl CollisionModel {
         let model = Self::load(path)?;
         let containers: Vec<&str> = layout.containers.iter().map(|k| k.name.as_str()).collect();
         ensure!(
-            model.generation.layout == layout.name && model.generation.containers == containers,
-            "{}: a collision model of layout {} (containers {}), not of {} (containers {}): fit one for {} with `bunkerlab collision generate --layout {}` and `bunkerlab collision fit`",
+            model.generation.layout == layout.name
+                && model.generation.containers == containers
+                && model.generation.presses == layout.presses,
+            "{}: a collision model of layout {} (containers {}; {} press(es)), not of {} (containers {}; {} press(es)): fit one for {} with `bunkerlab collision generate --layout {}` and `bunkerlab collision fit`",
             path.display(),
             model.generation.layout,
             model.generation.containers.join(", "),
+            model.generation.presses,
             layout.name,
             containers.join(", "),
+            layout.presses,
             layout.name,
             layout.name
         );
@@ -135,7 +139,7 @@ impl CollisionModel {
         let generation: GenerationSettings = serde_json::from_value(meta)
             .context("its metadata lacks the generation settings (a model made before models recorded their containers: refit it with `bunkerlab collision fit`)")
             .with_context(what)?;
-        let expected = feature_names(generation.use_press_time);
+        let expected = generation.feature_set().names();
         ensure!(
             generation.features == expected,
             "{}: the model's features {:?} differ from this version's {:?}; regenerate it with `bunkerlab collision generate` and `bunkerlab collision fit`",

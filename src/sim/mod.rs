@@ -175,6 +175,30 @@ pub fn in_collision<'a>(
         && waiting_count(volumes, containers, presses, delta) >= min_waiting
 }
 
+/// Seconds until the first of `presses` is free (0 when one is).
+pub fn first_free_in(presses: &[Press]) -> f64 {
+    presses
+        .iter()
+        .map(|p| p.remaining)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Seconds until a second of `presses` is free, besides the first: how long
+/// the presses can take one more request after the next (infinite with one
+/// press).
+pub fn second_free_in(presses: &[Press]) -> f64 {
+    let (mut first, mut second) = (f64::INFINITY, f64::INFINITY);
+    for p in presses {
+        if p.remaining < first {
+            second = first;
+            first = p.remaining;
+        } else if p.remaining < second {
+            second = p.remaining;
+        }
+    }
+    second
+}
+
 /// One facility in one episode.
 #[derive(Debug, Clone)]
 pub struct Env {
@@ -345,28 +369,12 @@ impl Env {
 
     /// Seconds until the first press is free (0 when one is).
     pub fn first_press_free_in(&self) -> f64 {
-        self.presses
-            .iter()
-            .map(|p| p.remaining)
-            .fold(f64::INFINITY, f64::min)
+        first_free_in(&self.presses)
     }
 
-    /// Seconds until a second press is free, besides the first: how long
-    /// the presses can take one more request after the next (infinite with
-    /// one press).
+    /// Seconds until a second press is free (infinite with one press).
     pub fn second_press_free_in(&self) -> f64 {
-        let first = self
-            .presses
-            .iter()
-            .enumerate()
-            .min_by(|a, b| a.1.remaining.total_cmp(&b.1.remaining))
-            .map(|(i, _)| i);
-        self.presses
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| Some(*i) != first)
-            .map(|(_, p)| p.remaining)
-            .fold(f64::INFINITY, f64::min)
+        second_free_in(&self.presses)
     }
 
     pub fn presses(&self) -> &[Press] {
