@@ -13,9 +13,11 @@ use crate::stats::{summarize, Summary};
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EpisodeMetrics {
     pub steps: usize,
-    /// Steps that began with a press free, per press: press-steps idle / M
-    /// (docs/model.md, "Metrics"), so layouts with different M compare.
-    pub idle: f64,
+    /// Press-steps that began with the press free; the `idle` metric divides
+    /// them by `presses` (docs/model.md, "Metrics"), so layouts with
+    /// different M compare.
+    pub idle_press_steps: usize,
+    pub presses: usize,
     /// Steps that began in the collision state.
     pub collisions: usize,
     pub empties: usize,
@@ -41,10 +43,11 @@ pub struct EpisodeMetrics {
 }
 
 impl EpisodeMetrics {
-    pub fn new(containers: usize) -> Self {
+    pub fn new(containers: usize, presses: usize) -> Self {
         Self {
             steps: 0,
-            idle: 0.0,
+            idle_press_steps: 0,
+            presses,
             collisions: 0,
             empties: 0,
             volume: 0.0,
@@ -73,7 +76,7 @@ impl EpisodeMetrics {
     ) {
         let events = &step.events;
         self.steps += 1;
-        self.idle += events.idle_presses as f64 / layout.presses as f64;
+        self.idle_press_steps += events.idle_presses;
         self.collisions += usize::from(events.collision);
         if let Some((i, e)) = events.emptied {
             let k = &layout.containers[i];
@@ -121,7 +124,7 @@ impl EpisodeMetrics {
         let empties = self.empties as f64;
         match metric {
             Metric::Steps => self.steps as f64,
-            Metric::Idle => self.idle,
+            Metric::Idle => self.idle_press_steps as f64 / self.presses as f64,
             Metric::Collisions => self.collisions as f64,
             Metric::CollisionsPer100 => 100.0 * ratio(self.collisions as f64, self.steps as f64),
             Metric::Empties => empties,
@@ -333,7 +336,7 @@ mod tests {
     #[test]
     fn an_undefined_metric_is_null_in_the_json_and_nan_when_read() {
         // No empties: the ratio metrics are undefined in every episode.
-        let evaluation = EpisodeSummaries::of(&[EpisodeMetrics::new(2)]);
+        let evaluation = EpisodeSummaries::of(&[EpisodeMetrics::new(2, 1)]);
         assert!(evaluation.mean(Metric::DevPct).is_nan());
         assert_eq!(evaluation.mean(Metric::Steps), 0.0);
         let json = serde_json::to_value(&evaluation).unwrap();
@@ -352,9 +355,9 @@ mod tests {
 
     #[test]
     fn summaries_are_written_with_mean_n_se_and_std() {
-        let mut episode = EpisodeMetrics::new(2);
+        let mut episode = EpisodeMetrics::new(2, 1);
         episode.steps = 600;
-        let episodes = [episode.clone(), EpisodeMetrics::new(2), episode];
+        let episodes = [episode.clone(), EpisodeMetrics::new(2, 1), episode];
         let json = serde_json::to_value(EpisodeSummaries::of(&episodes)).unwrap();
         // Steps 600, 0, 600: mean 400, std √((200² + 400² + 200²) / 2).
         let std = 120_000f64.sqrt();

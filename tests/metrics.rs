@@ -93,7 +93,7 @@ fn metrics_of_a_hand_built_episode() {
             ),
         ),
     ];
-    let mut m = EpisodeMetrics::new(2);
+    let mut m = EpisodeMetrics::new(2, 1);
     for (action, s) in &trace {
         m.record(&layout, &config, 5.0, *action, s);
     }
@@ -130,7 +130,7 @@ fn metrics_of_a_hand_built_episode() {
 
 #[test]
 fn ratios_over_no_empties_are_undefined_not_zero() {
-    let m = EpisodeMetrics::new(3);
+    let m = EpisodeMetrics::new(3, 1);
     assert!(m.value(Metric::DevPct).is_nan());
     assert!(m.value(Metric::SafetyPct).is_nan());
     assert!(m.value(Metric::RewardPerAction).is_nan());

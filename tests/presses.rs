@@ -335,11 +335,10 @@ fn idle_time_is_press_steps_idle_per_press() {
         let metrics = evaluation.run_episode(&mut env, &mut policy, 0, |_, _, step| {
             press_steps_idle += step.events.idle_presses;
         });
-        assert_eq!(
-            metrics.idle,
-            press_steps_idle as f64 / layout.presses as f64
-        );
-        assert!(metrics.idle <= metrics.steps as f64);
+        assert_eq!(metrics.idle_press_steps, press_steps_idle);
+        let idle = metrics.value(bunkerlab::metrics::Metric::Idle);
+        assert_eq!(idle, press_steps_idle as f64 / layout.presses as f64);
+        assert!(idle <= metrics.steps as f64);
     }
 }
 

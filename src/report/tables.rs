@@ -40,9 +40,12 @@ const SAFETY_METRICS: [Metric; 2] = [Metric::Overflow, Metric::SafetyPct];
 /// The sizing targets' figures, split in two tables that fit a PDF page.
 const TARGET_METRICS: [Metric; 3] = [Metric::Overflow, Metric::SafetyPct, Metric::Collisions];
 const QUALITY_METRICS: [Metric; 3] = [Metric::DevPct, Metric::Throughput, Metric::HigherPeakPct];
-const THROUGHPUT_METRICS: [Metric; 4] = [
+/// Throughput per press-hour beside the total volume: layouts with
+/// different numbers of presses compare on the first.
+const THROUGHPUT_METRICS: [Metric; 5] = [
     Metric::Idle,
     Metric::Volume,
+    Metric::Throughput,
     Metric::Empties,
     Metric::PressHours,
 ];
@@ -307,7 +310,8 @@ pub(crate) fn population_targets(variant: &VariantAnalysis) -> Vec<Table> {
         .collect()
 }
 
-/// Idle time, volume, empties and press hours of every deployed policy.
+/// Idle time, volume, throughput, empties and press hours of every
+/// deployed policy.
 pub(crate) fn throughput(variant: &VariantAnalysis) -> Option<Table> {
     evaluated(variant, Answer::Deployed, &THROUGHPUT_METRICS)
 }
