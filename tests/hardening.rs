@@ -631,7 +631,7 @@ fn small_store() -> &'static (tempfile::TempDir, Vec<u8>) {
         let options = SweepOptions {
             out_dir: study.path().join("out"),
             models_dir: study.path().join("models"),
-            resume: false,
+            fresh: false,
             fail_after: None,
             progress: false,
         };

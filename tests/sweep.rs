@@ -214,19 +214,27 @@ fn a_crashed_sweep_resumes_to_the_same_store(dir: &Path) {
         "{} of {total} cells survived the crash",
         partial.len()
     );
-    let again = bunkerlab(dir, &["sweep", "small.toml", "--out", "crashed"]);
-    assert!(
-        String::from_utf8_lossy(&again.stderr).contains("--resume"),
-        "a second run without --resume is refused"
-    );
-    let log = ok(bunkerlab(
-        dir,
-        &["sweep", "small.toml", "--out", "crashed", "--resume"],
-    ));
+    // Rerunning the same command resumes, and says so.
+    let log = ok(bunkerlab(dir, &["sweep", "small.toml", "--out", "crashed"]));
+    assert!(log.contains("exists: resuming it"), "{log}");
     assert!(
         log.contains(&format!("kept {} finished", partial.len())),
         "{log}"
     );
+    assert_eq!(dump(&dir.join("crashed")), dump(&dir.join("full")));
+    // Once more on the finished store: nothing to run, the same store.
+    let log = ok(bunkerlab(dir, &["sweep", "small.toml", "--out", "crashed"]));
+    assert!(
+        log.contains(&format!("ran 0 cells, kept {total} finished")),
+        "{log}"
+    );
+    assert_eq!(dump(&dir.join("crashed")), dump(&dir.join("full")));
+    // --fresh starts over: every cell runs again, to the same results.
+    let log = ok(bunkerlab(
+        dir,
+        &["sweep", "small.toml", "--out", "crashed", "--fresh"],
+    ));
+    assert!(log.contains(&format!("ran {total} cells, kept 0")), "{log}");
     assert_eq!(dump(&dir.join("crashed")), dump(&dir.join("full")));
 }
 
@@ -300,8 +308,13 @@ fn shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir: &P
         "{}",
         String::from_utf8_lossy(&refused.stderr)
     );
-    let resume_other = bunkerlab(dir, &["sweep", "other.toml", "--out", "full", "--resume"]);
-    assert!(String::from_utf8_lossy(&resume_other.stderr).contains("different scenario"));
+    let resume_other = bunkerlab(dir, &["sweep", "other.toml", "--out", "full"]);
+    assert!(!resume_other.status.success());
+    let err = String::from_utf8_lossy(&resume_other.stderr);
+    assert!(
+        err.contains("different scenario") && err.contains("--fresh"),
+        "{err}"
+    );
 }
 
 fn the_report_is_rebuilt_byte_for_byte_from_the_store(dir: &Path) {
@@ -386,10 +399,7 @@ fn damaged_or_busy_stores_are_refused(dir: &Path) {
         "holds 1 of its 2 shifts",
     );
     refused(
-        bunkerlab(
-            dir,
-            &["sweep", "small.toml", "--out", "truncated", "--resume"],
-        ),
+        bunkerlab(dir, &["sweep", "small.toml", "--out", "truncated"]),
         "the store is damaged or was altered",
     );
     refused(
@@ -469,7 +479,11 @@ fn damaged_or_busy_stores_are_refused(dir: &Path) {
     // A store in use by another run.
     let writer = Store::open_to_write(&store_path(&dir.join("merged"))).unwrap();
     refused(
-        bunkerlab(dir, &["sweep", "small.toml", "--out", "merged", "--resume"]),
+        bunkerlab(dir, &["sweep", "small.toml", "--out", "merged"]),
+        "in use by another run",
+    );
+    refused(
+        bunkerlab(dir, &["sweep", "small.toml", "--out", "merged", "--fresh"]),
         "in use by another run",
     );
     refused(

@@ -18,9 +18,11 @@ pub struct SweepArgs {
     /// Output folder of the store and the report (default: reports/<name>).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Continue an interrupted sweep in --out: finished cells are kept.
+    /// Delete the store in --out and start over. Without it, a store of
+    /// the same scenario and grid is resumed (finished cells are kept) and
+    /// any other store is refused.
     #[arg(long)]
-    resume: bool,
+    fresh: bool,
     /// Worker threads, 1 to 256 (default: one per core).
     #[arg(long, value_parser = crate::limits::parse_jobs)]
     jobs: Option<usize>,
@@ -42,7 +44,7 @@ pub struct SweepArgs {
     /// Train policies and fit collision models that are missing, first.
     #[arg(long)]
     train_missing: bool,
-    /// Abort after this many committed cells (to test --resume).
+    /// Abort after this many committed cells (to test resuming).
     #[cfg(feature = "fault-injection")]
     #[arg(long, hide = true)]
     fail_after: Option<usize>,
@@ -97,7 +99,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     let options = SweepOptions {
         out_dir: out.clone(),
         models_dir: args.models.clone(),
-        resume: args.resume,
+        fresh: args.fresh,
         #[cfg(feature = "fault-injection")]
         fail_after: args.fail_after,
         progress: true,

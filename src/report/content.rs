@@ -58,7 +58,7 @@ pub(crate) fn document<'a>(
         elements.push(Element::Paragraph(
             "This store does not hold the whole sweep (a killed run or a single shard): every \
              layout whose evaluation is missing or unfinished counts as undecided. Resume the \
-             sweep with `--resume`, or merge the shards, to finish it."
+             sweep (rerunning it resumes), or merge the shards, to finish it."
                 .into(),
         ));
     }

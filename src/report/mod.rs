@@ -104,7 +104,7 @@ pub fn write_report(
     anyhow::ensure!(
         analysis.completeness.is_complete() || incomplete == IncompleteStore::Mark,
         "the store holds part of its grid ({}); a report from it would answer from that part. \
-Finish the sweep (the same `bunkerlab sweep` command with --resume), or merge the missing shards; \
+Finish the sweep (rerun the same `bunkerlab sweep` command: it resumes), or merge the missing shards; \
 or add --incomplete to write a report marked incomplete",
         analysis.completeness.text()
     );

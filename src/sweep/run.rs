@@ -31,7 +31,8 @@ use crate::sim::{Env, EnvConfig};
 pub struct SweepOptions {
     pub out_dir: PathBuf,
     pub models_dir: PathBuf,
-    pub resume: bool,
+    /// Replace an existing store instead of resuming it.
+    pub fresh: bool,
     /// Abort the process after this many committed cells, as a crash
     /// would (for the resume test).
     #[cfg(feature = "fault-injection")]
@@ -194,10 +195,19 @@ pub fn run_sweep(
     options: &SweepOptions,
 ) -> anyhow::Result<SweepOutcome> {
     let path = store_path(&options.out_dir);
-    let mut store = if options.resume && path.exists() {
-        Store::resume(&path, scenario, grid)?
-    } else {
+    let mut store = if !path.exists() {
         Store::create(&path, scenario, grid)?
+    } else if options.fresh {
+        Store::remove(&path)?;
+        Store::create(&path, scenario, grid)?
+    } else {
+        if options.progress {
+            eprintln!(
+                "{} exists: resuming it, finished cells are kept (--fresh starts over)",
+                path.display()
+            );
+        }
+        Store::resume(&path, scenario, grid)?
     };
     let mut records: BTreeMap<GroupKey, Vec<EpisodeRecord>> = BTreeMap::new();
     for record in store.contents()?.episodes {

@@ -72,7 +72,7 @@ impl Store {
     pub fn create(path: &Path, scenario: &Scenario, grid: &Grid) -> anyhow::Result<Self> {
         ensure!(
             !path.exists(),
-            "{} already exists: add --resume to continue that sweep, or remove it to start over",
+            "{} already exists: run the sweep without --fresh to resume it, or with --fresh to start over",
             path.display()
         );
         if let Some(dir) = path.parent() {
@@ -115,6 +115,21 @@ impl Store {
         })
     }
 
+    /// Deletes a store and its SQLite journal files, refusing one that
+    /// another run has open.
+    pub fn remove(path: &Path) -> anyhow::Result<()> {
+        let _held = lock(path, Access::Write)?;
+        for suffix in ["", "-wal", "-shm"] {
+            let file = PathBuf::from(format!("{}{suffix}", path.display()));
+            match std::fs::remove_file(&file) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(e).with_context(|| format!("removing {}", file.display())),
+            }
+        }
+        Ok(())
+    }
+
     /// Opens an existing store to resume it; refuses one made from another
     /// scenario or for another grid.
     pub fn resume(path: &Path, scenario: &Scenario, grid: &Grid) -> anyhow::Result<Self> {
@@ -122,7 +137,7 @@ impl Store {
         let stored = store.meta("scenario_hash")?;
         ensure!(
             stored == scenario.hash,
-            "{} was made from a different scenario (sha256 {} there, {} in {}): resuming would mix results; start a new sweep in another folder",
+            "{} was made from a different scenario (sha256 {} there, {} in {}): resuming would mix results; start a new sweep in another folder (--out), or replace it with --fresh",
             path.display(),
             &stored[..16.min(stored.len())],
             &scenario.hash[..16],
@@ -131,7 +146,7 @@ impl Store {
         let stored = store.grid()?;
         ensure!(
             &stored == grid,
-            "{} was made for another grid (layouts {}, agents {}, variants {}): resuming would mix results; resume with the same --layouts/--agents/--variants, or start a new sweep in another folder",
+            "{} was made for another grid (layouts {}, agents {}, variants {}): resuming would mix results; resume with the same --layouts/--agents/--variants, start a new sweep in another folder (--out), or replace it with --fresh",
             path.display(),
             stored.layouts.iter().map(|(l, _)| l.as_str()).collect::<Vec<_>>().join(","),
             stored.agents.iter().map(|a| a.name()).collect::<Vec<_>>().join(","),
