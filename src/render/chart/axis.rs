@@ -16,20 +16,42 @@ pub(super) struct Axis {
     pub(super) is_empty: bool,
 }
 
+/// Whether an axis reaches zero.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Zero {
+    /// Bars grow from zero.
+    Always,
+    /// A quantity none of whose values is negative (a rate, a count, a
+    /// volume) is drawn from zero, so that heights compare.
+    IfNonNegative,
+    /// Positions (θ, layout size, time): the range of the values, never
+    /// padded below zero when none is negative.
+    Never,
+}
+
 impl Axis {
+    /// Ticks at "nice" steps over the finite `values`. Values that are all
+    /// whole numbers and spread over at least 2 (container counts, steps)
+    /// get whole-number ticks.
     pub(super) fn covering(
         values: impl Iterator<Item = f64>,
-        include_zero: bool,
+        zero: Zero,
         target_ticks: usize,
     ) -> Axis {
-        let (min, max) = values
-            .filter(|v| v.is_finite())
-            .fold(None, |acc: Option<(f64, f64)>, v| match acc {
-                None => Some((v, v)),
-                Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
-            })
-            .map_or((f64::NAN, f64::NAN), |extent| extent);
+        let (mut min, mut max, mut whole) = (f64::INFINITY, f64::NEG_INFINITY, true);
+        for v in values.filter(|v| v.is_finite()) {
+            min = min.min(v);
+            max = max.max(v);
+            whole &= v.fract() == 0.0;
+        }
         let is_empty = !min.is_finite();
+        let counts = !is_empty && whole && max - min >= 2.0;
+        let non_negative = !is_empty && min >= 0.0;
+        let include_zero = match zero {
+            Zero::Always => true,
+            Zero::IfNonNegative => non_negative,
+            Zero::Never => false,
+        };
         let (mut lo, mut hi) = if is_empty { (0.0, 1.0) } else { (min, max) };
         if include_zero {
             lo = lo.min(0.0);
@@ -41,7 +63,10 @@ impl Axis {
             lo -= pad;
             hi += pad;
         }
-        let step = nice_step((hi - lo) / target_ticks.max(1) as f64);
+        let mut step = nice_step((hi - lo) / target_ticks.max(1) as f64);
+        if counts {
+            step = step.max(1.0);
+        }
         let (data_lo, data_hi) = (lo, hi);
         let mut lo = (data_lo / step).floor() * step;
         let mut hi = (data_hi / step).ceil() * step;
@@ -54,6 +79,9 @@ impl Axis {
         }
         if hi - data_hi < touch && !(include_zero && data_hi == 0.0) {
             hi += step;
+        }
+        if non_negative {
+            lo = lo.max(0.0);
         }
         let first = (lo / step).round() as i64;
         let last = (hi / step).round() as i64;

@@ -16,7 +16,7 @@ mod tests;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use axis::{category_at, Axis};
+use axis::{category_at, Axis, Zero};
 use draw::{
     draw_error_bar, draw_line_series, draw_mesh, draw_no_data, draw_reference_line, draw_title,
     fit_font_px, series_color, text_style, title_height,
@@ -100,7 +100,7 @@ pub fn grouped_bars(
     series: &[Series],
 ) -> anyhow::Result<String> {
     let extents = series.iter().flat_map(|s| s.extent(categories.len()));
-    let y_axis = Axis::covering(extents, true, 6);
+    let y_axis = Axis::covering(extents, Zero::Always, 6);
     let category_count = categories.len().max(1);
     let x_axis = Axis::categorical(categories.len());
 
@@ -196,14 +196,14 @@ pub fn lines(
     series: &[LineSeries],
     hlines: &[(String, f64)],
 ) -> anyhow::Result<String> {
-    let x_axis = Axis::covering(series.iter().flat_map(LineSeries::x_values), false, 8);
+    let x_axis = Axis::covering(series.iter().flat_map(LineSeries::x_values), Zero::Never, 8);
     let reference_values = hlines.iter().map(|(_, y)| *y);
     let y_axis = Axis::covering(
         series
             .iter()
             .flat_map(LineSeries::y_extent)
             .chain(reference_values),
-        false,
+        Zero::IfNonNegative,
         6,
     );
     let names: Vec<&str> = series.iter().map(|s| s.name.as_str()).collect();
@@ -304,14 +304,14 @@ fn draw_panels(
     columns: usize,
 ) -> anyhow::Result<String> {
     let all_series = || panels.iter().flat_map(|p| p.series.iter());
-    let x_axis = Axis::covering(all_series().flat_map(LineSeries::x_values), false, 5);
+    let x_axis = Axis::covering(all_series().flat_map(LineSeries::x_values), Zero::Never, 5);
     let y_axis_of = |panels: &mut dyn Iterator<Item = &Panel>| {
         let mut values = Vec::new();
         for panel in panels {
             values.extend(panel.series.iter().flat_map(LineSeries::y_extent));
             values.extend(panel.reference.iter().map(|(_, y)| *y));
         }
-        Axis::covering(values.into_iter(), false, 4)
+        Axis::covering(values.into_iter(), Zero::IfNonNegative, 4)
     };
     let shared_y = y_axis_of(&mut panels.iter());
     let mut names: Vec<&str> = Vec::new();

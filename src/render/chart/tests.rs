@@ -294,9 +294,9 @@ fn degenerate_inputs_render_valid_svg() {
 
 #[test]
 fn axis_pads_equal_values_and_picks_nice_ticks() {
-    let flat = Axis::covering([3.0, 3.0].into_iter(), false, 6);
+    let flat = Axis::covering([3.0, 3.0].into_iter(), Zero::Never, 6);
     assert!(flat.lo < 3.0 && flat.hi > 3.0);
-    let unit = Axis::covering([0.0, 1.0].into_iter(), true, 5);
+    let unit = Axis::covering([0.0, 1.0].into_iter(), Zero::Always, 5);
     assert_eq!(
         unit.ticks
             .iter()
@@ -304,11 +304,69 @@ fn axis_pads_equal_values_and_picks_nice_ticks() {
             .collect::<Vec<_>>(),
         ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0", "1.2"]
     );
-    let quarters = Axis::covering([0.0, 1.0].into_iter(), true, 4);
+    let quarters = Axis::covering([0.0, 1.0].into_iter(), Zero::Always, 4);
     assert_eq!(quarters.format(0.25), "0.25");
-    let big = Axis::covering([0.0, 3.0e6].into_iter(), true, 6);
+    let big = Axis::covering([0.0, 3.0e6].into_iter(), Zero::Always, 6);
     assert_eq!(big.format(1.5e6), "1.5e6");
     assert_eq!(big.format(0.0), "0");
-    let empty = Axis::covering(std::iter::empty(), false, 6);
+    let empty = Axis::covering(std::iter::empty(), Zero::Never, 6);
     assert!(empty.is_empty && empty.lo < empty.hi);
+}
+
+/// The chart's text elements that are numbers: its tick labels.
+fn numeric_labels(svg: &str) -> Vec<f64> {
+    texts(svg).iter().filter_map(|t| t.parse().ok()).collect()
+}
+
+#[test]
+fn container_counts_get_whole_number_ticks() {
+    let counts = |scale: f64| LineSeries {
+        name: format!("agent {scale}"),
+        points: (7..=12)
+            .map(|n| (n as f64, (n * 10) as f64 * scale))
+            .collect(),
+        err: None,
+    };
+    let panel = Panel {
+        title: "collision steps".into(),
+        series: vec![counts(1.0), counts(2.0)],
+        reference: vec![("limit".into(), 120.0)],
+    };
+    for svg in [
+        lines(
+            "Sizing",
+            "containers",
+            "collision steps per shift",
+            &[counts(1.0)],
+            &[],
+        )
+        .unwrap(),
+        panel_grid("Sizing", "containers", &[panel], 1).unwrap(),
+    ] {
+        let ticks = numeric_labels(&svg);
+        assert!(ticks.len() >= 6, "{ticks:?}");
+        assert!(ticks.iter().all(|t| t.fract() == 0.0), "{ticks:?}");
+    }
+    // Whole numbers that are not counts keep fractional ticks.
+    let unit = Axis::covering([0.0, 1.0].into_iter(), Zero::Never, 5);
+    assert!(unit.ticks.iter().any(|t| t.fract() != 0.0));
+}
+
+#[test]
+fn rates_and_positions_that_cannot_be_negative_get_no_negative_tick() {
+    let rate = LineSeries {
+        name: "overflow rate".into(),
+        points: vec![(0.05, 0.02), (0.1, 0.0), (0.5, 0.31), (0.9, 0.4)],
+        err: Some(vec![(0.0, 0.05), (0.0, 0.02), (0.2, 0.45), (0.3, 0.5)]),
+    };
+    let svg = lines("Overflow", "θ", "overflow rate", &[rate.clone()], &[]).unwrap();
+    let ticks = numeric_labels(&svg);
+    assert!(ticks.iter().all(|t| *t >= 0.0), "{ticks:?}");
+    assert!(ticks.contains(&0.0), "the rate axis starts at 0: {ticks:?}");
+    // A non-negative quantity far from zero is still drawn from zero.
+    let volume = Axis::covering([1400.0, 1550.0].into_iter(), Zero::IfNonNegative, 6);
+    assert_eq!(volume.lo, 0.0);
+    // A quantity with negative values keeps its own range.
+    let reward = Axis::covering([-3.0, -1.5].into_iter(), Zero::IfNonNegative, 6);
+    assert!(reward.hi < 0.0 && reward.lo < -3.0);
 }
