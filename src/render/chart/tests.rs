@@ -359,7 +359,7 @@ fn rates_and_positions_that_cannot_be_negative_get_no_negative_tick() {
         points: vec![(0.05, 0.02), (0.1, 0.0), (0.5, 0.31), (0.9, 0.4)],
         err: Some(vec![(0.0, 0.05), (0.0, 0.02), (0.2, 0.45), (0.3, 0.5)]),
     };
-    let svg = lines("Overflow", "θ", "overflow rate", &[rate.clone()], &[]).unwrap();
+    let svg = lines("Overflow", "θ", "overflow rate", &[rate], &[]).unwrap();
     let ticks = numeric_labels(&svg);
     assert!(ticks.iter().all(|t| *t >= 0.0), "{ticks:?}");
     assert!(ticks.contains(&0.0), "the rate axis starts at 0: {ticks:?}");
