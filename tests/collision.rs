@@ -13,7 +13,7 @@ use bunkerlab::collision::features::{FeatureSet, MAX_FEATURES};
 use bunkerlab::collision::model::{fit_with_holdout, gbt_params, FitReport};
 use bunkerlab::collision::{CollisionModel, PairRisk};
 use bunkerlab::evaluate::Evaluation;
-use bunkerlab::facility::Layout;
+use bunkerlab::facility::{ContainerSpec, Layout};
 use bunkerlab::metrics::EpisodeMetrics;
 use bunkerlab::rng::seeded;
 use bunkerlab::scenario::{RiskScore, Scenario};
@@ -59,20 +59,26 @@ fn fitted() -> &'static (Arc<CollisionModel>, FitReport) {
     })
 }
 
+/// A pair simulation at the containers' own rates, δ = 1, steps of 60 s,
+/// no background load.
+fn nominal_pair<'a>(pair: [&'a ContainerSpec; 2]) -> PairSimulator<'a> {
+    PairSimulator {
+        pair,
+        mu: pair.map(|k| k.mu),
+        sigma: pair.map(|k| k.sigma),
+        delta: 1.0,
+        dt: 60.0,
+        background: None,
+    }
+}
+
 #[test]
 fn labels_of_hand_built_pair_trajectories() {
     // Noise-free pair: a (hi 20) is 0.5 past its hi − δ and is emptied at
     // once, holding the press 100 + 100·19.5/10 = 295 s (4.9 steps of 60 s).
     // b fills 0.05/s = 3 per step.
     let (a, b) = (container("a", 0.0, 0.0), container("b", 0.05, 0.0));
-    let sim = PairSimulator {
-        pair: [&a, &b],
-        mu: [0.0, 0.05],
-        sigma: [0.0, 0.0],
-        delta: 1.0,
-        dt: 60.0,
-        background: None,
-    };
+    let sim = nominal_pair([&a, &b]);
     let start = |vb: f64| PairState::new([19.5, vb], [19.5, vb], &[Press::default()]);
     // Noise-free containers: the normals drawn from it change nothing.
     let quiet = &mut seeded(0);
@@ -144,6 +150,33 @@ fn pair_simulator_and_a_two_container_env_share_one_physics() {
     );
 }
 
+/// The features of pair `(i, j)` of `env`'s state as the pair data compute
+/// them (a pair simulation with the roster's rates and the env's press
+/// timers) and as the override does.
+fn training_and_inference_features(
+    env: &bunkerlab::sim::Env,
+    i: usize,
+    j: usize,
+    set: FeatureSet,
+) -> ([f32; MAX_FEATURES], [f32; MAX_FEATURES]) {
+    let containers = &env.layout().containers;
+    let sim = nominal_pair([&containers[i], &containers[j]]);
+    let presses: Vec<Press> = env
+        .presses()
+        .iter()
+        .map(|p| Press::busy(p.remaining, None))
+        .collect();
+    let state = PairState::new(
+        [env.volumes()[i], env.volumes()[j]],
+        [env.previous_volumes()[i], env.previous_volumes()[j]],
+        &presses,
+    );
+    let (mut training, mut inference) = ([0.0f32; MAX_FEATURES], [0.0f32; MAX_FEATURES]);
+    sim.features(&state, set, &mut training);
+    pair_features(env, i, j, set, &mut inference);
+    (training, inference)
+}
+
 #[test]
 fn inference_features_equal_training_features_on_the_same_state() {
     let mut env = paper_env("12b1p");
@@ -151,26 +184,10 @@ fn inference_features_equal_training_features_on_the_same_state() {
     for _ in 0..30 {
         env.step(0);
     }
-    let layout = env.layout().clone();
     let (i, j) = (3, 8);
-    let sim = PairSimulator {
-        pair: [&layout.containers[i], &layout.containers[j]],
-        mu: [layout.containers[i].mu, layout.containers[j].mu],
-        sigma: [layout.containers[i].sigma, layout.containers[j].sigma],
-        delta: 1.0,
-        dt: 60.0,
-        background: None,
-    };
-    let state = PairState::new(
-        [env.volumes()[i], env.volumes()[j]],
-        [env.previous_volumes()[i], env.previous_volumes()[j]],
-        &[Press::busy(env.presses()[0].remaining, None)],
-    );
     for use_press_time in [true, false] {
-        let set = FeatureSet::new(use_press_time, 1);
-        let (mut training, mut inference) = ([0.0f32; MAX_FEATURES], [0.0f32; MAX_FEATURES]);
-        sim.features(&state, set, &mut training);
-        pair_features(&env, i, j, set, &mut inference);
+        let (training, inference) =
+            training_and_inference_features(&env, i, j, FeatureSet::new(use_press_time, 1));
         assert_eq!(training, inference);
     }
     assert_ne!(
@@ -379,14 +396,7 @@ fn generation_is_reproducible(layout: &str) {
 #[test]
 fn with_two_presses_a_pair_collides_only_while_both_presses_are_busy() {
     let (a, b) = (container("a", 0.0, 0.0), container("b", 0.05, 0.0));
-    let sim = PairSimulator {
-        pair: [&a, &b],
-        mu: [0.0, 0.05],
-        sigma: [0.0, 0.0],
-        delta: 1.0,
-        dt: 60.0,
-        background: None,
-    };
+    let sim = nominal_pair([&a, &b]);
     let quiet = &mut seeded(0);
     // b waits at its hi − δ + 0.5 while press 0 presses a: press 1 is free,
     // so this is no collision, and the operator hands b to press 1.
@@ -429,9 +439,8 @@ fn background_presses_are_busy_about_as_often_as_the_layouts_presses() {
     );
     assert_eq!(load.job_seconds.len(), data::JOB_QUANTILES);
     assert!(load.job_seconds.windows(2).all(|w| w[0] <= w[1]));
-    let press_time = |v: fn(&bunkerlab::facility::ContainerSpec) -> f64| {
-        layout.containers.iter().map(move |k| k.press_time(v(k)))
-    };
+    let press_time =
+        |v: fn(&ContainerSpec) -> f64| layout.containers.iter().map(move |k| k.press_time(v(k)));
     let shortest = press_time(|_| 0.0).fold(f64::INFINITY, f64::min);
     let longest = press_time(|k| k.capacity).fold(0.0, f64::max);
     assert!(
@@ -441,12 +450,8 @@ fn background_presses_are_busy_about_as_often_as_the_layouts_presses() {
     // must then be busy at the measured share of step starts.
     let idle = container("idle", 0.0, 0.0);
     let sim = PairSimulator {
-        pair: [&idle, &idle],
-        mu: [0.0; 2],
-        sigma: [0.0; 2],
-        delta: 1.0,
-        dt: 60.0,
         background: Some(&load),
+        ..nominal_pair([&idle, &idle])
     };
     let mut state = PairState::new([0.0; 2], [0.0; 2], &[Press::default(); 2]);
     let mut rng = seeded(3);
@@ -476,30 +481,9 @@ fn two_press_inference_features_equal_training_features() {
     let mut compared = 0;
     let set = FeatureSet::new(true, 2);
     assert_eq!(set.count(), MAX_FEATURES);
-    let layout = env.layout().clone();
     let (i, j) = (2, 9);
     for _ in 0..300 {
-        let presses: Vec<Press> = env
-            .presses()
-            .iter()
-            .map(|p| Press::busy(p.remaining, None))
-            .collect();
-        let sim = PairSimulator {
-            pair: [&layout.containers[i], &layout.containers[j]],
-            mu: [layout.containers[i].mu, layout.containers[j].mu],
-            sigma: [layout.containers[i].sigma, layout.containers[j].sigma],
-            delta: 1.0,
-            dt: 60.0,
-            background: None,
-        };
-        let state = PairState::new(
-            [env.volumes()[i], env.volumes()[j]],
-            [env.previous_volumes()[i], env.previous_volumes()[j]],
-            &presses,
-        );
-        let (mut training, mut inference) = ([0.0f32; MAX_FEATURES], [0.0f32; MAX_FEATURES]);
-        sim.features(&state, set, &mut training);
-        pair_features(&env, i, j, set, &mut inference);
+        let (training, inference) = training_and_inference_features(&env, i, j, set);
         assert_eq!(training, inference);
         if env.presses().iter().all(|p| !p.is_free()) {
             compared += 1;
