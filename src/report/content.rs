@@ -1,5 +1,5 @@
 //! What the report says, in order, independent of the output format: the
-//! Markdown and the PDF exporters render the same elements.
+//! Markdown, HTML and PDF exporters render the same elements.
 
 use crate::agent_kind::SweepAgent;
 use crate::decision::{Looks, Target};

@@ -12,6 +12,7 @@ mod charts;
 mod content;
 mod csv;
 mod format;
+mod html;
 mod json;
 mod markdown;
 mod pdf_report;
@@ -87,8 +88,8 @@ pub enum IncompleteStore {
 }
 
 /// Writes every report file into `dir` (created if needed): `report.md`,
-/// `cells.csv`, `summary.csv`, `summary.json`, the SVG charts and
-/// `report.pdf`. The same input gives byte-identical files. An incomplete
+/// `report.html`, `cells.csv`, `summary.csv`, `summary.json`, the SVG charts
+/// and `report.pdf`. The same input gives byte-identical files. An incomplete
 /// store is refused or marked, by `incomplete`.
 ///
 /// Charts of the main (first) variant are named `idle.svg`, `sizing.svg`,
@@ -131,6 +132,7 @@ or add --incomplete to write a report marked incomplete",
         Ok(())
     };
     write("report.md", markdown::render(&document).as_bytes())?;
+    write("report.html", html::render(&document).as_bytes())?;
     write("cells.csv", csv::cells(&analysis).as_bytes())?;
     write("summary.csv", csv::summary(&analysis).as_bytes())?;
     write(
