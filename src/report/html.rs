@@ -284,7 +284,7 @@ fn escape(text: &str) -> String {
 fn inline(text: &str) -> String {
     let parts: Vec<&str> = text.split('`').collect();
     // An unpaired backtick stays a backtick.
-    if parts.len() % 2 == 0 {
+    if parts.len().is_multiple_of(2) {
         return escape(text);
     }
     parts
