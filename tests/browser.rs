@@ -5,7 +5,7 @@
 //! cannot be found the test says so and passes without checking.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Output};
 
 fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
@@ -30,21 +30,16 @@ struct Loaded {
     console: Vec<String>,
 }
 
-fn headless(browser: &str) -> Command {
-    let mut command = Command::new(browser);
-    command.args([
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--hide-scrollbars",
-    ]);
-    command
-}
-
-/// The DOM after the page's scripts ran, and its console messages.
-fn load(browser: &str, page: &Path) -> Loaded {
-    let out = headless(browser)
-        .args(["--enable-logging=stderr", "--v=0", "--dump-dom"])
+/// Headless Chromium run with `args` on `page`; it must succeed.
+fn headless(browser: &str, args: &[String], page: &Path) -> Output {
+    let out = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+        ])
+        .args(args)
         .arg(format!("file://{}", page.display()))
         .output()
         .expect("chromium runs");
@@ -53,6 +48,13 @@ fn load(browser: &str, page: &Path) -> Loaded {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    out
+}
+
+/// The DOM after the page's scripts ran, and its console messages.
+fn load(browser: &str, page: &Path) -> Loaded {
+    let args = ["--enable-logging=stderr", "--v=0", "--dump-dom"].map(String::from);
+    let out = headless(browser, &args, page);
     Loaded {
         dom: String::from_utf8_lossy(&out.stdout).into_owned(),
         console: String::from_utf8_lossy(&out.stderr)
@@ -65,17 +67,11 @@ fn load(browser: &str, page: &Path) -> Loaded {
 
 /// Bytes of a PNG screenshot of the page's first 1280 × 900 screen.
 fn screenshot_bytes(browser: &str, page: &Path, png: &Path) -> u64 {
-    let out = headless(browser)
-        .arg("--window-size=1280,900")
-        .arg(format!("--screenshot={}", png.display()))
-        .arg(format!("file://{}", page.display()))
-        .output()
-        .expect("chromium runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let args = [
+        "--window-size=1280,900".to_string(),
+        format!("--screenshot={}", png.display()),
+    ];
+    headless(browser, &args, page);
     let bytes = std::fs::read(png).expect("a screenshot");
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     bytes.len() as u64

@@ -83,6 +83,23 @@ impl GenerationSettings {
     pub fn feature_count(&self) -> usize {
         self.feature_set().count()
     }
+
+    /// A background load exactly with more than one press, and at most
+    /// [`MAX_PRESSES`] presses.
+    fn check_presses(&self) -> anyhow::Result<()> {
+        ensure!(
+            (1..=MAX_PRESSES).contains(&self.presses),
+            "{} presses: at most {MAX_PRESSES}",
+            self.presses
+        );
+        ensure!(
+            (self.presses > 1) == self.background.is_some(),
+            "{} press(es) {} a background load: a background load is needed exactly with more than one (docs/collision.md)",
+            self.presses,
+            if self.background.is_some() { "with" } else { "without" }
+        );
+        Ok(())
+    }
 }
 
 /// How many evenly spaced quantiles of the press-job lengths a
@@ -387,18 +404,15 @@ pub fn generate(
         layout.name
     );
     ensure!(
-        settings.presses == layout.presses && (1..=MAX_PRESSES).contains(&settings.presses),
+        settings.presses == layout.presses,
         "the generation settings are for {} presses, layout `{}` has {}",
         settings.presses,
         layout.name,
         layout.presses
     );
-    ensure!(
-        (settings.presses > 1) == settings.background.is_some(),
-        "layout `{}` has {} press(es): a background load is needed exactly with more than one (docs/collision.md)",
-        layout.name,
-        layout.presses
-    );
+    settings
+        .check_presses()
+        .with_context(|| format!("layout `{}`", layout.name))?;
     const CHUNK: u64 = 16_384;
     let n_features = settings.feature_count();
     let chunks: Vec<(Vec<f32>, Vec<u8>)> = (0..settings.repetitions.div_ceil(CHUNK))
@@ -485,17 +499,7 @@ fn parse(bytes: &[u8]) -> anyhow::Result<Dataset> {
         "{rows} rows: at most {} (one per repetition)",
         crate::limits::MAX_REPETITIONS
     );
-    ensure!(
-        (1..=MAX_PRESSES).contains(&settings.presses)
-            && (settings.presses > 1) == settings.background.is_some(),
-        "{} presses {} a background load: one press has none, several need one",
-        settings.presses,
-        if settings.background.is_some() {
-            "with"
-        } else {
-            "without"
-        }
-    );
+    settings.check_presses()?;
     let rows = rows as usize;
     let n_features = settings.feature_count();
     ensure!(

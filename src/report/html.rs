@@ -11,6 +11,7 @@
 use std::collections::BTreeSet;
 use std::fmt::Write;
 
+use crate::render::xml_escape;
 use crate::report::content::Element;
 use crate::report::tables::Table;
 
@@ -174,7 +175,7 @@ pub(crate) fn render(elements: &[Element]) -> String {
 }
 
 fn table_html(out: &mut String, table: &Table) {
-    let cell = |text: &str| escape(text).replace('\n', "<br/>");
+    let cell = |text: &str| escape_lines(text, "<br/>");
     out.push_str("<div class=\"table-wrap\">\n<table class=\"data\">\n<thead><tr>");
     for header in &table.header {
         let _ = write!(out, "<th scope=\"col\">{}</th>", cell(header));
@@ -266,18 +267,17 @@ impl Contents {
     }
 }
 
+/// Escaped text whose line breaks are `line_break`.
+fn escape_lines(text: &str, line_break: &str) -> String {
+    text.split('\n')
+        .map(xml_escape)
+        .collect::<Vec<_>>()
+        .join(line_break)
+}
+
+/// Escaped running text (a line break stays a line break in the source).
 fn escape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            c => out.push(c),
-        }
-    }
-    out
+    escape_lines(text, "\n")
 }
 
 /// Escaped text with the report's `code` spans set as code.
@@ -304,10 +304,6 @@ fn inline(text: &str) -> String {
 mod tests {
     use super::*;
     use crate::report::charts::Chart;
-
-    fn page(elements: &[Element]) -> String {
-        render(elements)
-    }
 
     /// The page as XML, without its doctype.
     fn parse(html: &str) -> roxmltree::Document<'_> {
@@ -344,7 +340,7 @@ mod tests {
             Element::Bullets(vec!["one".into(), "two".into()]),
             Element::Table(table),
         ];
-        let html = page(&elements);
+        let html = render(&elements);
         let doc = parse(&html);
         let all = |tag: &'static str| doc.descendants().filter(move |n| n.has_tag_name(tag));
         assert_eq!(

@@ -267,18 +267,9 @@ impl Env {
     pub fn step(&mut self, action: usize) -> Step {
         debug_assert!(action <= self.layout.len(), "action {action} out of range");
         let config = &*self.config;
-        let idle_presses = self.presses.iter().filter(|p| p.is_free()).count();
-        // `in_collision`, without a second pass over the presses.
-        let collision = idle_presses == 0
-            && waiting_count(
-                &self.volumes,
-                &self.layout.containers,
-                &self.presses,
-                config.delta,
-            ) >= config.collision_min_waiting;
         let mut events = StepEvents {
-            idle_presses,
-            collision,
+            idle_presses: self.presses.iter().filter(|p| p.is_free()).count(),
+            collision: self.in_collision(),
             ..StepEvents::default()
         };
         self.previous_volumes.copy_from_slice(&self.volumes);

@@ -10,6 +10,7 @@ use super::{
     Block, TextStyle, Weight, BODY, BODY_BOTTOM, BODY_HEIGHT, BODY_TOP, FOOTER, FOOTER_BASELINE,
     HEADING, MARGIN, PAGE_WIDTH, TEXT_WIDTH, TITLE,
 };
+use crate::render::xml_escape;
 
 const TITLE_RULE_GAP: f64 = 4.0;
 const TITLE_SPACE_AFTER: f64 = 14.0;
@@ -435,21 +436,4 @@ fn element_text(
         xml_escape(text),
         family = xml_escape(family),
     )
-}
-
-/// Escapes markup characters and drops control characters, which XML forbids.
-fn xml_escape(text: &str) -> String {
-    let mut escaped = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => escaped.push_str("&amp;"),
-            '<' => escaped.push_str("&lt;"),
-            '>' => escaped.push_str("&gt;"),
-            '"' => escaped.push_str("&quot;"),
-            '\'' => escaped.push_str("&apos;"),
-            c if c.is_control() => {}
-            c => escaped.push(c),
-        }
-    }
-    escaped
 }
