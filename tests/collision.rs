@@ -515,6 +515,43 @@ fn two_press_data_without_a_background_load_are_refused() {
 }
 
 #[test]
+fn a_background_load_out_of_its_ranges_is_refused_in_generation_and_in_a_file() {
+    let (layout, settings) = settings_of("12b2p", 100);
+    let data = data::generate(&layout, &settings, |_| {}).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    type Breakage = fn(&mut BackgroundLoad);
+    let breakages: [(&str, Breakage); 4] = [
+        ("start_probability", |l| l.start_probability = -0.5),
+        ("occupancy", |l| l.occupancy = 1.5),
+        ("quantiles", |l| l.job_seconds.clear()),
+        ("ascending", |l| l.job_seconds[0] = 1e9),
+    ];
+    for (expected, breakage) in breakages {
+        let mut broken = settings.clone();
+        breakage(broken.background.as_mut().unwrap());
+        let err = format!(
+            "{:#}",
+            data::generate(&layout, &broken, |_| {}).unwrap_err()
+        );
+        assert!(err.contains(expected), "{expected}: {err}");
+        let mut broken_data = data.clone();
+        broken_data.settings = broken;
+        let path = dir.path().join("broken.bin");
+        data::save(&broken_data, &path).unwrap();
+        let err = format!("{:#}", data::load(&path).unwrap_err());
+        assert!(err.contains(expected), "{expected} in a file: {err}");
+    }
+    // JSON holds no NaN, so only generation can meet one.
+    let mut broken = settings.clone();
+    broken.background.as_mut().unwrap().start_probability = f64::NAN;
+    let err = format!(
+        "{:#}",
+        data::generate(&layout, &broken, |_| {}).unwrap_err()
+    );
+    assert!(err.contains("start_probability = NaN"), "{err}");
+}
+
+#[test]
 fn the_override_cuts_collisions_and_overflows_on_a_two_press_layout() {
     let (layout, settings) = settings_of("24b2p", 200_000);
     let data = data::generate(&layout, &settings, |_| {}).unwrap();

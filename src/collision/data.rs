@@ -98,6 +98,9 @@ impl GenerationSettings {
             self.presses,
             if self.background.is_some() { "with" } else { "without" }
         );
+        if let Some(load) = &self.background {
+            load.check().context("the background load")?;
+        }
         Ok(())
     }
 }
@@ -182,6 +185,32 @@ impl BackgroundLoad {
             job_seconds,
             start_probability,
         })
+    }
+
+    /// What [`BackgroundLoad::measure`] makes: shares in [0, 1] and
+    /// `JOB_QUANTILES` finite, non-negative, sorted job lengths.
+    fn check(&self) -> anyhow::Result<()> {
+        ensure!(self.shifts >= 1, "measured on 0 shifts");
+        for (name, share) in [
+            ("occupancy", self.occupancy),
+            ("start_probability", self.start_probability),
+        ] {
+            ensure!(
+                (0.0..=1.0).contains(&share),
+                "{name} = {share}: must lie in [0, 1]"
+            );
+        }
+        ensure!(
+            self.job_seconds.len() == JOB_QUANTILES,
+            "{} job lengths: expected {JOB_QUANTILES} quantiles",
+            self.job_seconds.len()
+        );
+        ensure!(
+            self.job_seconds.iter().all(|l| l.is_finite() && *l >= 0.0)
+                && self.job_seconds.is_sorted(),
+            "job lengths must be finite, non-negative seconds in ascending order"
+        );
+        Ok(())
     }
 
     fn job(&self, rng: &mut SimRng) -> f64 {
