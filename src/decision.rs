@@ -16,8 +16,9 @@ use serde::Serialize;
 use crate::metrics::{Metric, ShiftMetrics};
 use crate::scenario::{RateInterval, SizingSettings, ThetaCriterion};
 use crate::stats::{
-    clopper_pearson_interval, mean, nan_last, pooled_count_ratio_ci, pooled_ratio_ci,
-    sample_variance, t_interval, wilson_interval, ConfidenceInterval, CONFIDENCE_LEVEL,
+    clopper_pearson_interval, mean, nan_last, newcombe_interval, newcombe_paired_interval,
+    pooled_count_ratio_ci, pooled_ratio_ci, pooled_ratio_difference_ci, sample_variance,
+    t_interval, welch_interval, wilson_interval, ConfidenceInterval, CONFIDENCE_LEVEL,
 };
 
 /// A sizing target: a limit on one figure of a layout under an agent.
@@ -202,6 +203,110 @@ impl Target {
             Verdict::Undecided
         }
     }
+}
+
+/// How two sets of shifts are compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pairing {
+    /// Shift `i` of both sets ran on the same facility seed: the interval
+    /// is of the per-shift differences, so the shared fill noise cancels.
+    Paired,
+    /// Independent sets of shifts.
+    Unpaired,
+}
+
+impl Pairing {
+    pub fn name(self) -> &'static str {
+        match self {
+            Pairing::Paired => "paired",
+            Pairing::Unpaired => "unpaired",
+        }
+    }
+}
+
+/// The figure of `metric` over `b` minus the same figure over `a`, with the
+/// interval right for the figure's kind (docs/compare.md): Newcombe's score
+/// interval for the overflow rate, a bootstrap over whole shifts for a
+/// pooled ratio (widened to Newcombe's interval of the pooled counts for a
+/// ratio of event counts), Student's t of the paired differences or
+/// Welch's interval for a mean per shift. With [`Pairing::Paired`], `a[i]`
+/// and `b[i]` are the same shift.
+pub fn difference<S: ShiftMetrics>(
+    metric: Metric,
+    a: &[S],
+    b: &[S],
+    pairing: Pairing,
+    level: f64,
+    resamples: usize,
+    seed: u64,
+) -> (f64, ConfidenceInterval) {
+    let paired = pairing == Pairing::Paired && a.len() == b.len();
+    let target = Target::ALL.iter().copied().find(|t| t.metric() == metric);
+    let ci = match (target, target.and_then(Target::pooled)) {
+        (Some(Target::Overflow), _) => {
+            let overflowed = |s: &S| s.metric(Metric::Overflow) > 0.0;
+            if paired {
+                let outcomes: Vec<(bool, bool)> = a
+                    .iter()
+                    .zip(b)
+                    .map(|(x, y)| (overflowed(x), overflowed(y)))
+                    .collect();
+                newcombe_paired_interval(&outcomes, level)
+            } else {
+                let count = |s: &[S]| {
+                    (
+                        s.iter().filter(|x| overflowed(x)).count() as u64,
+                        s.len() as u64,
+                    )
+                };
+                newcombe_interval(count(a), count(b), level)
+            }
+        }
+        (Some(target), Some((num, den, scale))) => {
+            let parts = |s: &[S]| -> Vec<(f64, f64)> {
+                s.iter().map(|x| (x.metric(num), x.metric(den))).collect()
+            };
+            let (pa, pb) = (parts(a), parts(b));
+            let bootstrap = pooled_ratio_difference_ci(&pa, &pb, paired, resamples, seed, level);
+            let ci = if target.counts_events() {
+                let pooled = |p: &[(f64, f64)]| {
+                    let (e, t) = p.iter().fold((0.0, 0.0), |(e, t), &(x, y)| (e + x, t + y));
+                    (e.round() as u64, t.round() as u64)
+                };
+                let score = newcombe_interval(pooled(&pa), pooled(&pb), level);
+                ConfidenceInterval {
+                    lo: bootstrap.lo.min(score.lo),
+                    hi: bootstrap.hi.max(score.hi),
+                }
+            } else {
+                bootstrap
+            };
+            ConfidenceInterval {
+                lo: scale * ci.lo,
+                hi: scale * ci.hi,
+            }
+        }
+        _ if paired => {
+            let differences: Vec<f64> = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| y.metric(metric) - x.metric(metric))
+                .collect();
+            t_interval(&differences, level)
+        }
+        _ => welch_interval(&values(a, metric), &values(b, metric), level),
+    };
+    let figure = |s: &[S]| match target {
+        Some(target) => target.estimate(s),
+        None => mean(
+            &values(s, metric)
+                .into_iter()
+                .filter(|v| v.is_finite())
+                .collect::<Vec<_>>(),
+        ),
+    };
+    (figure(b) - figure(a), ci)
 }
 
 fn values<S: ShiftMetrics>(shifts: &[S], metric: Metric) -> Vec<f64> {

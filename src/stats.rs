@@ -176,7 +176,7 @@ pub fn pooled_ratio_ci(
         return ConfidenceInterval::UNDEFINED;
     }
     let mut rng = seeded(seed);
-    let mut ratios: Vec<f64> = (0..resamples)
+    let ratios = (0..resamples)
         .map(|_| {
             let (mut num, mut den) = (0.0, 0.0);
             for _ in 0..n {
@@ -186,15 +186,21 @@ pub fn pooled_ratio_ci(
             }
             num / den
         })
-        .filter(|r| r.is_finite())
         .collect();
-    if ratios.is_empty() {
+    percentile_interval(ratios, level)
+}
+
+/// The central `level` interval of bootstrap replicates, from the finite
+/// ones; undefined without any.
+fn percentile_interval(replicates: Vec<f64>, level: f64) -> ConfidenceInterval {
+    let mut finite: Vec<f64> = replicates.into_iter().filter(|r| r.is_finite()).collect();
+    if finite.is_empty() {
         return ConfidenceInterval::UNDEFINED;
     }
-    ratios.sort_by(f64::total_cmp);
+    finite.sort_by(f64::total_cmp);
     ConfidenceInterval {
-        lo: quantile(&ratios, tail(level)),
-        hi: quantile(&ratios, 1.0 - tail(level)),
+        lo: quantile(&finite, tail(level)),
+        hi: quantile(&finite, 1.0 - tail(level)),
     }
 }
 
@@ -218,6 +224,156 @@ pub fn pooled_count_ratio_ci(
         lo: bootstrap.lo.min(wilson.lo),
         hi: bootstrap.hi.max(wilson.hi),
     }
+}
+
+/// Welch's interval of mean(`b`) − mean(`a`) for independent samples of
+/// unequal variance (finite values only); undefined with fewer than two
+/// values in either, or with no spread in both.
+pub fn welch_interval(a: &[f64], b: &[f64], level: f64) -> ConfidenceInterval {
+    let finite = |v: &[f64]| {
+        v.iter()
+            .copied()
+            .filter(|x| x.is_finite())
+            .collect::<Vec<f64>>()
+    };
+    let (a, b) = (finite(a), finite(b));
+    if a.len() < 2 || b.len() < 2 {
+        return ConfidenceInterval::UNDEFINED;
+    }
+    let (na, nb) = (a.len() as f64, b.len() as f64);
+    let (va, vb) = (sample_variance(&a) / na, sample_variance(&b) / nb);
+    let centre = mean(&b) - mean(&a);
+    if va + vb == 0.0 {
+        return ConfidenceInterval {
+            lo: centre,
+            hi: centre,
+        };
+    }
+    // Welch–Satterthwaite degrees of freedom.
+    let df = (va + vb).powi(2) / (va * va / (na - 1.0) + vb * vb / (nb - 1.0));
+    let t = StudentsT::new(0.0, 1.0, df)
+        .expect("positive degrees of freedom")
+        .inverse_cdf(1.0 - tail(level));
+    let half = t * (va + vb).sqrt();
+    ConfidenceInterval {
+        lo: centre - half,
+        hi: centre + half,
+    }
+}
+
+/// Newcombe's hybrid score interval of the difference of two independent
+/// rates, `events_b / trials_b − events_a / trials_a`, from the Wilson
+/// intervals of each (Newcombe 1998, method 10): it keeps Wilson's
+/// coverage near rates of 0 and never collapses to a point.
+pub fn newcombe_interval(
+    (events_a, trials_a): (u64, u64),
+    (events_b, trials_b): (u64, u64),
+    level: f64,
+) -> ConfidenceInterval {
+    if trials_a == 0 || trials_b == 0 {
+        return ConfidenceInterval::UNDEFINED;
+    }
+    let (pa, pb) = (
+        events_a as f64 / trials_a as f64,
+        events_b as f64 / trials_b as f64,
+    );
+    let (wa, wb) = (
+        wilson_interval(events_a, trials_a, level),
+        wilson_interval(events_b, trials_b, level),
+    );
+    score_difference(pa, &wa, pb, &wb, 0.0)
+}
+
+/// Newcombe's interval of the difference of two rates measured on the same
+/// trials (paired: one `(a, b)` outcome per trial), `rate(b) − rate(a)`:
+/// the Wilson limits of both rates combined with their phi correlation
+/// (Newcombe 1998, paired method 10).
+pub fn newcombe_paired_interval(outcomes: &[(bool, bool)], level: f64) -> ConfidenceInterval {
+    let n = outcomes.len() as u64;
+    if n == 0 {
+        return ConfidenceInterval::UNDEFINED;
+    }
+    let count = |f: fn(&(bool, bool)) -> bool| outcomes.iter().filter(|o| f(o)).count() as f64;
+    let both = count(|&(a, b)| a && b);
+    let only_a = count(|&(a, b)| a && !b);
+    let only_b = count(|&(a, b)| !a && b);
+    let neither = count(|&(a, b)| !a && !b);
+    let (events_a, events_b) = (both + only_a, both + only_b);
+    let denominator =
+        ((both + only_a) * (only_b + neither) * (both + only_b) * (only_a + neither)).sqrt();
+    let phi = if denominator > 0.0 {
+        (both * neither - only_a * only_b) / denominator
+    } else {
+        0.0
+    };
+    let (pa, pb) = (events_a / n as f64, events_b / n as f64);
+    let (wa, wb) = (
+        wilson_interval(events_a as u64, n, level),
+        wilson_interval(events_b as u64, n, level),
+    );
+    score_difference(pa, &wa, pb, &wb, phi)
+}
+
+/// The square-and-add step of Newcombe's intervals for `pb − pa`, with the
+/// correlation `phi` of the two estimates (0 when independent).
+fn score_difference(
+    pa: f64,
+    wa: &ConfidenceInterval,
+    pb: f64,
+    wb: &ConfidenceInterval,
+    phi: f64,
+) -> ConfidenceInterval {
+    let spread = |x: f64, y: f64| (x * x - 2.0 * phi * x * y + y * y).max(0.0).sqrt();
+    let centre = pb - pa;
+    ConfidenceInterval {
+        lo: centre - spread(pb - wb.lo, wa.hi - pa),
+        hi: centre + spread(wb.hi - pb, pa - wa.lo),
+    }
+}
+
+/// Percentile-bootstrap interval of the difference of two ratios pooled
+/// over shifts, ratio(`b`) − ratio(`a`), each shift a `(numerator,
+/// denominator)` pair. `paired` resamples shift indices jointly (`a[i]`
+/// and `b[i]` ran on the same shift), otherwise each side on its own.
+/// Undefined without a positive denominator on both sides.
+pub fn pooled_ratio_difference_ci(
+    a: &[(f64, f64)],
+    b: &[(f64, f64)],
+    paired: bool,
+    resamples: usize,
+    seed: u64,
+    level: f64,
+) -> ConfidenceInterval {
+    let undefined = |s: &[(f64, f64)]| s.is_empty() || s.iter().all(|&(_, d)| d <= 0.0);
+    if undefined(a) || undefined(b) || resamples == 0 || (paired && a.len() != b.len()) {
+        return ConfidenceInterval::UNDEFINED;
+    }
+    let mut rng = seeded(seed);
+    let differences = (0..resamples)
+        .map(|_| {
+            let (mut sum_a, mut sum_b) = ((0.0, 0.0), (0.0, 0.0));
+            let add = |sum: &mut (f64, f64), (num, den): (f64, f64)| {
+                sum.0 += num;
+                sum.1 += den;
+            };
+            if paired {
+                for _ in 0..a.len() {
+                    let i = rng.gen_range(0..a.len());
+                    add(&mut sum_a, a[i]);
+                    add(&mut sum_b, b[i]);
+                }
+            } else {
+                for _ in 0..a.len() {
+                    add(&mut sum_a, a[rng.gen_range(0..a.len())]);
+                }
+                for _ in 0..b.len() {
+                    add(&mut sum_b, b[rng.gen_range(0..b.len())]);
+                }
+            }
+            sum_b.0 / sum_b.1 - sum_a.0 / sum_a.1
+        })
+        .collect();
+    percentile_interval(differences, level)
 }
 
 /// Linear interpolation between the order statistics of `sorted`.
@@ -287,6 +443,37 @@ mod tests {
         );
         assert_eq!(wilson_interval(75, 75, CONFIDENCE_LEVEL).hi, 1.0);
         assert!(wilson_interval(0, 0, CONFIDENCE_LEVEL).lo.is_nan());
+    }
+
+    #[test]
+    fn newcombe_and_welch_match_published_values() {
+        // Newcombe (1998), Statistics in Medicine 17, table II, example (a):
+        // 56/70 against 48/80, method 10 gives 0.0524 to 0.3339.
+        let ci = newcombe_interval((48, 80), (56, 70), CONFIDENCE_LEVEL);
+        assert!(
+            (ci.lo - 0.0524).abs() < 5e-4 && (ci.hi - 0.3339).abs() < 5e-4,
+            "{ci:?}"
+        );
+        // Two identical outcome sequences (phi = 1): the paired interval is
+        // narrow around 0, far narrower than the unpaired one.
+        let same: Vec<(bool, bool)> = (0..40).map(|i| (i % 4 == 0, i % 4 == 0)).collect();
+        let paired = newcombe_paired_interval(&same, CONFIDENCE_LEVEL);
+        assert!(paired.lo < 0.0 && paired.hi > 0.0, "{paired:?}");
+        let unpaired = newcombe_interval((10, 40), (10, 40), CONFIDENCE_LEVEL);
+        assert!(
+            paired.hi - paired.lo < 0.5 * (unpaired.hi - unpaired.lo),
+            "pairing narrows: {paired:?} vs {unpaired:?}"
+        );
+        // Welch with equal variances and sizes is the pooled t interval:
+        // means 3 and 5, variance 14/3 each, n = 4, df = 6, t = 2.446912.
+        let a = [1.0, 2.0, 3.0, 6.0];
+        let b = [3.0, 4.0, 5.0, 8.0];
+        let w = welch_interval(&a, &b, CONFIDENCE_LEVEL);
+        let half = 2.446912 * (2.0 * 14.0 / 3.0 / 4.0f64).sqrt();
+        assert!(
+            (w.lo - (2.0 - half)).abs() < 1e-5 && (w.hi - (2.0 + half)).abs() < 1e-5,
+            "{w:?}"
+        );
     }
 
     #[test]

@@ -3,14 +3,12 @@
 //! without writing anything; random mutations of scenario and roster files
 //! and random corruptions of model files and result stores never panic.
 
-use std::path::{Path, PathBuf};
-use std::process::Output;
 use std::sync::{Arc, OnceLock};
 
 use proptest::prelude::*;
 
 mod common;
-use common::bunkerlab_in as bunkerlab;
+use common::{bunkerlab_in as bunkerlab, refused, repo, scenario_dir};
 
 use bunkerlab::agent::Baseline;
 use bunkerlab::agent_kind::BaselineKind;
@@ -19,41 +17,6 @@ use bunkerlab::evaluate::Evaluation;
 use bunkerlab::ppo::artifacts::{load_policy, SeedFiles, SeedProblem};
 use bunkerlab::scenario::Scenario;
 use bunkerlab::sweep::{run_sweep, store_path, Grid, Store, SweepOptions};
-
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-fn repo(path: &str) -> PathBuf {
-    Path::new(ROOT).join(path)
-}
-
-/// The command failed with exit 2 and an `error:` line containing `expected`.
-fn refused(out: Output, expected: &str) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "not refused: {err}");
-    assert!(
-        err.starts_with("error: ") && err.contains(expected),
-        "expected `{expected}` in: {err}"
-    );
-    assert!(!err.contains("panicked"), "{err}");
-}
-
-/// A folder with the paper roster and a scenario made from paper.toml by
-/// replacing `from` with `to` (each must occur).
-fn scenario_dir(replacements: &[(&str, &str)]) -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
-    let mut text = std::fs::read_to_string(repo("scenarios/paper.toml")).unwrap();
-    for (from, to) in replacements {
-        assert!(text.contains(from), "fixture: `{from}` not in paper.toml");
-        text = text.replacen(from, to, 1);
-    }
-    std::fs::write(dir.path().join("s.toml"), text).unwrap();
-    std::fs::copy(
-        repo("scenarios/roster.toml"),
-        dir.path().join("roster.toml"),
-    )
-    .unwrap();
-    dir
-}
 
 #[test]
 fn counts_beyond_their_limits_are_refused_before_any_work() {

@@ -4,10 +4,12 @@
 
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::stats::{
-    clopper_pearson_interval, pooled_count_ratio_ci, pooled_ratio_ci, t_interval, wilson_interval,
+    clopper_pearson_interval, newcombe_interval, newcombe_paired_interval, pooled_count_ratio_ci,
+    pooled_ratio_ci, pooled_ratio_difference_ci, t_interval, welch_interval, wilson_interval,
     ConfidenceInterval, CONFIDENCE_LEVEL,
 };
-use rand_distr::{Beta, Binomial, Distribution, Poisson};
+use rand::Rng;
+use rand_distr::{Beta, Binomial, Distribution, Normal, Poisson};
 
 const RATES: [f64; 4] = [0.0, 0.01, 0.05, 0.2];
 const SIZES: [u64; 2] = [75, 1000];
@@ -173,4 +175,93 @@ fn count_ratio_intervals_never_collapse_at_zero_events_and_still_cover() {
         covers(&ci, 0.005)
     });
     assert!(share >= 0.935, "count-ratio interval coverage {share}");
+}
+
+/// The intervals of `bunkerlab compare`: a difference between two studies.
+#[test]
+fn difference_intervals_cover_the_true_difference() {
+    // Unpaired rates (Newcombe), rare and moderate.
+    for (pa, pb, n) in [(0.01, 0.01, 300u64), (0.05, 0.10, 150), (0.2, 0.1, 75)] {
+        let mut rng = seeded(derive_seed(2, &format!("newcombe/{pa}/{pb}/{n}"), 0));
+        let (da, db) = (Binomial::new(n, pa).unwrap(), Binomial::new(n, pb).unwrap());
+        let share = coverage(10_000, |_| {
+            let ci = newcombe_interval(
+                (da.sample(&mut rng), n),
+                (db.sample(&mut rng), n),
+                CONFIDENCE_LEVEL,
+            );
+            covers(&ci, pb - pa)
+        });
+        assert!(
+            (0.93..=0.975).contains(&share),
+            "Newcombe {pa} vs {pb}, n = {n}: {share}"
+        );
+    }
+    // Paired rates: outcome b shares the shift's uniform draw with a 70% of
+    // the time, so both stay at their rates but are correlated.
+    for (pa, pb, n) in [(0.05, 0.08, 200usize), (0.1, 0.1, 100)] {
+        let mut rng = seeded(derive_seed(2, &format!("paired/{pa}/{pb}/{n}"), 0));
+        let share = coverage(10_000, |_| {
+            let outcomes: Vec<(bool, bool)> = (0..n)
+                .map(|_| {
+                    let u: f64 = rng.gen();
+                    let v = if rng.gen_bool(0.7) { u } else { rng.gen() };
+                    (u < pa, v < pb)
+                })
+                .collect();
+            covers(
+                &newcombe_paired_interval(&outcomes, CONFIDENCE_LEVEL),
+                pb - pa,
+            )
+        });
+        assert!(
+            (0.93..=0.975).contains(&share),
+            "paired Newcombe {pa} vs {pb}, n = {n}: {share}"
+        );
+    }
+    // Means of unequal spread and size (Welch).
+    let mut rng = seeded(derive_seed(2, "welch", 0));
+    let (a, b) = (
+        Normal::new(10.0, 1.0).unwrap(),
+        Normal::new(12.0, 5.0).unwrap(),
+    );
+    let share = coverage(10_000, |_| {
+        let xa: Vec<f64> = (0..20).map(|_| a.sample(&mut rng)).collect();
+        let xb: Vec<f64> = (0..60).map(|_| b.sample(&mut rng)).collect();
+        covers(&welch_interval(&xa, &xb, CONFIDENCE_LEVEL), 2.0)
+    });
+    assert!((0.935..=0.965).contains(&share), "Welch: {share}");
+    // Pooled ratios on the same shifts (paired bootstrap): events per trial
+    // at rates 0.3 and 0.4, trials per shift shared by both.
+    let mut rng = seeded(derive_seed(2, "ratio-difference", 0));
+    let share = coverage(1_000, |sample| {
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for _ in 0..100 {
+            let trials = rng.gen_range(5..30) as f64;
+            a.push((Poisson::new(0.3 * trials).unwrap().sample(&mut rng), trials));
+            b.push((Poisson::new(0.4 * trials).unwrap().sample(&mut rng), trials));
+        }
+        let ci = pooled_ratio_difference_ci(&a, &b, true, 400, sample, CONFIDENCE_LEVEL);
+        covers(&ci, 0.1)
+    });
+    assert!(
+        (0.92..=0.975).contains(&share),
+        "paired ratio bootstrap: {share}"
+    );
+}
+
+#[test]
+fn pairing_narrows_the_interval_of_correlated_shifts() {
+    // Study b is study a plus 1 on every shift: paired, the difference is
+    // known exactly; unpaired, the shifts' spread hides it.
+    let mut rng = seeded(derive_seed(3, "pairing", 0));
+    let a: Vec<(f64, f64)> = (0..80).map(|_| (rng.gen_range(0.0..20.0), 10.0)).collect();
+    let b: Vec<(f64, f64)> = a.iter().map(|&(n, d)| (n + 1.0, d)).collect();
+    let paired = pooled_ratio_difference_ci(&a, &b, true, 500, 1, CONFIDENCE_LEVEL);
+    let unpaired = pooled_ratio_difference_ci(&a, &b, false, 500, 1, CONFIDENCE_LEVEL);
+    assert!(
+        (paired.lo - 0.1).abs() < 1e-9 && (paired.hi - 0.1).abs() < 1e-9,
+        "{paired:?}"
+    );
+    assert!(unpaired.lo < 0.0 && unpaired.hi > 0.2, "{unpaired:?}");
 }

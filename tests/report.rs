@@ -11,10 +11,10 @@ use bunkerlab::decision::{Assessment, Target, TargetCheck, Verdict};
 use bunkerlab::metrics::Metric;
 use bunkerlab::render::pdf::page_count;
 use bunkerlab::report::analysis::{
-    recommend_size, select_seeds, Analysis, EvaluationState, LayoutEvaluation, SeedChoice,
+    figure, recommend_size, select_seeds, Analysis, EvaluationState, LayoutEvaluation, SeedChoice,
     SeedScore,
 };
-use bunkerlab::report::{write_report, IncompleteStore, SweepResults};
+use bunkerlab::report::{write_report, IncompleteStore, ReportOptions, SweepResults};
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::scenario::Scenario;
 use bunkerlab::stats::ConfidenceInterval;
@@ -24,6 +24,13 @@ use bunkerlab::sweep::{
 };
 
 const AGENTS: [SweepAgent; 7] = SweepAgent::ALL;
+
+fn marked() -> ReportOptions {
+    ReportOptions {
+        incomplete: IncompleteStore::Mark,
+        ..ReportOptions::default()
+    }
+}
 const LAYOUTS: [(&str, usize); 3] = [("7b1p", 7), ("9b1p", 9), ("12b1p", 12)];
 const THETAS: [f64; 2] = [0.1, 0.3];
 const SEEDS: u64 = 3;
@@ -406,7 +413,7 @@ fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
 }
 
 /// The pages the synthetic two-variant report takes, checked by eye once.
-const SYNTHETIC_PDF_PAGES: usize = 36;
+const SYNTHETIC_PDF_PAGES: usize = 35;
 
 #[test]
 fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
@@ -419,9 +426,9 @@ fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
         tempfile::tempdir().unwrap(),
         tempfile::tempdir().unwrap(),
     );
-    let summary = write_report(&results, first.path(), IncompleteStore::Refuse).unwrap();
-    write_report(&results, second.path(), IncompleteStore::Refuse).unwrap();
-    write_report(&shuffled, third.path(), IncompleteStore::Refuse).unwrap();
+    let summary = write_report(&results, first.path(), &ReportOptions::default()).unwrap();
+    write_report(&results, second.path(), &ReportOptions::default()).unwrap();
+    write_report(&shuffled, third.path(), &ReportOptions::default()).unwrap();
     let files = read_dir(first.path());
     assert_eq!(files.len(), summary.files.len());
     assert!(files.len() > 20, "{:?}", files.keys());
@@ -435,10 +442,59 @@ fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
 }
 
 #[test]
+fn traces_cover_the_whole_shift_or_the_steps_asked_for() {
+    let results = synthetic_results(&["nominal"]);
+    let dir = tempfile::tempdir().unwrap();
+    let trace_ticks = |options: &ReportOptions| {
+        write_report(&results, dir.path(), options).unwrap();
+        let svg = std::fs::read_to_string(dir.path().join("trace-greedy-high.svg")).unwrap();
+        let texts = svg_texts(&svg);
+        let title = texts
+            .iter()
+            .find(|t| t.starts_with("Volume trace"))
+            .unwrap()
+            .clone();
+        // The x axis: the tick labels below the plot are the step numbers.
+        let ticks: Vec<f64> = texts.iter().filter_map(|t| t.parse().ok()).collect();
+        (title, ticks)
+    };
+    let (title, ticks) = trace_ticks(&ReportOptions::default());
+    assert!(!title.contains("steps"), "{title}");
+    let last = ticks.iter().cloned().fold(f64::MIN, f64::max);
+    assert!(
+        last >= 500.0,
+        "the whole shift of {STEPS} steps: ticks {ticks:?}"
+    );
+    let window = ReportOptions {
+        trace_steps: Some((101, 220)),
+        ..ReportOptions::default()
+    };
+    let (title, ticks) = trace_ticks(&window);
+    assert!(
+        title.ends_with("steps 101-220 (variant nominal)"),
+        "{title}"
+    );
+    assert!(ticks
+        .iter()
+        .any(|t| (100.0..=220.0).contains(t) && *t > 100.0));
+    assert!(!ticks.contains(&500.0), "{ticks:?}");
+    for steps in [(0, 10), (20, 10), (1, STEPS + 1)] {
+        let options = ReportOptions {
+            trace_steps: Some(steps),
+            ..ReportOptions::default()
+        };
+        let err = write_report(&results, dir.path(), &options)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(&format!("must lie within 1-{STEPS}")), "{err}");
+    }
+}
+
+#[test]
 fn every_output_file_has_its_expected_content() {
     let results = synthetic_results(&["nominal", "mu-x1.2"]);
     let dir = tempfile::tempdir().unwrap();
-    let summary = write_report(&results, dir.path(), IncompleteStore::Refuse).unwrap();
+    let summary = write_report(&results, dir.path(), &ReportOptions::default()).unwrap();
     let files = read_dir(dir.path());
     let text = |name: &str| String::from_utf8(files[name].clone()).unwrap();
 
@@ -447,7 +503,7 @@ fn every_output_file_has_its_expected_content() {
             "idle.svg",
             &[
                 "press idle time (steps per shift)",
-                "layout",
+                "layout (NbMp: N containers, M presses)",
                 "greedy-high",
                 "ppo-cl-cm",
                 "12b1p",
@@ -464,7 +520,7 @@ fn every_output_file_has_its_expected_content() {
         (
             "cv_theta.svg",
             &[
-                "override threshold θ",
+                "override threshold θ (collision probability)",
                 "CV of collision steps (%)",
                 "ppo-cl-cm",
                 "greedy-high+cm",
@@ -495,7 +551,7 @@ fn every_output_file_has_its_expected_content() {
         (
             "threshold-12b1p.svg",
             &[
-                "override threshold θ",
+                "override threshold θ (collision probability)",
                 "θ* of ppo-cl-cm",
                 "overflow rate ≤ 0.050",
                 "empties",
@@ -507,9 +563,12 @@ fn every_output_file_has_its_expected_content() {
                 "higher peak",
                 "critical limit",
                 "volume − higher peak (volume units)",
+                "decision step (60 s each)",
             ],
         ),
     ];
+    // Every axis title names its unit (the needles above include each
+    // chart's axis titles).
     for (name, needles) in expected_svgs {
         let texts = svg_texts(&text(name));
         for needle in needles {
@@ -562,20 +621,38 @@ fn every_output_file_has_its_expected_content() {
         "# Sweep report: paper",
         "## Summary: containers per press",
         "## Sizing recommendation",
-        "### Sizing evaluations per layout (variant nominal)",
         "## Variant nominal (main)",
         "## Variant mu-x1.2",
         "### Deployed policies on evaluation shifts",
-        "### Any trained seed on evaluation shifts",
-        "### Peak hits and actions per container",
         "### Throughput and press time",
         "### Threshold study on tuning shifts",
         "### Sample volume traces",
+        "## Appendix: variant nominal in full",
+        "## Appendix: variant mu-x1.2 in full",
+        "### Sizing evaluations per layout",
+        "### Any trained seed on evaluation shifts",
+        "### Peak hits and actions per container",
+        "### Throughput and press time: every layout",
+        "### Threshold study: every θ",
         "### Published protocol: best and median seed",
     ] {
         assert!(
             markdown.lines().any(|l| l == heading),
             "report.md lacks {heading:?}"
+        );
+    }
+    // The body (every variant's charts and deployed policies) comes before
+    // the appendix, which holds the per-layout, per-θ and per-seed tables.
+    let appendix_at = markdown.find("## Appendix").unwrap();
+    assert!(markdown.find("## Variant mu-x1.2").unwrap() < appendix_at);
+    for detail in [
+        "### Sizing evaluations per layout",
+        "### Threshold study: every θ",
+        "### Published protocol: best and median seed",
+    ] {
+        assert!(
+            markdown.find(detail).unwrap() > appendix_at,
+            "{detail} in the body"
         );
     }
     // Page 1 answers the question before anything else.
@@ -651,14 +728,14 @@ fn an_incomplete_store_is_flagged_and_its_gaps_are_undecided() {
     });
     let dir = tempfile::tempdir().unwrap();
     let flag = "incomplete: 89 of 90 tuning cells; 27 of 30 sizing evaluations finished";
-    let refusal = write_report(&results, dir.path(), IncompleteStore::Refuse).unwrap_err();
+    let refusal = write_report(&results, dir.path(), &ReportOptions::default()).unwrap_err();
     assert!(refusal.to_string().contains(flag), "{refusal}");
     assert!(refusal.to_string().contains("--incomplete"), "{refusal}");
     assert!(
         read_dir(dir.path()).is_empty(),
         "a refused report writes nothing"
     );
-    let summary = write_report(&results, dir.path(), IncompleteStore::Mark).unwrap();
+    let summary = write_report(&results, dir.path(), &marked()).unwrap();
     assert_eq!(summary.completeness.text(), flag);
     let markdown = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(
@@ -712,7 +789,7 @@ fn a_partial_sweep_still_makes_a_report() {
         traces: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
-    let summary = write_report(&results, dir.path(), IncompleteStore::Mark).unwrap();
+    let summary = write_report(&results, dir.path(), &marked()).unwrap();
     let files = read_dir(dir.path());
     assert!(!files.contains_key("cv_theta.svg"));
     let markdown = String::from_utf8(files["report.md"].clone()).unwrap();
@@ -730,7 +807,7 @@ fn a_partial_sweep_still_makes_a_report() {
         traces: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
-    let summary = write_report(&empty, dir.path(), IncompleteStore::Mark).unwrap();
+    let summary = write_report(&empty, dir.path(), &marked()).unwrap();
     assert!(summary
         .completeness
         .text()
@@ -738,4 +815,39 @@ fn a_partial_sweep_still_makes_a_report() {
     let markdown = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(markdown.contains("nothing to report"));
     assert!(markdown.contains("## Warning: incomplete"));
+}
+
+#[test]
+fn intervals_of_quantities_that_cannot_be_negative_stop_at_zero() {
+    let cell = |seed| CellKey {
+        stage: Stage::Deployed(0),
+        ..tuning_key(LAYOUTS[0], SweepAgent::GreedyHigh, None, seed)
+    };
+    // Collision steps 0, 0, 0, 4: the t interval of the mean reaches below 0.
+    let records: Vec<EpisodeRecord> = [0.0, 0.0, 0.0, 4.0]
+        .iter()
+        .enumerate()
+        .map(|(i, &collisions)| {
+            episode(cell(0), i, i as u64, |m| {
+                if m == Metric::Collisions {
+                    collisions
+                } else {
+                    1.0
+                }
+            })
+        })
+        .collect();
+    let shifts: Vec<&EpisodeRecord> = records.iter().collect();
+    let raw = bunkerlab::stats::t_interval(&[0.0, 0.0, 0.0, 4.0], 0.95);
+    assert!(raw.lo < 0.0, "{raw:?}");
+    let (estimate, ci) = figure(
+        Metric::Collisions,
+        &shifts,
+        bunkerlab::scenario::RateInterval::Wilson,
+        100,
+        1,
+    );
+    assert_eq!(estimate, 1.0);
+    assert_eq!(ci.lo, 0.0);
+    assert_eq!(ci.hi, raw.hi);
 }

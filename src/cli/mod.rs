@@ -3,6 +3,7 @@
 
 mod bench;
 mod collision;
+mod compare;
 mod models;
 pub use bench::steps_per_second;
 mod simulate;
@@ -39,6 +40,8 @@ enum Command {
     Report(sweep::ReportArgs),
     /// Combine the result stores of sweep shards.
     Merge(sweep::MergeArgs),
+    /// Compare two or more studies (result stores, any scenarios) side by side.
+    Compare(compare::Args),
     /// Run a policy on one layout and print its metrics.
     Simulate(simulate::Args),
     /// Check a scenario file and print what it defines.
@@ -54,6 +57,15 @@ enum Command {
     Train(train::Args),
 }
 
+/// Parses `args` (without the program name) as a command line, running
+/// nothing: `tests/docs_commands.rs` checks every documented command with it.
+pub fn parse_only(args: &[String]) -> Result<(), String> {
+    let argv = std::iter::once("bunkerlab".to_string()).chain(args.iter().cloned());
+    Cli::try_parse_from(argv)
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+}
+
 /// Runs the command line and maps errors to exit code 2 with a message.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -61,6 +73,7 @@ pub fn main() -> ExitCode {
         Command::Sweep(args) => sweep::sweep(args),
         Command::Report(args) => sweep::report(args),
         Command::Merge(args) => sweep::merge(args),
+        Command::Compare(args) => compare::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Validate(args) => validate::run(args),
         Command::Bench(args) => bench::run(args),

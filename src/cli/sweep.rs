@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use crate::decision::Looks;
 use crate::ppo::job::TrainJob;
-use crate::report::{write_report, IncompleteStore};
+use crate::report::{write_report, IncompleteStore, ReportOptions};
 use crate::scenario::Scenario;
 use crate::sweep::run::{missing_inputs, stale_policies, MissingInput, PolicySeeds};
 use crate::sweep::{plan, run_sweep, store_path, Grid, Shard, Store, SweepOptions, SweepResults};
@@ -44,6 +44,10 @@ pub struct SweepArgs {
     /// Train policies and fit collision models that are missing, first.
     #[arg(long)]
     train_missing: bool,
+    /// Draw the sample traces over decision steps FROM-TO only (default:
+    /// the whole shift).
+    #[arg(long, value_name = "FROM-TO", value_parser = parse_trace_steps)]
+    trace_steps: Option<(usize, usize)>,
     /// Abort after this many committed cells (to test resuming).
     #[cfg(feature = "fault-injection")]
     #[arg(long, hide = true)]
@@ -130,7 +134,13 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         eprintln!("a shard's store holds part of the grid: merge the shards with `bunkerlab merge OUT SHARD_DIRS...`, then `bunkerlab report OUT`");
         return Ok(());
     }
-    report_dir(&out, IncompleteStore::Refuse)
+    report_dir(
+        &out,
+        &ReportOptions {
+            incomplete: IncompleteStore::Refuse,
+            trace_steps: args.trace_steps,
+        },
+    )
 }
 
 /// What is missing and the commands that make it, on two indented lines.
@@ -216,6 +226,10 @@ pub struct ReportArgs {
     /// is refused.
     #[arg(long)]
     incomplete: bool,
+    /// Draw the sample traces over decision steps FROM-TO only (default:
+    /// the whole shift).
+    #[arg(long, value_name = "FROM-TO", value_parser = parse_trace_steps)]
+    trace_steps: Option<(usize, usize)>,
 }
 
 pub fn report(args: ReportArgs) -> anyhow::Result<()> {
@@ -224,13 +238,31 @@ pub fn report(args: ReportArgs) -> anyhow::Result<()> {
     } else {
         IncompleteStore::Refuse
     };
-    report_dir(&args.dir, incomplete)
+    report_dir(
+        &args.dir,
+        &ReportOptions {
+            incomplete,
+            trace_steps: args.trace_steps,
+        },
+    )
 }
 
-fn report_dir(dir: &std::path::Path, incomplete: IncompleteStore) -> anyhow::Result<()> {
+/// `FROM-TO`, two step numbers; their range is checked against the
+/// scenario when the report is written.
+fn parse_trace_steps(text: &str) -> Result<(usize, usize), String> {
+    let parse = |s: &str| s.trim().parse::<usize>().ok();
+    match text.split_once('-').map(|(a, b)| (parse(a), parse(b))) {
+        Some((Some(first), Some(last))) => Ok((first, last)),
+        _ => Err(format!(
+            "`{text}`: give the first and last decision step as FROM-TO, e.g. 1-120"
+        )),
+    }
+}
+
+fn report_dir(dir: &std::path::Path, options: &ReportOptions) -> anyhow::Result<()> {
     let store = Store::open(&store_path(dir))?;
     let results = store.contents()?;
-    let summary = write_report(&results, dir, incomplete)
+    let summary = write_report(&results, dir, options)
         .with_context(|| format!("{}: no report written", dir.display()))?;
     if !summary.completeness.is_complete() {
         eprintln!(

@@ -313,8 +313,30 @@ pub struct MetricAnalysis {
 /// A metric's figure over shifts and its 95% interval: a sizing target's
 /// metric is estimated and bounded as the target is (a Wilson interval for
 /// the overflow rate, a bootstrap over shifts for pooled ratios), any other
-/// metric is a mean per shift with a Student-t interval.
+/// metric is a mean per shift with a Student-t interval. A metric that no
+/// shift has below 0 (a count, a time) gets no interval below 0: the t
+/// interval's symmetry would put one there near 0 collision steps.
 pub fn figure(
+    metric: Metric,
+    shifts: &[&EpisodeRecord],
+    rate: RateInterval,
+    resamples: usize,
+    seed: u64,
+) -> (f64, ConfidenceInterval) {
+    let (estimate, ci) = unclamped_figure(metric, shifts, rate, resamples, seed);
+    let non_negative = shifts.iter().all(|s| {
+        let value = s.metric(metric);
+        value >= 0.0 || value.is_nan()
+    });
+    let lo = if non_negative && ci.lo < 0.0 {
+        0.0
+    } else {
+        ci.lo
+    };
+    (estimate, ConfidenceInterval { lo, ..ci })
+}
+
+fn unclamped_figure(
     metric: Metric,
     shifts: &[&EpisodeRecord],
     rate: RateInterval,

@@ -10,10 +10,6 @@ use crate::scenario::Scenario;
 use crate::sweep::Answer;
 use crate::sweep::TraceRecord;
 
-/// Steps of a sample trace that are drawn: two hours show several fill
-/// cycles per container while the per-step markers stay apart.
-pub(crate) const TRACE_WINDOW_STEPS: usize = 120;
-
 /// One chart file of the report.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Chart {
@@ -52,6 +48,7 @@ pub(crate) fn variant_charts(
     file_suffix: &str,
     scenario: &Scenario,
     traces: &[TraceRecord],
+    trace_steps: (usize, usize),
 ) -> anyhow::Result<VariantCharts> {
     let namer = ChartNamer {
         variant: &variant.name,
@@ -87,7 +84,7 @@ pub(crate) fn variant_charts(
         throughput,
         cv_theta: cv_theta_chart(variant, &namer)?,
         threshold: threshold_charts(variant, &namer, scenario)?,
-        traces: trace_charts(variant, &namer, scenario, traces)?,
+        traces: trace_charts(variant, &namer, scenario, traces, trace_steps)?,
     })
 }
 
@@ -111,7 +108,8 @@ impl ChartNamer<'_> {
     }
 }
 
-const LAYOUT_AXIS: &str = "layout";
+const LAYOUT_AXIS: &str = "layout (NbMp: N containers, M presses)";
+const THETA_AXIS: &str = "override threshold θ (collision probability)";
 const SIZE_AXIS: &str = "layout size N (containers)";
 
 /// The configuration standing for each agent on each layout, agents with
@@ -236,7 +234,7 @@ fn cv_theta_chart(variant: &VariantAnalysis, namer: &ChartNamer) -> anyhow::Resu
     let columns = if panels.len() <= 4 { 2 } else { 3 };
     let svg = chart::small_multiples(
         &title,
-        "override threshold θ",
+        THETA_AXIS,
         "CV of collision steps (%)",
         &panels,
         columns,
@@ -371,7 +369,7 @@ fn threshold_charts(
             "Threshold study on {}: tuning shifts, estimate and 95% interval",
             layout.name
         ));
-        let svg = chart::panel_grid(&title, "override threshold θ", &grid, 3)?;
+        let svg = chart::panel_grid(&title, THETA_AXIS, &grid, 3)?;
         charts.push(namer.chart(
             &format!("threshold-{}", file_safe(&layout.name)),
             &title,
@@ -381,14 +379,16 @@ fn threshold_charts(
     Ok(charts)
 }
 
-/// One chart per agent: an episode on the largest layout, every container
-/// as its volume minus its higher peak (peaks differ between containers),
-/// with the higher peak at 0 and the critical limit above it.
+/// One chart per agent: an episode on the largest layout over the decision
+/// steps `first..=last`, every container as its volume minus its higher
+/// peak (peaks differ between containers), with the higher peak at 0 and
+/// the critical limit above it.
 fn trace_charts(
     variant: &VariantAnalysis,
     namer: &ChartNamer,
     scenario: &Scenario,
     traces: &[TraceRecord],
+    (first, last): (usize, usize),
 ) -> anyhow::Result<Vec<Chart>> {
     let Some(largest) = variant.layouts.iter().max_by_key(|l| l.containers) else {
         return Ok(Vec::new());
@@ -421,8 +421,9 @@ fn trace_charts(
                 points: trace
                     .volumes
                     .iter()
-                    .take(TRACE_WINDOW_STEPS)
                     .enumerate()
+                    .skip(first - 1)
+                    .take(last + 1 - first)
                     .map(|(t, volumes)| {
                         let volume = volumes.get(i).copied().unwrap_or(f64::NAN);
                         ((t + 1) as f64, volume - container.hi)
@@ -438,8 +439,13 @@ fn trace_charts(
             .deployed_seed()
             .map_or(String::new(), |s| format!(", seed {s}"));
         let title = namer.title(&format!(
-            "Volume trace: {agent}'s deployed policy on {}{theta}{seed}, first evaluation shift",
-            largest.name
+            "Volume trace: {agent}'s deployed policy on {}{theta}{seed}, first evaluation shift{}",
+            largest.name,
+            if (first, last) == (1, scenario.file.episode.steps) {
+                String::new()
+            } else {
+                format!(", steps {first}-{last}")
+            }
         ));
         let reference = [
             ("higher peak".to_string(), 0.0),

@@ -36,8 +36,12 @@ pub(crate) mod headings {
     pub const PEAKS: &str = "Peak hits and actions per container";
     pub const THROUGHPUT: &str = "Throughput and press time";
     pub const THETA: &str = "Threshold study on tuning shifts";
+    pub const THETA_TABLE: &str = "Threshold study: every θ";
+    pub const THROUGHPUT_TABLE: &str = "Throughput and press time: every layout";
     pub const TRACES: &str = "Sample volume traces";
     pub const PROTOCOL: &str = "Published protocol: best and median seed";
+    /// Before each variant's tables in full, after every variant's body.
+    pub const APPENDIX: &str = "Appendix";
 }
 
 /// The whole report; `charts` holds each variant's charts in analysis order.
@@ -74,6 +78,9 @@ pub(crate) fn document<'a>(
     sizing_part(&mut elements, scenario, analysis);
     for (index, (variant, charts)) in analysis.variants.iter().zip(charts).enumerate() {
         variant_part(&mut elements, scenario, variant, index == 0, charts);
+    }
+    for (variant, charts) in analysis.variants.iter().zip(charts) {
+        appendix_part(&mut elements, scenario, variant, charts);
     }
     elements
 }
@@ -217,20 +224,26 @@ fn sizing_part(elements: &mut Vec<Element>, scenario: &Scenario, analysis: &Anal
             .collect(),
     ));
     push_table(elements, tables::sizing(analysis), "No agent has results.");
-    for variant in &analysis.variants {
-        elements.push(Element::Heading(
-            3,
-            format!("{} (variant {})", headings::EVALUATIONS, variant.name),
-        ));
-        elements.push(Element::Note(
-            "The deciding target is the failing or undecided one, or for a pass the one \
-             closest to its limit; its interval is at the looks' level."
-                .into(),
-        ));
-        push_table(elements, tables::evaluations(variant), "No results.");
-    }
+    elements.push(Element::Note(format!(
+        "Each layout's evaluation, target by target, is in the appendix ({}).",
+        headings::EVALUATIONS
+    )));
 }
 
+/// The interval note of the tables of evaluation shifts.
+fn interval_note(scenario: &Scenario) -> String {
+    format!(
+        "Estimate [95% interval] over the evaluation shifts: the overflow rate with a {} \
+         interval; safety %, deviation %, throughput and higher-peak share pooled over shifts \
+         with a bootstrap over shifts (widened to the Wilson interval of the pooled counts for \
+         safety and higher-peak share); other figures as means per shift with a Student-t \
+         interval.",
+        rate_text(scenario.file.sizing.rate_interval)
+    )
+}
+
+/// What a reader needs of a variant: the deployed policies' table and
+/// every chart; the other tables are in its appendix.
 fn variant_part<'a>(
     elements: &mut Vec<Element<'a>>,
     scenario: &Scenario,
@@ -243,21 +256,86 @@ fn variant_part<'a>(
         2,
         format!("Variant {}{main_note}", variant.name),
     ));
-    let interval_note = &format!(
-        "Estimate [95% interval] over the evaluation shifts: the overflow rate with a {} \
-         interval; safety %, deviation %, throughput and higher-peak share pooled over shifts \
-         with a bootstrap over shifts (widened to the Wilson interval of the pooled counts for \
-         safety and higher-peak share); other figures as means per shift with a Student-t \
-         interval.",
-        rate_text(scenario.file.sizing.rate_interval)
-    );
+    let interval_note = interval_note(scenario);
 
-    section(elements, headings::DEPLOYED, interval_note);
+    section(elements, headings::DEPLOYED, &interval_note);
     let deployed = tables::deployed_targets(variant);
     if deployed.is_empty() {
         elements.push(Element::Paragraph("No evaluation results.".into()));
     }
     elements.extend(deployed.into_iter().map(Element::Table));
+
+    section(
+        elements,
+        headings::THROUGHPUT,
+        &format!(
+            "Deployed policies on evaluation shifts, with 95% intervals; the table is in the \
+             appendix ({}).",
+            headings::THROUGHPUT_TABLE
+        ),
+    );
+    if charts.throughput.is_empty() {
+        elements.push(Element::Paragraph("No results.".into()));
+    }
+    elements.extend(charts.throughput.iter().map(Element::Chart));
+
+    section(
+        elements,
+        headings::THETA,
+        &format!(
+            "Per layout, every θ over every seed's tuning shifts with its 95% interval, each \
+             override agent's θ* marked (the θ that {}) and the targets drawn; every figure is \
+             in the appendix ({}).",
+            criterion_text(scenario.file.sweep.theta_star),
+            headings::THETA_TABLE
+        ),
+    );
+    if charts.threshold.is_empty() {
+        elements.push(Element::Paragraph(
+            "No override agent in this variant.".into(),
+        ));
+    }
+    elements.extend(charts.threshold.iter().map(Element::Chart));
+
+    section(
+        elements,
+        headings::TRACES,
+        &format!(
+            "One evaluation shift per agent's deployed policy on the largest layout. Each line \
+             is a container's volume minus its higher peak: 0 is the higher peak, +{} the \
+             critical limit.",
+            scenario.file.evaluation.safety_margin
+        ),
+    );
+    if charts.traces.is_empty() {
+        elements.push(Element::Paragraph(
+            "No trace was stored for this variant.".into(),
+        ));
+    }
+    elements.extend(charts.traces.iter().map(Element::Chart));
+}
+
+/// A variant's tables in full: the sizing evaluations, the trained seeds
+/// as a population, peaks, throughput, every θ, and the published
+/// protocol's best and median seeds.
+fn appendix_part<'a>(
+    elements: &mut Vec<Element<'a>>,
+    scenario: &Scenario,
+    variant: &VariantAnalysis,
+    charts: &'a VariantCharts,
+) {
+    elements.push(Element::Heading(
+        2,
+        format!("{}: variant {} in full", headings::APPENDIX, variant.name),
+    ));
+    let interval_note = interval_note(scenario);
+    section(
+        elements,
+        headings::EVALUATIONS,
+        "The deciding target is the failing or undecided one, or for a pass the one closest \
+         to its limit; its interval is at the looks' level.",
+    );
+    push_table(elements, tables::evaluations(variant), "No results.");
 
     section(
         elements,
@@ -285,13 +363,12 @@ fn variant_part<'a>(
     );
     push_table(elements, tables::peaks(variant), &no_data(&PEAK_AGENTS));
 
-    section(elements, headings::THROUGHPUT, interval_note);
+    section(elements, headings::THROUGHPUT_TABLE, &interval_note);
     push_table(elements, tables::throughput(variant), "No results.");
-    elements.extend(charts.throughput.iter().map(Element::Chart));
 
     section(
         elements,
-        headings::THETA,
+        headings::THETA_TABLE,
         &format!(
             "Every θ over every seed's tuning shifts, estimate [95% interval]. ✓ marks the \
              sweep's θ*, the θ that {}; \"cv\" marks the published rule's θ* (lowest CV of \
@@ -304,24 +381,6 @@ fn variant_part<'a>(
         tables::theta_curve(variant),
         "No override agent in this variant.",
     );
-    elements.extend(charts.threshold.iter().map(Element::Chart));
-
-    section(
-        elements,
-        headings::TRACES,
-        &format!(
-            "One evaluation shift per agent's deployed policy on the largest layout. Each line \
-             is a container's volume minus its higher peak: 0 is the higher peak, +{} the \
-             critical limit.",
-            scenario.file.evaluation.safety_margin
-        ),
-    );
-    if charts.traces.is_empty() {
-        elements.push(Element::Paragraph(
-            "No trace was stored for this variant.".into(),
-        ));
-    }
-    elements.extend(charts.traces.iter().map(Element::Chart));
 
     let seed_note = format!(
         "The published method's protocol, kept for comparison with the paper: {} seeds × {} \

@@ -88,7 +88,7 @@ pub(crate) fn summary(analysis: &Analysis) -> String {
     document(header.collect(), rows)
 }
 
-fn document(header: Vec<String>, rows: impl Iterator<Item = Vec<String>>) -> String {
+pub(crate) fn document(header: Vec<String>, rows: impl Iterator<Item = Vec<String>>) -> String {
     std::iter::once(header)
         .chain(rows)
         .map(|fields| {

@@ -4,11 +4,14 @@
 //!
 //! Each output format has its own module: `markdown` (`report.md`), `csv`
 //! (`cells.csv`, `summary.csv`), `json` (`summary.json`), `charts` (the
-//! SVGs) and `pdf_report` (`report.pdf`). The Markdown and the PDF render
-//! the same `content`.
+//! SVGs), `html` (`report.html`) and `pdf_report` (`report.pdf`). The
+//! Markdown, HTML and PDF render the same `content`. [`write_comparison`]
+//! writes `bunkerlab compare`'s report from several stores with the same
+//! exporters.
 
 pub mod analysis;
 mod charts;
+mod comparison;
 mod content;
 mod csv;
 mod format;
@@ -28,6 +31,7 @@ use crate::sweep::Answer;
 use analysis::{Analysis, SizingVerdict};
 
 pub use crate::sweep::SweepResults;
+pub use comparison::{write_comparison, ComparisonSummary, Study};
 
 /// What a command prints once the report is written.
 #[derive(Debug, Clone, PartialEq)]
@@ -77,14 +81,25 @@ impl fmt::Display for ReportSummary {
 }
 
 /// What a report does with a store that holds part of its grid.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum IncompleteStore {
     /// Writes nothing and says what is missing: the default, since a
     /// report from part of a grid reads like a whole one.
+    #[default]
     Refuse,
     /// Writes the report with an "incomplete" warning on its first page and
     /// every unfinished sizing marked as such (`report --incomplete`).
     Mark,
+}
+
+/// How a report is written; the default refuses an incomplete store and
+/// draws the sample traces over the whole shift.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ReportOptions {
+    pub incomplete: IncompleteStore,
+    /// The decision steps the sample traces show, first and last (as the
+    /// chart's x axis numbers them, from 1); `None` for the whole shift.
+    pub trace_steps: Option<(usize, usize)>,
 }
 
 /// Writes every report file into `dir` (created if needed): `report.md`,
@@ -98,12 +113,20 @@ pub enum IncompleteStore {
 pub fn write_report(
     results: &SweepResults,
     dir: &Path,
-    incomplete: IncompleteStore,
+    options: &ReportOptions,
 ) -> anyhow::Result<ReportSummary> {
     let scenario = &results.scenario;
+    let steps = scenario.file.episode.steps;
+    if let Some((first, last)) = options.trace_steps {
+        anyhow::ensure!(
+            1 <= first && first <= last && last <= steps,
+            "trace steps {first}-{last}: must lie within 1-{steps} (the scenario's episode.steps), first ≤ last"
+        );
+    }
+    let trace_steps = options.trace_steps.unwrap_or((1, steps));
     let analysis = Analysis::new(scenario, &results.grid, &results.episodes);
     anyhow::ensure!(
-        analysis.completeness.is_complete() || incomplete == IncompleteStore::Mark,
+        analysis.completeness.is_complete() || options.incomplete == IncompleteStore::Mark,
         "the store holds part of its grid ({}); a report from it would answer from that part. \
 Finish the sweep (rerun the same `bunkerlab sweep` command: it resumes), or merge the missing shards; \
 or add --incomplete to write a report marked incomplete",
@@ -119,7 +142,7 @@ or add --incomplete to write a report marked incomplete",
             } else {
                 format!("-{}", charts::file_safe(&variant.name))
             };
-            charts::variant_charts(variant, &suffix, scenario, &results.traces)
+            charts::variant_charts(variant, &suffix, scenario, &results.traces, trace_steps)
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
     let document = content::document(scenario, &analysis, &variant_charts);

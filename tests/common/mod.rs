@@ -1,7 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::Arc;
 
@@ -51,4 +51,38 @@ pub fn bunkerlab_in(dir: &Path, args: &[&str]) -> Output {
         .current_dir(dir)
         .output()
         .expect("the binary runs")
+}
+
+/// A path inside the repository.
+pub fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// The command failed with exit 2 and an `error:` line containing `expected`.
+pub fn refused(out: Output, expected: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "not refused: {err}");
+    assert!(
+        err.starts_with("error: ") && err.contains(expected),
+        "expected `{expected}` in: {err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+/// A folder with the paper roster and a scenario `s.toml` made from
+/// paper.toml by replacing `from` with `to` (each must occur).
+pub fn scenario_dir(replacements: &[(&str, &str)]) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = std::fs::read_to_string(repo("scenarios/paper.toml")).unwrap();
+    for (from, to) in replacements {
+        assert!(text.contains(from), "fixture: `{from}` not in paper.toml");
+        text = text.replacen(from, to, 1);
+    }
+    std::fs::write(dir.path().join("s.toml"), text).unwrap();
+    std::fs::copy(
+        repo("scenarios/roster.toml"),
+        dir.path().join("roster.toml"),
+    )
+    .unwrap();
+    dir
 }

@@ -33,6 +33,53 @@ pub(super) fn series_color(index: usize) -> RGBColor {
     PALETTE[index % PALETTE.len()]
 }
 
+/// The stroke of a series' line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Dash {
+    Solid,
+    Dashed,
+    Dotted,
+}
+
+impl Dash {
+    /// Dash and gap lengths in pixels; `None` for a solid line.
+    fn pattern(self) -> Option<(i32, i32)> {
+        match self {
+            Dash::Solid => None,
+            Dash::Dashed => Some((9, 5)),
+            Dash::Dotted => Some((2, 4)),
+        }
+    }
+}
+
+/// Every run through the palette takes the next dash pattern, so that
+/// colour and dash together tell up to 27 series apart.
+pub(super) fn series_dash(index: usize) -> Dash {
+    [Dash::Solid, Dash::Dashed, Dash::Dotted][(index / PALETTE.len()) % 3]
+}
+
+/// A series' line through `points` in its colour and dash pattern.
+pub(super) fn draw_series_path<CT>(
+    area: &DrawingArea<SVGBackend<'_>, CT>,
+    points: Vec<CT::From>,
+    index: usize,
+) -> anyhow::Result<()>
+where
+    CT: CoordTranslate,
+    CT::From: Clone + 'static,
+{
+    let style = series_color(index).stroke_width(LINE_WIDTH);
+    match series_dash(index).pattern() {
+        None => area.draw(&PathElement::new(points, style))?,
+        Some((dash, gap)) => {
+            for piece in DashedLineSeries::new(points, dash, gap, style) {
+                area.draw(&piece)?;
+            }
+        }
+    }
+    Ok(())
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) enum Marker {
     Circle,
@@ -111,26 +158,26 @@ pub(super) fn draw_line_series(
     let color = series_color(style_index);
     let drawable = |(x, y): &(f64, f64)| x.is_finite() && y.is_finite();
     for run in line.points.split(|p| !drawable(p)).filter(|r| r.len() > 1) {
-        plot.draw(&PathElement::new(
-            run.to_vec(),
-            color.stroke_width(LINE_WIDTH),
-        ))?;
+        draw_series_path(plot, run.to_vec(), style_index)?;
     }
     for (index, (x, _)) in line.drawn_points() {
         if let Some((lo, hi)) = line.error_bounds(index) {
             draw_error_bar(plot, x, lo, hi, cap_px, color)?;
         }
     }
-    for (_, point) in line.drawn_points() {
-        draw_marker(plot, point, series_marker(style_index), color)?;
+    if line.is_marked() {
+        for (_, point) in line.drawn_points() {
+            draw_marker(plot, point, series_marker(style_index), color)?;
+        }
     }
     Ok(())
 }
 
+/// A dashed horizontal line at `y`; its label is drawn by
+/// [`draw_reference_label`] once the series are drawn.
 pub(super) fn draw_reference_line(
     plot: &PlotArea<'_>,
     x_axis: &Axis,
-    label: &str,
     y: f64,
     index: usize,
 ) -> anyhow::Result<()> {
@@ -147,18 +194,40 @@ pub(super) fn draw_reference_line(
     for dash in dashes {
         plot.draw(&dash)?;
     }
+    Ok(())
+}
+
+/// A reference line's label just above it, on a white ground drawn over
+/// the series so that no line runs through the text.
+pub(super) fn draw_reference_label(
+    plot: &PlotArea<'_>,
+    x_axis: &Axis,
+    label: &str,
+    y: f64,
+    index: usize,
+) -> anyhow::Result<()> {
+    const LABEL_PX: f64 = 12.0;
+    if !y.is_finite() {
+        return Ok(());
+    }
+    let color = REFERENCE_LINE_COLORS[index % REFERENCE_LINE_COLORS.len()];
+    let width = estimated_width_px(label.chars().count(), LABEL_PX) as i32;
     // Alternating ends keeps labels of nearby lines apart.
-    let (x, h_pos, dx) = if index.is_multiple_of(2) {
-        (x_axis.hi, HPos::Right, -6)
+    let (x, h_pos, dx, left, right) = if index.is_multiple_of(2) {
+        (x_axis.hi, HPos::Right, -6, -8 - width, -4)
     } else {
-        (x_axis.lo, HPos::Left, 6)
+        (x_axis.lo, HPos::Left, 6, 4, 8 + width)
     };
     plot.draw(
         &(EmptyElement::at((x, y))
+            + Rectangle::new(
+                [(left, -4 - LABEL_PX as i32 - 2), (right, -3)],
+                WHITE.filled(),
+            )
             + Text::new(
                 label.to_string(),
                 (dx, -4),
-                text_style(12.0)
+                text_style(LABEL_PX)
                     .color(&color)
                     .pos(Pos::new(h_pos, VPos::Bottom)),
             )),

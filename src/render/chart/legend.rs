@@ -5,18 +5,21 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::draw::{
-    draw_marker, estimated_width_px, series_color, series_marker, text_style, Marker,
+    draw_marker, draw_series_path, estimated_width_px, series_color, series_marker, text_style,
+    Marker,
 };
-use super::{LEGEND_PX, LEGEND_ROW_HEIGHT, LINE_WIDTH};
+use super::{LEGEND_PX, LEGEND_ROW_HEIGHT};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Swatch {
     Bar,
-    Line(Marker),
+    Line(Option<Marker>),
 }
 
 pub(super) struct LegendEntry<'n> {
     name: &'n str,
+    /// The series' index: its colour, marker and dash.
+    index: usize,
     color: RGBColor,
     swatch: Swatch,
 }
@@ -26,15 +29,18 @@ impl<'n> LegendEntry<'n> {
         let color = series_color(index);
         LegendEntry {
             name,
+            index,
             color,
             swatch: Swatch::Bar,
         }
     }
 
-    pub(super) fn line(name: &'n str, index: usize) -> Self {
-        let swatch = Swatch::Line(series_marker(index));
+    /// A line's entry, with its marker when its points are marked.
+    pub(super) fn line(name: &'n str, index: usize, marked: bool) -> Self {
+        let swatch = Swatch::Line(marked.then(|| series_marker(index)));
         LegendEntry {
             name,
+            index,
             color: series_color(index),
             swatch,
         }
@@ -101,11 +107,10 @@ pub(super) fn draw_legend<'a>(
                     ))?;
                 }
                 Swatch::Line(marker) => {
-                    area.draw(&PathElement::new(
-                        vec![(left, y), (left + 24, y)],
-                        entry.color.stroke_width(LINE_WIDTH),
-                    ))?;
-                    draw_marker(area, (left + 12, y), marker, entry.color)?;
+                    draw_series_path(area, vec![(left, y), (left + 24, y)], entry.index)?;
+                    if let Some(marker) = marker {
+                        draw_marker(area, (left + 12, y), marker, entry.color)?;
+                    }
                 }
             }
             area.draw(&Text::new(

@@ -18,8 +18,8 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use axis::{category_at, Axis, Zero};
 use draw::{
-    draw_error_bar, draw_line_series, draw_mesh, draw_no_data, draw_reference_line, draw_title,
-    fit_font_px, series_color, text_style, title_height,
+    draw_error_bar, draw_line_series, draw_mesh, draw_no_data, draw_reference_label,
+    draw_reference_line, draw_title, fit_font_px, series_color, text_style, title_height,
 };
 use legend::{draw_legend, legend_row_count, LegendEntry};
 
@@ -36,7 +36,12 @@ pub struct Series {
     pub err_hi: Option<Vec<f64>>,
 }
 
-/// A polyline with markers, e.g. CV% against θ for one agent.
+/// Series with more points than this are drawn as lines without markers:
+/// markers that close together would merge into a band and hide the line.
+const MARKED_POINTS_MAX: usize = 60;
+
+/// A polyline with markers (up to [`MARKED_POINTS_MAX`] points), e.g. CV%
+/// against θ for one agent.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LineSeries {
     /// Legend entry.
@@ -69,18 +74,20 @@ const TEXT_COLOR: RGBColor = RGBColor(33, 33, 33);
 const GRID_COLOR: RGBColor = RGBColor(225, 225, 225);
 const AXIS_COLOR: RGBColor = RGBColor(90, 90, 90);
 const ERROR_BAR_COLOR: RGBColor = RGBColor(40, 40, 40);
-/// Tableau 10: distinguishable on screen and in print.
-const PALETTE: [RGBColor; 10] = [
-    RGBColor(78, 121, 167),
-    RGBColor(242, 142, 43),
-    RGBColor(225, 87, 89),
-    RGBColor(118, 183, 178),
-    RGBColor(89, 161, 79),
-    RGBColor(237, 201, 72),
-    RGBColor(176, 122, 161),
-    RGBColor(255, 157, 167),
-    RGBColor(156, 117, 95),
-    RGBColor(186, 176, 172),
+/// Paul Tol's "muted" scheme: colours told apart with the common
+/// colour-vision deficiencies, dark enough for lines on white. Series past
+/// the ninth repeat a colour with another dash pattern ([`draw::series_dash`]),
+/// so 27 series stay distinct.
+const PALETTE: [RGBColor; 9] = [
+    RGBColor(51, 34, 136),
+    RGBColor(136, 204, 238),
+    RGBColor(68, 170, 153),
+    RGBColor(17, 119, 51),
+    RGBColor(153, 153, 51),
+    RGBColor(221, 204, 119),
+    RGBColor(204, 102, 119),
+    RGBColor(136, 34, 85),
+    RGBColor(170, 68, 153),
 ];
 const REFERENCE_LINE_COLORS: [RGBColor; 3] = [
     RGBColor(90, 90, 90),
@@ -207,6 +214,7 @@ pub fn lines(
         6,
     );
     let names: Vec<&str> = series.iter().map(|s| s.name.as_str()).collect();
+    let marked = series.iter().all(LineSeries::is_marked);
 
     let mut svg = String::new();
     {
@@ -216,7 +224,7 @@ pub fn lines(
         let legend: Vec<LegendEntry> = names
             .iter()
             .enumerate()
-            .map(|(i, name)| LegendEntry::line(name, i))
+            .map(|(i, name)| LegendEntry::line(name, i, marked))
             .collect();
         let body = draw_legend(&body, &legend)?;
 
@@ -239,11 +247,14 @@ pub fn lines(
         )?;
 
         let plot = chart.plotting_area();
-        for (index, (label, y)) in hlines.iter().enumerate() {
-            draw_reference_line(plot, &x_axis, label, *y, index)?;
+        for (index, (_, y)) in hlines.iter().enumerate() {
+            draw_reference_line(plot, &x_axis, *y, index)?;
         }
         for (index, line) in series.iter().enumerate() {
             draw_line_series(plot, line, index, 6)?;
+        }
+        for (index, (label, y)) in hlines.iter().enumerate() {
+            draw_reference_label(plot, &x_axis, label, *y, index)?;
         }
         if x_axis.is_empty {
             draw_no_data(plot)?;
@@ -329,6 +340,7 @@ fn draw_panels(
     let panel_width = (width - y_desc_strip) as f64 / columns as f64;
     let panel_height = (panel_width * 0.62).clamp(190.0, 320.0) as u32;
     let legend_rows = legend_row_count(&names, width);
+    let marked = all_series().all(LineSeries::is_marked);
     let height = title_height()
         + legend_rows * LEGEND_ROW_HEIGHT
         + 8
@@ -343,7 +355,7 @@ fn draw_panels(
         let legend: Vec<LegendEntry> = names
             .iter()
             .enumerate()
-            .map(|(i, name)| LegendEntry::line(name, i))
+            .map(|(i, name)| LegendEntry::line(name, i, marked))
             .collect();
         let body = draw_legend(&body, &legend)?;
 
@@ -394,12 +406,15 @@ fn draw_panels(
                 .build_cartesian_2d(x_axis.clone(), y_axis.clone())?;
             draw_mesh(&mut chart, &x_axis, &y_axis, "", "", 11.0, 0.0)?;
             let plot = chart.plotting_area();
-            for (index, (label, y)) in panel.reference.iter().enumerate() {
-                draw_reference_line(plot, &x_axis, label, *y, index)?;
+            for (index, (_, y)) in panel.reference.iter().enumerate() {
+                draw_reference_line(plot, &x_axis, *y, index)?;
             }
             for line in &panel.series {
                 let style_index = names.iter().position(|n| *n == line.name).unwrap_or(0);
                 draw_line_series(plot, line, style_index, 4)?;
+            }
+            for (index, (label, y)) in panel.reference.iter().enumerate() {
+                draw_reference_label(plot, &x_axis, label, *y, index)?;
             }
         }
         root.present()?;
@@ -438,6 +453,11 @@ impl Series {
 }
 
 impl LineSeries {
+    /// Whether its points get markers.
+    fn is_marked(&self) -> bool {
+        self.points.len() <= MARKED_POINTS_MAX
+    }
+
     /// Points with both coordinates finite, with their index.
     fn drawn_points(&self) -> impl Iterator<Item = (usize, (f64, f64))> + '_ {
         self.points

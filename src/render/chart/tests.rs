@@ -370,3 +370,114 @@ fn rates_and_positions_that_cannot_be_negative_get_no_negative_tick() {
     let reward = Axis::covering([-3.0, -1.5].into_iter(), Zero::IfNonNegative, 6);
     assert!(reward.hi < 0.0 && reward.lo < -3.0);
 }
+
+/// The stroke colours of the SVG's polylines, in drawing order, once each.
+fn stroke_colours(svg: &str) -> Vec<String> {
+    let doc = roxmltree::Document::parse(svg).expect("chart is well-formed XML");
+    let mut colours: Vec<String> = Vec::new();
+    for node in doc.descendants().filter(|n| n.has_tag_name("polyline")) {
+        if let Some(stroke) = node.attribute("stroke") {
+            if !colours.iter().any(|c| c == stroke) {
+                colours.push(stroke.to_string());
+            }
+        }
+    }
+    colours
+}
+
+fn many_series(count: usize, points: usize) -> Vec<LineSeries> {
+    (0..count)
+        .map(|i| LineSeries {
+            name: format!("C{i}"),
+            points: (0..points)
+                .map(|t| (t as f64, (i * 3 + t % 7) as f64))
+                .collect(),
+            err: None,
+        })
+        .collect()
+}
+
+#[test]
+fn series_get_distinct_colours_and_then_distinct_dashes_up_to_24() {
+    let styles: Vec<(RGBColor, draw::Dash)> = (0..24)
+        .map(|i| (draw::series_color(i), draw::series_dash(i)))
+        .collect();
+    for (i, style) in styles.iter().enumerate() {
+        assert!(
+            !styles[..i].contains(style),
+            "series {i} repeats the colour and dash of an earlier one"
+        );
+    }
+    // The first nine series are told apart by colour alone, in the SVG.
+    let svg = lines("Nine", "step", "volume", &many_series(9, 5), &[]).unwrap();
+    let colours = stroke_colours(&svg);
+    let series_colours: Vec<&String> = colours
+        .iter()
+        .filter(|c| {
+            PALETTE
+                .iter()
+                .any(|p| **c == format!("#{:02X}{:02X}{:02X}", p.0, p.1, p.2))
+        })
+        .collect();
+    assert_eq!(series_colours.len(), 9, "{colours:?}");
+    // The tenth series repeats the first colour, dashed: many short pieces.
+    let svg = lines("Ten", "step", "volume", &many_series(10, 5), &[]).unwrap();
+    let first = format!(
+        "#{:02X}{:02X}{:02X}",
+        PALETTE[0].0, PALETTE[0].1, PALETTE[0].2
+    );
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let pieces = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("polyline") && n.attribute("stroke") == Some(first.as_str()))
+        .count();
+    assert!(
+        pieces > 3,
+        "the tenth series is not dashed: {pieces} pieces"
+    );
+}
+
+#[test]
+fn long_series_are_drawn_without_markers() {
+    let short = lines("Short", "step", "volume", &many_series(2, 40), &[]).unwrap();
+    let long = lines("Long", "step", "volume", &many_series(2, 600), &[]).unwrap();
+    // Two series of 40 points: 80 markers (circles and squares) plus two
+    // in the legend; of 600 points, none at all.
+    let markers = |svg: &str| count_elements(svg, "circle") + count_elements(svg, "rect");
+    assert!(markers(&short) >= 82, "{}", markers(&short));
+    // Series 0 is marked by circles and series 1 by squares; what rects
+    // remain are the backgrounds.
+    assert_eq!(
+        count_elements(&long, "circle"),
+        0,
+        "markers on a 600-point series"
+    );
+    let rects = count_elements(&long, "rect");
+    assert!(rects < 10, "{rects} rects: squares on a 600-point series");
+    assert!(
+        texts(&long).iter().any(|t| t == "C1"),
+        "the legend still names the series"
+    );
+}
+
+#[test]
+fn reference_labels_sit_on_a_white_ground_over_the_series() {
+    let svg = lines(
+        "Trace",
+        "step",
+        "volume",
+        &many_series(3, 30),
+        &[("critical limit".into(), 5.0)],
+    )
+    .unwrap();
+    let label_at = svg.find("critical limit").expect("the label is drawn");
+    let hex = |c: RGBColor| format!("stroke=\"#{:02X}{:02X}{:02X}\"", c.0, c.1, c.2);
+    let last_series_stroke = svg.rfind(&hex(PALETTE[2])).unwrap();
+    assert!(
+        label_at > last_series_stroke,
+        "the label is drawn before a series"
+    );
+    let before = &svg[..label_at];
+    let ground = &before[before.rfind("<rect").unwrap()..];
+    assert!(ground.contains("fill=\"#FFFFFF\""), "{ground}");
+}

@@ -1,0 +1,78 @@
+//! `bunkerlab compare`: the report of two or more studies side by side.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+
+use crate::report::{write_comparison, Study};
+use crate::sweep::{store_path, Store};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Sweep output folders (each holding results.sqlite): the first is the
+    /// baseline. Different scenarios are allowed; a store swept with
+    /// several variants gives one column per variant.
+    #[arg(required = true, num_args = 1..)]
+    studies: Vec<PathBuf>,
+    /// Folder of the comparison report (created if needed).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let labels = labels(&args.studies);
+    let studies = args
+        .studies
+        .iter()
+        .zip(labels)
+        .map(|(dir, label)| {
+            let store = Store::open(&store_path(dir))?;
+            Ok(Study {
+                label,
+                results: store.contents()?,
+            })
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create the folder", args.out.display()))?;
+    let summary = write_comparison(&studies, &args.out)
+        .with_context(|| format!("{}: no comparison written", args.out.display()))?;
+    println!(
+        "Compared {} against {}:",
+        summary.columns[1..].join(", "),
+        summary.columns[0]
+    );
+    for (column, count) in summary.columns[1..].iter().zip(&summary.compared) {
+        println!("  {column}: {count} (size, agent) pairs");
+    }
+    println!(
+        "  {} paired (same layout and facility seeds), {} unpaired",
+        summary.paired, summary.unpaired
+    );
+    println!("Wrote {} files:", summary.files.len());
+    for file in &summary.files {
+        println!("  {}", file.display());
+    }
+    Ok(())
+}
+
+/// Each study by its folder's name, or by the path as given when two
+/// folders share a name.
+fn labels(dirs: &[PathBuf]) -> Vec<String> {
+    let name = |dir: &Path| {
+        dir.file_name().map_or_else(
+            || dir.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        )
+    };
+    let names: Vec<String> = dirs.iter().map(|d| name(d)).collect();
+    let distinct = names
+        .iter()
+        .enumerate()
+        .all(|(i, n)| !names[..i].contains(n));
+    if distinct {
+        names
+    } else {
+        dirs.iter().map(|d| d.display().to_string()).collect()
+    }
+}

@@ -1,0 +1,260 @@
+//! `bunkerlab compare` on small real sweeps: pairing, matching layouts by
+//! containers per press, and the stores and studies it refuses.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+mod common;
+use common::{bunkerlab_in as bunkerlab, refused, scenario_dir};
+
+/// paper.toml cut down to two rule-based agents, two seeds of two shifts
+/// and evaluations of 20 shifts, with `layouts` and `extra` edits.
+fn small_study(layouts: &str, extra: &[(&str, &str)]) -> tempfile::TempDir {
+    let layouts = format!("layouts = [{layouts}]");
+    let mut edits = vec![
+        (
+            r#"layouts = ["7b1p", "8b1p", "9b1p", "10b1p", "11b1p", "12b1p"]"#,
+            layouts.as_str(),
+        ),
+        ("policy_seeds = 15", "policy_seeds = 2"),
+        ("rollouts = 5 ", "rollouts = 2 "),
+        (
+            r#"agents = ["greedy-high", "greedy-dual", "naive-ppo", "ppo-cl", "ppo-cl-cm", "greedy-dual+cm"]"#,
+            r#"agents = ["greedy-high", "greedy-dual"]"#,
+        ),
+        // One look of 20 shifts: both studies of a pair run the same shifts.
+        ("first_look = 75", "first_look = 20"),
+        ("max_episodes = 2000", "max_episodes = 20"),
+        ("bootstrap_resamples = 2000", "bootstrap_resamples = 200"),
+    ];
+    edits.extend_from_slice(extra);
+    let dir = scenario_dir(&edits);
+    let out = bunkerlab(dir.path(), &["sweep", "s.toml", "--out", "study"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    dir
+}
+
+fn study(dir: &tempfile::TempDir) -> String {
+    dir.path().join("study").display().to_string()
+}
+
+/// compare.csv as one map per row, by column name.
+fn rows(dir: &Path) -> Vec<BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(dir.join("compare.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    lines
+        .map(|line| {
+            header
+                .iter()
+                .zip(line.split(','))
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+fn number(row: &BTreeMap<String, String>, key: &str) -> f64 {
+    row[key]
+        .parse()
+        .unwrap_or_else(|_| panic!("{key} = {}", row[key]))
+}
+
+#[test]
+fn studies_on_the_same_shifts_are_paired_and_differ_only_where_they_should() {
+    let base = small_study(r#""7b1p", "8b1p""#, &[]);
+    // A lower critical limit: the same shifts and actions, more violations.
+    let strict = small_study(
+        r#""7b1p", "8b1p""#,
+        &[("safety_margin = 5.0", "safety_margin = 3.0")],
+    );
+    let out_dir = tempfile::tempdir().unwrap();
+    let out = bunkerlab(
+        out_dir.path(),
+        &["compare", &study(&base), &study(&strict), "--out", "cmp"],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("4 paired"), "{stdout}");
+    let cmp = out_dir.path().join("cmp");
+    for file in [
+        "compare.md",
+        "compare.html",
+        "compare.pdf",
+        "compare.csv",
+        "differences.svg",
+    ] {
+        assert!(cmp.join(file).is_file(), "{file} missing");
+    }
+    let rows = rows(&cmp);
+    // 2 layouts × 2 agents × every metric.
+    assert_eq!(rows.len(), 4 * 19);
+    let mut lower_bound_above_zero = 0;
+    for row in &rows {
+        assert_eq!(row["pairing"], "paired", "{row:?}");
+        assert_eq!(row["baseline_layout"], row["study_layout"]);
+        assert_eq!(row["baseline_shifts"], row["study_shifts"]);
+        match row["metric"].as_str() {
+            "overflow" | "collisions" | "volume" | "empties" => {
+                assert_eq!(number(row, "difference"), 0.0, "{row:?}");
+            }
+            "safety_pct" => {
+                let d = number(row, "difference");
+                assert!(d > 0.0, "{row:?}");
+                assert!(number(row, "difference_lo") <= d && d <= number(row, "difference_hi"));
+                if number(row, "difference_lo") > 0.0 {
+                    lower_bound_above_zero += 1;
+                }
+            }
+            _ => {}
+        }
+    }
+    assert!(
+        lower_bound_above_zero >= 2,
+        "the paired intervals should show the added violations"
+    );
+    // The overflow rate's interval is Newcombe's: never a point, even for
+    // a difference of exactly 0.
+    let overflow = rows.iter().find(|r| r["metric"] == "overflow").unwrap();
+    assert!(number(overflow, "difference_hi") > number(overflow, "difference_lo"));
+    let md = std::fs::read_to_string(cmp.join("compare.md")).unwrap();
+    assert!(md.contains("## Sizing answers side by side"), "{md}");
+    assert!(md.contains("| paired |"), "{md}");
+}
+
+#[test]
+fn layouts_are_matched_by_containers_per_press_and_unpaired_across_press_counts() {
+    let one_press = small_study(r#""7b1p", "8b1p""#, &[]);
+    let two_presses = small_study(r#""14b2p""#, &[]);
+    let out_dir = tempfile::tempdir().unwrap();
+    let out = bunkerlab(
+        out_dir.path(),
+        &[
+            "compare",
+            &study(&one_press),
+            &study(&two_presses),
+            "--out",
+            "cmp",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows = rows(&out_dir.path().join("cmp"));
+    assert_eq!(rows.len(), 2 * 19, "7b1p against 14b2p, two agents");
+    for row in &rows {
+        assert_eq!(row["baseline_layout"], "7b1p");
+        assert_eq!(row["study_layout"], "14b2p");
+        assert_eq!(number(row, "containers_per_press"), 7.0);
+        assert_eq!(row["pairing"], "unpaired");
+        if row["difference"].is_empty() {
+            continue; // undefined for this agent, e.g. overrides
+        }
+        let (d, lo, hi) = (
+            number(row, "difference"),
+            number(row, "difference_lo"),
+            number(row, "difference_hi"),
+        );
+        assert!(lo <= d && d <= hi, "{row:?}");
+        let figure = number(row, "study_value") - number(row, "baseline_value");
+        // Both sides are printed with six decimals.
+        assert!(
+            (figure - d).abs() <= 2.5e-6,
+            "difference of the figures: {row:?}"
+        );
+    }
+}
+
+#[test]
+fn studies_without_a_common_size_or_a_readable_complete_store_are_refused() {
+    let small = small_study(r#""7b1p""#, &[]);
+    let other_size = small_study(r#""9b1p""#, &[]);
+    let out_dir = tempfile::tempdir().unwrap();
+    let cmp = out_dir.path().join("cmp");
+    refused(
+        bunkerlab(
+            out_dir.path(),
+            &[
+                "compare",
+                &study(&small),
+                &study(&other_size),
+                "--out",
+                "cmp",
+            ],
+        ),
+        "share no layout size (containers per press): there is nothing to compare",
+    );
+    refused(
+        bunkerlab(out_dir.path(), &["compare", &study(&small), "--out", "cmp"]),
+        "nothing to compare",
+    );
+    assert!(
+        !cmp.join("compare.md").exists(),
+        "a refused comparison wrote files"
+    );
+
+    let garbage = out_dir.path().join("garbage");
+    std::fs::create_dir(&garbage).unwrap();
+    std::fs::write(garbage.join("results.sqlite"), b"not a store at all").unwrap();
+    let garbage_text = garbage.display().to_string();
+    let out = bunkerlab(
+        out_dir.path(),
+        &["compare", &study(&small), &garbage_text, "--out", "cmp"],
+    );
+    refused(out, "garbage/results.sqlite");
+    refused(
+        bunkerlab(
+            out_dir.path(),
+            &["compare", &study(&small), "no-such-folder", "--out", "cmp"],
+        ),
+        "no result store there",
+    );
+
+    // A shard holds part of its grid: compared, it would answer from part.
+    let shard = out_dir.path().join("shard");
+    let out = bunkerlab(
+        small.path(),
+        &[
+            "sweep",
+            "s.toml",
+            "--layouts",
+            "7b1p",
+            "--shard",
+            "0/2",
+            "--out",
+            &shard.display().to_string(),
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    refused(
+        bunkerlab(
+            out_dir.path(),
+            &[
+                "compare",
+                &study(&small),
+                &shard.display().to_string(),
+                "--out",
+                "cmp",
+            ],
+        ),
+        "holds part of its grid",
+    );
+    assert!(
+        !cmp.join("compare.md").exists(),
+        "a refused comparison wrote files"
+    );
+}
