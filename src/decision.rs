@@ -17,8 +17,9 @@ use crate::metrics::{Metric, ShiftMetrics};
 use crate::scenario::{RateInterval, SizingSettings, ThetaCriterion};
 use crate::stats::{
     clopper_pearson_interval, mean, nan_last, newcombe_interval, newcombe_paired_interval,
-    pooled_count_ratio_ci, pooled_ratio_ci, pooled_ratio_difference_ci, sample_variance,
-    t_interval, welch_interval, wilson_interval, ConfidenceInterval, CONFIDENCE_LEVEL,
+    pooled_count_ratio_ci, pooled_count_ratio_difference_ci, pooled_ratio_ci,
+    pooled_ratio_difference_ci, sample_variance, t_interval, welch_interval, wilson_interval,
+    ConfidenceInterval, CONFIDENCE_LEVEL,
 };
 
 /// A sizing target: a limit on one figure of a layout under an agent.
@@ -268,19 +269,10 @@ pub fn difference<S: ShiftMetrics>(
                 s.iter().map(|x| (x.metric(num), x.metric(den))).collect()
             };
             let (pa, pb) = (parts(a), parts(b));
-            let bootstrap = pooled_ratio_difference_ci(&pa, &pb, paired, resamples, seed, level);
             let ci = if target.counts_events() {
-                let pooled = |p: &[(f64, f64)]| {
-                    let (e, t) = p.iter().fold((0.0, 0.0), |(e, t), &(x, y)| (e + x, t + y));
-                    (e.round() as u64, t.round() as u64)
-                };
-                let score = newcombe_interval(pooled(&pa), pooled(&pb), level);
-                ConfidenceInterval {
-                    lo: bootstrap.lo.min(score.lo),
-                    hi: bootstrap.hi.max(score.hi),
-                }
+                pooled_count_ratio_difference_ci(&pa, &pb, paired, resamples, seed, level)
             } else {
-                bootstrap
+                pooled_ratio_difference_ci(&pa, &pb, paired, resamples, seed, level)
             };
             ConfidenceInterval {
                 lo: scale * ci.lo,

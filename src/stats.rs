@@ -94,6 +94,15 @@ impl ConfidenceInterval {
         lo: f64::NAN,
         hi: f64::NAN,
     };
+
+    /// The smallest interval holding both (an undefined end gives way to a
+    /// defined one).
+    fn hull(self, other: ConfidenceInterval) -> ConfidenceInterval {
+        ConfidenceInterval {
+            lo: self.lo.min(other.lo),
+            hi: self.hi.max(other.hi),
+        }
+    }
 }
 
 /// Lower and upper tail probability of a two-sided interval at `level`.
@@ -190,6 +199,25 @@ pub fn pooled_ratio_ci(
     percentile_interval(ratios, level)
 }
 
+/// [`pooled_ratio_difference_ci`] of ratios of event counts, widened to
+/// cover Newcombe's interval of the pooled counts, as
+/// [`pooled_count_ratio_ci`] widens a single ratio to Wilson's: it never
+/// collapses to a point at zero events.
+pub fn pooled_count_ratio_difference_ci(
+    a: &[(f64, f64)],
+    b: &[(f64, f64)],
+    paired: bool,
+    resamples: usize,
+    seed: u64,
+    level: f64,
+) -> ConfidenceInterval {
+    pooled_ratio_difference_ci(a, b, paired, resamples, seed, level).hull(newcombe_interval(
+        pooled_counts(a),
+        pooled_counts(b),
+        level,
+    ))
+}
+
 /// The central `level` interval of bootstrap replicates, from the finite
 /// ones; undefined without any.
 fn percentile_interval(replicates: Vec<f64>, level: f64) -> ConfidenceInterval {
@@ -215,15 +243,16 @@ pub fn pooled_count_ratio_ci(
     seed: u64,
     level: f64,
 ) -> ConfidenceInterval {
-    let bootstrap = pooled_ratio_ci(shifts, resamples, seed, level);
+    let (events, trials) = pooled_counts(shifts);
+    pooled_ratio_ci(shifts, resamples, seed, level).hull(wilson_interval(events, trials, level))
+}
+
+/// Σ events and Σ trials over `(events, trials)` shifts, as whole counts.
+fn pooled_counts(shifts: &[(f64, f64)]) -> (u64, u64) {
     let (events, trials) = shifts
         .iter()
         .fold((0.0, 0.0), |(e, t), &(a, b)| (e + a, t + b));
-    let wilson = wilson_interval(events.round() as u64, trials.round() as u64, level);
-    ConfidenceInterval {
-        lo: bootstrap.lo.min(wilson.lo),
-        hi: bootstrap.hi.max(wilson.hi),
-    }
+    (events.round() as u64, trials.round() as u64)
 }
 
 /// Welch's interval of mean(`b`) − mean(`a`) for independent samples of

@@ -173,6 +173,10 @@ pub(super) fn draw_line_series(
     Ok(())
 }
 
+fn reference_color(index: usize) -> RGBColor {
+    REFERENCE_LINE_COLORS[index % REFERENCE_LINE_COLORS.len()]
+}
+
 /// A dashed horizontal line at `y`; its label is drawn by
 /// [`draw_reference_label`] once the series are drawn.
 pub(super) fn draw_reference_line(
@@ -184,7 +188,7 @@ pub(super) fn draw_reference_line(
     if !y.is_finite() {
         return Ok(());
     }
-    let color = REFERENCE_LINE_COLORS[index % REFERENCE_LINE_COLORS.len()];
+    let color = reference_color(index);
     let dashes = DashedLineSeries::new(
         vec![(x_axis.lo, y), (x_axis.hi, y)],
         8,
@@ -210,7 +214,7 @@ pub(super) fn draw_reference_label(
     if !y.is_finite() {
         return Ok(());
     }
-    let color = REFERENCE_LINE_COLORS[index % REFERENCE_LINE_COLORS.len()];
+    let color = reference_color(index);
     let width = estimated_width_px(label.chars().count(), LABEL_PX) as i32;
     // Alternating ends keeps labels of nearby lines apart.
     let (x, h_pos, dx, left, right) = if index.is_multiple_of(2) {

@@ -20,17 +20,14 @@ pub(super) struct LegendEntry<'n> {
     name: &'n str,
     /// The series' index: its colour, marker and dash.
     index: usize,
-    color: RGBColor,
     swatch: Swatch,
 }
 
 impl<'n> LegendEntry<'n> {
     pub(super) fn bar(name: &'n str, index: usize) -> Self {
-        let color = series_color(index);
         LegendEntry {
             name,
             index,
-            color,
             swatch: Swatch::Bar,
         }
     }
@@ -41,7 +38,6 @@ impl<'n> LegendEntry<'n> {
         LegendEntry {
             name,
             index,
-            color: series_color(index),
             swatch,
         }
     }
@@ -103,13 +99,13 @@ pub(super) fn draw_legend<'a>(
                 Swatch::Bar => {
                     area.draw(&Rectangle::new(
                         [(left + 6, y - 6), (left + 18, y + 6)],
-                        entry.color.filled(),
+                        series_color(entry.index).filled(),
                     ))?;
                 }
                 Swatch::Line(marker) => {
                     draw_series_path(area, vec![(left, y), (left + 24, y)], entry.index)?;
                     if let Some(marker) = marker {
-                        draw_marker(area, (left + 12, y), marker, entry.color)?;
+                        draw_marker(area, (left + 12, y), marker, series_color(entry.index))?;
                     }
                 }
             }

@@ -371,6 +371,11 @@ fn rates_and_positions_that_cannot_be_negative_get_no_negative_tick() {
     assert!(reward.hi < 0.0 && reward.lo < -3.0);
 }
 
+/// A colour as plotters writes it into SVG attributes.
+fn hex(c: RGBColor) -> String {
+    format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+}
+
 /// The stroke colours of the SVG's polylines, in drawing order, once each.
 fn stroke_colours(svg: &str) -> Vec<String> {
     let doc = roxmltree::Document::parse(svg).expect("chart is well-formed XML");
@@ -413,19 +418,12 @@ fn series_get_distinct_colours_and_then_distinct_dashes_up_to_24() {
     let colours = stroke_colours(&svg);
     let series_colours: Vec<&String> = colours
         .iter()
-        .filter(|c| {
-            PALETTE
-                .iter()
-                .any(|p| **c == format!("#{:02X}{:02X}{:02X}", p.0, p.1, p.2))
-        })
+        .filter(|c| PALETTE.iter().any(|p| **c == hex(*p)))
         .collect();
     assert_eq!(series_colours.len(), 9, "{colours:?}");
     // The tenth series repeats the first colour, dashed: many short pieces.
     let svg = lines("Ten", "step", "volume", &many_series(10, 5), &[]).unwrap();
-    let first = format!(
-        "#{:02X}{:02X}{:02X}",
-        PALETTE[0].0, PALETTE[0].1, PALETTE[0].2
-    );
+    let first = hex(PALETTE[0]);
     let doc = roxmltree::Document::parse(&svg).unwrap();
     let pieces = doc
         .descendants()
@@ -471,8 +469,9 @@ fn reference_labels_sit_on_a_white_ground_over_the_series() {
     )
     .unwrap();
     let label_at = svg.find("critical limit").expect("the label is drawn");
-    let hex = |c: RGBColor| format!("stroke=\"#{:02X}{:02X}{:02X}\"", c.0, c.1, c.2);
-    let last_series_stroke = svg.rfind(&hex(PALETTE[2])).unwrap();
+    let last_series_stroke = svg
+        .rfind(&format!("stroke=\"{}\"", hex(PALETTE[2])))
+        .unwrap();
     assert!(
         label_at > last_series_stroke,
         "the label is drawn before a series"
