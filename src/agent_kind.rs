@@ -103,6 +103,11 @@ pub enum SweepAgent {
     GreedyHighCm,
     #[value(name = "greedy-dual+cm")]
     GreedyDualCm,
+    /// The online Monte Carlo planner over the scenario's `[planner]` base rule.
+    #[value(name = "mc-planner")]
+    McPlanner,
+    #[value(name = "mc-planner+cm")]
+    McPlannerCm,
 }
 
 /// What the collision-model override wraps.
@@ -110,19 +115,21 @@ pub enum SweepAgent {
 pub enum OverrideBase {
     Baseline(BaselineKind),
     PpoCl,
+    Planner,
 }
 
-/// How a sweep agent is made: a rule, trained seeds, or either wrapped in
-/// the collision-model override.
+/// How a sweep agent is made: a rule, trained seeds, the planner, or any of
+/// them wrapped in the collision-model override.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Composition {
     Rule(BaselineKind),
     Learned(LearnedAgent),
+    Planner,
     Overridden(OverrideBase),
 }
 
 impl SweepAgent {
-    pub const ALL: [SweepAgent; 7] = [
+    pub const ALL: [SweepAgent; 9] = [
         SweepAgent::GreedyHigh,
         SweepAgent::GreedyDual,
         SweepAgent::NaivePpo,
@@ -130,6 +137,8 @@ impl SweepAgent {
         SweepAgent::PpoClCm,
         SweepAgent::GreedyHighCm,
         SweepAgent::GreedyDualCm,
+        SweepAgent::McPlanner,
+        SweepAgent::McPlannerCm,
     ];
 
     pub fn name(self) -> &'static str {
@@ -141,6 +150,8 @@ impl SweepAgent {
             SweepAgent::PpoClCm => "ppo-cl-cm",
             SweepAgent::GreedyHighCm => "greedy-high+cm",
             SweepAgent::GreedyDualCm => "greedy-dual+cm",
+            SweepAgent::McPlanner => "mc-planner",
+            SweepAgent::McPlannerCm => "mc-planner+cm",
         }
     }
 
@@ -154,6 +165,8 @@ impl SweepAgent {
             SweepAgent::PpoClCm => Composition::Overridden(OverrideBase::PpoCl),
             SweepAgent::GreedyHighCm => Composition::Overridden(OverrideBase::Baseline(GreedyHigh)),
             SweepAgent::GreedyDualCm => Composition::Overridden(OverrideBase::Baseline(GreedyDual)),
+            SweepAgent::McPlanner => Composition::Planner,
+            SweepAgent::McPlannerCm => Composition::Overridden(OverrideBase::Planner),
         }
     }
 

@@ -23,6 +23,10 @@ pub const MAX_STEPS: usize = 100_000;
 pub const MAX_POLICY_SEEDS: usize = 1_000;
 /// Tuning shifts per cell, `evaluation.rollouts` [5].
 pub const MAX_ROLLOUTS: usize = 10_000;
+/// Rollouts per candidate action of the Monte Carlo planner, `planner.rollouts` [16].
+pub const MAX_PLANNER_ROLLOUTS: usize = 4_096;
+/// Steps per planner rollout, `planner.horizon` [30].
+pub const MAX_PLANNER_HORIZON: usize = 10_000;
 /// Shifts a sweep may hold in memory at once: every tuning shift plus
 /// every group's evaluation cap [about 45,000 for the paper's grid].
 pub const MAX_SWEEP_SHIFTS: u64 = 4_000_000;

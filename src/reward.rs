@@ -17,6 +17,13 @@ pub enum RewardPhase {
 }
 
 impl RewardPhase {
+    /// The phase numbered `n` (1, 2 or 3).
+    pub fn from_number(n: u8) -> Option<Self> {
+        [RewardPhase::One, RewardPhase::Two, RewardPhase::Three]
+            .into_iter()
+            .find(|p| p.number() == n)
+    }
+
     pub fn number(self) -> u8 {
         match self {
             RewardPhase::One => 1,

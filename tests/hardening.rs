@@ -107,6 +107,16 @@ fn counts_beyond_their_limits_are_refused_before_any_work() {
             "`evaluation.rollouts` = 1000000000000: must be an integer from 1 to 10000",
         ),
         (
+            "rollouts = 16 ",
+            "rollouts = 1000000 ",
+            "`planner.rollouts` = 1000000: must be an integer from 1 to 4096",
+        ),
+        (
+            "horizon = 30 ",
+            "horizon = 0 ",
+            "`planner.horizon` = 0: must be an integer from 1 to 10000",
+        ),
+        (
             "policy_seeds = 15",
             "policy_seeds = 1000000000000",
             "`evaluation.policy_seeds` = 1000000000000: must be an integer from 1 to 1000",

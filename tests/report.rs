@@ -23,7 +23,7 @@ use bunkerlab::sweep::{
     Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus, Stage, TraceContainer, TraceRecord,
 };
 
-const AGENTS: [SweepAgent; 7] = SweepAgent::ALL;
+const AGENTS: [SweepAgent; 9] = SweepAgent::ALL;
 
 fn marked() -> ReportOptions {
     ReportOptions {

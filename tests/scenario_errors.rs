@@ -71,6 +71,26 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
         ),
         ("rollouts = 5", "rollouts = 0", &["evaluation.rollouts"]),
         (
+            "rollouts = 16 ",
+            "rollouts = 0 ",
+            &["planner.rollouts", "from 1 to 4096"],
+        ),
+        (
+            "base = \"greedy-dual\"",
+            "base = \"ppo-cl\"",
+            &["planner.base", "\"ppo-cl\"", "must be a rule-based agent"],
+        ),
+        (
+            "reward_phase = 2",
+            "reward_phase = 4",
+            &["planner.reward_phase", "from 1 to 3"],
+        ),
+        (
+            "collision_penalty = 0.1",
+            "collision_penalty = -0.1",
+            &["planner.collision_penalty", ">= 0"],
+        ),
+        (
             "\"12b1p\"]",
             "\"65b1p\"]",
             &["layouts[5]", "65b1p", "1 ..= 64"],

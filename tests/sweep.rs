@@ -51,7 +51,7 @@ fn small_scenario(seed: u64) -> String {
     s = replace(s, "max_episodes = 2000 ", "max_episodes = 80 ");
     s = replace(
         s,
-        "agents = [\"greedy-high\", \"greedy-dual\", \"naive-ppo\", \"ppo-cl\", \"ppo-cl-cm\", \"greedy-dual+cm\"]",
+        "agents = [\"greedy-high\", \"greedy-dual\", \"naive-ppo\", \"ppo-cl\", \"ppo-cl-cm\", \"greedy-dual+cm\", \"mc-planner\"]",
         "agents = [\"greedy-high\", \"ppo-cl\", \"ppo-cl-cm\"]",
     );
     s = replace(s, "num_envs = 16", "num_envs = 4");
@@ -92,9 +92,9 @@ fn dump(dir: &Path) -> Vec<String> {
 fn grid_expansion_counts_every_group_and_tuning_cell() {
     let paper = Scenario::embedded();
     let grid = Grid::from_scenario(&paper, None, None, None).unwrap();
-    assert_eq!(grid.groups().len(), 6 * 6);
-    // 6 layouts × 1 variant × (4 plain agents + 2 override agents × 9 θ) × 15 seeds.
-    assert_eq!(grid.tuning_cells(), 6 * (4 + 2 * 9) * 15);
+    assert_eq!(grid.groups().len(), 6 * 7);
+    // 6 layouts × 1 variant × (5 plain agents + 2 override agents × 9 θ) × 15 seeds.
+    assert_eq!(grid.tuning_cells(), 6 * (5 + 2 * 9) * 15);
     let all_variants = Grid::from_scenario(
         &paper,
         Some("7b1p,12b1p"),
@@ -549,4 +549,60 @@ fn missing_inputs_name_the_command_that_makes_them() {
         err.contains("bunkerlab collision generate") && err.contains("--train-missing"),
         "{err}"
     );
+}
+
+/// The planner is a sweep agent like the others, with and without the
+/// override; its cells do not depend on the number of worker threads, and
+/// its settings are on record in the store.
+#[test]
+fn the_planner_sweeps_with_and_without_the_override_on_any_number_of_threads() {
+    let study = study_dir(5);
+    let dir = study.path();
+    let planner = small_scenario(5)
+        .replacen(
+            "agents = [\"greedy-high\", \"ppo-cl\", \"ppo-cl-cm\"]",
+            "agents = [\"greedy-dual\", \"mc-planner\", \"mc-planner+cm\"]",
+            1,
+        )
+        .replacen("rollouts = 16 ", "rollouts = 4 ", 1)
+        .replacen("horizon = 30 ", "horizon = 20 ", 1);
+    assert!(planner.contains("rollouts = 4 ") && planner.contains("\"mc-planner+cm\"]"));
+    std::fs::write(dir.join("planner.toml"), planner).unwrap();
+    for (out, jobs) in [("one", "1"), ("two", "2")] {
+        ok(bunkerlab(
+            dir,
+            &[
+                "sweep",
+                "planner.toml",
+                "--out",
+                out,
+                "--jobs",
+                jobs,
+                "--train-missing",
+            ],
+        ));
+    }
+    assert_eq!(dump(&dir.join("one")), dump(&dir.join("two")));
+
+    let results = Store::open(&store_path(&dir.join("one")))
+        .unwrap()
+        .contents()
+        .unwrap();
+    let thetas = |agent: &str| -> BTreeSet<Option<u64>> {
+        results
+            .episodes
+            .iter()
+            .filter(|r| r.cell.agent.name() == agent && r.cell.stage == Stage::Tuning)
+            .map(|r| r.cell.theta.map(f64::to_bits))
+            .collect()
+    };
+    assert_eq!(thetas("mc-planner"), [None].into());
+    assert_eq!(
+        thetas("mc-planner+cm"),
+        [Some(0.1f64.to_bits()), Some(0.5f64.to_bits())].into()
+    );
+    assert_eq!(results.scenario.file.planner.rollouts, 4);
+    assert_eq!(results.scenario.file.planner.horizon, 20);
+    let report = std::fs::read_to_string(dir.join("one/report.md")).unwrap();
+    assert!(report.contains("| 3b1p | mc-planner+cm |"), "{report}");
 }

@@ -3,10 +3,12 @@
 
 mod baseline;
 mod collision_override;
+mod planner;
 mod ppo_policy;
 
 pub use baseline::Baseline;
 pub use collision_override::{pair_features, CollisionOverride, OverrideSettings};
+pub use planner::{McPlanner, PlannerConfig, PlanningObjective};
 pub use ppo_policy::PpoPolicy;
 
 use crate::sim::Env;

@@ -5,7 +5,9 @@ use std::time::Instant;
 use anyhow::Context;
 use rayon::prelude::*;
 
-use crate::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
+use crate::agent::{
+    Baseline, CollisionOverride, McPlanner, OverrideSettings, PlannerConfig, Policy,
+};
 use crate::agent_kind::BaselineKind;
 use crate::agent_kind::LearnedAgent;
 use crate::collision::CollisionModel;
@@ -37,6 +39,14 @@ pub struct Args {
     /// the scenario; 12b1p for `--train` and `--override`).
     #[arg(long)]
     layout: Option<String>,
+    /// Measure the online Monte Carlo planner's cost instead: decisions/s
+    /// and the real-time factor on one thread, at 7b1p and 12b1p (or
+    /// `--layout`), for a grid of rollouts K × horizon H.
+    #[arg(long, conflicts_with_all = ["train", "override_model"])]
+    planner: bool,
+    /// Shifts per measurement of `--planner`.
+    #[arg(long, default_value_t = 4)]
+    shifts: u64,
     /// Base policy of `--override` (a baseline name or a *.safetensors file).
     #[arg(long, default_value = "greedy-high")]
     policy: String,
@@ -52,6 +62,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     if args.train {
         return bench_training(&scenario, args.layout.as_deref().unwrap_or(DEFAULT_LAYOUT));
+    }
+    if args.planner {
+        return bench_planner(&scenario, args.layout.as_deref(), args.shifts);
     }
     if let Some(model) = &args.override_model {
         return bench_override(&scenario, &args, model);
@@ -199,5 +212,79 @@ fn bench_override(scenario: &Scenario, args: &Args, model: &std::path::Path) -> 
         args.theta
     );
     println!("  ratio: {:.2}x", overridden / plain);
+    Ok(())
+}
+
+/// The layouts `--planner` measures unless told.
+const PLANNER_LAYOUTS: [&str; 2] = ["7b1p", "12b1p"];
+/// The rollouts K and horizons H `--planner` measures.
+const PLANNER_ROLLOUTS: [usize; 3] = [4, 16, 64];
+const PLANNER_HORIZONS: [usize; 3] = [30, 60, 120];
+
+/// The planner's cost on one thread: every decision of `shifts` whole
+/// shifts, planned or not (a busy press or nothing worth emptying needs no
+/// rollout), and the simulated plant time per wall-clock second.
+fn bench_planner(scenario: &Scenario, layout: Option<&str>, shifts: u64) -> anyhow::Result<()> {
+    crate::limits::check_flag("--shifts", shifts, 1, crate::limits::MAX_EPISODES)?;
+    let (defaults, base) = PlannerConfig::from_scenario(scenario)?;
+    let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
+    let layouts = match layout {
+        Some(name) => vec![name],
+        None => PLANNER_LAYOUTS.to_vec(),
+    };
+    let mut budgets: Vec<(usize, usize)> = PLANNER_ROLLOUTS
+        .iter()
+        .flat_map(|&k| PLANNER_HORIZONS.iter().map(move |&h| (k, h)))
+        .collect();
+    if !budgets.contains(&(defaults.rollouts, defaults.horizon)) {
+        budgets.push((defaults.rollouts, defaults.horizon));
+    }
+    println!(
+        "mc-planner over {} on one thread, {shifts} shift(s) of {} steps per row (* = the scenario's default)",
+        base.name(),
+        scenario.file.episode.steps
+    );
+    println!(
+        "{:<8} {:>5} {:>5} {:>12} {:>9} {:>16} {:>14}",
+        "layout", "K", "H", "decisions/s", "planned", "planned/s", "real-time ×"
+    );
+    for name in layouts {
+        let layout = Arc::new(scenario.layout(name)?);
+        let evaluation = Evaluation {
+            layout: layout.clone(),
+            config: config.clone(),
+            root_seed: scenario.file.seed,
+            safety_margin: scenario.file.evaluation.safety_margin,
+        };
+        for &(k, h) in &budgets {
+            let mut planner = McPlanner::over_rule(base, defaults.with_budget(k, h))?;
+            let mut env = Env::new(layout.clone(), config.clone());
+            let start = Instant::now();
+            let decisions: usize = (0..shifts)
+                .map(|i| {
+                    evaluation
+                        .run_episode(&mut env, &mut planner, i, |_, _, _| {})
+                        .steps
+                })
+                .sum();
+            let seconds = start.elapsed().as_secs_f64();
+            let planned = planner.planned_decisions();
+            let mark = if (k, h) == (defaults.rollouts, defaults.horizon) {
+                "*"
+            } else {
+                ""
+            };
+            println!(
+                "{:<8} {:>5} {:>5} {:>12.0} {:>8.0}% {:>16.0} {:>13.0}{mark}",
+                layout.name,
+                k,
+                h,
+                decisions as f64 / seconds,
+                100.0 * planned as f64 / decisions as f64,
+                planned as f64 / seconds,
+                decisions as f64 * config.dt / seconds,
+            );
+        }
+    }
     Ok(())
 }

@@ -4,7 +4,9 @@ use std::sync::Arc;
 use anyhow::Context;
 use serde_json::json;
 
-use crate::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
+use crate::agent::{
+    Baseline, CollisionOverride, McPlanner, OverrideSettings, PlannerConfig, Policy,
+};
 use crate::agent_kind::BaselineKind;
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
@@ -12,7 +14,7 @@ use crate::facility::Layout;
 use crate::limits;
 use crate::metrics::{summarize_all, EpisodeMetrics, EpisodeSummaries};
 use crate::ppo::artifacts::load_policy;
-use crate::scenario::RiskScore;
+use crate::scenario::{RiskScore, Scenario};
 use crate::sim::{Env, Step};
 
 #[derive(clap::Args)]
@@ -23,10 +25,15 @@ pub struct Args {
     /// Layout name, e.g. 12b1p.
     #[arg(long)]
     layout: String,
-    /// random, noop, greedy-high, greedy-dual, or a trained policy file
-    /// (`models/12b1p/ppo-cl/seed3.safetensors`).
+    /// random, noop, greedy-high, greedy-dual, mc-planner (the online
+    /// Monte Carlo planner of the scenario's `[planner]`), or a trained
+    /// policy file (`models/12b1p/ppo-cl/seed3.safetensors`).
     #[arg(long)]
     policy: String,
+    /// The policy mc-planner's rollouts follow after their first step: a
+    /// rule or a trained policy file (default: the scenario's planner.base).
+    #[arg(long, value_name = "POLICY")]
+    planner_base: Option<String>,
     /// Sample a trained policy's actions instead of taking the most likely.
     #[arg(long)]
     sample: bool,
@@ -74,7 +81,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(path) = &args.trace {
         crate::io::check_writable(path).context("in --trace")?;
     }
-    let mut policy = make_policy(&args.policy, &layout, args.sample)?;
+    anyhow::ensure!(
+        args.planner_base.is_none() || args.policy == PLANNER,
+        "--planner-base applies to --policy {PLANNER} only"
+    );
+    let mut policy = if args.policy == PLANNER {
+        planner(
+            &scenario,
+            args.planner_base.as_deref(),
+            &layout,
+            args.sample,
+        )?
+    } else {
+        make_policy(&args.policy, &layout, args.sample)?
+    };
     if let Some(path) = &args.override_model {
         let settings = OverrideSettings::new(
             args.theta.unwrap_or(0.5),
@@ -129,6 +149,25 @@ impl From<RiskArg> for RiskScore {
     }
 }
 
+/// The `--policy` name of the online Monte Carlo planner.
+const PLANNER: &str = "mc-planner";
+
+/// The scenario's planner, over `base` (a rule or a trained policy file)
+/// instead of its planner.base when given.
+pub(crate) fn planner(
+    scenario: &Scenario,
+    base: Option<&str>,
+    layout: &Layout,
+    sample: bool,
+) -> anyhow::Result<Box<dyn Policy>> {
+    let (config, rule) = PlannerConfig::from_scenario(scenario)?;
+    let base = match base {
+        Some(spec) => make_policy(spec, layout, sample).context("in --planner-base")?,
+        None => Box::new(Baseline::new(rule)),
+    };
+    Ok(Box::new(McPlanner::new(base, config)?))
+}
+
 pub(crate) fn make_policy(
     spec: &str,
     layout: &Layout,
@@ -141,7 +180,7 @@ pub(crate) fn make_policy(
         return Ok(Box::new(load_policy(Path::new(spec), layout, sample)?));
     }
     anyhow::bail!(
-        "unknown policy `{spec}`: use one of {}, or a trained policy file (*.safetensors)",
+        "unknown policy `{spec}`: use one of {}, {PLANNER}, or a trained policy file (*.safetensors)",
         BaselineKind::ALL.map(|k| k.name()).join(", ")
     )
 }

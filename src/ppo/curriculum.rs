@@ -49,11 +49,8 @@ impl Schedule {
             phases: phases
                 .iter()
                 .map(|p| Phase {
-                    reward: match p.reward {
-                        1 => RewardPhase::One,
-                        2 => RewardPhase::Two,
-                        _ => RewardPhase::Three,
-                    },
+                    // The checker allows 1 to 3 only.
+                    reward: RewardPhase::from_number(p.reward).unwrap_or(RewardPhase::Three),
                     budget: p.budget,
                     frozen_fraction: p.frozen_fraction,
                     learning_rate: p.learning_rate,

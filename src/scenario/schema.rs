@@ -71,6 +71,8 @@ pub struct ScenarioFile {
     pub ppo: PpoSettings,
     #[serde(default)]
     pub curriculum: CurriculumSettings,
+    #[serde(default)]
+    pub planner: PlannerSettings,
     /// Fill-rate variants; the first is the default of `simulate`.
     #[serde(rename = "variant", default = "default_variants")]
     pub variants: Vec<VariantSettings>,
@@ -554,6 +556,79 @@ pub struct SweepSettings {
     /// How θ\* is chosen per layout and override agent.
     #[serde(default)]
     pub theta_star: ThetaCriterion,
+}
+
+/// The online Monte Carlo planner (docs/planner.md): at each decision with
+/// a press free, `rollouts` rollouts of `horizon` steps per candidate
+/// action, the first step taking the candidate and the rest the `base`
+/// rule. A rollout scores the reward of `reward_phase` for every empty,
+/// minus the penalties below.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerSettings {
+    #[serde(default = "default_planner_rollouts")]
+    pub rollouts: usize,
+    /// Steps per rollout, the candidate's step included.
+    #[serde(default = "default_planner_horizon")]
+    pub horizon: usize,
+    /// The rule that acts after a rollout's first step.
+    #[serde(default = "default_planner_base")]
+    pub base: String,
+    /// A container is a candidate from `min_fill` × its lower peak on.
+    #[serde(default = "default_planner_min_fill")]
+    pub min_fill: f64,
+    /// Which reward phase ([reward.phaseN]) scores an empty.
+    #[serde(default = "default_planner_reward_phase")]
+    pub reward_phase: u8,
+    /// Subtracted once when a rollout ends in an overflow.
+    #[serde(default = "default_planner_overflow_penalty")]
+    pub overflow_penalty: f64,
+    /// Subtracted per empty above `hi + evaluation.safety_margin`.
+    #[serde(default = "default_planner_safety_penalty")]
+    pub safety_penalty: f64,
+    /// Subtracted per collision step.
+    #[serde(default = "default_planner_collision_penalty")]
+    pub collision_penalty: f64,
+}
+
+impl Default for PlannerSettings {
+    fn default() -> Self {
+        Self {
+            rollouts: default_planner_rollouts(),
+            horizon: default_planner_horizon(),
+            base: default_planner_base(),
+            min_fill: default_planner_min_fill(),
+            reward_phase: default_planner_reward_phase(),
+            overflow_penalty: default_planner_overflow_penalty(),
+            safety_penalty: default_planner_safety_penalty(),
+            collision_penalty: default_planner_collision_penalty(),
+        }
+    }
+}
+
+fn default_planner_rollouts() -> usize {
+    16
+}
+fn default_planner_horizon() -> usize {
+    30
+}
+fn default_planner_base() -> String {
+    "greedy-dual".to_string()
+}
+fn default_planner_min_fill() -> f64 {
+    0.75
+}
+fn default_planner_reward_phase() -> u8 {
+    2
+}
+fn default_planner_overflow_penalty() -> f64 {
+    10.0
+}
+fn default_planner_safety_penalty() -> f64 {
+    1.0
+}
+fn default_planner_collision_penalty() -> f64 {
+    0.1
 }
 
 /// How θ\* is chosen on tuning shifts (docs/sweep.md, "Tuning and

@@ -6,7 +6,8 @@
 
 use std::fmt;
 
-use super::schema::{LayoutEntry, PhaseSettings, RosterFile, ScenarioFile};
+use super::schema::{LayoutEntry, PhaseSettings, PlannerSettings, RosterFile, ScenarioFile};
+use crate::agent_kind::BaselineKind;
 use crate::limits;
 
 /// One broken rule.
@@ -259,6 +260,7 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile) -> Vec<Violation> {
         limits::MAX_ROLLOUTS,
     );
     c.non_negative("evaluation.safety_margin", s.evaluation.safety_margin);
+    check_planner(&mut c, &s.planner);
 
     if s.layouts.is_empty() {
         c.fail("layouts", "[]", "must list at least one layout");
@@ -516,6 +518,31 @@ fn check_sweep(c: &mut Checker, s: &ScenarioFile) {
         s.sizing.first_look.max(10),
         limits::MAX_SIZING_EPISODES,
     );
+}
+
+fn check_planner(c: &mut Checker, p: &PlannerSettings) {
+    c.within(
+        "planner.rollouts",
+        p.rollouts,
+        1,
+        limits::MAX_PLANNER_ROLLOUTS,
+    );
+    c.within("planner.horizon", p.horizon, 1, limits::MAX_PLANNER_HORIZON);
+    if BaselineKind::from_name(&p.base).is_none() {
+        c.fail(
+            "planner.base",
+            format!("\"{}\"", p.base),
+            &format!(
+                "must be a rule-based agent: {}",
+                BaselineKind::ALL.map(BaselineKind::name).join(", ")
+            ),
+        );
+    }
+    c.non_negative("planner.min_fill", p.min_fill);
+    c.within("planner.reward_phase", p.reward_phase, 1, 3);
+    c.non_negative("planner.overflow_penalty", p.overflow_penalty);
+    c.non_negative("planner.safety_penalty", p.safety_penalty);
+    c.non_negative("planner.collision_penalty", p.collision_penalty);
 }
 
 /// The most shifts the scenario's full grid can store: every tuning shift,

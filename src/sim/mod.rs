@@ -412,6 +412,37 @@ impl Env {
         }
     }
 
+    /// A facility for planning from this one's states: the same layout and
+    /// rules, but the roster's nominal fill rates (an operator knows those,
+    /// not an episode's draw of a variant) and a generator of its own.
+    pub fn planning_twin(&self) -> Env {
+        let mut twin = self.clone();
+        let dt = self.config.dt;
+        for (i, k) in self.layout.containers.iter().enumerate() {
+            twin.drift_per_step[i] = k.mu * dt;
+            twin.noise_per_step[i] = k.sigma * dt.sqrt();
+        }
+        twin
+    }
+
+    /// Whether `other` simulates the same layout object (a planning twin
+    /// of it, or the facility it was made from).
+    pub fn shares_layout(&self, other: &Env) -> bool {
+        Arc::ptr_eq(&self.layout, &other.layout)
+    }
+
+    /// Continues from `from`'s current state (volumes, presses, time) with
+    /// this facility's own rates and fresh noise from `seed`: a rollout
+    /// that cannot see `from`'s future.
+    pub fn continue_from(&mut self, from: &Env, seed: u64) {
+        self.volumes.copy_from_slice(&from.volumes);
+        self.previous_volumes
+            .copy_from_slice(&from.previous_volumes);
+        self.presses.copy_from_slice(&from.presses);
+        self.t = from.t;
+        self.rng = seeded(seed);
+    }
+
     /// Puts the facility in a given state (tests and constructed cases):
     /// the volumes and one [`Press`] per press of the layout.
     pub fn set_state(&mut self, volumes: &[f64], presses: &[Press]) {

@@ -15,7 +15,9 @@ use super::grid::Grid;
 use super::plan::{cell_shifts, stage_root_seed, GroupStatus};
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage, TraceContainer, TraceRecord};
 use super::store::{store_path, Store};
-use crate::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
+use crate::agent::{
+    Baseline, CollisionOverride, McPlanner, OverrideSettings, PlannerConfig, Policy,
+};
 use crate::agent_kind::{Composition, LearnedAgent, OverrideBase};
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
@@ -319,15 +321,21 @@ fn cell_policy(
     input: &LayoutInputs,
     scenario: &Scenario,
 ) -> anyhow::Result<Box<dyn Policy>> {
-    let base = |base: OverrideBase| -> Box<dyn Policy> {
-        match base {
+    let planner = || -> anyhow::Result<Box<dyn Policy>> {
+        let (config, base) = PlannerConfig::from_scenario(scenario)?;
+        Ok(Box::new(McPlanner::over_rule(base, config)?))
+    };
+    let base = |base: OverrideBase| -> anyhow::Result<Box<dyn Policy>> {
+        Ok(match base {
             OverrideBase::Baseline(kind) => Box::new(Baseline::new(kind)),
             OverrideBase::PpoCl => input.policies[&(LearnedAgent::PpoCl, cell.seed)].clone_box(),
-        }
+            OverrideBase::Planner => planner()?,
+        })
     };
     Ok(match cell.agent.composition() {
         Composition::Rule(kind) => Box::new(Baseline::new(kind)),
         Composition::Learned(learned) => input.policies[&(learned, cell.seed)].clone_box(),
+        Composition::Planner => planner()?,
         Composition::Overridden(b) => {
             let model = input
                 .collision
@@ -338,7 +346,7 @@ fn cell_policy(
                 scenario.file.collision.delta,
                 scenario.file.collision.risk,
             )?;
-            Box::new(CollisionOverride::new(base(b), model, settings))
+            Box::new(CollisionOverride::new(base(b)?, model, settings))
         }
     })
 }

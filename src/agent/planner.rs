@@ -1,0 +1,379 @@
+//! The online Monte Carlo planner (docs/planner.md): plans every decision
+//! with rollouts of the facility model itself, the upper reference for the
+//! learned agents.
+
+use super::{Baseline, Policy};
+use crate::agent_kind::BaselineKind;
+use crate::reward::RewardPhase;
+use crate::rng::derive_seed;
+use crate::scenario::Scenario;
+use crate::sim::{Env, Step};
+
+/// What a rollout is scored by.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanningObjective {
+    /// The reward phase whose emptying reward each empty earns.
+    pub reward_phase: RewardPhase,
+    pub overflow_penalty: f64,
+    pub safety_penalty: f64,
+    /// An empty above `hi + safety_margin` violates the critical limit.
+    pub safety_margin: f64,
+    /// Per collision step.
+    pub collision_penalty: f64,
+}
+
+/// How much the planner plans and what for (the scenario's `[planner]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannerConfig {
+    /// Rollouts per candidate action (K).
+    pub rollouts: usize,
+    /// Steps per rollout (H), the candidate's own step included.
+    pub horizon: usize,
+    /// A container is a candidate from this share of its lower peak on.
+    pub min_fill: f64,
+    pub objective: PlanningObjective,
+}
+
+impl PlannerConfig {
+    /// The scenario's `[planner]` settings, its base rule, and the
+    /// evaluation's safety margin.
+    pub fn from_scenario(scenario: &Scenario) -> anyhow::Result<(Self, BaselineKind)> {
+        let p = &scenario.file.planner;
+        let base = BaselineKind::from_name(&p.base)
+            .ok_or_else(|| anyhow::anyhow!("planner.base `{}` is not a rule", p.base))?;
+        let reward_phase = RewardPhase::from_number(p.reward_phase).ok_or_else(|| {
+            anyhow::anyhow!("planner.reward_phase {} is not 1 to 3", p.reward_phase)
+        })?;
+        let settings = Self {
+            rollouts: p.rollouts,
+            horizon: p.horizon,
+            min_fill: p.min_fill,
+            objective: PlanningObjective {
+                reward_phase,
+                overflow_penalty: p.overflow_penalty,
+                safety_penalty: p.safety_penalty,
+                safety_margin: scenario.file.evaluation.safety_margin,
+                collision_penalty: p.collision_penalty,
+            },
+        };
+        Ok((settings, base))
+    }
+
+    /// The same settings with `rollouts` × `horizon` instead (a cost grid).
+    pub fn with_budget(self, rollouts: usize, horizon: usize) -> Self {
+        Self {
+            rollouts,
+            horizon,
+            ..self
+        }
+    }
+}
+
+/// Plans each decision with a press free: for waiting and for emptying
+/// each container from `min_fill` × its lower peak on, `rollouts` rollouts
+/// of `horizon` steps from the current state, the first step taking the
+/// candidate and later steps the base policy; it takes the candidate with
+/// the best mean score (waiting on a tie).
+///
+/// Rollouts run on a planning twin of the facility (nominal rates, its own
+/// generator): the k-th rollout of every candidate draws the same noise
+/// (common random numbers), seeded by the episode's policy seed, the step
+/// and k, so the real episode's future is never read.
+#[derive(Clone)]
+pub struct McPlanner {
+    base: Box<dyn Policy>,
+    settings: PlannerConfig,
+    episode_seed: u64,
+    twin: Option<Env>,
+    candidates: Vec<usize>,
+    scores: Vec<f64>,
+    /// Decisions planned with rollouts so far (the cost benchmark's count).
+    planned: u64,
+}
+
+impl McPlanner {
+    /// A planner over `base`, refusing a plan of no rollouts or no steps.
+    pub fn new(base: Box<dyn Policy>, settings: PlannerConfig) -> anyhow::Result<Self> {
+        anyhow::ensure!(
+            settings.rollouts >= 1,
+            "the planner needs at least 1 rollout per candidate (planner.rollouts = 0)"
+        );
+        anyhow::ensure!(
+            settings.horizon >= 1,
+            "the planner needs a horizon of at least 1 step (planner.horizon = 0)"
+        );
+        anyhow::ensure!(
+            settings.min_fill.is_finite() && settings.min_fill >= 0.0,
+            "planner.min_fill = {}: must be a finite number >= 0",
+            settings.min_fill
+        );
+        Ok(Self {
+            base,
+            settings,
+            episode_seed: 0,
+            twin: None,
+            candidates: Vec::new(),
+            scores: Vec::new(),
+            planned: 0,
+        })
+    }
+
+    /// The planner with a rule-based base policy.
+    pub fn over_rule(kind: BaselineKind, settings: PlannerConfig) -> anyhow::Result<Self> {
+        Self::new(Box::new(Baseline::new(kind)), settings)
+    }
+
+    /// Decisions this planner has planned with rollouts: those with a
+    /// press free and a container worth emptying.
+    pub fn planned_decisions(&self) -> u64 {
+        self.planned
+    }
+
+    /// The score of one rollout that first takes `action`.
+    fn rollout(&mut self, env: &Env, action: usize, seed: u64) -> f64 {
+        let objective = self.settings.objective;
+        let twin = self.twin.as_mut().expect("made before the rollouts");
+        twin.continue_from(env, seed);
+        self.base.begin_episode(seed);
+        let mut score = 0.0;
+        for h in 0..self.settings.horizon {
+            let choice = if h == 0 { action } else { self.base.act(twin) };
+            let step = twin.step(choice);
+            score += step_score(twin, &step, &objective);
+            if step.done() {
+                break;
+            }
+        }
+        score
+    }
+}
+
+/// What one step of a rollout adds to its score.
+fn step_score(env: &Env, step: &Step, objective: &PlanningObjective) -> f64 {
+    let events = &step.events;
+    let mut score = 0.0;
+    if let Some((i, volume)) = events.emptied {
+        let k = &env.layout().containers[i];
+        score += env
+            .config()
+            .reward
+            .empty_reward(objective.reward_phase, volume, k.hi, k.lo);
+        if volume > k.hi + objective.safety_margin {
+            score -= objective.safety_penalty;
+        }
+    }
+    if events.collision {
+        score -= objective.collision_penalty;
+    }
+    if events.overflow.is_some() {
+        score -= objective.overflow_penalty;
+    }
+    score
+}
+
+impl Policy for McPlanner {
+    fn name(&self) -> String {
+        "mc-planner".to_string()
+    }
+
+    fn begin_episode(&mut self, seed: u64) {
+        self.episode_seed = seed;
+    }
+
+    fn act(&mut self, env: &Env) -> usize {
+        if !env.a_press_is_free() {
+            return 0;
+        }
+        self.candidates.clear();
+        self.candidates.push(0);
+        let min_fill = self.settings.min_fill;
+        for (i, (v, k)) in env
+            .volumes()
+            .iter()
+            .zip(&env.layout().containers)
+            .enumerate()
+        {
+            if *v > 0.0 && *v >= min_fill * k.lo {
+                self.candidates.push(i + 1);
+            }
+        }
+        if self.candidates.len() == 1 {
+            return 0;
+        }
+        if !self
+            .twin
+            .as_ref()
+            .is_some_and(|twin| twin.shares_layout(env))
+        {
+            self.twin = Some(env.planning_twin());
+        }
+        self.planned += 1;
+        let decision = derive_seed(self.episode_seed, "planner-decision", env.t() as u64);
+        self.scores.clear();
+        self.scores.resize(self.candidates.len(), 0.0);
+        for k in 0..self.settings.rollouts {
+            let seed = derive_seed(decision, "planner-rollout", k as u64);
+            for c in 0..self.candidates.len() {
+                let score = self.rollout(env, self.candidates[c], seed);
+                self.scores[c] += score;
+            }
+        }
+        let mut best = 0;
+        for c in 1..self.candidates.len() {
+            if self.scores[c] > self.scores[best] {
+                best = c;
+            }
+        }
+        self.candidates[best]
+    }
+
+    fn clone_box(&self) -> Box<dyn Policy> {
+        Box::new(self.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::evaluate::Evaluation;
+    use crate::facility::{ContainerSpec, Layout};
+    use crate::sim::Press;
+
+    fn defaults() -> (PlannerConfig, BaselineKind) {
+        PlannerConfig::from_scenario(&Scenario::embedded()).unwrap()
+    }
+
+    fn planner(rollouts: usize, horizon: usize) -> McPlanner {
+        let (config, base) = defaults();
+        McPlanner::over_rule(base, config.with_budget(rollouts, horizon)).unwrap()
+    }
+
+    fn env(layout: &str) -> Env {
+        let s = Scenario::embedded();
+        let config = s.env_config(&s.variant(None).unwrap());
+        Env::new(Arc::new(s.layout(layout).unwrap()), Arc::new(config))
+    }
+
+    #[test]
+    fn no_rollouts_or_no_horizon_is_refused() {
+        let (config, base) = defaults();
+        for (k, h, key) in [(0, 60, "planner.rollouts"), (16, 0, "planner.horizon")] {
+            let error = McPlanner::over_rule(base, config.with_budget(k, h))
+                .err()
+                .expect("refused")
+                .to_string();
+            assert!(
+                error.contains(key) && error.contains("at least 1"),
+                "{error}"
+            );
+        }
+    }
+
+    /// A noise-free container of capacity 40 with peaks 20 and 10.
+    fn calm(name: &str, mu: f64) -> ContainerSpec {
+        ContainerSpec {
+            name: name.into(),
+            capacity: 40.0,
+            mu,
+            sigma: 0.0,
+            bale_size: 10.0,
+            press_slope: 10.0,
+            press_offset: 100.0,
+            hi: 20.0,
+            lo: 10.0,
+        }
+    }
+
+    fn two_containers(variant: &crate::scenario::VariantSettings) -> Env {
+        let s = Scenario::embedded();
+        let layout = Layout::new("ab".into(), vec![calm("a", 0.01), calm("b", 0.001)]);
+        Env::new(Arc::new(layout), Arc::new(s.env_config(variant)))
+    }
+
+    #[test]
+    fn it_empties_a_container_that_overflows_if_it_waits_one_more_step() {
+        // A fills 0.6 per 60 s step: at 39.5 it passes its capacity of 40
+        // in the next step unless emptied now. B is far from both peaks.
+        let mut env = two_containers(&Scenario::embedded().variant(None).unwrap());
+        env.set_state(&[39.5, 12.0], &[Press::default()]);
+        let mut p = planner(4, 30);
+        p.begin_episode(1);
+        assert_eq!(p.act(&env), 1);
+        // With the press busy there is nothing to plan.
+        env.set_state(&[39.5, 12.0], &[Press::busy(120.0, Some(1))]);
+        assert_eq!(p.act(&env), 0);
+    }
+
+    #[test]
+    fn rollouts_follow_nominal_rates_not_the_episodes_draw() {
+        let mut variant = Scenario::embedded().variant(None).unwrap();
+        variant.mu_cv = 0.5;
+        let mut real = two_containers(&variant);
+        real.reset(3);
+        real.set_state(&[5.0, 5.0], &[Press::default()]);
+        let mut twin = real.planning_twin();
+        twin.continue_from(&real, 9);
+        real.step(0);
+        twin.step(0);
+        let dt = real.config().dt;
+        for (i, k) in twin.layout().containers.iter().enumerate() {
+            // No noise: a step adds exactly the drift.
+            assert!((twin.volumes()[i] - 5.0 - k.mu * dt).abs() < 1e-12);
+            // The episode drew rates 50% around the roster's.
+            assert!((real.volumes()[i] - 5.0 - k.mu * dt).abs() > 1e-6);
+        }
+    }
+
+    #[test]
+    fn the_first_decision_ignores_the_real_episodes_future_noise() {
+        // Two episodes in the same state whose own generators differ: the
+        // real episode's future is all that differs, and the planner must
+        // decide the same in both.
+        let mut decided = 0;
+        for seed in 0..40 {
+            let mut first = env("7b1p");
+            first.reset(seed);
+            let mut second = env("7b1p");
+            second.reset(seed + 1_000);
+            second.set_state(first.volumes(), first.presses());
+            let mut p = planner(8, 40);
+            p.begin_episode(seed);
+            let a = p.act(&first);
+            p.begin_episode(seed);
+            assert_eq!(p.act(&second), a, "seed {seed}");
+            decided += usize::from(p.planned_decisions() > 0);
+            // And the two real episodes do go different ways.
+            first.step(a);
+            second.step(a);
+            assert_ne!(first.volumes(), second.volumes(), "seed {seed}");
+        }
+        // Most starts need a plan: a container is past 0.75 of its lower peak.
+        assert!(decided >= 20, "{decided} of 40 starts were planned");
+    }
+
+    #[test]
+    fn a_seed_gives_the_same_shifts_on_any_number_of_threads() {
+        let s = Scenario::embedded();
+        let evaluation = Evaluation {
+            layout: Arc::new(s.layout("9b1p").unwrap()),
+            config: Arc::new(s.env_config(&s.variant(None).unwrap())),
+            root_seed: 11,
+            safety_margin: s.file.evaluation.safety_margin,
+        };
+        let p = planner(4, 30);
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| evaluation.run(&p, 0..6))
+        };
+        let one = on(1);
+        assert_eq!(one, on(2));
+        assert_eq!(one, on(1));
+        // Different shifts do differ: the comparison above could fail.
+        assert_ne!(one[0], one[1]);
+    }
+}
