@@ -174,6 +174,14 @@ impl SweepAgent {
         matches!(self.composition(), Composition::Overridden(_))
     }
 
+    /// Whether the online Monte Carlo planner decides for this agent.
+    pub fn plans(self) -> bool {
+        matches!(
+            self.composition(),
+            Composition::Planner | Composition::Overridden(OverrideBase::Planner)
+        )
+    }
+
     /// The trained policies this agent needs, if any.
     pub fn learned(self) -> Option<LearnedAgent> {
         match self.composition() {
@@ -264,5 +272,9 @@ mod tests {
         );
         assert!(!SweepAgent::NaivePpo.uses_override());
         assert_eq!(SweepAgent::GreedyHighCm.learned(), None);
+        assert!(SweepAgent::McPlannerCm.uses_override() && SweepAgent::McPlannerCm.plans());
+        assert!(SweepAgent::McPlanner.plans() && !SweepAgent::McPlanner.uses_override());
+        assert_eq!(SweepAgent::McPlanner.learned(), None);
+        assert!(!SweepAgent::PpoClCm.plans());
     }
 }

@@ -377,6 +377,10 @@ fn layouts_past_the_roster_cycle_and_name_the_copies() {
     }
 }
 
+/// `Scenario::hash` of scenarios/paper.toml and roster.toml at 7141c09.
+const HASH_OF_PAPER_AT_7141C09: &str =
+    "4116485dbc114c4a63b5de136860a278c0ed7594d246a44a1f375b73f4d42034";
+
 /// SHA-256 of the saved pair data file of 20,000 repetitions of `layout`.
 fn pair_data_digest(layout: &str) -> String {
     use bunkerlab::collision::data::{self, GenerationSettings};
@@ -384,7 +388,11 @@ fn pair_data_digest(layout: &str) -> String {
     let layout = s.layout(layout).unwrap();
     let mut model = s.file.collision.model.clone();
     model.repetitions = 20_000;
-    let settings = GenerationSettings::new(&s, &layout, &model);
+    let mut settings = GenerationSettings::new(&s, &layout, &model);
+    // The file records the scenario's hash. Since 7141c09 paper.toml gained
+    // settings the pair simulation does not read ([planner]), so the hash
+    // of its text then stands in: everything else must be as it was.
+    settings.scenario_hash = HASH_OF_PAPER_AT_7141C09.to_string();
     let data = data::generate(&layout, &settings, |_| {}).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("pairs.bin");

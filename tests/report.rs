@@ -412,8 +412,9 @@ fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
     assert!(variant.reported("8b1p", SweepAgent::PpoClCm).is_none());
 }
 
-/// The pages the synthetic two-variant report takes, checked by eye once.
-const SYNTHETIC_PDF_PAGES: usize = 35;
+/// The pages the synthetic two-variant report takes: 35 checked by eye with
+/// seven agents, 42 once the two planner agents joined.
+const SYNTHETIC_PDF_PAGES: usize = 42;
 
 #[test]
 fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
@@ -671,8 +672,8 @@ fn every_output_file_has_its_expected_content() {
         );
         assert!(markdown.contains(&row), "sizing row {row}");
     }
-    // Per variant: 4 rules with one answer, 3 learned agents with two.
-    assert_eq!(summary.sizing.len(), 2 * (4 + 3 * 2));
+    // Per variant: 4 rules and 2 planners with one answer, 3 learned agents with two.
+    assert_eq!(summary.sizing.len(), 2 * (4 + 2 + 3 * 2));
     let naive = summary
         .sizing
         .iter()
@@ -689,14 +690,14 @@ fn every_output_file_has_its_expected_content() {
     assert!(
         cells.starts_with("variant,stage,layout,containers,agent,theta,seed,rollouts,steps,idle,")
     );
-    // Tuning per variant: 3 layouts × (4 agents + 3 agents × 2 θ) × 3 seeds.
+    // Tuning per variant: 3 layouts × (5 agents + 4 override agents × 2 θ) × 3 seeds.
     assert_eq!(
         cells.lines().filter(|l| l.contains(",tuning,")).count(),
-        2 * 3 * 10 * 3
+        2 * 3 * 13 * 3
     );
     let summary_csv = text("summary.csv");
-    // Per variant: 30 tuning configurations, and per layout 10 answers.
-    assert_eq!(summary_csv.lines().count(), 1 + 2 * (30 + 3 * 10));
+    // Per variant: 39 tuning configurations, and per layout 12 answers.
+    assert_eq!(summary_csv.lines().count(), 1 + 2 * (39 + 3 * 12));
     assert!(summary_csv
         .lines()
         .next()
@@ -704,10 +705,10 @@ fn every_output_file_has_its_expected_content() {
         .contains(",collisions_estimate,collisions_mean,"));
 
     let json: serde_json::Value = serde_json::from_str(&text("summary.json")).unwrap();
-    assert_eq!(json["summary"].as_array().unwrap().len(), 2 * 60);
-    assert_eq!(json["theta_star"].as_array().unwrap().len(), 2 * 3 * 3);
-    assert_eq!(json["sizing"].as_array().unwrap().len(), 2 * 10);
-    assert_eq!(json["completeness"]["evaluations_expected"], 2 * 30);
+    assert_eq!(json["summary"].as_array().unwrap().len(), 2 * 75);
+    assert_eq!(json["theta_star"].as_array().unwrap().len(), 2 * 3 * 4);
+    assert_eq!(json["sizing"].as_array().unwrap().len(), 2 * 12);
+    assert_eq!(json["completeness"]["evaluations_expected"], 2 * 36);
 }
 
 #[test]
@@ -727,7 +728,7 @@ fn an_incomplete_store_is_flagged_and_its_gaps_are_undecided() {
         !(ppo_cl_evaluation || greedy_tuning)
     });
     let dir = tempfile::tempdir().unwrap();
-    let flag = "incomplete: 89 of 90 tuning cells; 27 of 30 sizing evaluations finished";
+    let flag = "incomplete: 116 of 117 tuning cells; 33 of 36 sizing evaluations finished";
     let refusal = write_report(&results, dir.path(), &ReportOptions::default()).unwrap_err();
     assert!(refusal.to_string().contains(flag), "{refusal}");
     assert!(refusal.to_string().contains("--incomplete"), "{refusal}");

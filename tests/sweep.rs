@@ -605,4 +605,8 @@ fn the_planner_sweeps_with_and_without_the_override_on_any_number_of_threads() {
     assert_eq!(results.scenario.file.planner.horizon, 20);
     let report = std::fs::read_to_string(dir.join("one/report.md")).unwrap();
     assert!(report.contains("| 3b1p | mc-planner+cm |"), "{report}");
+    assert!(
+        report.contains("Planner: 4 rollouts × 20 steps per candidate, then greedy-dual;"),
+        "{report}"
+    );
 }

@@ -237,7 +237,6 @@ mod tests {
     use std::sync::Arc;
 
     use super::*;
-    use crate::evaluate::Evaluation;
     use crate::facility::{ContainerSpec, Layout};
     use crate::sim::Press;
 
@@ -351,29 +350,5 @@ mod tests {
         }
         // Most starts need a plan: a container is past 0.75 of its lower peak.
         assert!(decided >= 20, "{decided} of 40 starts were planned");
-    }
-
-    #[test]
-    fn a_seed_gives_the_same_shifts_on_any_number_of_threads() {
-        let s = Scenario::embedded();
-        let evaluation = Evaluation {
-            layout: Arc::new(s.layout("9b1p").unwrap()),
-            config: Arc::new(s.env_config(&s.variant(None).unwrap())),
-            root_seed: 11,
-            safety_margin: s.file.evaluation.safety_margin,
-        };
-        let p = planner(4, 30);
-        let on = |threads: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| evaluation.run(&p, 0..6))
-        };
-        let one = on(1);
-        assert_eq!(one, on(2));
-        assert_eq!(one, on(1));
-        // Different shifts do differ: the comparison above could fail.
-        assert_ne!(one[0], one[1]);
     }
 }

@@ -103,7 +103,9 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
     }
     let hash: String = scenario.hash.chars().take(16).collect();
     let looks = Looks::new(&file.sizing);
-    vec![
+    let planner = &file.planner;
+    let planned = agents.iter().any(|a| a.plans());
+    let mut lines = vec![
         format!("Scenario: {} ({}), hash {hash}", file.name, scenario.source),
         format!(
             "Results: {} cells, {} episodes ({})",
@@ -138,7 +140,21 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
             file.sweep.bootstrap_resamples,
             file.evaluation.safety_margin,
         ),
-    ]
+    ];
+    if planned {
+        lines.push(format!(
+            "Planner: {} rollouts × {} steps per candidate, then {}; candidates from {} × the lower peak; score = phase-{} reward per empty − {} per overflow − {} per safety-limit violation − {} per collision step",
+            planner.rollouts,
+            planner.horizon,
+            planner.base,
+            planner.min_fill,
+            planner.reward_phase,
+            planner.overflow_penalty,
+            planner.safety_penalty,
+            planner.collision_penalty,
+        ));
+    }
+    lines
 }
 
 fn rate_text(rate: RateInterval) -> &'static str {
