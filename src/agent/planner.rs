@@ -203,7 +203,7 @@ impl Policy for McPlanner {
         if !self
             .twin
             .as_ref()
-            .is_some_and(|twin| twin.shares_layout(env))
+            .is_some_and(|twin| twin.same_facility(env))
         {
             self.twin = Some(env.planning_twin());
         }

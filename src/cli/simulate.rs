@@ -154,7 +154,7 @@ const PLANNER: &str = "mc-planner";
 
 /// The scenario's planner, over `base` (a rule or a trained policy file)
 /// instead of its planner.base when given.
-pub(crate) fn planner(
+fn planner(
     scenario: &Scenario,
     base: Option<&str>,
     layout: &Layout,

@@ -249,8 +249,7 @@ impl Env {
                 variant.sigma_cv,
                 &mut self.rng,
             );
-            self.drift_per_step[i] = mu * dt;
-            self.noise_per_step[i] = sigma * dt.sqrt();
+            (self.drift_per_step[i], self.noise_per_step[i]) = per_step(mu, sigma, dt);
             let upper = if config.init_clip_to_lower_peak {
                 config.init_max.min(k.lo)
             } else {
@@ -417,18 +416,17 @@ impl Env {
     /// not an episode's draw of a variant) and a generator of its own.
     pub fn planning_twin(&self) -> Env {
         let mut twin = self.clone();
-        let dt = self.config.dt;
         for (i, k) in self.layout.containers.iter().enumerate() {
-            twin.drift_per_step[i] = k.mu * dt;
-            twin.noise_per_step[i] = k.sigma * dt.sqrt();
+            (twin.drift_per_step[i], twin.noise_per_step[i]) =
+                per_step(k.mu, k.sigma, self.config.dt);
         }
         twin
     }
 
-    /// Whether `other` simulates the same layout object (a planning twin
-    /// of it, or the facility it was made from).
-    pub fn shares_layout(&self, other: &Env) -> bool {
-        Arc::ptr_eq(&self.layout, &other.layout)
+    /// Whether `other` simulates the same layout and rules objects (a
+    /// planning twin of it, or the facility it was made from).
+    pub fn same_facility(&self, other: &Env) -> bool {
+        Arc::ptr_eq(&self.layout, &other.layout) && Arc::ptr_eq(&self.config, &other.config)
     }
 
     /// Continues from `from`'s current state (volumes, presses, time) with
@@ -453,6 +451,12 @@ impl Env {
             *press = Press::busy(given.remaining, given.pressing);
         }
     }
+}
+
+/// A fill drift `mu` per second and noise `sigma` per √s as the drift and
+/// noise scale of one step of `dt` seconds.
+fn per_step(mu: f64, sigma: f64, dt: f64) -> (f64, f64) {
+    (mu * dt, sigma * dt.sqrt())
 }
 
 /// `nominal` itself when `cv` is 0, else a lognormal draw with that mean and
