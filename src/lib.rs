@@ -11,6 +11,7 @@ pub mod collision;
 pub mod decision;
 pub mod evaluate;
 pub mod facility;
+pub mod fit;
 pub mod io;
 pub mod limits;
 pub mod metrics;

@@ -65,6 +65,8 @@ pub const MAX_BENCH_STEPS: u64 = 10_000_000_000;
 pub const MAX_JOBS: usize = 256;
 /// Bytes of a model file (policy weights, collision model) read into memory.
 pub const MAX_MODEL_BYTES: u64 = 256 << 20;
+/// Bytes of a plant log (`fit-roster --fill`, `--press`) read into memory.
+pub const MAX_LOG_BYTES: u64 = 1 << 30;
 /// Characters of a name that becomes part of a path.
 pub const MAX_NAME_CHARS: usize = 64;
 

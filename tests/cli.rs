@@ -4,7 +4,7 @@ mod common;
 
 use std::process::{Command, Output};
 
-use common::bunkerlab_in;
+use common::{bunkerlab_in, refused};
 
 fn bunkerlab(args: &[&str], threads: Option<&str>) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_bunkerlab"));
@@ -289,22 +289,40 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
         None,
     );
     assert!(String::from_utf8_lossy(&again.stderr).contains("complete, skipping"));
-    // Another budget is another training: the seed is retrained, not kept.
-    let longer = bunkerlab(
-        &[
-            "train", "--layout", "3b1p", "--agent", "ppo-cl", "--seeds", "0", "--budget", "8192",
-            "--out", out,
-        ],
-        None,
+    // Another budget is another training: the finished seed is neither
+    // kept as the model asked for nor overwritten without --force.
+    let budget_of = || {
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("seed0.json")).unwrap())
+                .unwrap();
+        meta["schedule"]["phases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["budget"].as_u64().unwrap())
+            .sum::<u64>()
+    };
+    let longer = [
+        "train", "--layout", "3b1p", "--agent", "ppo-cl", "--seeds", "0", "--budget", "8192",
+        "--out", out,
+    ];
+    refused(
+        bunkerlab(&longer, None),
+        "seeds [0] exist and are not the model asked for; add --force",
     );
+    assert_eq!(budget_of(), 6144, "the refused run left the seed as it was");
+    let forced = bunkerlab(&[&longer[..], &["--force"]].concat(), None);
+    let err = String::from_utf8_lossy(&forced.stderr);
     assert!(
-        String::from_utf8_lossy(&longer.stderr).contains("retraining"),
-        "{}",
-        String::from_utf8_lossy(&longer.stderr)
+        forced.status.success() && err.contains("replacing seeds [0] (--force)"),
+        "{err}"
     );
+    assert_eq!(budget_of(), 8192);
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("seed0.json")).unwrap()).unwrap();
     assert_eq!(meta["env_steps"], 4 * 2048);
+    assert_eq!(meta["facility"]["layout"], "3b1p");
+    assert_eq!(meta["facility"]["containers"].as_array().unwrap().len(), 3);
 
     let policy = dir.join("seed0.safetensors");
     let policy = policy.to_str().unwrap();
@@ -338,9 +356,7 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
     assert_eq!(wrong.status.code(), Some(2));
     let err = String::from_utf8_lossy(&wrong.stderr);
     assert!(
-        err.contains("trained for 3b1p")
-            && err.contains("observation size 10")
-            && err.contains("observation size 13"),
+        err.contains("seed0.safetensors is refused: it was trained on another facility than layout `4b1p`: 3 containers, not 4"),
         "{err}"
     );
 }

@@ -223,9 +223,8 @@ fn foreign_or_broken_models_are_refused() {
     // Copied under another layout's name, the model still names its own.
     let paper = Scenario::embedded();
     std::fs::copy(model_12, here.join("cm-7b1p.json")).unwrap();
-    let error =
-        CollisionModel::load_for(&here.join("cm-7b1p.json"), &paper.layout("7b1p").unwrap())
-            .unwrap_err();
+    let seven = paper.facility(&paper.layout("7b1p").unwrap());
+    let error = CollisionModel::load_for(&here.join("cm-7b1p.json"), &seven).unwrap_err();
     assert!(format!("{error:#}").contains("not of 7b1p"), "{error:#}");
     // A model without trees.
     let mut json: serde_json::Value =
@@ -625,8 +624,9 @@ proptest! {
         let original = std::fs::read(&files.weights).unwrap();
         let corrupted = corrupt(&original, &edits, cut);
         std::fs::write(&files.weights, &corrupted).unwrap();
-        let layout = Scenario::embedded().layout("7b1p").unwrap();
-        if let Err(error) = load_policy(&files.weights, &layout, false) {
+        let paper = Scenario::embedded();
+        let layout = paper.layout("7b1p").unwrap();
+        if let Err(error) = load_policy(&files.weights, &layout, &paper.facility(&layout), false) {
             prop_assert!(format!("{error:#}").contains("seed0.safetensors"), "{:#}", error);
         }
         prop_assert_eq!(files.check().is_ok(), corrupted == original);
@@ -640,8 +640,9 @@ proptest! {
         let original = std::fs::read(repo("models/cm-7b1p.json")).unwrap();
         let path = dir.path().join("cm-7b1p.json");
         std::fs::write(&path, corrupt(&original, &edits, cut)).unwrap();
-        let layout = Scenario::embedded().layout("7b1p").unwrap();
-        if let Err(error) = CollisionModel::load_for(&path, &layout) {
+        let paper = Scenario::embedded();
+        let facility = paper.facility(&paper.layout("7b1p").unwrap());
+        if let Err(error) = CollisionModel::load_for(&path, &facility) {
             prop_assert!(format!("{error:#}").contains("cm-7b1p.json"), "{:#}", error);
         }
     }

@@ -68,6 +68,7 @@ fn step_digest(layout: &str, policy: &mut dyn Policy, episodes: u64) -> String {
 fn policies(layout: &str) -> Vec<(String, Box<dyn Policy>)> {
     let s = Scenario::embedded();
     let resolved = s.layout(layout).unwrap();
+    let facility = s.facility(&resolved);
     let mut out: Vec<(String, Box<dyn Policy>)> = [
         BaselineKind::Random,
         BaselineKind::GreedyHigh,
@@ -84,10 +85,10 @@ fn policies(layout: &str) -> Vec<(String, Box<dyn Policy>)> {
     let weights = repo(&format!("models/{layout}/ppo-cl/seed0.safetensors"));
     out.push((
         "ppo-cl".into(),
-        Box::new(load_policy(&weights, &resolved, false).unwrap()),
+        Box::new(load_policy(&weights, &resolved, &facility, false).unwrap()),
     ));
     let model =
-        CollisionModel::load_for(&repo(&format!("models/cm-{layout}.json")), &resolved).unwrap();
+        CollisionModel::load_for(&repo(&format!("models/cm-{layout}.json")), &facility).unwrap();
     out.push((
         "greedy-high+cm".into(),
         Box::new(CollisionOverride::new(

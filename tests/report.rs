@@ -55,6 +55,7 @@ fn grid(variants: &[&str]) -> Grid {
         agents: AGENTS.to_vec(),
         thetas: THETAS.to_vec(),
         seeds: SEEDS,
+        training_budget: None,
     }
 }
 
@@ -388,6 +389,7 @@ fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
         agents: vec![SweepAgent::PpoClCm],
         thetas: THETAS.to_vec(),
         seeds: SEEDS,
+        training_budget: None,
     };
     let analysis = Analysis::new(&scenario(), &grid, &episodes);
     let variant = &analysis.variants[0];
@@ -782,6 +784,7 @@ fn a_partial_sweep_still_makes_a_report() {
         agents: vec![SweepAgent::GreedyHigh],
         thetas: THETAS.to_vec(),
         seeds: 1,
+        training_budget: None,
     };
     let results = SweepResults {
         scenario,

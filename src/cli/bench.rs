@@ -167,7 +167,8 @@ fn bench_training(scenario: &Scenario, layout: &str) -> anyhow::Result<()> {
 fn bench_override(scenario: &Scenario, args: &Args, model: &std::path::Path) -> anyhow::Result<()> {
     let layout = Arc::new(scenario.layout(args.layout.as_deref().unwrap_or(DEFAULT_LAYOUT))?);
     let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
-    let base = super::simulate::make_policy(&args.policy, &layout, false)?;
+    let facility = scenario.facility(&layout);
+    let base = super::simulate::make_policy(&args.policy, &layout, &facility, false)?;
     let settings = OverrideSettings::new(
         args.theta,
         scenario.file.collision.delta,
@@ -176,7 +177,7 @@ fn bench_override(scenario: &Scenario, args: &Args, model: &std::path::Path) -> 
     .context("in --theta")?;
     let wrapped = CollisionOverride::new(
         base.clone(),
-        Arc::new(CollisionModel::load_for(model, &layout)?),
+        Arc::new(CollisionModel::load_for(model, &facility)?),
         settings,
     );
     let evaluation = Evaluation {

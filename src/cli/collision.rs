@@ -56,6 +56,9 @@ pub struct FitArgs {
     /// Model file; the metrics JSON and reliability SVG go beside it.
     #[arg(long)]
     out: PathBuf,
+    /// Replace a model file that exists at --out.
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(clap::Args)]
@@ -162,6 +165,11 @@ pub(crate) fn generate_with_progress(
 
 fn fit(args: FitArgs) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
+    anyhow::ensure!(
+        args.force || !args.out.exists(),
+        "{} exists: a model is never replaced without --force",
+        args.out.display()
+    );
     crate::io::check_writable(&args.out)?;
     let data = data::load(&args.data)?;
     anyhow::ensure!(
@@ -201,11 +209,12 @@ pub(crate) fn fit_and_save(
     out: &Path,
 ) -> anyhow::Result<crate::collision::model::FitReport> {
     let settings = &scenario.file.collision.model;
-    let (model, report) = fit_with_holdout(
+    let (mut model, report) = fit_with_holdout(
         data,
         &gbt_params(settings, data.settings.seed),
         settings.holdout,
     )?;
+    model.facility = Some(scenario.facility(&scenario.layout(&data.settings.layout)?));
     model.save(out)?;
     crate::io::write_atomic(
         &sibling(out, ".metrics.json"),

@@ -4,6 +4,7 @@
 mod bench;
 mod collision;
 mod compare;
+mod fit_roster;
 mod models;
 pub use bench::steps_per_second;
 mod simulate;
@@ -55,6 +56,10 @@ enum Command {
     Collision(collision::Command),
     /// Train PPO policies (naive-ppo or ppo-cl) for one layout, one per seed.
     Train(train::Args),
+    /// Fit a roster to a plant's fill-level and press logs (docs/fit.md).
+    FitRoster(fit_roster::FitArgs),
+    /// Write the fill and press logs of a simulated plant (to try fit-roster).
+    PlantLogs(fit_roster::LogsArgs),
 }
 
 /// Parses `args` (without the program name) as a command line, running
@@ -80,6 +85,8 @@ pub fn main() -> ExitCode {
         Command::Train(args) => train::run(args),
         Command::Collision(command) => collision::run(command),
         Command::Models(args) => models::run(args),
+        Command::FitRoster(args) => fit_roster::fit(args),
+        Command::PlantLogs(args) => fit_roster::logs(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,17 +2,28 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::agent_kind::LearnedAgent;
+use crate::collision::CollisionModel;
+use crate::facility::Layout;
 use crate::ppo::artifacts::{policy_dir, SeedFiles};
 use crate::ppo::comparison::LayoutComparison;
+use crate::sweep::run::collision_model_path;
 
 #[derive(clap::Args)]
 pub struct Args {
     /// Scenario file (default: the embedded paper study).
     #[arg(long)]
     scenario: Option<PathBuf>,
-    /// Where the trained policies live.
-    #[arg(long, default_value = "models")]
-    models: PathBuf,
+    /// Where the trained policies live (default: models/ for a study of
+    /// the shipped roster, models/<scenario name>/ for any other).
+    #[arg(long)]
+    models: Option<PathBuf>,
+    /// Record the scenario's facility in seeds and collision models that
+    /// record none (made before models recorded theirs): a seed when it
+    /// was trained with the scenario's settings (which cover the roster),
+    /// a collision model when its layout, containers, presses and step are
+    /// the scenario's; then tabulate as usual.
+    #[arg(long)]
+    record_facility: bool,
     /// Record the digest of each seed's weights in a sidecar that has none
     /// (seeds saved before digests existed), after checking the weights
     /// load; then tabulate as usual.
@@ -31,24 +42,43 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
+    let models = args
+        .models
+        .clone()
+        .unwrap_or_else(|| scenario.default_models_dir());
     if args.record_digests {
-        let recorded = for_each_seed(&scenario, &args.models, SeedFiles::record_digest)?;
+        let recorded = for_each_seed(&scenario, &models, |files, _| files.record_digest())?;
         eprintln!("recorded the weights digest of {recorded} seeds");
     }
     if args.compress_logs {
-        let compressed = for_each_seed(&scenario, &args.models, SeedFiles::compress_log)?;
+        let compressed = for_each_seed(&scenario, &models, |files, _| files.compress_log())?;
         eprintln!("compressed the training logs of {compressed} seeds");
+    }
+    if args.record_facility {
+        let seeds = for_each_seed(&scenario, &models, |files, layout| {
+            files.record_facility(&scenario, layout)
+        })?;
+        let mut collision_models = 0;
+        for layout in &scenario.layouts {
+            let path = collision_model_path(&models, &layout.name);
+            if path.is_file() {
+                collision_models += usize::from(CollisionModel::record_facility(
+                    &path,
+                    &scenario.facility(layout),
+                )?);
+            }
+        }
+        eprintln!("recorded the facility of {seeds} seeds and {collision_models} collision models");
     }
     let mut out = String::new();
     for layout in &scenario.layouts {
-        let comparison =
-            LayoutComparison::compute(&scenario, config.clone(), layout, &args.models)?;
+        let comparison = LayoutComparison::compute(&scenario, config.clone(), layout, &models)?;
         out.push_str(&comparison.markdown()?);
         for note in &comparison.notes {
             eprintln!("warning: {}: {note}", layout.name);
         }
         if let Some(svg) = comparison.convergence_svg()? {
-            let path = args.models.join(&layout.name).join("convergence.svg");
+            let path = models.join(&layout.name).join("convergence.svg");
             crate::io::write_atomic(&path, svg.as_bytes())?;
             out.push_str(&format!("\nChart: `{}`.\n", path.display()));
         }
@@ -63,7 +93,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 fn for_each_seed(
     scenario: &crate::scenario::Scenario,
     models: &std::path::Path,
-    upgrade: impl Fn(&SeedFiles) -> anyhow::Result<bool>,
+    upgrade: impl Fn(&SeedFiles, &Layout) -> anyhow::Result<bool>,
 ) -> anyhow::Result<usize> {
     let mut changed = 0;
     for layout in &scenario.layouts {
@@ -74,7 +104,7 @@ fn for_each_seed(
                 if !files.meta.exists() {
                     break;
                 }
-                changed += usize::from(upgrade(&files)?);
+                changed += usize::from(upgrade(&files, layout)?);
             }
         }
     }

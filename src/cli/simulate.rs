@@ -10,7 +10,7 @@ use crate::agent::{
 use crate::agent_kind::BaselineKind;
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
-use crate::facility::Layout;
+use crate::facility::{FacilityRecord, Layout};
 use crate::limits;
 use crate::metrics::{summarize_all, EpisodeMetrics, EpisodeSummaries};
 use crate::ppo::artifacts::load_policy;
@@ -68,6 +68,7 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     let layout = Arc::new(scenario.layout(&args.layout)?);
+    let facility = scenario.facility(&layout);
     let variant = scenario.variant(args.variant.as_deref())?;
     let mut config = scenario.env_config(&variant);
     if let Some(max) = args.init_max {
@@ -93,7 +94,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.sample,
         )?
     } else {
-        make_policy(&args.policy, &layout, args.sample)?
+        make_policy(&args.policy, &layout, &facility, args.sample)?
     };
     if let Some(path) = &args.override_model {
         let settings = OverrideSettings::new(
@@ -103,7 +104,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .map_or(scenario.file.collision.risk, RiskArg::into),
         )
         .context("in --theta")?;
-        let model = CollisionModel::load_for(path, &layout)?;
+        let model = CollisionModel::load_for(path, &facility)?;
         policy = Box::new(CollisionOverride::new(policy, Arc::new(model), settings));
     }
     let seed = args.seed.unwrap_or(scenario.file.seed);
@@ -162,7 +163,8 @@ fn planner(
 ) -> anyhow::Result<Box<dyn Policy>> {
     let (config, rule) = PlannerConfig::from_scenario(scenario)?;
     let base = match base {
-        Some(spec) => make_policy(spec, layout, sample).context("in --planner-base")?,
+        Some(spec) => make_policy(spec, layout, &scenario.facility(layout), sample)
+            .context("in --planner-base")?,
         None => Box::new(Baseline::new(rule)),
     };
     Ok(Box::new(McPlanner::new(base, config)?))
@@ -171,13 +173,19 @@ fn planner(
 pub(crate) fn make_policy(
     spec: &str,
     layout: &Layout,
+    facility: &FacilityRecord,
     sample: bool,
 ) -> anyhow::Result<Box<dyn Policy>> {
     if let Some(kind) = BaselineKind::from_name(spec) {
         return Ok(Box::new(Baseline::new(kind)));
     }
     if spec.ends_with(".safetensors") {
-        return Ok(Box::new(load_policy(Path::new(spec), layout, sample)?));
+        return Ok(Box::new(load_policy(
+            Path::new(spec),
+            layout,
+            facility,
+            sample,
+        )?));
     }
     anyhow::bail!(
         "unknown policy `{spec}`: use one of {}, {PLANNER}, or a trained policy file (*.safetensors)",

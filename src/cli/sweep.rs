@@ -2,10 +2,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
-use rayon::prelude::*;
 
 use crate::decision::Looks;
-use crate::ppo::job::TrainJob;
 use crate::report::{write_report, IncompleteStore, ReportOptions};
 use crate::scenario::Scenario;
 use crate::sweep::run::{missing_inputs, stale_policies, MissingInput, PolicySeeds};
@@ -38,12 +36,27 @@ pub struct SweepArgs {
     /// Comma-separated variants, or `all` (default: the scenario's sweep.variants).
     #[arg(long)]
     variants: Option<String>,
-    /// Where trained policies and collision models live.
-    #[arg(long, default_value = "models")]
-    models: PathBuf,
+    /// Where trained policies and collision models live (default: models/
+    /// for a study of the shipped roster, models/<scenario name>/ for any
+    /// other).
+    #[arg(long)]
+    models: Option<PathBuf>,
     /// Train policies and fit collision models that are missing, first.
     #[arg(long)]
     train_missing: bool,
+    /// Let --train-missing replace models that are refused (damaged, or
+    /// made for another facility).
+    #[arg(long, requires = "train_missing")]
+    force: bool,
+    /// Policy seeds per learned agent and layout (default: the scenario's
+    /// evaluation.policy_seeds), for a quick study.
+    #[arg(long, value_name = "N")]
+    train_seeds: Option<u64>,
+    /// Env steps per seed of the learned agents' policies (default: their
+    /// schedules'); the phases keep their proportions and the report says
+    /// the policies were trained on a shorter schedule.
+    #[arg(long, value_name = "STEPS")]
+    train_budget: Option<u64>,
     /// Draw the sample traces over decision steps FROM-TO only (default:
     /// the whole shift).
     #[arg(long, value_name = "FROM-TO", value_parser = parse_trace_steps)]
@@ -67,6 +80,27 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         args.variants.as_deref(),
         args.agents.as_deref(),
     )?;
+    let mut grid = grid;
+    if let Some(seeds) = args.train_seeds {
+        crate::limits::check_flag(
+            "--train-seeds",
+            seeds,
+            1,
+            crate::limits::MAX_POLICY_SEEDS as u64,
+        )?;
+        grid.seeds = seeds;
+    }
+    if let Some(budget) = args.train_budget {
+        for agent in grid.learned_agents() {
+            super::train::shorter_schedule(
+                &scenario,
+                &agent.schedule(&scenario),
+                budget,
+                "--train-budget",
+            )?;
+        }
+        grid.training_budget = Some(budget);
+    }
     let mut groups = grid.groups();
     let all = groups.len();
     if let Some(shard) = args.shard {
@@ -87,13 +121,17 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         grid.seeds,
         looks.sizes.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", "),
     );
+    let models = args
+        .models
+        .clone()
+        .unwrap_or_else(|| scenario.default_models_dir());
     if args.train_missing {
-        make_missing_inputs(&scenario, &grid, &args.models)?;
+        make_missing_inputs(&scenario, &grid, &models, args.force)?;
     }
     let flag = scenario.scenario_flag();
-    for stale in stale_policies(&scenario, &grid, &args.models)? {
+    for stale in stale_policies(&scenario, &grid, &models)? {
         eprintln!(
-            "warning: {} seeds {:?} were trained with other settings than {}; retrain them with: {}",
+            "warning: {} seeds {:?} were trained with other settings than {} and are used as they are; to replace them: {} --force",
             stale.dir.display(),
             stale.seeds,
             scenario.source,
@@ -102,7 +140,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     }
     let options = SweepOptions {
         out_dir: out.clone(),
-        models_dir: args.models.clone(),
+        models_dir: models.clone(),
         fresh: args.fresh,
         #[cfg(feature = "fault-injection")]
         fail_after: args.fail_after,
@@ -111,14 +149,14 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()?;
-    let missing = missing_inputs(&scenario, &grid, &args.models)?;
+    let missing = missing_inputs(&scenario, &grid, &models)?;
     if !missing.is_empty() {
         let list: Vec<String> = missing
             .iter()
             .map(|input| how_to_make(input, &flag, grid.seeds))
             .collect();
         anyhow::bail!(
-            "the sweep needs inputs that are missing (or add --train-missing to make them first):\n{}",
+            "the sweep needs inputs that are missing or refused (or add --train-missing to make the missing ones first, and --force to replace the refused ones):\n{}",
             list.join("\n")
         );
     }
@@ -143,22 +181,38 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     )
 }
 
-/// What is missing and the commands that make it, on two indented lines.
+/// What is missing or refused and the commands that make it, on indented
+/// lines.
 fn how_to_make(input: &MissingInput, flag: &str, seeds: u64) -> String {
-    let (what, how) = match input {
-        MissingInput::Policies(absent) => (
-            format!("{} seeds {:?}", absent.dir.display(), absent.seeds),
-            train_command(flag, absent, seeds),
-        ),
-        MissingInput::CollisionModel { layout, path } => (
+    let (what, why, how) = match input {
+        MissingInput::Policies(absent) => {
+            let force = if absent.refused.is_empty() { "" } else { " --force" };
+            (
+                format!("{} seeds {:?}", absent.dir.display(), absent.seeds),
+                absent
+                    .refused
+                    .iter()
+                    .map(|(seed, why)| format!("seed {seed} is refused: {why}"))
+                    .collect(),
+                format!("{}{force}", train_command(flag, absent, seeds)),
+            )
+        }
+        MissingInput::CollisionModel {
+            layout,
+            path,
+            refused,
+        } => (
             path.display().to_string(),
+            refused.iter().cloned().collect::<Vec<_>>(),
             format!(
-                "bunkerlab collision generate{flag} --layout {layout} --out data/cm-{layout}.bin && bunkerlab collision fit{flag} --data data/cm-{layout}.bin --out {}",
-                path.display()
+                "bunkerlab collision generate{flag} --layout {layout} --out data/cm-{layout}.bin && bunkerlab collision fit{flag} --data data/cm-{layout}.bin --out {}{}",
+                path.display(),
+                if refused.is_some() { " --force" } else { "" }
             ),
         ),
     };
-    format!("  {what}\n    make it with: {how}")
+    let why: String = why.iter().map(|line| format!("\n    {line}")).collect();
+    format!("  {what}{why}\n    make it with: {how}")
 }
 
 /// The command that trains all `seeds` of the agent of `policies` (the
@@ -172,35 +226,49 @@ fn train_command(flag: &str, policies: &PolicySeeds, seeds: u64) -> String {
     )
 }
 
-/// Trains missing seeds and fits missing collision models.
+/// Trains missing seeds and fits missing collision models; refused ones
+/// (damaged, or of another facility) only with `force`, and otherwise
+/// refuses before training anything.
 fn make_missing_inputs(
     scenario: &Scenario,
     grid: &Grid,
     models: &std::path::Path,
+    force: bool,
 ) -> anyhow::Result<()> {
-    for input in missing_inputs(scenario, grid, models)? {
+    let missing = missing_inputs(scenario, grid, models)?;
+    let refused: Vec<String> = missing
+        .iter()
+        .flat_map(|input| match input {
+            MissingInput::Policies(seeds) => seeds
+                .refused
+                .iter()
+                .map(|(seed, why)| format!("  {} seed {seed}: {why}", seeds.dir.display()))
+                .collect(),
+            MissingInput::CollisionModel {
+                refused: Some(why), ..
+            } => vec![format!("  {why}")],
+            MissingInput::CollisionModel { .. } => Vec::new(),
+        })
+        .collect();
+    anyhow::ensure!(
+        force || refused.is_empty(),
+        "--train-missing would replace models that exist but are refused; add --force to replace them, or point --models at another folder:\n{}",
+        refused.join("\n")
+    );
+    for input in missing {
         match input {
             MissingInput::Policies(absent) => {
                 let layout = scenario.layout(&absent.layout)?;
-                let agent = absent.agent;
-                eprintln!(
-                    "training {} on {}, seeds {:?}",
-                    agent.name(),
-                    absent.layout,
-                    absent.seeds
-                );
-                absent.seeds.par_iter().try_for_each(|&seed| {
-                    let job = TrainJob {
-                        scenario,
-                        layout: &layout,
-                        agent,
-                        schedule: agent.schedule(scenario),
-                        seed,
-                    };
-                    job.run(&absent.dir, |_| {}).map(|_| ())
-                })?;
+                super::train::train_seeds(
+                    scenario,
+                    &layout,
+                    absent.agent,
+                    &grid.schedule(absent.agent, scenario),
+                    &absent.seeds,
+                    &absent.dir,
+                )?;
             }
-            MissingInput::CollisionModel { layout, path } => {
+            MissingInput::CollisionModel { layout, path, .. } => {
                 eprintln!("fitting the collision model of {layout}");
                 let layout = scenario.layout(&layout)?;
                 let settings = super::collision::generation_settings(

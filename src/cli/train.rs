@@ -1,16 +1,21 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
 
 use anyhow::Context;
 use rayon::prelude::*;
 
 use crate::agent_kind::LearnedAgent;
+use crate::facility::Layout;
 use crate::limits;
 use crate::metrics::Metric;
 use crate::ppo::artifacts::{policy_dir, TrainingSpec};
 use crate::ppo::job::TrainJob;
 use crate::ppo::seeds::SeedStatuses;
+use crate::ppo::{Schedule, Trainer};
 use crate::progress::Bars;
+use crate::scenario::Scenario;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -29,9 +34,15 @@ pub struct Args {
     /// phases keep their proportions.
     #[arg(long)]
     budget: Option<u64>,
-    /// Output folder (default: models/<layout>/<agent>).
+    /// Output folder (default: <models>/<layout>/<agent>, where <models> is
+    /// models/ for a study of the shipped roster and models/<scenario
+    /// name>/ for any other).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace seeds that exist but were trained with other settings, are
+    /// damaged, or were made for another facility.
+    #[arg(long)]
+    force: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -42,53 +53,111 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let seeds = parse_seeds(&args.seeds)?;
     let mut schedule = agent.schedule(&scenario);
     if let Some(budget) = args.budget {
-        // One rollout batch per phase at least, or a phase would see no update.
-        let batch = (scenario.file.ppo.num_envs * scenario.file.ppo.num_steps) as u64;
-        let least = batch * schedule.phases.len() as u64;
-        anyhow::ensure!(
-            (least..=limits::MAX_TRAINING_STEPS).contains(&budget),
-            "--budget {budget}: must be from {least} (one batch of {batch} steps for each of the {} phases) to {}",
-            schedule.phases.len(),
-            limits::MAX_TRAINING_STEPS
-        );
-        schedule = schedule.with_total_budget(budget);
+        schedule = shorter_schedule(&scenario, &schedule, budget, "--budget")?;
     }
     let dir = args
         .out
-        .unwrap_or_else(|| policy_dir(Path::new("models"), &layout.name, agent));
+        .unwrap_or_else(|| policy_dir(&scenario.default_models_dir(), &layout.name, agent));
     crate::io::check_writable(&dir.join("seed.json"))
         .with_context(|| format!("--out {}", dir.display()))?;
-    // A finished seed counts only if it was trained with these settings and
-    // this schedule; one from other settings is retrained, not silently kept.
-    let spec = TrainingSpec::new(&scenario, &schedule)?;
+    // A finished seed counts only if it was trained on this facility with
+    // these settings and this schedule; any other is replaced only when
+    // asked, never silently kept or overwritten.
+    let spec = TrainingSpec::new(&scenario, &layout, &schedule)?;
     let statuses = SeedStatuses::read(&dir, &spec, seeds);
     let done = statuses.done();
-    let stale = statuses.stale();
-    let pending = statuses.to_train();
     if !done.is_empty() {
         eprintln!(
             "{}: seeds {done:?} are complete, skipping them",
             dir.display()
         );
     }
-    if !stale.is_empty() {
-        eprintln!(
-            "{}: seeds {stale:?} were trained with other settings or another budget; retraining them",
-            dir.display()
+    let replaced = statuses.to_overwrite();
+    if !replaced.is_empty() {
+        let mut why: Vec<String> = statuses
+            .stale()
+            .iter()
+            .map(|seed| format!("  seed {seed}: trained with other settings or another budget"))
+            .collect();
+        for (seed, reason) in statuses.damaged().into_iter().chain(statuses.foreign()) {
+            why.push(format!("  seed {seed}: {reason}"));
+        }
+        anyhow::ensure!(
+            args.force,
+            "{}: seeds {replaced:?} exist and are not the model asked for; add --force to replace them, or give another --out:\n{}",
+            dir.display(),
+            why.join("\n")
         );
+        eprintln!("{}: replacing seeds {replaced:?} (--force)", dir.display());
     }
-    for (seed, why) in statuses.damaged() {
-        eprintln!("warning: seed {seed} is damaged, retraining it: {why}");
+    train_seeds(
+        &scenario,
+        &layout,
+        agent,
+        &schedule,
+        &statuses.to_train(),
+        &dir,
+    )
+}
+
+/// `schedule` scaled to `budget` total steps (`flag` names the option in
+/// errors); the phases keep their proportions.
+pub(crate) fn shorter_schedule(
+    scenario: &Scenario,
+    schedule: &Schedule,
+    budget: u64,
+    flag: &str,
+) -> anyhow::Result<Schedule> {
+    // One rollout batch per phase at least, or a phase would see no update.
+    let batch = (scenario.file.ppo.num_envs * scenario.file.ppo.num_steps) as u64;
+    let least = batch * schedule.phases.len() as u64;
+    anyhow::ensure!(
+        (least..=limits::MAX_TRAINING_STEPS).contains(&budget),
+        "{flag} {budget}: must be from {least} (one batch of {batch} steps for each of the {} phases) to {}",
+        schedule.phases.len(),
+        limits::MAX_TRAINING_STEPS
+    );
+    Ok(schedule.with_total_budget(budget))
+}
+
+/// Trains `seeds` of `agent` on `layout` into `dir`, in parallel: first
+/// says how many seeds and steps and how long they should take here (from
+/// a measured warm-up), then shows a bar per running seed and an overall
+/// bar with the ETA.
+pub(crate) fn train_seeds(
+    scenario: &Scenario,
+    layout: &Layout,
+    agent: LearnedAgent,
+    schedule: &Schedule,
+    seeds: &[u64],
+    dir: &Path,
+) -> anyhow::Result<()> {
+    if seeds.is_empty() {
+        return Ok(());
     }
     let budget = schedule.total_budget();
+    let total = budget * seeds.len() as u64;
+    let at_once = seeds.len().min(rayon::current_num_threads()).max(1);
+    let rate = warm_up_rate(scenario, layout, schedule)?;
+    eprintln!(
+        "training {} on {}: {} seed(s) × {} env steps = {} steps; about {} on {} thread(s) here ({:.0} steps/s per seed in a warm-up)",
+        agent.name(),
+        layout.name,
+        seeds.len(),
+        budget,
+        total,
+        duration_text(total as f64 / (rate * at_once as f64)),
+        at_once,
+        rate
+    );
     let bars = Bars::new(true);
     let overall = bars.overall(
-        budget * pending.len() as u64,
+        total,
         "{prefix} [{bar:30}] {human_pos}/{human_len} steps, {per_sec}, ETA {eta}",
-        format!("{} {} ({} seeds)", layout.name, agent.name(), pending.len()),
+        format!("{} {} ({} seeds)", layout.name, agent.name(), seeds.len()),
     );
     let finished = AtomicUsize::new(0);
-    pending
+    seeds
         .par_iter()
         .map(|&seed| {
             let bar = bars.item(
@@ -98,13 +167,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             );
             let mut last = 0;
             let job = TrainJob {
-                scenario: &scenario,
-                layout: &layout,
+                scenario,
+                layout,
                 agent,
                 schedule: schedule.clone(),
                 seed,
             };
-            let meta = job.run(&dir, |steps| {
+            let meta = job.run(dir, |steps| {
                 bar.set_position(steps);
                 overall.inc(steps - last);
                 last = steps;
@@ -128,6 +197,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         layout.name
     );
     Ok(())
+}
+
+/// Env steps per second of one seed's training on this machine, from a
+/// warm-up of one rollout batch per phase (nothing is written).
+fn warm_up_rate(scenario: &Scenario, layout: &Layout, schedule: &Schedule) -> anyhow::Result<f64> {
+    let batch = (scenario.file.ppo.num_envs * scenario.file.ppo.num_steps) as u64;
+    let steps = (batch * schedule.phases.len() as u64).min(schedule.total_budget());
+    let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
+    let start = Instant::now();
+    let trainer = Trainer::new(Arc::new(layout.clone()), config, &scenario.file.ppo, 0);
+    trainer.train(&schedule.with_total_budget(steps), |_| {});
+    Ok(steps as f64 / start.elapsed().as_secs_f64().max(1e-9))
+}
+
+/// `95 s`, `12 min`, `3.4 h`.
+fn duration_text(seconds: f64) -> String {
+    if seconds < 120.0 {
+        format!("{seconds:.0} s")
+    } else if seconds < 7200.0 {
+        format!("{:.0} min", seconds / 60.0)
+    } else {
+        format!("{:.1} h", seconds / 3600.0)
+    }
 }
 
 /// `"0..15"` → 0, 1, …, 14; `"1,4,7"` → 1, 4, 7; at most

@@ -12,7 +12,7 @@ use super::classifier::{fit, Classifier, Evaluation, GbtParams};
 use super::data::{Dataset, GenerationSettings};
 use super::features::{FeatureSet, MAX_FEATURES};
 use super::PairRisk;
-use crate::facility::Layout;
+use crate::facility::FacilityRecord;
 use crate::render::chart::{lines, LineSeries};
 use crate::scenario::CollisionModelSettings;
 
@@ -21,7 +21,14 @@ use crate::scenario::CollisionModelSettings;
 pub struct CollisionModel {
     pub classifier: Classifier,
     pub generation: GenerationSettings,
+    /// The facility its pair data simulated (absent in models made before
+    /// models recorded it: refused by [`CollisionModel::load_for`]).
+    pub facility: Option<FacilityRecord>,
 }
+
+/// The key of the facility record in the model file's metadata, beside the
+/// generation settings.
+const FACILITY_KEY: &str = "facility";
 
 impl PairRisk for CollisionModel {
     fn probability(&self, features: &[f32]) -> f32 {
@@ -96,6 +103,7 @@ pub fn fit_with_holdout(
         CollisionModel {
             classifier,
             generation: data.settings.clone(),
+            facility: None,
         },
         report,
     ))
@@ -103,30 +111,80 @@ pub fn fit_with_holdout(
 
 impl CollisionModel {
     pub fn save(&self, path: &Path) -> anyhow::Result<()> {
-        let meta = serde_json::to_value(&self.generation)?;
+        let mut meta = serde_json::to_value(&self.generation)?;
+        if let (Some(facility), Some(fields)) = (&self.facility, meta.as_object_mut()) {
+            fields.insert(FACILITY_KEY.into(), serde_json::to_value(facility)?);
+        }
         crate::io::write_atomic(path, self.classifier.to_json(&meta)?.as_bytes())
     }
 
-    /// Loads the model to use on `layout`, refusing one made for another
-    /// layout (by name or by containers).
-    pub fn load_for(path: &Path, layout: &Layout) -> anyhow::Result<Self> {
+    /// Records `facility` in a model file that records none (made before
+    /// models recorded theirs), when the model's layout, containers,
+    /// presses and step are the facility's; `false` when it already
+    /// records one or was made for something else.
+    pub fn record_facility(path: &Path, facility: &FacilityRecord) -> anyhow::Result<bool> {
+        let mut model = Self::load(path)?;
+        let g = &model.generation;
+        let names: Vec<&str> = facility
+            .containers
+            .iter()
+            .map(|k| k.name.as_str())
+            .collect();
+        if model.facility.is_some()
+            || g.layout != facility.layout
+            || g.containers != names
+            || g.presses != facility.presses
+            || g.dt != facility.dt_s
+        {
+            return Ok(false);
+        }
+        model.facility = Some(facility.clone());
+        model.save(path)?;
+        Ok(true)
+    }
+
+    /// Loads the model to run `facility`, refusing one made for another
+    /// layout (by name or by containers) or another facility, or recording
+    /// none.
+    pub fn load_for(path: &Path, facility: &FacilityRecord) -> anyhow::Result<Self> {
         let model = Self::load(path)?;
-        let containers: Vec<&str> = layout.containers.iter().map(|k| k.name.as_str()).collect();
+        let layout = &facility.layout;
+        let containers: Vec<&str> = facility
+            .containers
+            .iter()
+            .map(|k| k.name.as_str())
+            .collect();
         ensure!(
-            model.generation.layout == layout.name
+            model.generation.layout == *layout
                 && model.generation.containers == containers
-                && model.generation.presses == layout.presses,
+                && model.generation.presses == facility.presses,
             "{}: a collision model of layout {} (containers {}; {} press(es)), not of {} (containers {}; {} press(es)): fit one for {} with `bunkerlab collision generate --layout {}` and `bunkerlab collision fit`",
             path.display(),
             model.generation.layout,
             model.generation.containers.join(", "),
             model.generation.presses,
-            layout.name,
+            layout,
             containers.join(", "),
-            layout.presses,
-            layout.name,
-            layout.name
+            facility.presses,
+            layout,
+            layout
         );
+        match &model.facility {
+            None => anyhow::bail!(
+                "{} is refused: it records no facility (made before models recorded theirs: `bunkerlab models --record-facility` records the scenario's in a model of its layout)",
+                path.display()
+            ),
+            Some(own) => {
+                let differences = own.differences(facility);
+                ensure!(
+                    differences.is_empty(),
+                    "{} is refused: it was made for another facility than layout `{}`: {}",
+                    path.display(),
+                    layout,
+                    differences.join("; ")
+                );
+            }
+        }
         Ok(model)
     }
 
@@ -136,6 +194,12 @@ impl CollisionModel {
         let text = crate::io::read_bounded_text(path, crate::limits::MAX_MODEL_BYTES)?;
         let what = || format!("{}: not a usable collision model", path.display());
         let (classifier, meta) = Classifier::from_json(&text).with_context(what)?;
+        let facility = meta
+            .get(FACILITY_KEY)
+            .map(|record| serde_json::from_value::<FacilityRecord>(record.clone()))
+            .transpose()
+            .context("its facility record is malformed")
+            .with_context(what)?;
         let generation: GenerationSettings = serde_json::from_value(meta)
             .context("its metadata lacks the generation settings (a model made before models recorded their containers: refit it with `bunkerlab collision fit`)")
             .with_context(what)?;
@@ -157,6 +221,7 @@ impl CollisionModel {
         Ok(Self {
             classifier,
             generation,
+            facility,
         })
     }
 }

@@ -21,7 +21,7 @@ use super::trainer::{Checkpoint, UpdateLog};
 use super::Schedule;
 use crate::agent::PpoPolicy;
 use crate::agent_kind::LearnedAgent;
-use crate::facility::Layout;
+use crate::facility::{FacilityRecord, Layout};
 use crate::metrics::EpisodeSummaries;
 use crate::nn::{load_safetensors, save_safetensors, Mlp};
 use crate::scenario::Scenario;
@@ -94,6 +94,25 @@ impl SeedFiles {
         Ok(true)
     }
 
+    /// Records `scenario`'s facility of `layout` in a sidecar that records
+    /// none (one written before models recorded theirs), when the seed was
+    /// trained on `layout` with `scenario`'s training settings, which
+    /// include the whole roster and the step; `false` when it already
+    /// records one or was trained with other settings (then it stays
+    /// refused: its facility is not known).
+    pub fn record_facility(&self, scenario: &Scenario, layout: &Layout) -> anyhow::Result<bool> {
+        let mut meta = read_meta(&self.meta)?;
+        if meta.facility.is_some()
+            || meta.training_hash != scenario.training_hash()
+            || meta.layout != layout.name
+        {
+            return Ok(false);
+        }
+        meta.facility = Some(scenario.facility(layout));
+        write_meta(&self.meta, &meta)?;
+        Ok(true)
+    }
+
     /// Rewrites a plain `seedK.log.csv` (seeds saved before logs were
     /// compressed) as `seedK.log.csv.gz` at the log's precision; `false`
     /// when there is none.
@@ -151,24 +170,56 @@ pub struct PolicyMeta {
     /// before digests existed, which [`SeedFiles::check`] refuses).
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub weights_sha256: String,
+    /// The facility trained on (absent in seeds saved before models
+    /// recorded it, which are refused until `bunkerlab models
+    /// --record-facility` records it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub facility: Option<FacilityRecord>,
+}
+
+impl PolicyMeta {
+    /// Why this seed may not run `wanted`: it records another facility, or
+    /// none; `None` when it was trained on this one.
+    pub fn facility_mismatch(&self, wanted: &FacilityRecord) -> Option<String> {
+        match &self.facility {
+            None => Some(
+                "it records no facility (trained before models recorded theirs: `bunkerlab models --record-facility` records the scenario's in seeds trained with its settings)"
+                    .to_string(),
+            ),
+            Some(own) => {
+                let differences = own.differences(wanted);
+                (!differences.is_empty()).then(|| {
+                    format!(
+                        "it was trained on another facility than layout `{}`: {}",
+                        wanted.layout,
+                        differences.join("; ")
+                    )
+                })
+            }
+        }
+    }
 }
 
 /// What a finished seed must have been trained with to count as the model
-/// a scenario and schedule ask for: the scenario's training settings (see
-/// [`Scenario::training_hash`]) and exactly this schedule.
+/// a scenario and schedule ask for on a layout: the layout's facility (a
+/// seed of another one is never used), the scenario's training settings
+/// (see [`Scenario::training_hash`]) and exactly this schedule.
 pub struct TrainingSpec {
+    pub facility: FacilityRecord,
     training_hash: String,
     schedule: serde_json::Value,
 }
 
 impl TrainingSpec {
-    pub fn new(scenario: &Scenario, schedule: &Schedule) -> anyhow::Result<Self> {
+    pub fn new(scenario: &Scenario, layout: &Layout, schedule: &Schedule) -> anyhow::Result<Self> {
         Ok(Self {
+            facility: scenario.facility(layout),
             training_hash: scenario.training_hash(),
             schedule: serde_json::to_value(schedule)?,
         })
     }
 
+    /// Trained with these settings and this schedule (on any facility).
     pub fn matches(&self, meta: &PolicyMeta) -> bool {
         meta.training_hash == self.training_hash && meta.schedule == self.schedule
     }
@@ -308,9 +359,31 @@ pub fn write_meta(path: &Path, meta: &PolicyMeta) -> anyhow::Result<()> {
     crate::io::write_atomic(path, serde_json::to_string_pretty(meta)?.as_bytes())
 }
 
-/// Loads a policy network for `layout`, refusing one trained for another
-/// layout (different observation size or containers).
-pub fn load_policy(path: &Path, layout: &Layout, sample: bool) -> anyhow::Result<PpoPolicy> {
+/// The metadata beside a weights file: `seedK.safetensors` → `seedK.json`.
+pub fn sidecar(weights: &Path) -> PathBuf {
+    weights.with_extension("json")
+}
+
+/// Loads a policy network to run `facility` (the layout `layout`),
+/// refusing one whose metadata sidecar is missing or records another
+/// facility, and weights whose shapes or containers do not fit the layout.
+pub fn load_policy(
+    path: &Path,
+    layout: &Layout,
+    facility: &FacilityRecord,
+    sample: bool,
+) -> anyhow::Result<PpoPolicy> {
+    let meta_path = sidecar(path);
+    let meta = read_meta(&meta_path).with_context(|| {
+        format!(
+            "{}: a policy is loaded with its metadata {}, which records the facility it was trained on",
+            path.display(),
+            meta_path.display()
+        )
+    })?;
+    if let Some(why) = meta.facility_mismatch(facility) {
+        bail!("{} is refused: {why}", path.display());
+    }
     let (nets, metadata) = load_safetensors(path)?;
     let network = nets
         .into_iter()

@@ -75,7 +75,7 @@ impl LayoutComparison {
         let mut curves = Vec::new();
         let mut notes = Vec::new();
         for agent in LearnedAgent::ALL {
-            let spec = TrainingSpec::new(scenario, &agent.schedule(scenario))?;
+            let spec = TrainingSpec::new(scenario, layout, &agent.schedule(scenario))?;
             let statuses =
                 SeedStatuses::read_finished(&policy_dir(models, &layout.name, agent), &spec);
             let stale = statuses.stale();
@@ -87,6 +87,9 @@ impl LayoutComparison {
                     layout.name,
                     agent.name()
                 ));
+            }
+            for (seed, why) in statuses.foreign() {
+                notes.push(format!("{} seed {seed} is left out: {why}.", agent.name()));
             }
             let metas = statuses.into_finished();
             let Some(range) = rank_by_operation(&metas) else {

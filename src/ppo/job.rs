@@ -94,6 +94,7 @@ impl TrainJob<'_> {
             evaluation: EpisodeSummaries::of(&episodes),
             checkpoints: trained.checkpoints.clone(),
             weights_sha256: String::new(),
+            facility: Some(s.facility(&layout)),
         };
         let files = SeedFiles::new(dir, self.seed);
         write_log(&files.log, &trained.log)?;

@@ -14,6 +14,8 @@ pub enum SeedStatus {
     /// Finished with other settings or another schedule: usable, but not
     /// the model asked for.
     Stale(PolicyMeta),
+    /// Finished on another facility, or recording none (why): never used.
+    Foreign(String),
     /// Not finished (an interrupted run leaves no metadata).
     Missing,
     /// Its files disagree (why): trained again by `train`, named by `models`.
@@ -23,8 +25,11 @@ pub enum SeedStatus {
 impl SeedStatus {
     pub fn read(dir: &Path, seed: u64, spec: &TrainingSpec) -> Self {
         match SeedFiles::new(dir, seed).check() {
-            Ok(meta) if spec.matches(&meta) => Self::Done(meta),
-            Ok(meta) => Self::Stale(meta),
+            Ok(meta) => match meta.facility_mismatch(&spec.facility) {
+                Some(why) => Self::Foreign(why),
+                None if spec.matches(&meta) => Self::Done(meta),
+                None => Self::Stale(meta),
+            },
             Err(SeedProblem::Absent) => Self::Missing,
             Err(SeedProblem::Damaged(why)) => Self::Damaged(why),
         }
@@ -68,9 +73,15 @@ impl SeedStatuses {
         self.seeds_where(|status| matches!(status, SeedStatus::Missing))
     }
 
-    /// The seeds a sweep cannot use: missing or damaged.
+    /// The seeds a sweep cannot use: missing, damaged or of another
+    /// facility.
     pub fn unusable(&self) -> Vec<u64> {
-        self.seeds_where(|status| matches!(status, SeedStatus::Missing | SeedStatus::Damaged(_)))
+        self.seeds_where(|status| {
+            matches!(
+                status,
+                SeedStatus::Missing | SeedStatus::Damaged(_) | SeedStatus::Foreign(_)
+            )
+        })
     }
 
     /// The damaged seeds with what is wrong with each.
@@ -84,9 +95,26 @@ impl SeedStatuses {
             .collect()
     }
 
-    /// The seeds to train for the spec: the stale, damaged and missing ones.
+    /// The seeds of another facility with why each is refused.
+    pub fn foreign(&self) -> Vec<(u64, &str)> {
+        self.seeds
+            .iter()
+            .filter_map(|(seed, status)| match status {
+                SeedStatus::Foreign(why) => Some((*seed, why.as_str())),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// The seeds to train for the spec: every one not done.
     pub fn to_train(&self) -> Vec<u64> {
         self.seeds_where(|status| !matches!(status, SeedStatus::Done(_)))
+    }
+
+    /// The seeds whose finished files training them would replace (stale,
+    /// damaged or of another facility), which only `--force` allows.
+    pub fn to_overwrite(&self) -> Vec<u64> {
+        self.seeds_where(|status| !matches!(status, SeedStatus::Done(_) | SeedStatus::Missing))
     }
 
     /// The metadata of the finished seeds, done or stale, in seed order.
@@ -95,7 +123,7 @@ impl SeedStatuses {
             .into_iter()
             .filter_map(|(_, status)| match status {
                 SeedStatus::Done(meta) | SeedStatus::Stale(meta) => Some(meta),
-                SeedStatus::Missing | SeedStatus::Damaged(_) => None,
+                SeedStatus::Missing | SeedStatus::Damaged(_) | SeedStatus::Foreign(_) => None,
             })
             .collect()
     }
@@ -199,21 +227,43 @@ mod tests {
     }
 
     #[test]
-    fn a_folder_sorts_into_done_stale_missing_and_damaged_seeds() {
+    fn a_folder_sorts_into_done_stale_foreign_missing_and_damaged_seeds() {
         let scenario = Scenario::embedded();
+        let layout = scenario.layout("7b1p").unwrap();
         let schedule = LearnedAgent::PpoCl.schedule(&scenario);
-        let spec = TrainingSpec::new(&scenario, &schedule).unwrap();
+        let spec = TrainingSpec::new(&scenario, &layout, &schedule).unwrap();
         let own = |seed| PolicyMeta {
             training_hash: scenario.training_hash(),
             schedule: serde_json::to_value(&schedule).unwrap(),
+            facility: Some(scenario.facility(&layout)),
             ..meta(seed, 0.0, 900.0)
         };
         let other = |seed| PolicyMeta {
             schedule: serde_json::to_value(schedule.with_total_budget(1000)).unwrap(),
             ..own(seed)
         };
+        // The same settings on another plant's 7b1p; and a seed from before
+        // models recorded their facility.
+        let mut plant = scenario.facility(&layout);
+        plant.containers[2].mu *= 1.5;
+        let foreign = |seed| PolicyMeta {
+            facility: Some(plant.clone()),
+            ..own(seed)
+        };
+        let unrecorded = |seed| PolicyMeta {
+            facility: None,
+            ..own(seed)
+        };
         let dir = tempfile::tempdir().unwrap();
-        for meta in [own(0), other(1), own(3), own(4), own(5)] {
+        for meta in [
+            own(0),
+            other(1),
+            own(3),
+            own(4),
+            own(5),
+            foreign(7),
+            unrecorded(8),
+        ] {
             let files = SeedFiles::new(dir.path(), meta.seed);
             let weights = format!("weights of seed {}", meta.seed);
             std::fs::write(&files.weights, &weights).unwrap();
@@ -229,7 +279,7 @@ mod tests {
         // Weights without metadata are an interrupted seed.
         std::fs::write(SeedFiles::new(dir.path(), 6).weights, "half a seed").unwrap();
 
-        let statuses = SeedStatuses::read(dir.path(), &spec, 0..7);
+        let statuses = SeedStatuses::read(dir.path(), &spec, 0..9);
         assert_eq!(statuses.done(), [0, 3]);
         assert_eq!(statuses.stale(), [1]);
         assert_eq!(statuses.missing(), [2, 6]);
@@ -238,8 +288,24 @@ mod tests {
         assert!(statuses.damaged()[1]
             .1
             .contains("does not match the digest"));
-        assert_eq!(statuses.to_train(), [1, 2, 4, 5, 6]);
-        assert_eq!(statuses.unusable(), [2, 4, 5, 6]);
+        let foreign = statuses.foreign();
+        assert_eq!(
+            foreign.iter().map(|(seed, _)| *seed).collect::<Vec<_>>(),
+            [7, 8]
+        );
+        assert!(
+            foreign[0].1.contains("container C1-40 has fill_mu"),
+            "{}",
+            foreign[0].1
+        );
+        assert!(
+            foreign[1].1.contains("records no facility"),
+            "{}",
+            foreign[1].1
+        );
+        assert_eq!(statuses.to_train(), [1, 2, 4, 5, 6, 7, 8]);
+        assert_eq!(statuses.to_overwrite(), [1, 4, 5, 7, 8]);
+        assert_eq!(statuses.unusable(), [2, 4, 5, 6, 7, 8]);
 
         let finished = SeedStatuses::read_finished(dir.path(), &spec);
         assert_eq!(finished.stale(), [1]);

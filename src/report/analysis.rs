@@ -532,6 +532,11 @@ pub struct Analysis {
     pub cells: usize,
     pub episodes: usize,
     pub completeness: Completeness,
+    /// Policy seeds per learned agent and layout.
+    pub policy_seeds: u64,
+    /// Env steps per seed when the policies were trained on a shorter
+    /// schedule than the scenario's (`sweep --train-budget`).
+    pub training_budget: Option<u64>,
 }
 
 impl Analysis {
@@ -569,6 +574,8 @@ impl Analysis {
             cells,
             episodes: episodes.len(),
             completeness,
+            policy_seeds: grid.seeds,
+            training_budget: grid.training_budget,
         }
     }
 }

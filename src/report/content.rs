@@ -1,7 +1,7 @@
 //! What the report says, in order, independent of the output format: the
 //! Markdown, HTML and PDF exporters render the same elements.
 
-use crate::agent_kind::SweepAgent;
+use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::decision::{Looks, Target};
 use crate::report::analysis::{self, Analysis, VariantAnalysis};
 use crate::report::charts::{Chart, VariantCharts};
@@ -80,7 +80,13 @@ pub(crate) fn document<'a>(
         variant_part(&mut elements, scenario, variant, index == 0, charts);
     }
     for (variant, charts) in analysis.variants.iter().zip(charts) {
-        appendix_part(&mut elements, scenario, variant, charts);
+        appendix_part(
+            &mut elements,
+            scenario,
+            analysis.policy_seeds,
+            variant,
+            charts,
+        );
     }
     elements
 }
@@ -121,7 +127,7 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
         format!("Agents: {}", join(agents.iter().map(SweepAgent::to_string))),
         format!(
             "Tuning: {} policy seeds × {} shifts per configuration; θ grid {}; θ* and the deployed seed {}",
-            file.evaluation.policy_seeds,
+            analysis.policy_seeds,
             file.evaluation.rollouts,
             join(file.collision.theta_grid.iter().map(|t| format::theta(*t))),
             criterion_text(file.sweep.theta_star),
@@ -141,6 +147,26 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
             file.evaluation.safety_margin,
         ),
     ];
+    let learned: Vec<LearnedAgent> = LearnedAgent::ALL
+        .into_iter()
+        .filter(|&l| agents.iter().any(|a| a.learned() == Some(l)))
+        .collect();
+    if let Some(budget) = analysis.training_budget.filter(|_| !learned.is_empty()) {
+        let scheduled: Vec<String> = learned
+            .iter()
+            .map(|agent| {
+                format!(
+                    "{} {}",
+                    agent.name(),
+                    agent.schedule(scenario).total_budget()
+                )
+            })
+            .collect();
+        lines.push(format!(
+            "Policies: trained on a shorter schedule than the scenario's, {budget} env steps per seed (the scenario's: {}); `bunkerlab models` says whether their returns had converged",
+            join(scheduled)
+        ));
+    }
     if planned {
         lines.push(format!(
             "Planner: {} rollouts × {} steps per candidate, then {}; candidates from {} × the lower peak; score = phase-{} reward per empty − {} per overflow − {} per safety-limit violation − {} per collision step",
@@ -337,6 +363,7 @@ fn variant_part<'a>(
 fn appendix_part<'a>(
     elements: &mut Vec<Element<'a>>,
     scenario: &Scenario,
+    policy_seeds: u64,
     variant: &VariantAnalysis,
     charts: &'a VariantCharts,
 ) {
@@ -359,7 +386,7 @@ fn appendix_part<'a>(
         &format!(
             "The trained seeds in turn (shift j runs seed j mod {}), at the θ* chosen over \
              every seed's tuning shifts. {}",
-            scenario.file.evaluation.policy_seeds, interval_note
+            policy_seeds, interval_note
         ),
     );
     let population = tables::population_targets(variant);
@@ -404,7 +431,7 @@ fn appendix_part<'a>(
          collision steps; the best seed has the fewest, the median seed is the median of the \
          others. Seeds and θ* are chosen on the very shifts shown, so these figures are biased \
          in the agents' favour. Cells are mean ± std over that seed's shifts.",
-        scenario.file.evaluation.policy_seeds, scenario.file.evaluation.rollouts
+        policy_seeds, scenario.file.evaluation.rollouts
     );
     section(elements, headings::PROTOCOL, &seed_note);
     push_table(elements, tables::main(variant), &no_data(&MAIN_AGENTS));

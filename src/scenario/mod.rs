@@ -11,7 +11,7 @@ use sha2::{Digest, Sha256};
 pub use schema::*;
 pub use validate::Violation;
 
-use crate::facility::{ContainerSpec, Layout};
+use crate::facility::{ContainerSpec, FacilityRecord, Layout};
 use crate::limits;
 use crate::reward::RewardPhase;
 use crate::sim::EnvConfig;
@@ -64,6 +64,31 @@ impl fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
+/// Every rule a roster breaks, naming `source` (what `fit-roster` checks
+/// its plant facts and its result with).
+pub fn check_roster(source: &str, roster: &RosterFile) -> Vec<Violation> {
+    validate::check_roster(source, roster)
+}
+
+/// The roster's containers in the simulator's terms.
+fn container_specs(roster: &RosterFile) -> Vec<ContainerSpec> {
+    roster
+        .containers
+        .iter()
+        .map(|k| ContainerSpec {
+            name: k.name.clone(),
+            capacity: k.capacity.unwrap_or(roster.capacity),
+            mu: k.fill_mu,
+            sigma: k.fill_sigma,
+            bale_size: k.bale_size,
+            press_slope: k.press_slope_s,
+            press_offset: k.press_offset_s,
+            hi: k.peaks[0],
+            lo: k.peaks[1],
+        })
+        .collect()
+}
+
 /// A validated study with its layouts resolved against the roster.
 #[derive(Debug, Clone)]
 pub struct Scenario {
@@ -71,6 +96,8 @@ pub struct Scenario {
     pub source: String,
     pub file: ScenarioFile,
     pub roster: Vec<ContainerSpec>,
+    /// The roster's volume unit, as reports print it.
+    pub volume_unit: String,
     pub layouts: Vec<Layout>,
     /// SHA-256 over the scenario text and the roster text: identifies the
     /// study in model metadata and result stores.
@@ -149,21 +176,7 @@ impl Scenario {
         let roster_file: RosterFile = parse(roster_source, roster_text)?;
         let mut violations = validate::check_roster(roster_source, &roster_file);
         violations.extend(validate::check_scenario(&source, &file));
-        let roster: Vec<ContainerSpec> = roster_file
-            .containers
-            .iter()
-            .map(|k| ContainerSpec {
-                name: k.name.clone(),
-                capacity: k.capacity.unwrap_or(roster_file.capacity),
-                mu: k.fill_mu,
-                sigma: k.fill_sigma,
-                bale_size: k.bale_size,
-                press_slope: k.press_slope_s,
-                press_offset: k.press_offset_s,
-                hi: k.peaks[0],
-                lo: k.peaks[1],
-            })
-            .collect();
+        let roster = container_specs(&roster_file);
         let mut layouts = Vec::new();
         for (i, entry) in file.layouts.iter().enumerate() {
             match resolve_layout(entry, &roster) {
@@ -191,11 +204,31 @@ impl Scenario {
             source,
             file,
             roster,
+            volume_unit: roster_file.volume_unit.trim().to_string(),
             layouts,
             hash,
             text,
             roster_text: roster_text.to_string(),
         })
+    }
+
+    /// The facility a model of `layout` is made for in this study.
+    pub fn facility(&self, layout: &Layout) -> FacilityRecord {
+        FacilityRecord::new(layout, self.file.episode.dt)
+    }
+
+    /// Where this study's trained policies and collision models live by
+    /// default: `models/` for a study of the shipped roster, whose models
+    /// are committed there, and `models/<name>/` for any other, so that a
+    /// plant's models never mix with the shipped ones.
+    pub fn default_models_dir(&self) -> PathBuf {
+        let shipped: RosterFile = toml::from_str(EMBEDDED_ROSTER)
+            .expect("the embedded roster is validated by the test suite");
+        if self.roster == container_specs(&shipped) {
+            PathBuf::from("models")
+        } else {
+            Path::new("models").join(&self.file.name)
+        }
     }
 
     /// SHA-256 over what decides a trained policy: the seed, the roster, the
@@ -363,7 +396,10 @@ fn read(path: &Path) -> Result<String, ScenarioError> {
     })
 }
 
-fn parse<T: serde::de::DeserializeOwned>(file: &str, text: &str) -> Result<T, ScenarioError> {
+pub(crate) fn parse<T: serde::de::DeserializeOwned>(
+    file: &str,
+    text: &str,
+) -> Result<T, ScenarioError> {
     toml::from_str(text).map_err(|e| {
         let (line, column) = e
             .span()

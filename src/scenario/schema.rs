@@ -13,10 +13,20 @@ use crate::sim::FillVariant;
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RosterFile {
+    /// The unit of every volume in the roster, as reports print it.
+    #[serde(default = "default_volume_unit")]
+    pub volume_unit: String,
     /// Capacity of every container that does not give its own.
     pub capacity: f64,
     #[serde(rename = "container")]
     pub containers: Vec<RosterContainer>,
+}
+
+/// What a roster that names no volume unit measures in.
+pub const DEFAULT_VOLUME_UNIT: &str = "volume units";
+
+fn default_volume_unit() -> String {
+    DEFAULT_VOLUME_UNIT.to_string()
 }
 
 /// One container of the roster, in the roster's own units.

@@ -114,6 +114,14 @@ impl<'a> Checker<'a> {
 
 pub(crate) fn check_roster(file: &str, roster: &RosterFile) -> Vec<Violation> {
     let mut c = Checker::new(file);
+    let unit = roster.volume_unit.trim();
+    if unit.is_empty() || unit.chars().count() > 16 || unit.chars().any(char::is_control) {
+        c.fail(
+            "volume_unit",
+            format!("{:?}", roster.volume_unit),
+            "must be 1 to 16 printable characters, e.g. \"m³\"",
+        );
+    }
     c.positive("capacity", roster.capacity);
     if roster.containers.is_empty() {
         c.fail("container", "[]", "must list at least one [[container]]");

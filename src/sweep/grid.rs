@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::record::GroupKey;
 use crate::agent_kind::{LearnedAgent, SweepAgent};
+use crate::ppo::Schedule;
 use crate::scenario::Scenario;
 
 /// What to sweep; stored with the results, so that a report knows what a
@@ -19,6 +20,11 @@ pub struct Grid {
     pub agents: Vec<SweepAgent>,
     pub thetas: Vec<f64>,
     pub seeds: u64,
+    /// Env steps per seed of the learned agents' policies when shorter
+    /// than their schedules' (`sweep --train-budget`, a quick study);
+    /// absent for the scenario's own schedules.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub training_budget: Option<u64>,
 }
 
 impl Grid {
@@ -66,7 +72,18 @@ impl Grid {
             agents,
             thetas: f.collision.theta_grid.clone(),
             seeds: f.evaluation.policy_seeds as u64,
+            training_budget: None,
         })
+    }
+
+    /// The schedule the grid's policies of `agent` are trained with: the
+    /// scenario's, scaled to the grid's training budget if it has one.
+    pub fn schedule(&self, agent: LearnedAgent, scenario: &Scenario) -> Schedule {
+        let schedule = agent.schedule(scenario);
+        match self.training_budget {
+            Some(budget) => schedule.with_total_budget(budget),
+            None => schedule,
+        }
     }
 
     /// The learned agents whose policies the grid needs.

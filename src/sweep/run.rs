@@ -63,6 +63,9 @@ pub struct PolicySeeds {
     /// Their folder, [`policy_dir`].
     pub dir: PathBuf,
     pub seeds: Vec<u64>,
+    /// Those of them whose files exist but are refused (damaged, or of
+    /// another facility), with why: only `--force` retrains them.
+    pub refused: Vec<(u64, String)>,
 }
 
 /// An input of the grid that is not there.
@@ -70,8 +73,14 @@ pub struct PolicySeeds {
 pub enum MissingInput {
     /// Seeds without a finished policy.
     Policies(PolicySeeds),
-    /// The collision model of a layout, which the override agents need.
-    CollisionModel { layout: String, path: PathBuf },
+    /// The collision model of a layout, which the override agents need:
+    /// absent, or refused (why) because it was made for another facility
+    /// or cannot be read.
+    CollisionModel {
+        layout: String,
+        path: PathBuf,
+        refused: Option<String>,
+    },
 }
 
 /// Per learned agent of the grid, its seeds `0..grid.seeds` on `layout`
@@ -85,15 +94,28 @@ fn policy_seeds(
 ) -> anyhow::Result<Vec<PolicySeeds>> {
     let mut found = Vec::new();
     for agent in grid.learned_agents() {
-        let spec = TrainingSpec::new(scenario, &agent.schedule(scenario))?;
+        let spec = TrainingSpec::new(
+            scenario,
+            &scenario.layout(layout)?,
+            &grid.schedule(agent, scenario),
+        )?;
         let dir = policy_dir(models, layout, agent);
-        let seeds = select(&SeedStatuses::read(&dir, &spec, 0..grid.seeds));
+        let statuses = SeedStatuses::read(&dir, &spec, 0..grid.seeds);
+        let seeds = select(&statuses);
+        let refused = statuses
+            .damaged()
+            .into_iter()
+            .chain(statuses.foreign())
+            .filter(|(seed, _)| seeds.contains(seed))
+            .map(|(seed, why)| (seed, why.to_string()))
+            .collect();
         if !seeds.is_empty() {
             found.push(PolicySeeds {
                 layout: layout.to_string(),
                 agent,
                 dir,
                 seeds,
+                refused,
             });
         }
     }
@@ -112,10 +134,20 @@ pub fn missing_inputs(
         let policies = policy_seeds(scenario, grid, models, layout, SeedStatuses::unusable)?;
         missing.extend(policies.into_iter().map(MissingInput::Policies));
         let path = collision_model_path(models, layout);
-        if grid.uses_override() && !path.is_file() {
+        if grid.uses_override() {
+            let refused = if path.is_file() {
+                let facility = scenario.facility(&scenario.layout(layout)?);
+                match CollisionModel::load_for(&path, &facility) {
+                    Ok(_) => continue,
+                    Err(why) => Some(format!("{why:#}")),
+                }
+            } else {
+                None
+            };
             missing.push(MissingInput::CollisionModel {
                 layout: layout.clone(),
                 path,
+                refused,
             });
         }
     }
@@ -158,19 +190,20 @@ fn load_inputs(
     let mut inputs = BTreeMap::new();
     for (name, _) in &grid.layouts {
         let layout = Arc::new(scenario.layout(name)?);
+        let facility = scenario.facility(&layout);
         let mut policies = BTreeMap::new();
         for agent in grid.learned_agents() {
             let dir = policy_dir(models, name, agent);
             for seed in 0..grid.seeds {
                 let files = SeedFiles::new(&dir, seed);
-                let policy = load_policy(&files.weights, &layout, false)?;
+                let policy = load_policy(&files.weights, &layout, &facility, false)?;
                 policies.insert((agent, seed), Box::new(policy) as Box<dyn Policy>);
             }
         }
         let collision = if grid.uses_override() {
             Some(Arc::new(CollisionModel::load_for(
                 &collision_model_path(models, name),
-                &layout,
+                &facility,
             )?))
         } else {
             None
