@@ -168,6 +168,9 @@ fn error_after(file: &str, edit: impl Fn(&str) -> String) -> String {
     format!("{:#}", fit_roster(&inputs(dir.path())).unwrap_err())
 }
 
+/// A change to a log's text.
+type Edit = Box<dyn Fn(&str) -> String>;
+
 /// `text` with line `n` (1-based) replaced.
 fn with_line(text: &str, n: usize, line: &str) -> String {
     let mut lines: Vec<&str> = text.lines().collect();
@@ -177,7 +180,7 @@ fn with_line(text: &str, n: usize, line: &str) -> String {
 
 #[test]
 fn bad_logs_are_refused_naming_the_file_line_and_problem() {
-    let cases: Vec<(&str, Box<dyn Fn(&str) -> String>, &str)> = vec![
+    let cases: Vec<(&str, Edit, &str)> = vec![
         (
             "fill.csv",
             Box::new(|t| with_line(t, 6, "0,C1-20,3.0")),
