@@ -67,19 +67,24 @@ fn a_model_of_another_roster_with_the_same_layout_name_is_refused() {
     );
     // The sweep's default models folder for this scenario is models/plant:
     // it finds both there and refuses both, before running anything.
-    let out = bunkerlab_in(
-        here,
-        &[
-            "sweep",
-            "s.toml",
-            "--layouts",
-            "7b1p",
-            "--agents",
-            "ppo-cl-cm",
-            "--out",
-            "out",
-        ],
-    );
+    let sweep = |agents: &str, extra: &[&str]| {
+        let args = [
+            &[
+                "sweep",
+                "s.toml",
+                "--layouts",
+                "7b1p",
+                "--agents",
+                agents,
+                "--out",
+                "out",
+            ][..],
+            extra,
+        ]
+        .concat();
+        bunkerlab_in(here, &args)
+    };
+    let out = sweep("ppo-cl-cm", &[]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
@@ -92,20 +97,7 @@ fn a_model_of_another_roster_with_the_same_layout_name_is_refused() {
     );
     assert!(!here.join("out/results.sqlite").exists());
     // --train-missing would replace them: not without --force.
-    let out = bunkerlab_in(
-        here,
-        &[
-            "sweep",
-            "s.toml",
-            "--layouts",
-            "7b1p",
-            "--agents",
-            "ppo-cl",
-            "--out",
-            "out",
-            "--train-missing",
-        ],
-    );
+    let out = sweep("ppo-cl", &["--train-missing"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(

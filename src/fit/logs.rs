@@ -56,8 +56,7 @@ pub fn read_fill_log(path: &Path, names: &[String]) -> Result<Vec<FillRow>, LogE
     let mut order = Order::default();
     for (line, cells) in &table.rows {
         let at = |problem: String| table.error(Some(*line), problem);
-        let time_s = parse_timestamp(&cells[0]).map_err(at)?;
-        let container = table.container(*line, &cells[1], names)?;
+        let (time_s, container) = table.time_and_container(*line, cells, names)?;
         let volume = table.number(*line, "volume", &cells[2])?;
         if volume < 0.0 {
             return Err(at(format!("volume {volume} is negative")));
@@ -91,8 +90,7 @@ pub fn read_press_log(
     let mut order = Order::default();
     for (line, cells) in &table.rows {
         let at = |problem: String| table.error(Some(*line), problem);
-        let time_s = parse_timestamp(&cells[0]).map_err(at)?;
-        let container = table.container(*line, &cells[1], names)?;
+        let (time_s, container) = table.time_and_container(*line, cells, names)?;
         let amount = table.number(*line, &table.columns[2], &cells[2])?;
         if amount <= 0.0 {
             return Err(at(format!(
@@ -218,6 +216,19 @@ impl Table {
             line,
             problem,
         }
+    }
+
+    /// The seconds and the container index of a row, from its first two
+    /// cells (every log starts with `timestamp,container`).
+    fn time_and_container(
+        &self,
+        line: u64,
+        cells: &[String],
+        names: &[String],
+    ) -> Result<(f64, usize), LogError> {
+        let time_s =
+            parse_timestamp(&cells[0]).map_err(|problem| self.error(Some(line), problem))?;
+        Ok((time_s, self.container(line, &cells[1], names)?))
     }
 
     fn container(&self, line: u64, cell: &str, names: &[String]) -> Result<usize, LogError> {
