@@ -32,6 +32,25 @@ fn copy_shipped_models(models: &Path) {
     std::fs::copy(repo("models/cm-7b1p.json"), models.join("cm-7b1p.json")).unwrap();
 }
 
+/// `simulate` of one shift of the scenario `s.toml` in `dir` on 7b1p, with
+/// the policy arguments `extra`.
+fn simulate_7b1p(dir: &Path, extra: &[&str]) -> std::process::Output {
+    let args = [
+        &[
+            "simulate",
+            "--scenario",
+            "s.toml",
+            "--layout",
+            "7b1p",
+            "--episodes",
+            "1",
+        ][..],
+        extra,
+    ]
+    .concat();
+    bunkerlab_in(dir, &args)
+}
+
 #[test]
 fn a_model_of_another_roster_with_the_same_layout_name_is_refused() {
     let dir = plant();
@@ -39,22 +58,7 @@ fn a_model_of_another_roster_with_the_same_layout_name_is_refused() {
     copy_shipped_models(&here.join("models/plant"));
     let seed = "models/plant/7b1p/ppo-cl/seed0.safetensors";
     let why = "container C1-30 has fill_mu 0.003911622673679469, not 0.0045";
-    let simulate = |extra: &[&str]| {
-        let args = [
-            &[
-                "simulate",
-                "--scenario",
-                "s.toml",
-                "--layout",
-                "7b1p",
-                "--episodes",
-                "1",
-            ][..],
-            extra,
-        ]
-        .concat();
-        bunkerlab_in(here, &args)
-    };
+    let simulate = |extra: &[&str]| simulate_7b1p(here, extra);
     refused(simulate(&["--policy", seed]), why);
     refused(
         simulate(&[
@@ -123,16 +127,9 @@ fn a_model_of_another_roster_with_the_same_layout_name_is_refused() {
     // The same files run the shipped roster's 7b1p.
     let shipped = scenario_dir(&[]);
     copy_shipped_models(&shipped.path().join("mine"));
-    let out = bunkerlab_in(
+    let out = simulate_7b1p(
         shipped.path(),
         &[
-            "simulate",
-            "--scenario",
-            "s.toml",
-            "--layout",
-            "7b1p",
-            "--episodes",
-            "1",
             "--policy",
             "mine/7b1p/ppo-cl/seed0.safetensors",
             "--override",
@@ -157,22 +154,7 @@ fn a_model_that_records_no_facility_is_refused_until_it_is_recorded() {
         serde_json::from_str(&std::fs::read_to_string(&meta_path).unwrap()).unwrap();
     meta.as_object_mut().unwrap().remove("facility");
     std::fs::write(&meta_path, serde_json::to_string_pretty(&meta).unwrap()).unwrap();
-    let run = || {
-        bunkerlab_in(
-            here,
-            &[
-                "simulate",
-                "--scenario",
-                "s.toml",
-                "--layout",
-                "7b1p",
-                "--episodes",
-                "1",
-                "--policy",
-                "m/7b1p/ppo-cl/seed0.safetensors",
-            ],
-        )
-    };
+    let run = || simulate_7b1p(here, &["--policy", "m/7b1p/ppo-cl/seed0.safetensors"]);
     refused(run(), "it records no facility");
     let out = bunkerlab_in(
         here,

@@ -73,14 +73,7 @@ pub fn fit(args: FitArgs) -> anyhow::Result<()> {
         },
     })?;
     let written = fit.write(&args.out, &report)?;
-    print!(
-        "{}",
-        fit.roster_toml()?
-            .lines()
-            .take_while(|l| l.starts_with('#'))
-            .map(|l| format!("{l}\n"))
-            .collect::<String>()
-    );
+    print!("{}", fit.comment());
     for path in written {
         eprintln!("wrote {}", path.display());
     }

@@ -74,13 +74,12 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("reports").join(&scenario.file.name));
-    let grid = Grid::from_scenario(
+    let mut grid = Grid::from_scenario(
         &scenario,
         args.layouts.as_deref(),
         args.variants.as_deref(),
         args.agents.as_deref(),
     )?;
-    let mut grid = grid;
     if let Some(seeds) = args.train_seeds {
         crate::limits::check_flag(
             "--train-seeds",

@@ -124,23 +124,26 @@ impl CollisionModel {
     /// records one or was made for something else.
     pub fn record_facility(path: &Path, facility: &FacilityRecord) -> anyhow::Result<bool> {
         let mut model = Self::load(path)?;
-        let g = &model.generation;
-        let names: Vec<&str> = facility
-            .containers
-            .iter()
-            .map(|k| k.name.as_str())
-            .collect();
         if model.facility.is_some()
-            || g.layout != facility.layout
-            || g.containers != names
-            || g.presses != facility.presses
-            || g.dt != facility.dt_s
+            || !model.is_of_layout(facility)
+            || model.generation.dt != facility.dt_s
         {
             return Ok(false);
         }
         model.facility = Some(facility.clone());
         model.save(path)?;
         Ok(true)
+    }
+
+    /// Whether the model's pair data were generated for the layout of
+    /// `facility`: its name, its containers by name, its presses.
+    fn is_of_layout(&self, facility: &FacilityRecord) -> bool {
+        let g = &self.generation;
+        g.layout == facility.layout
+            && g.presses == facility.presses
+            && g.containers
+                .iter()
+                .eq(facility.containers.iter().map(|k| &k.name))
     }
 
     /// Loads the model to run `facility`, refusing one made for another
@@ -155,9 +158,7 @@ impl CollisionModel {
             .map(|k| k.name.as_str())
             .collect();
         ensure!(
-            model.generation.layout == *layout
-                && model.generation.containers == containers
-                && model.generation.presses == facility.presses,
+            model.is_of_layout(facility),
             "{}: a collision model of layout {} (containers {}; {} press(es)), not of {} (containers {}; {} press(es)): fit one for {} with `bunkerlab collision generate --layout {}` and `bunkerlab collision fit`",
             path.display(),
             model.generation.layout,

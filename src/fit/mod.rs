@@ -60,7 +60,7 @@ impl PlantFacts {
         let facts: Self = crate::scenario::parse(&source, &text)?;
         // The roster rules with the fitted figures at a neutral value: any
         // violation is then the facts' own.
-        let violations = check_roster(&source, &facts.roster(&[], &[]));
+        let violations = check_roster(&source, &facts.roster(&[]));
         if violations.is_empty() {
             Ok(facts)
         } else {
@@ -72,9 +72,9 @@ impl PlantFacts {
         self.containers.iter().map(|k| k.name.clone()).collect()
     }
 
-    /// The roster of these facts with the fitted figures (zeros where a
-    /// container has none).
-    fn roster(&self, fills: &[FillFit], presses: &[PressFit]) -> RosterFile {
+    /// The roster of these facts with the fitted figures of `fitted`, the
+    /// containers in the facts' order (zeros where a container has none).
+    fn roster(&self, fitted: &[ContainerFit]) -> RosterFile {
         RosterFile {
             volume_unit: self.volume_unit.clone(),
             capacity: self.capacity,
@@ -84,11 +84,11 @@ impl PlantFacts {
                 .enumerate()
                 .map(|(i, k)| RosterContainer {
                     name: k.name.clone(),
-                    fill_mu: fills.get(i).map_or(0.0, |f| f.mu.value),
-                    fill_sigma: fills.get(i).map_or(0.0, |f| f.sigma.value),
+                    fill_mu: fitted.get(i).map_or(0.0, |c| c.fill.mu.value),
+                    fill_sigma: fitted.get(i).map_or(0.0, |c| c.fill.sigma.value),
                     bale_size: k.bale_size,
-                    press_slope_s: presses.get(i).map_or(0.0, |p| p.slope.value),
-                    press_offset_s: presses.get(i).map_or(0.0, |p| p.offset.value),
+                    press_slope_s: fitted.get(i).map_or(0.0, |c| c.press.slope.value),
+                    press_offset_s: fitted.get(i).map_or(0.0, |c| c.press.offset.value),
                     peaks: k.peaks,
                     capacity: k.capacity,
                 })
@@ -215,14 +215,21 @@ fn fill_walk<'a>(
 
 impl RosterFit {
     pub fn roster(&self) -> RosterFile {
-        let fills: Vec<FillFit> = self.containers.iter().map(|c| c.fill.clone()).collect();
-        let presses: Vec<PressFit> = self.containers.iter().map(|c| c.press.clone()).collect();
-        self.facts.roster(&fills, &presses)
+        self.facts.roster(&self.containers)
     }
 
-    /// The roster TOML, headed by a comment block with the sources, the
-    /// row counts and every fit figure.
+    /// The roster TOML, headed by [`RosterFit::comment`].
     pub fn roster_toml(&self) -> anyhow::Result<String> {
+        Ok(format!(
+            "{}\n{}",
+            self.comment(),
+            toml::to_string(&self.roster())?
+        ))
+    }
+
+    /// The roster's comment block: the sources, the row counts and every
+    /// fit figure, each line starting `#`.
+    pub fn comment(&self) -> String {
         let unit = &self.facts.volume_unit;
         let mut head = vec![
             "Fitted by `bunkerlab fit-roster` (docs/fit.md) from".to_string(),
@@ -271,11 +278,9 @@ impl RosterFit {
                 c.press.emptyings
             ));
         }
-        let comment: String = head
-            .iter()
+        head.iter()
             .map(|line| format!("# {line}").trim_end().to_string() + "\n")
-            .collect();
-        Ok(format!("{comment}\n{}", toml::to_string(&self.roster())?))
+            .collect()
     }
 
     /// Writes the roster to `out` and the fit report (`fit.json`,

@@ -86,24 +86,18 @@ impl SeedStatuses {
 
     /// The damaged seeds with what is wrong with each.
     pub fn damaged(&self) -> Vec<(u64, &str)> {
-        self.seeds
-            .iter()
-            .filter_map(|(seed, status)| match status {
-                SeedStatus::Damaged(why) => Some((*seed, why.as_str())),
-                _ => None,
-            })
-            .collect()
+        self.seeds_with_reason(|status| match status {
+            SeedStatus::Damaged(why) => Some(why),
+            _ => None,
+        })
     }
 
     /// The seeds of another facility with why each is refused.
     pub fn foreign(&self) -> Vec<(u64, &str)> {
-        self.seeds
-            .iter()
-            .filter_map(|(seed, status)| match status {
-                SeedStatus::Foreign(why) => Some((*seed, why.as_str())),
-                _ => None,
-            })
-            .collect()
+        self.seeds_with_reason(|status| match status {
+            SeedStatus::Foreign(why) => Some(why),
+            _ => None,
+        })
     }
 
     /// The seeds to train for the spec: every one not done.
@@ -125,6 +119,16 @@ impl SeedStatuses {
                 SeedStatus::Done(meta) | SeedStatus::Stale(meta) => Some(meta),
                 SeedStatus::Missing | SeedStatus::Damaged(_) | SeedStatus::Foreign(_) => None,
             })
+            .collect()
+    }
+
+    fn seeds_with_reason<'a>(
+        &'a self,
+        reason: impl Fn(&'a SeedStatus) -> Option<&'a String>,
+    ) -> Vec<(u64, &'a str)> {
+        self.seeds
+            .iter()
+            .filter_map(|(seed, status)| Some((*seed, reason(status)?.as_str())))
             .collect()
     }
 
