@@ -48,7 +48,8 @@ impl Evaluation {
     ) -> EpisodeMetrics {
         env.reset(self.episode_seed(index));
         policy.begin_episode(self.policy_seed(index));
-        let mut metrics = EpisodeMetrics::new(self.layout.len(), self.layout.presses);
+        let mut metrics =
+            EpisodeMetrics::new(self.layout.len(), self.layout.presses, self.config.dt);
         loop {
             let action = policy.act(env);
             metrics.overrides += usize::from(policy.last_overridden());

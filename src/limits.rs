@@ -15,6 +15,9 @@ pub const MAX_PRESSES: usize = 16;
 pub const MAX_LAYOUTS: usize = 256;
 /// Fill-rate variants of a scenario [4].
 pub const MAX_VARIANTS: usize = 64;
+/// Hours of a variant's daily inflow profile, `drift_by_hour` [none; 10 in
+/// the example plant].
+pub const MAX_PROFILE_HOURS: usize = 10_000;
 /// Thresholds in `collision.theta_grid` [9].
 pub const MAX_THETAS: usize = 64;
 /// Steps of a shift, `episode.steps` [600]: a trace holds steps × containers.

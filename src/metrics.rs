@@ -18,10 +18,14 @@ pub struct EpisodeMetrics {
     /// different M compare.
     pub idle_press_steps: usize,
     pub presses: usize,
+    /// Seconds per step, which turns step counts into hours.
+    pub step_seconds: f64,
     /// Steps that began in the collision state.
     pub collisions: usize,
     pub empties: usize,
     pub volume: f64,
+    /// Σ e / bale size over empties.
+    pub bales: f64,
     /// Σ |e − nearest peak| over empties.
     pub deviation: f64,
     /// Σ press seconds of the empties (docs/model.md, "Facility").
@@ -43,14 +47,16 @@ pub struct EpisodeMetrics {
 }
 
 impl EpisodeMetrics {
-    pub fn new(containers: usize, presses: usize) -> Self {
+    pub fn new(containers: usize, presses: usize, step_seconds: f64) -> Self {
         Self {
             steps: 0,
             idle_press_steps: 0,
             presses,
+            step_seconds,
             collisions: 0,
             empties: 0,
             volume: 0.0,
+            bales: 0.0,
             deviation: 0.0,
             press_seconds: 0.0,
             hits_hi: 0,
@@ -83,6 +89,7 @@ impl EpisodeMetrics {
             let tolerance = config.reward.tolerance;
             self.empties += 1;
             self.volume += e;
+            self.bales += e / k.bale_size;
             self.deviation += (e - k.hi).abs().min((e - k.lo).abs());
             self.press_seconds += k.press_time(e);
             if (e - k.hi).abs() <= tolerance {
@@ -122,15 +129,21 @@ impl EpisodeMetrics {
     pub fn value(&self, metric: Metric) -> f64 {
         let ratio = |num: f64, den: f64| if den > 0.0 { num / den } else { f64::NAN };
         let empties = self.empties as f64;
+        let hours = |steps: usize| steps as f64 * self.step_seconds / SECONDS_PER_HOUR;
+        let press_hours = self.press_seconds / SECONDS_PER_HOUR;
         match metric {
             Metric::Steps => self.steps as f64,
             Metric::Idle => self.idle_press_steps as f64 / self.presses as f64,
+            Metric::IdleHours => hours(self.idle_press_steps) / self.presses as f64,
             Metric::Collisions => self.collisions as f64,
+            Metric::QueueHours => hours(self.collisions),
             Metric::CollisionsPer100 => 100.0 * ratio(self.collisions as f64, self.steps as f64),
             Metric::Empties => empties,
             Metric::Volume => self.volume,
-            Metric::Throughput => ratio(self.volume, self.press_seconds / SECONDS_PER_HOUR),
-            Metric::PressHours => self.press_seconds / SECONDS_PER_HOUR,
+            Metric::Throughput => ratio(self.volume, press_hours),
+            Metric::Bales => self.bales,
+            Metric::BaleThroughput => ratio(self.bales, press_hours),
+            Metric::PressHours => press_hours,
             Metric::Deviation => self.deviation,
             Metric::DevPct => 100.0 * ratio(self.deviation, self.volume),
             Metric::HitsHi => self.hits_hi as f64,
@@ -171,11 +184,15 @@ impl<T: ShiftMetrics + ?Sized> ShiftMetrics for &T {
 pub enum Metric {
     Steps,
     Idle,
+    IdleHours,
     Collisions,
+    QueueHours,
     CollisionsPer100,
     Empties,
     Volume,
     Throughput,
+    Bales,
+    BaleThroughput,
     PressHours,
     Deviation,
     DevPct,
@@ -191,14 +208,18 @@ pub enum Metric {
 }
 
 impl Metric {
-    pub const ALL: [Metric; 19] = [
+    pub const ALL: [Metric; 23] = [
         Metric::Steps,
         Metric::Idle,
+        Metric::IdleHours,
         Metric::Collisions,
+        Metric::QueueHours,
         Metric::CollisionsPer100,
         Metric::Empties,
         Metric::Volume,
         Metric::Throughput,
+        Metric::Bales,
+        Metric::BaleThroughput,
         Metric::PressHours,
         Metric::Deviation,
         Metric::DevPct,
@@ -218,11 +239,15 @@ impl Metric {
         match self {
             Metric::Steps => "steps",
             Metric::Idle => "idle",
+            Metric::IdleHours => "idle_hours",
             Metric::Collisions => "collisions",
+            Metric::QueueHours => "queue_hours",
             Metric::CollisionsPer100 => "collisions_per_100",
             Metric::Empties => "empties",
             Metric::Volume => "volume",
             Metric::Throughput => "throughput",
+            Metric::Bales => "bales",
+            Metric::BaleThroughput => "bale_throughput",
             Metric::PressHours => "press_hours",
             Metric::Deviation => "deviation",
             Metric::DevPct => "dev_pct",
@@ -238,18 +263,23 @@ impl Metric {
         }
     }
 
-    /// A label with units, for tables and plots.
-    pub fn label(self) -> &'static str {
-        match self {
+    /// A label with units, for tables and plots; volumes are in
+    /// `volume_unit` (the roster's `volume_unit`).
+    pub fn label(self, volume_unit: &str) -> String {
+        let fixed = match self {
             Metric::Steps => "steps survived",
             Metric::Idle => "press idle (steps per press)",
+            Metric::IdleHours => "press idle (hours per press)",
             Metric::Collisions => "collision steps",
+            Metric::QueueHours => "collision queueing (hours)",
             Metric::CollisionsPer100 => "collisions per 100 steps",
             Metric::Empties => "empties",
-            Metric::Volume => "volume processed",
-            Metric::Throughput => "throughput (volume per press-hour)",
+            Metric::Volume => return format!("volume per shift ({volume_unit})"),
+            Metric::Throughput => return format!("throughput ({volume_unit} per press-hour)"),
+            Metric::Bales => "bales per shift",
+            Metric::BaleThroughput => "bales per press-hour",
             Metric::PressHours => "press hours",
-            Metric::Deviation => "volume deviation (volume)",
+            Metric::Deviation => return format!("volume deviation ({volume_unit})"),
             Metric::DevPct => "volume deviation (%)",
             Metric::HitsHi => "higher-peak hits",
             Metric::HitsLo => "lower-peak hits",
@@ -260,7 +290,8 @@ impl Metric {
             Metric::RewardPerAction => "reward per action",
             Metric::InvalidRequests => "lost requests",
             Metric::Overrides => "overrides",
-        }
+        };
+        fixed.to_string()
     }
 }
 
@@ -336,7 +367,7 @@ mod tests {
     #[test]
     fn an_undefined_metric_is_null_in_the_json_and_nan_when_read() {
         // No empties: the ratio metrics are undefined in every episode.
-        let evaluation = EpisodeSummaries::of(&[EpisodeMetrics::new(2, 1)]);
+        let evaluation = EpisodeSummaries::of(&[EpisodeMetrics::new(2, 1, 1.0)]);
         assert!(evaluation.mean(Metric::DevPct).is_nan());
         assert_eq!(evaluation.mean(Metric::Steps), 0.0);
         let json = serde_json::to_value(&evaluation).unwrap();
@@ -355,9 +386,9 @@ mod tests {
 
     #[test]
     fn summaries_are_written_with_mean_n_se_and_std() {
-        let mut episode = EpisodeMetrics::new(2, 1);
+        let mut episode = EpisodeMetrics::new(2, 1, 1.0);
         episode.steps = 600;
-        let episodes = [episode.clone(), EpisodeMetrics::new(2, 1), episode];
+        let episodes = [episode.clone(), EpisodeMetrics::new(2, 1, 1.0), episode];
         let json = serde_json::to_value(EpisodeSummaries::of(&episodes)).unwrap();
         // Steps 600, 0, 600: mean 400, std √((200² + 400² + 200²) / 2).
         let std = 120_000f64.sqrt();

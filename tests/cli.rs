@@ -128,7 +128,7 @@ fn the_table_and_the_trace() {
     ];
     let table = stdout(&bunkerlab(&args, None));
     assert!(
-        table.contains("overflow rate") && table.contains("volume processed"),
+        table.contains("overflow rate") && table.contains("volume per shift (volume units)"),
         "{table}"
     );
     let csv = std::fs::read_to_string(&trace).unwrap();
@@ -449,7 +449,7 @@ fn models_tabulates_the_seeds_and_charts_their_convergence() {
         .find(|l| l.starts_with("| ppo-cl (3 seeds) |"))
         .unwrap_or_else(|| panic!("no convergence row in\n{table}"));
     let cells: Vec<&str> = row.trim_matches('|').split('|').map(str::trim).collect();
-    assert_eq!(cells.len(), 1 + 5 + 1, "{row}");
+    assert_eq!(cells.len(), 1 + 5 + 2, "{row}");
     let mean_at_end = returns.iter().map(|r| r.1).sum::<f64>() / 3.0;
     assert!(
         cells[5].starts_with(&format!("{mean_at_end:.1} ± ")),
@@ -459,6 +459,11 @@ fn models_tabulates_the_seeds_and_charts_their_convergence() {
     assert!(
         cells[6].starts_with(&format!("{mean_gain:+.1} ± ")),
         "{row} against a last-quarter gain of {mean_gain}"
+    );
+    // The rule itself is tested in ppo::convergence; three seeds give a verdict.
+    assert!(
+        ["levelled off", "still rising", "falling", "undecided"].contains(&cells[7]),
+        "{row}"
     );
     assert!(!table.contains("Warning"), "{table}");
 

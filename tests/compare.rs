@@ -4,6 +4,8 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use bunkerlab::metrics::Metric;
+
 mod common;
 use common::{bunkerlab_in as bunkerlab, refused, scenario_dir};
 
@@ -96,7 +98,7 @@ fn studies_on_the_same_shifts_are_paired_and_differ_only_where_they_should() {
     }
     let rows = rows(&cmp);
     // 2 layouts × 2 agents × every metric.
-    assert_eq!(rows.len(), 4 * 19);
+    assert_eq!(rows.len(), 4 * Metric::ALL.len());
     let mut lower_bound_above_zero = 0;
     for row in &rows {
         assert_eq!(row["pairing"], "paired", "{row:?}");
@@ -151,7 +153,11 @@ fn layouts_are_matched_by_containers_per_press_and_unpaired_across_press_counts(
         String::from_utf8_lossy(&out.stderr)
     );
     let rows = rows(&out_dir.path().join("cmp"));
-    assert_eq!(rows.len(), 2 * 19, "7b1p against 14b2p, two agents");
+    assert_eq!(
+        rows.len(),
+        2 * Metric::ALL.len(),
+        "7b1p against 14b2p, two agents"
+    );
     for row in &rows {
         assert_eq!(row["baseline_layout"], "7b1p");
         assert_eq!(row["study_layout"], "14b2p");

@@ -57,6 +57,31 @@ fn a_mu_scale_variant_scales_the_drift() {
 }
 
 #[test]
+fn an_inflow_profile_scales_the_drift_hour_by_hour_and_starts_again() {
+    let mut config = paper_config();
+    // Ten-minute steps: six a hour; a two-hour profile over a four-hour run.
+    config.dt = 600.0;
+    config.steps = 24;
+    config.fill.drift_by_hour = vec![1.5, 0.25];
+    let mu = 0.01;
+    let mut env = env_with(vec![container("a", mu, 0.0)], config);
+    env.set_state(&[0.0], &[Press::default()]);
+    let mut increments = Vec::new();
+    for _ in 0..24 {
+        let before = env.volumes()[0];
+        env.step(0);
+        increments.push(env.volumes()[0] - before);
+    }
+    for (step, increment) in increments.iter().enumerate() {
+        let hour_scale = [1.5, 0.25][(step / 6) % 2];
+        assert!(
+            (increment - hour_scale * mu * 600.0).abs() < 1e-9,
+            "step {step}: {increment}"
+        );
+    }
+}
+
+#[test]
 fn a_lognormal_variant_draws_rates_per_episode_with_the_stated_cv() {
     let mut config = paper_config();
     config.fill.mu_cv = 0.15;

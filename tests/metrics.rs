@@ -93,17 +93,25 @@ fn metrics_of_a_hand_built_episode() {
             ),
         ),
     ];
-    let mut m = EpisodeMetrics::new(2, 1);
+    // One minute per step.
+    let mut m = EpisodeMetrics::new(2, 1, 60.0);
     for (action, s) in &trace {
         m.record(&layout, &config, 5.0, *action, s);
     }
     let expect = [
         (Metric::Steps, 7.0),
         (Metric::Idle, 4.0),
+        (Metric::IdleHours, 4.0 / 60.0),
         (Metric::Collisions, 2.0),
+        (Metric::QueueHours, 2.0 / 60.0),
         (Metric::CollisionsPer100, 200.0 / 7.0),
         (Metric::Empties, 3.0),
         (Metric::Volume, 57.3),
+        // Bales of 10: 5.73; the press runs 3 × 100 s + 100 s per bale.
+        (Metric::Bales, 5.73),
+        (Metric::PressHours, 873.0 / 3600.0),
+        (Metric::Throughput, 57.3 / (873.0 / 3600.0)),
+        (Metric::BaleThroughput, 5.73 / (873.0 / 3600.0)),
         // (0.5 + 0.8 + 6) / 57.3 · 100
         (Metric::DevPct, 7.3 / 57.3 * 100.0),
         (Metric::HitsHi, 1.0),
@@ -130,7 +138,7 @@ fn metrics_of_a_hand_built_episode() {
 
 #[test]
 fn ratios_over_no_empties_are_undefined_not_zero() {
-    let m = EpisodeMetrics::new(3, 1);
+    let m = EpisodeMetrics::new(3, 1, 1.0);
     assert!(m.value(Metric::DevPct).is_nan());
     assert!(m.value(Metric::SafetyPct).is_nan());
     assert!(m.value(Metric::RewardPerAction).is_nan());

@@ -6,9 +6,10 @@ use std::path::Path;
 
 use rand::Rng;
 
-use bunkerlab::agent_kind::SweepAgent;
+use bunkerlab::agent_kind::{LearnedAgent, SweepAgent};
 use bunkerlab::decision::{Assessment, Target, TargetCheck, Verdict};
 use bunkerlab::metrics::Metric;
+use bunkerlab::ppo::convergence::{ConvergenceVerdict, GainFigures, TrainingConvergence};
 use bunkerlab::render::pdf::page_count;
 use bunkerlab::report::analysis::{
     figure, recommend_size, select_seeds, Analysis, EvaluationState, LayoutEvaluation, SeedChoice,
@@ -36,6 +37,9 @@ const THETAS: [f64; 2] = [0.1, 0.3];
 const SEEDS: u64 = 3;
 const ROLLOUTS: usize = 2;
 const STEPS: usize = 600;
+/// The paper's `episode.dt`.
+const STEP_SECONDS: f64 = 60.0;
+const BALE_SIZE: f64 = 27.0;
 
 fn scenario() -> Scenario {
     let mut scenario = Scenario::embedded();
@@ -123,11 +127,15 @@ fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f
     move |metric| match metric {
         Metric::Steps => STEPS as f64,
         Metric::Idle => idle,
+        Metric::IdleHours => idle * STEP_SECONDS / 3600.0,
         Metric::Collisions => collisions,
+        Metric::QueueHours => collisions * STEP_SECONDS / 3600.0,
         Metric::CollisionsPer100 => 100.0 * collisions / STEPS as f64,
         Metric::Empties => empties,
         Metric::Volume => volume,
         Metric::Throughput => throughput,
+        Metric::Bales => volume / BALE_SIZE,
+        Metric::BaleThroughput => throughput / BALE_SIZE,
         Metric::PressHours => volume / throughput,
         Metric::Deviation => volume * dev_pct / 100.0,
         Metric::DevPct => dev_pct,
@@ -204,7 +212,37 @@ fn synthetic_results(variants: &[&str]) -> SweepResults {
         grid,
         episodes: records.into_values().flatten().collect(),
         traces,
+        training: synthetic_training(),
     }
+}
+
+/// One agent whose returns levelled off, one trained without checkpoints.
+fn synthetic_training() -> Vec<TrainingConvergence> {
+    let figures = GainFigures {
+        final_return: 40.0,
+        final_return_se: 1.5,
+        gain: 0.3,
+        gain_lo: -1.0,
+        gain_hi: 1.5,
+    };
+    vec![
+        TrainingConvergence {
+            layout: "7b1p".into(),
+            agent: LearnedAgent::PpoCl,
+            seeds: SEEDS as usize,
+            env_steps: 12_000_000,
+            figures: Some(figures),
+            verdict: figures.verdict(),
+        },
+        TrainingConvergence {
+            layout: "7b1p".into(),
+            agent: LearnedAgent::NaivePpo,
+            seeds: SEEDS as usize,
+            env_steps: 12_000_000,
+            figures: None,
+            verdict: ConvergenceVerdict::NoCurve,
+        },
+    ]
 }
 
 fn read_dir(dir: &Path) -> BTreeMap<String, Vec<u8>> {
@@ -416,7 +454,7 @@ fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
 
 /// The pages the synthetic two-variant report takes: 35 checked by eye with
 /// seven agents, 42 once the two planner agents joined.
-const SYNTHETIC_PDF_PAGES: usize = 42;
+const SYNTHETIC_PDF_PAGES: usize = 46;
 
 #[test]
 fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
@@ -505,7 +543,7 @@ fn every_output_file_has_its_expected_content() {
         (
             "idle.svg",
             &[
-                "press idle time (steps per shift)",
+                "press idle time (hours per press and shift)",
                 "layout (NbMp: N containers, M presses)",
                 "greedy-high",
                 "ppo-cl-cm",
@@ -544,9 +582,9 @@ fn every_output_file_has_its_expected_content() {
             &[
                 "overflow rate ≤ 0.050",
                 "safety-limit violations (%) ≤ 5.00",
-                "collision steps ≤ 120.0",
+                "collision steps ≤ 120.0 (2.000 h of queueing)",
                 "volume deviation (%) ≤ 50.00",
-                "throughput (volume per press-hour) ≥ 140.0",
+                "throughput (volume units per press-hour) ≥ 140.0",
                 "higher-peak bales (% of empties) ≥ 10.0",
                 "ppo-cl",
             ],
@@ -687,6 +725,30 @@ fn every_output_file_has_its_expected_content() {
         "no higher-peak bale fails the bale-quality target"
     );
     assert!(markdown.contains("![") && markdown.contains("(idle.svg)"));
+    // Units a plant engineer reads: hours, the volume unit, bales.
+    for text in [
+        "Evaluation: fresh shifts of 10.00 h (600 steps of 60 s)",
+        "volumes in volume units",
+        "target: collision steps ≤ 120.0 (2.000 h of queueing)",
+        "| press idle (hours per press) |",
+        "| collision queueing (hours) |",
+        "| volume per shift (volume units) |",
+        "| throughput (volume units per press-hour) |",
+        "| bales per shift |",
+        "| bales per press-hour |",
+    ] {
+        assert!(
+            markdown.contains(text) || markdown.replace("\n", " ").contains(text),
+            "report.md lacks {text:?}"
+        );
+    }
+    // Whether the policies' returns had converged, before the sizing answer.
+    let training_at = markdown.find("### Training of the policies").unwrap();
+    assert!(training_at < markdown.find("## Sizing recommendation").unwrap());
+    assert!(markdown.contains(
+        "| 7b1p | ppo-cl | 3 | 12000000 | 40.0 ± 1.5 | 0.3 [-1.0, 1.5] | levelled off |"
+    ));
+    assert!(markdown.contains("| 7b1p | naive-ppo | 3 | 12000000 | n/a | n/a | no curve |"));
 
     let cells = text("cells.csv");
     assert!(
@@ -791,6 +853,7 @@ fn a_partial_sweep_still_makes_a_report() {
         grid: grid.clone(),
         episodes: vec![episode(cell, 0, 0, metrics)],
         traces: Vec::new(),
+        training: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
     let summary = write_report(&results, dir.path(), &marked()).unwrap();
@@ -809,6 +872,7 @@ fn a_partial_sweep_still_makes_a_report() {
         grid,
         episodes: Vec::new(),
         traces: Vec::new(),
+        training: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
     let summary = write_report(&empty, dir.path(), &marked()).unwrap();
@@ -854,4 +918,41 @@ fn intervals_of_quantities_that_cannot_be_negative_stop_at_zero() {
     assert_eq!(estimate, 1.0);
     assert_eq!(ci.lo, 0.0);
     assert_eq!(ci.hi, raw.hi);
+}
+
+#[test]
+fn bales_per_press_hour_are_pooled_over_shifts_like_throughput() {
+    let cell = CellKey {
+        stage: Stage::Deployed(0),
+        ..tuning_key(LAYOUTS[0], SweepAgent::GreedyHigh, None, 0)
+    };
+    // 10 bales in 1 press-hour and 30 in 2: pooled 40 / 3, not the mean
+    // of the shifts' ratios, (10 + 15) / 2.
+    let records: Vec<EpisodeRecord> = [(10.0, 1.0), (30.0, 2.0)]
+        .iter()
+        .enumerate()
+        .map(|(i, &(bales, hours))| {
+            episode(cell.clone(), i, i as u64, |m| match m {
+                Metric::Bales => bales,
+                Metric::PressHours => hours,
+                Metric::BaleThroughput => bales / hours,
+                _ => 1.0,
+            })
+        })
+        .collect();
+    let shifts: Vec<&EpisodeRecord> = records.iter().collect();
+    let (estimate, ci) = figure(
+        Metric::BaleThroughput,
+        &shifts,
+        bunkerlab::scenario::RateInterval::Wilson,
+        200,
+        1,
+    );
+    assert!((estimate - 40.0 / 3.0).abs() < 1e-12, "{estimate}");
+    // A bootstrap over the two shifts: every resample's pooled ratio lies
+    // between the shifts' own, 10 and 15.
+    assert!(
+        10.0 <= ci.lo && ci.lo <= estimate && estimate <= ci.hi && ci.hi <= 15.0,
+        "{ci:?}"
+    );
 }

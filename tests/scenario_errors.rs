@@ -260,3 +260,44 @@ fn a_missing_file_names_the_path() {
     let err = Scenario::load(std::path::Path::new("no/such/scenario.toml")).unwrap_err();
     assert!(err.to_string().contains("no/such/scenario.toml"), "{err}");
 }
+
+#[test]
+fn an_inflow_profile_must_cover_the_shift() {
+    // The paper's shift: 600 steps of 60 s, ten hours.
+    let profile =
+        |hours: &str| scenario_with("mu_scale = 1.2", &format!("drift_by_hour = {hours}"));
+    let ten_hours = "[0.9, 1.1, 1.2, 1.2, 0.4, 1.1, 1.2, 1.1, 1.0, 0.8]";
+    let scenario = load(&profile(ten_hours), EMBEDDED_ROSTER).expect("a ten-hour profile");
+    let fill = scenario.variant(Some("mu-x1.2")).unwrap().fill();
+    assert_eq!(fill.drift_scale(0, 60.0), 0.9);
+    assert_eq!(fill.drift_scale(299, 60.0), 0.4);
+    assert_eq!(
+        fill.drift_scale(600, 60.0),
+        0.9,
+        "a longer run starts again"
+    );
+
+    let cases: &[(&str, &[&str])] = &[
+        (
+            "[1.0, 1.0]",
+            &["variant[1].drift_by_hour", "2 hours", "10 hours"],
+        ),
+        (
+            "[1.0, 1.0, 1.0, 1.0, -0.5, 1.0, 1.0, 1.0, 1.0, 1.0]",
+            &["variant[1].drift_by_hour[4]", ">= 0"],
+        ),
+        (
+            "[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+            &["variant[1].drift_by_hour", "at least one hour"],
+        ),
+    ];
+    for (hours, needles) in cases {
+        let text = message(load(&profile(hours), EMBEDDED_ROSTER));
+        for needle in *needles {
+            assert!(
+                text.contains(needle),
+                "{hours}: message lacks `{needle}`:\n{text}"
+            );
+        }
+    }
+}

@@ -5,6 +5,7 @@ use std::collections::BTreeSet;
 use std::path::Path;
 use std::process::Output;
 
+use bunkerlab::ppo::convergence::ConvergenceVerdict;
 use bunkerlab::scenario::Scenario;
 use bunkerlab::sweep::plan::tuning_cells;
 use bunkerlab::sweep::{store_path, Grid, GroupKey, Shard, Stage, Store};
@@ -59,6 +60,8 @@ fn small_scenario(seed: u64) -> String {
     s = replace(s, "num_minibatches = 32", "num_minibatches = 4");
     s = replace(s, "eval_episodes = 50", "eval_episodes = 2");
     s = replace(s, "checkpoint_episodes = 16", "checkpoint_episodes = 2");
+    // Checkpoints at 0, 1024, ..., 4096: enough for a last-quarter gain.
+    s = replace(s, "checkpoint_every = 250_000", "checkpoint_every = 1024");
     s = s
         .replace("budget = 3_000_000", "budget = 1024")
         .replace("budget = 6_000_000", "budget = 2048")
@@ -143,11 +146,54 @@ fn a_prepared_study_resumes_merges_rebuilds_and_flags_stale_policies() {
     ));
     assert!(log.contains("tuning: 16 cells"), "{log}");
     tuning_and_evaluation_shifts_are_disjoint(dir);
+    the_store_and_report_say_how_training_ended(dir);
     a_crashed_sweep_resumes_to_the_same_store(dir);
     shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir);
     the_report_is_rebuilt_byte_for_byte_from_the_store(dir);
     damaged_or_busy_stores_are_refused(dir);
     policies_from_other_training_settings_are_flagged(dir);
+}
+
+/// The sweep records each learned agent's convergence on each layout from
+/// its seeds' checkpoint curves, and the report tabulates it.
+fn the_store_and_report_say_how_training_ended(dir: &Path) {
+    let results = Store::open(&store_path(&dir.join("full")))
+        .unwrap()
+        .contents()
+        .unwrap();
+    let rows: Vec<(&str, &str, usize, u64)> = results
+        .training
+        .iter()
+        .map(|t| (t.layout.as_str(), t.agent.name(), t.seeds, t.env_steps))
+        .collect();
+    assert_eq!(
+        rows,
+        [("2b1p", "ppo-cl", 2, 4096), ("3b1p", "ppo-cl", 2, 4096)]
+    );
+    for t in &results.training {
+        let figures = t.figures.expect("checkpoints every 1024 steps give a gain");
+        assert!(figures.gain_lo <= figures.gain && figures.gain <= figures.gain_hi);
+        assert_eq!(t.verdict, figures.verdict());
+        assert_ne!(t.verdict, ConvergenceVerdict::NoCurve);
+    }
+    let report = std::fs::read_to_string(dir.join("full/report.md")).unwrap();
+    assert!(report.contains("### Training of the policies"), "{report}");
+    for t in &results.training {
+        let row = format!("| {} | ppo-cl | 2 | 4096 |", t.layout);
+        let line = report
+            .lines()
+            .find(|l| l.starts_with(&row))
+            .unwrap_or_else(|| panic!("no `{row}` in\n{report}"));
+        assert!(
+            line.ends_with(&format!("| {} |", t.verdict.text())),
+            "{line}"
+        );
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("full/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["training"].as_array().unwrap().len(), 2);
+    assert_eq!(summary["scenario"]["volume_unit"], "volume units");
 }
 
 /// θ\* and the deployed seeds are chosen on tuning shifts; no evaluation
@@ -280,6 +326,15 @@ fn shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir: &P
     let merged = ok(bunkerlab(dir, &["merge", "merged", "shard0", "shard1"]));
     assert!(!merged.contains("warning"), "{merged}");
     assert_eq!(dump(&dir.join("merged")), dump(&dir.join("full")));
+    let training = |name: &str| {
+        let store = Store::open(&store_path(&dir.join(name))).unwrap();
+        store.contents().unwrap().training
+    };
+    assert_eq!(
+        training("merged"),
+        training("full"),
+        "the merge keeps the record"
+    );
     // Merging into an existing store adds the missing shard.
     ok(bunkerlab(dir, &["merge", "half", "shard1"]));
     assert_eq!(dump(&dir.join("half")), dump(&dir.join("full")));

@@ -124,13 +124,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "layout": layout.name,
             "policy": policy.name(),
             "variant": variant.name,
+            "volume_unit": scenario.volume_unit,
             "episodes": args.episodes,
             "seed": seed,
             "metrics": EpisodeSummaries::of(&episodes),
         });
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print_table(&layout, &policy.name(), &variant.name, seed, &episodes);
+        print_table(
+            &layout,
+            &policy.name(),
+            &variant.name,
+            &scenario.volume_unit,
+            seed,
+            &episodes,
+        );
     }
     Ok(())
 }
@@ -197,6 +205,7 @@ fn print_table(
     layout: &Layout,
     policy: &str,
     variant: &str,
+    volume_unit: &str,
     seed: u64,
     episodes: &[EpisodeMetrics],
 ) {
@@ -206,11 +215,11 @@ fn print_table(
         layout.name,
         episodes.len()
     );
-    println!("{:<30} {:>12} {:>12} {:>12}", "metric", "mean", "std", "se");
+    println!("{:<42} {:>12} {:>12} {:>12}", "metric", "mean", "std", "se");
     for (metric, s) in summarize_all(episodes) {
         println!(
-            "{:<30} {:>12.4} {:>12.4} {:>12.4}",
-            metric.label(),
+            "{:<42} {:>12.4} {:>12.4} {:>12.4}",
+            metric.label(volume_unit),
             s.mean,
             s.std,
             s.se

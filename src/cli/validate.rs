@@ -29,8 +29,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("  layout {:>6}: {}", layout.name, names.join(", "));
     }
     for v in &f.variants {
+        let profile = if v.drift_by_hour.is_empty() {
+            String::new()
+        } else {
+            format!(", drift by hour {:?}", v.drift_by_hour)
+        };
         println!(
-            "  variant {}: mu ×{} (cv {}), sigma ×{} (cv {})",
+            "  variant {}: mu ×{} (cv {}), sigma ×{} (cv {}){profile}",
             v.name, v.mu_scale, v.mu_cv, v.sigma_scale, v.sigma_cv
         );
     }

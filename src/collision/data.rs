@@ -334,7 +334,8 @@ impl PairSimulator<'_> {
         }
         let drift = self.mu.map(|mu| mu * self.dt);
         let scale = self.sigma.map(|sigma| sigma * self.dt.sqrt());
-        fill(&mut s.volumes, &drift, &scale, emptied, |k| noise[k]);
+        // The pair data are of the flat inflow (docs/model.md, "Fill-rate variants").
+        fill(&mut s.volumes, &drift, 1.0, &scale, emptied, |k| noise[k]);
         for press in &mut s.presses[..count] {
             press.count_down(self.dt);
         }

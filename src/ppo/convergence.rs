@@ -3,10 +3,12 @@
 
 use std::fmt::Write as _;
 
+use serde::{Deserialize, Serialize};
+
 use super::artifacts::PolicyMeta;
 use crate::agent_kind::LearnedAgent;
 use crate::render::chart::{lines, LineSeries};
-use crate::stats::summarize;
+use crate::stats::{summarize, t_interval, ConfidenceInterval};
 
 /// Shares of the budget at which the convergence table reads the
 /// checkpoint curve; the last quarter is where a converged run is flat.
@@ -30,6 +32,7 @@ pub struct Convergence {
     /// checkpoint at 75% of the budget to the last: paired, so it is far
     /// less noisy than the difference of the two columns.
     pub last_quarter_gain: (f64, f64),
+    pub verdict: ConvergenceVerdict,
 }
 
 impl Convergence {
@@ -44,6 +47,8 @@ impl Convergence {
                 seeds: metas.len(),
                 curve: mean_curve(metas),
                 last_quarter_gain: last_quarter_gain(metas),
+                verdict: GainFigures::of(metas)
+                    .map_or(ConvergenceVerdict::NoCurve, |f| f.verdict()),
             })
     }
 }
@@ -58,17 +63,138 @@ pub fn nearest_checkpoint(steps: &[f64], share: f64) -> Option<usize> {
     })
 }
 
+/// Each seed's gain in checkpoint task return from 75% of its budget to
+/// the end; `NaN` when the checkpoint nearest 75% is the last one (too few
+/// checkpoints to tell).
+fn seed_gains(metas: &[PolicyMeta]) -> Vec<f64> {
+    metas
+        .iter()
+        .map(|m| {
+            let steps: Vec<f64> = m.checkpoints.iter().map(|c| c.env_steps as f64).collect();
+            match nearest_checkpoint(&steps, 0.75) {
+                Some(k) if k + 1 < steps.len() => {
+                    m.checkpoints[steps.len() - 1].task_return - m.checkpoints[k].task_return
+                }
+                _ => f64::NAN,
+            }
+        })
+        .collect()
+}
+
 /// Mean and standard error over seeds of each seed's gain in checkpoint
 /// task return from 75% of its budget to the end.
 pub fn last_quarter_gain(metas: &[PolicyMeta]) -> (f64, f64) {
-    let s = summarize(metas.iter().map(|m| {
-        let steps: Vec<f64> = m.checkpoints.iter().map(|c| c.env_steps as f64).collect();
-        let at = |share| {
-            nearest_checkpoint(&steps, share).map_or(f64::NAN, |k| m.checkpoints[k].task_return)
-        };
-        at(1.0) - at(0.75)
-    }));
+    let s = summarize(seed_gains(metas));
     (s.mean, s.se)
+}
+
+/// A gain over the last quarter within this share of the final return
+/// (either way) is too small to matter: the run has levelled off.
+pub const LEVELLED_OFF_SHARE: f64 = 0.05;
+
+/// Whether a set of seeds' returns had stopped changing by the end of
+/// training, judged on the 95% interval of their last-quarter gain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ConvergenceVerdict {
+    /// The whole interval within ±[`LEVELLED_OFF_SHARE`] of the final return.
+    LevelledOff,
+    /// The whole interval above 0 (and not levelled off): more training
+    /// would likely help.
+    StillRising,
+    /// The whole interval below 0 (and not levelled off).
+    Falling,
+    /// The interval is too wide to tell.
+    Undecided,
+    /// A seed has no checkpoint curve (trained before curves existed), or
+    /// there are fewer than two seeds.
+    NoCurve,
+}
+
+impl ConvergenceVerdict {
+    pub fn text(self) -> &'static str {
+        match self {
+            ConvergenceVerdict::LevelledOff => "levelled off",
+            ConvergenceVerdict::StillRising => "still rising",
+            ConvergenceVerdict::Falling => "falling",
+            ConvergenceVerdict::Undecided => "undecided",
+            ConvergenceVerdict::NoCurve => "no curve",
+        }
+    }
+}
+
+/// How the seeds of one agent on one layout ended their training: what a
+/// sweep records of the policies it evaluates, for its report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainingConvergence {
+    pub layout: String,
+    pub agent: LearnedAgent,
+    pub seeds: usize,
+    /// Env steps per seed (the most of any seed).
+    pub env_steps: u64,
+    /// `None` with [`ConvergenceVerdict::NoCurve`].
+    pub figures: Option<GainFigures>,
+    pub verdict: ConvergenceVerdict,
+}
+
+/// The checkpoint task returns behind a [`ConvergenceVerdict`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GainFigures {
+    /// Mean and standard error over seeds of the last checkpoint's return.
+    pub final_return: f64,
+    pub final_return_se: f64,
+    /// Mean over seeds of the last-quarter gain, and its 95% interval.
+    pub gain: f64,
+    pub gain_lo: f64,
+    pub gain_hi: f64,
+}
+
+impl TrainingConvergence {
+    pub fn of(layout: &str, agent: LearnedAgent, metas: &[PolicyMeta]) -> Self {
+        let figures = GainFigures::of(metas);
+        Self {
+            layout: layout.to_string(),
+            agent,
+            seeds: metas.len(),
+            env_steps: metas.iter().map(|m| m.env_steps).max().unwrap_or(0),
+            figures,
+            verdict: figures.map_or(ConvergenceVerdict::NoCurve, |f| f.verdict()),
+        }
+    }
+}
+
+impl GainFigures {
+    /// `None` unless there are two seeds or more, each with a curve.
+    pub fn of(metas: &[PolicyMeta]) -> Option<Self> {
+        let curved = metas.len() >= 2 && metas.iter().all(|m| !m.checkpoints.is_empty());
+        let last = summarize(
+            metas
+                .iter()
+                .filter_map(|m| m.checkpoints.last().map(|c| c.task_return)),
+        );
+        let gains = seed_gains(metas);
+        let ConfidenceInterval { lo, hi } = t_interval(&gains, 0.95);
+        (curved && lo.is_finite() && hi.is_finite()).then(|| GainFigures {
+            final_return: last.mean,
+            final_return_se: last.se,
+            gain: summarize(gains).mean,
+            gain_lo: lo,
+            gain_hi: hi,
+        })
+    }
+
+    pub fn verdict(&self) -> ConvergenceVerdict {
+        let tolerance = LEVELLED_OFF_SHARE * self.final_return.abs();
+        if -tolerance <= self.gain_lo && self.gain_hi <= tolerance {
+            ConvergenceVerdict::LevelledOff
+        } else if self.gain_lo > 0.0 {
+            ConvergenceVerdict::StillRising
+        } else if self.gain_hi < 0.0 {
+            ConvergenceVerdict::Falling
+        } else {
+            ConvergenceVerdict::Undecided
+        }
+    }
 }
 
 /// Mean ± standard error over seeds of the checkpoint task return, per
@@ -98,20 +224,26 @@ pub fn convergence_table(
     writeln!(
         out,
         "\nConvergence: task (phase-3) return per shift of the argmax policy on the \
-         checkpoint episodes, mean ± SE over seeds, at shares of the budget; the last \
-         column is each seed's own gain over the last quarter, mean ± SE.\n"
+         checkpoint episodes, mean ± SE over seeds, at shares of the budget; then each \
+         seed's own gain over the last quarter, mean ± SE, and what its 95% interval says \
+         (levelled off: within ±5% of the final return).\n"
     )?;
     let shares: Vec<String> = CONVERGENCE_AT
         .iter()
         .map(|f| format!("{}%", f * 100.0))
         .collect();
-    writeln!(out, "| agent | {} | gain 75% → 100% |", shares.join(" | "))?;
-    writeln!(out, "|---|{}", "---:|".repeat(CONVERGENCE_AT.len() + 1))?;
+    writeln!(
+        out,
+        "| agent | {} | gain 75% → 100% | returns |",
+        shares.join(" | ")
+    )?;
+    writeln!(out, "|---|{}---|", "---:|".repeat(CONVERGENCE_AT.len() + 1))?;
     for Convergence {
         agent,
         seeds,
         curve,
         last_quarter_gain: (gain, gain_se),
+        verdict,
     } in curves
     {
         let steps: Vec<f64> = curve.iter().map(|p| p.env_steps).collect();
@@ -125,17 +257,18 @@ pub fn convergence_table(
             .collect();
         writeln!(
             out,
-            "| {} ({} seeds) | {} | {gain:+.1} ± {gain_se:.1} |",
+            "| {} ({} seeds) | {} | {gain:+.1} ± {gain_se:.1} | {} |",
             agent.name(),
             seeds,
-            cells.join(" | ")
+            cells.join(" | "),
+            verdict.text()
         )?;
     }
     for (name, value) in references {
         let cell = format!("{value:.1}");
         writeln!(
             out,
-            "| {name} | {} | |",
+            "| {name} | {} | | |",
             vec![cell; CONVERGENCE_AT.len()].join(" | ")
         )?;
     }
@@ -169,4 +302,97 @@ pub fn convergence_svg(
         &series,
         references,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ppo::trainer::Checkpoint;
+
+    /// A seed whose checkpoints every 1000 env steps score `returns`.
+    fn seed(returns: &[f64]) -> PolicyMeta {
+        let mut meta: PolicyMeta = serde_json::from_value(serde_json::json!({
+            "format": "bunkerlab-policy-v1", "crate_version": "0", "scenario": "test",
+            "training_hash": "", "layout": "2b1p", "containers": [], "observation_size": 0,
+            "agent": "ppo-cl", "seed": 0, "schedule": null, "hyperparameters": null,
+            "env_steps": 1000 * (returns.len() as u64 - 1), "wall_time_s": 0.0, "evaluation": {},
+        }))
+        .unwrap();
+        meta.checkpoints = returns
+            .iter()
+            .enumerate()
+            .map(|(k, &task_return)| Checkpoint {
+                env_steps: 1000 * k as u64,
+                phase: 1,
+                task_return,
+                overflow_rate: 0.0,
+                hits_hi: 0.0,
+                hits_lo: 0.0,
+            })
+            .collect();
+        meta
+    }
+
+    fn verdict(seeds: &[&[f64]]) -> ConvergenceVerdict {
+        let metas: Vec<PolicyMeta> = seeds.iter().map(|r| seed(r)).collect();
+        TrainingConvergence::of("2b1p", LearnedAgent::PpoCl, &metas).verdict
+    }
+
+    #[test]
+    fn the_last_quarter_gain_decides_whether_returns_levelled_off() {
+        // Checkpoints at 0..4000: the gain is the return at 4000 minus that at 3000.
+        let flat: [&[f64]; 3] = [
+            &[0.0, 20.0, 39.0, 40.0, 40.5],
+            &[0.0, 20.0, 39.0, 40.0, 40.0],
+            &[0.0, 20.0, 39.0, 40.0, 39.8],
+        ];
+        assert_eq!(verdict(&flat), ConvergenceVerdict::LevelledOff);
+        let rising: [&[f64]; 3] = [
+            &[0.0, 10.0, 20.0, 30.0, 40.0],
+            &[0.0, 10.0, 20.0, 30.0, 41.0],
+            &[0.0, 10.0, 20.0, 30.0, 39.0],
+        ];
+        assert_eq!(verdict(&rising), ConvergenceVerdict::StillRising);
+        let falling: [&[f64]; 3] = [
+            &[0.0, 10.0, 20.0, 40.0, 30.0],
+            &[0.0, 10.0, 20.0, 40.0, 31.0],
+            &[0.0, 10.0, 20.0, 40.0, 29.0],
+        ];
+        assert_eq!(verdict(&falling), ConvergenceVerdict::Falling);
+        let noisy: [&[f64]; 3] = [
+            &[0.0, 10.0, 20.0, 40.0, 50.0],
+            &[0.0, 10.0, 20.0, 40.0, 30.0],
+            &[0.0, 10.0, 20.0, 40.0, 42.0],
+        ];
+        assert_eq!(verdict(&noisy), ConvergenceVerdict::Undecided);
+        // One seed, or checkpoints too sparse for a 75% point before the last.
+        assert_eq!(verdict(&flat[..1]), ConvergenceVerdict::NoCurve);
+        assert_eq!(
+            verdict(&[&[0.0, 40.0], &[0.0, 41.0]]),
+            ConvergenceVerdict::NoCurve
+        );
+        assert_eq!(verdict(&[&[], &[]]), ConvergenceVerdict::NoCurve);
+    }
+
+    #[test]
+    fn the_figures_are_the_seeds_final_return_and_gain_with_a_t_interval() {
+        let metas = [
+            seed(&[0.0, 1.0, 2.0, 30.0, 40.0]),
+            seed(&[0.0, 1.0, 2.0, 30.0, 44.0]),
+        ];
+        let figures = TrainingConvergence::of("2b1p", LearnedAgent::PpoCl, &metas)
+            .figures
+            .unwrap();
+        // Gains 10 and 14: mean 12, SE 2, t(0.975, 1) = 12.706.
+        assert_eq!((figures.final_return, figures.final_return_se), (42.0, 2.0));
+        assert_eq!(figures.gain, 12.0);
+        assert!(
+            (figures.gain_lo - (12.0 - 12.7062 * 2.0)).abs() < 1e-3,
+            "{figures:?}"
+        );
+        assert!(
+            (figures.gain_hi - (12.0 + 12.7062 * 2.0)).abs() < 1e-3,
+            "{figures:?}"
+        );
+    }
 }

@@ -27,11 +27,13 @@ use serde::Serialize;
 use crate::agent_kind::SweepAgent;
 use crate::decision::{select, Assessment, Candidate, Sequential, Target, TargetCheck, Verdict};
 use crate::metrics::Metric;
+use crate::ppo::convergence::TrainingConvergence;
 use crate::report::format;
 use crate::rng::derive_seed;
 use crate::scenario::{RateInterval, Scenario, ThetaCriterion};
 use crate::stats::{
-    mean, nan_last, summarize, t_interval, ConfidenceInterval, Summary, CONFIDENCE_LEVEL,
+    mean, nan_last, pooled_ratio_ci, summarize, t_interval, ConfidenceInterval, Summary,
+    CONFIDENCE_LEVEL,
 };
 use crate::sweep::plan::{Choice, Completeness};
 use crate::sweep::{Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus};
@@ -63,15 +65,27 @@ pub fn select_seeds(scores: &[SeedScore]) -> Option<SeedChoice> {
     })
 }
 
-/// E.g. `overflow rate ≤ 0.050`.
+/// E.g. `overflow rate ≤ 0.050`; the collision target also in hours of
+/// queueing, e.g. `collision steps ≤ 5.0 (0.014 h of queueing)`.
 pub fn describe_target(target: Target, scenario: &Scenario) -> String {
     let metric = target.metric();
-    format!(
+    let limit = target.limit(&scenario.file.sizing);
+    let text = format!(
         "{} {} {}",
-        metric.label(),
+        metric.label(&scenario.volume_unit),
         target.relation(),
-        format::metric_value(metric, target.limit(&scenario.file.sizing))
-    )
+        format::metric_value(metric, limit)
+    );
+    match target {
+        Target::Collisions => format!(
+            "{text} ({} h of queueing)",
+            format::metric_value(
+                Metric::QueueHours,
+                limit * scenario.file.episode.dt / 3600.0
+            )
+        ),
+        _ => text,
+    }
 }
 
 /// Where the sequential evaluation of one answer on one layout stands.
@@ -312,8 +326,9 @@ pub struct MetricAnalysis {
 
 /// A metric's figure over shifts and its 95% interval: a sizing target's
 /// metric is estimated and bounded as the target is (a Wilson interval for
-/// the overflow rate, a bootstrap over shifts for pooled ratios), any other
-/// metric is a mean per shift with a Student-t interval. A metric that no
+/// the overflow rate, a bootstrap over shifts for pooled ratios), bales per
+/// press-hour is pooled as throughput is, any other metric is a mean per
+/// shift with a Student-t interval. A metric that no
 /// shift has below 0 (a count, a time) gets no interval below 0: the t
 /// interval's symmetry would put one there near 0 collision steps.
 pub fn figure(
@@ -348,6 +363,21 @@ fn unclamped_figure(
             target.estimate(shifts),
             target.interval(shifts, CONFIDENCE_LEVEL, rate, resamples, seed),
         ),
+        // Throughput in bales: the pooled ratio the throughput target uses.
+        None if metric == Metric::BaleThroughput => {
+            let pairs: Vec<(f64, f64)> = shifts
+                .iter()
+                .map(|s| (s.metric(Metric::Bales), s.metric(Metric::PressHours)))
+                .collect();
+            let (bales, hours) = pairs
+                .iter()
+                .fold((0.0, 0.0), |(b, h), &(sb, sh)| (b + sb, h + sh));
+            let estimate = if hours > 0.0 { bales / hours } else { f64::NAN };
+            (
+                estimate,
+                pooled_ratio_ci(&pairs, resamples, seed, CONFIDENCE_LEVEL),
+            )
+        }
         None => {
             let values: Vec<f64> = shifts.iter().map(|e| e.metric(metric)).collect();
             let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
@@ -456,6 +486,8 @@ pub struct AgentSizing {
 #[derive(Debug, Clone, PartialEq)]
 pub struct VariantAnalysis {
     pub name: String,
+    /// The roster's volume unit, which the tables and charts name.
+    pub volume_unit: String,
     /// By container count, then name.
     pub layouts: Vec<LayoutSize>,
     /// In [`SweepAgent`] order.
@@ -537,6 +569,8 @@ pub struct Analysis {
     /// Env steps per seed when the policies were trained on a shorter
     /// schedule than the scenario's (`sweep --train-budget`).
     pub training_budget: Option<u64>,
+    /// How the evaluated policies' training ended, per layout and agent.
+    pub training: Vec<TrainingConvergence>,
 }
 
 impl Analysis {
@@ -576,7 +610,14 @@ impl Analysis {
             completeness,
             policy_seeds: grid.seeds,
             training_budget: grid.training_budget,
+            training: Vec::new(),
         }
+    }
+
+    /// With how the evaluated policies' training ended (the store's record).
+    pub fn with_training(mut self, training: &[TrainingConvergence]) -> Self {
+        self.training = training.to_vec();
+        self
     }
 }
 
@@ -653,6 +694,7 @@ fn analyse_variant(
     }
     VariantAnalysis {
         name: name.to_string(),
+        volume_unit: scenario.volume_unit.clone(),
         layouts,
         agents,
         configs,

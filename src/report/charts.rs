@@ -54,29 +54,30 @@ pub(crate) fn variant_charts(
         variant: &variant.name,
         file_suffix,
     };
+    let unit = &scenario.volume_unit;
     let bars = [
         (
             "idle",
-            Metric::Idle,
+            Metric::IdleHours,
             "Press idle time",
-            "press idle time (steps per shift)",
+            "press idle time (hours per press and shift)".to_string(),
         ),
         (
             "volume",
             Metric::Volume,
             "Total volume processed",
-            "volume processed per shift (volume units)",
+            format!("volume processed per shift ({unit})"),
         ),
         (
             "safety",
             Metric::SafetyPct,
             "Safety-limit violations",
-            "empties above the critical limit (%)",
+            "empties above the critical limit (%)".to_string(),
         ),
     ];
     let mut throughput = Vec::new();
     for (stem, metric, title, y_label) in bars {
-        throughput.extend(layout_bars(variant, &namer, stem, metric, title, y_label)?);
+        throughput.extend(layout_bars(variant, &namer, stem, metric, title, &y_label)?);
     }
     throughput.extend(collisions_by_size(variant, &namer)?);
     Ok(VariantCharts {
@@ -268,7 +269,10 @@ fn sizing_chart(
                 Side::AtLeast => "lower",
             };
             Panel {
-                title: format!("{} ({end} bound)", target.metric().label()),
+                title: format!(
+                    "{} ({end} bound)",
+                    target.metric().label(&scenario.volume_unit)
+                ),
                 series: sized
                     .iter()
                     .map(|s| LineSeries {
@@ -357,7 +361,7 @@ fn threshold_charts(
                 });
             }
             grid.push(Panel {
-                title: metric.label().to_string(),
+                title: metric.label(&scenario.volume_unit),
                 series,
                 reference: target
                     .map(|t| target_line(t, scenario))

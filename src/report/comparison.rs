@@ -34,7 +34,7 @@ pub struct Study {
 }
 
 /// The metrics the comparison's tables show; `compare.csv` holds them all.
-const SHOWN: [Metric; 10] = [
+const SHOWN: [Metric; 11] = [
     Metric::Overflow,
     Metric::SafetyPct,
     Metric::Collisions,
@@ -42,7 +42,8 @@ const SHOWN: [Metric; 10] = [
     Metric::Throughput,
     Metric::HigherPeakPct,
     Metric::Volume,
-    Metric::Idle,
+    Metric::Bales,
+    Metric::IdleHours,
     Metric::Empties,
     Metric::InvalidRequests,
 ];
@@ -162,6 +163,17 @@ fn columns<'a>(studies: &'a [Study], analyses: &'a [Analysis]) -> anyhow::Result
             };
             if columns.iter().any(|c| c.label == label) {
                 bail!("two studies are both called `{label}`: give their folders different names");
+            }
+            if let Some(base) = columns
+                .first()
+                .filter(|c| c.variant.volume_unit != variant.volume_unit)
+            {
+                bail!(
+                    "`{label}` measures volume in {} and `{}` in {}: studies compare only in one volume unit",
+                    variant.volume_unit,
+                    base.label,
+                    base.variant.volume_unit
+                );
             }
             let mut layouts = Vec::new();
             for layout in &variant.layouts {
@@ -432,7 +444,10 @@ fn document<'a>(
             "pairing".into(),
             "shifts".into(),
         ]);
-        elements.push(Element::Heading(3, metric.label().to_string()));
+        elements.push(Element::Heading(
+            3,
+            metric.label(&columns[0].variant.volume_unit),
+        ));
         elements.push(Element::Table(Table { header, rows }));
     }
     elements
@@ -452,7 +467,10 @@ fn differences_chart(columns: &[Column], differences: &[Difference]) -> anyhow::
         .map(|target| {
             let metric = target.metric();
             Panel {
-                title: format!("{} (difference)", metric.label()),
+                title: format!(
+                    "{} (difference)",
+                    metric.label(&columns[0].variant.volume_unit)
+                ),
                 series: lines
                     .iter()
                     .map(|&(column, agent)| {

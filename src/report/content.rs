@@ -3,6 +3,7 @@
 
 use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::decision::{Looks, Target};
+use crate::ppo::convergence::LEVELLED_OFF_SHARE;
 use crate::report::analysis::{self, Analysis, VariantAnalysis};
 use crate::report::charts::{Chart, VariantCharts};
 use crate::report::format;
@@ -39,6 +40,7 @@ pub(crate) mod headings {
     pub const THETA_TABLE: &str = "Threshold study: every θ";
     pub const THROUGHPUT_TABLE: &str = "Throughput and press time: every layout";
     pub const TRACES: &str = "Sample volume traces";
+    pub const TRAINING: &str = "Training of the policies";
     pub const PROTOCOL: &str = "Published protocol: best and median seed";
     /// Before each variant's tables in full, after every variant's body.
     pub const APPENDIX: &str = "Appendix";
@@ -75,6 +77,7 @@ pub(crate) fn document<'a>(
     }
     summary_part(&mut elements, scenario, analysis, charts);
     elements.push(Element::Bullets(overview(scenario, analysis)));
+    training_part(&mut elements, analysis);
     sizing_part(&mut elements, scenario, analysis);
     for (index, (variant, charts)) in analysis.variants.iter().zip(charts).enumerate() {
         variant_part(&mut elements, scenario, variant, index == 0, charts);
@@ -133,11 +136,13 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
             criterion_text(file.sweep.theta_star),
         ),
         format!(
-            "Evaluation: fresh shifts of {} steps of {} s, looks after {} shifts, {:.2}% intervals at each look",
+            "Evaluation: fresh shifts of {} h ({} steps of {} s), looks after {} shifts, {:.2}% intervals at each look; volumes in {}",
+            format::number(file.episode.steps as f64 * file.episode.dt / 3600.0, 2),
             file.episode.steps,
             file.episode.dt,
             join(looks.sizes.iter().map(|n| n.to_string())),
             100.0 * looks.level(),
+            scenario.volume_unit,
         ),
         format!(
             "Statistics: {:.0}% intervals in the tables ({} for the overflow rate, a bootstrap over shifts from {} resamples for pooled ratios, Student's t for means); critical limit = higher peak + {}",
@@ -163,8 +168,9 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
             })
             .collect();
         lines.push(format!(
-            "Policies: trained on a shorter schedule than the scenario's, {budget} env steps per seed (the scenario's: {}); `bunkerlab models` says whether their returns had converged",
-            join(scheduled)
+            "Policies: trained on a shorter schedule than the scenario's, {budget} env steps per seed (the scenario's: {}); whether their returns had converged is under \"{}\"",
+            join(scheduled),
+            headings::TRAINING
         ));
     }
     if planned {
@@ -239,6 +245,25 @@ fn summary_part<'a>(
     );
 }
 
+/// Whether the learned agents' returns had stopped changing when their
+/// training ended: a policy still rising was judged before its best.
+fn training_part(elements: &mut Vec<Element>, analysis: &Analysis) {
+    let Some(table) = tables::training(&analysis.training) else {
+        return;
+    };
+    elements.push(Element::Heading(3, headings::TRAINING.into()));
+    elements.push(Element::Table(table));
+    elements.push(Element::Note(format!(
+        "Task (phase-3) return per shift of each seed's argmax policy on its checkpoint \
+         episodes during training: the last checkpoint's (mean ± SE over seeds) and each \
+         seed's own gain over the last quarter of its budget, mean and 95% interval over \
+         seeds. Levelled off: the whole interval within ±{:.0}% of the final return; still \
+         rising or falling: the whole interval above or below 0; otherwise undecided. A \
+         policy still rising would likely do better with a longer schedule.",
+        100.0 * LEVELLED_OFF_SHARE
+    )));
+}
+
 fn sizing_part(elements: &mut Vec<Element>, scenario: &Scenario, analysis: &Analysis) {
     let looks = Looks::new(&scenario.file.sizing);
     elements.push(Element::Heading(2, headings::SIZING.into()));
@@ -276,8 +301,8 @@ fn sizing_part(elements: &mut Vec<Element>, scenario: &Scenario, analysis: &Anal
 fn interval_note(scenario: &Scenario) -> String {
     format!(
         "Estimate [95% interval] over the evaluation shifts: the overflow rate with a {} \
-         interval; safety %, deviation %, throughput and higher-peak share pooled over shifts \
-         with a bootstrap over shifts (widened to the Wilson interval of the pooled counts for \
+         interval; safety %, deviation %, throughput (in volume and in bales per press-hour) \
+         and higher-peak share pooled over shifts with a bootstrap over shifts (widened to the Wilson interval of the pooled counts for \
          safety and higher-peak share); other figures as means per shift with a Student-t \
          interval.",
         rate_text(scenario.file.sizing.rate_interval)
@@ -301,11 +326,11 @@ fn variant_part<'a>(
     let interval_note = interval_note(scenario);
 
     section(elements, headings::DEPLOYED, &interval_note);
-    let deployed = tables::deployed_targets(variant);
-    if deployed.is_empty() {
-        elements.push(Element::Paragraph("No evaluation results.".into()));
-    }
-    elements.extend(deployed.into_iter().map(Element::Table));
+    push_tables(
+        elements,
+        tables::deployed_targets(variant),
+        "No evaluation results.",
+    );
 
     section(
         elements,
@@ -389,13 +414,11 @@ fn appendix_part<'a>(
             policy_seeds, interval_note
         ),
     );
-    let population = tables::population_targets(variant);
-    if population.is_empty() {
-        elements.push(Element::Paragraph(
-            "No learned agent in this variant.".into(),
-        ));
-    }
-    elements.extend(population.into_iter().map(Element::Table));
+    push_tables(
+        elements,
+        tables::population_targets(variant),
+        "No learned agent in this variant.",
+    );
 
     section(
         elements,
@@ -407,7 +430,7 @@ fn appendix_part<'a>(
     push_table(elements, tables::peaks(variant), &no_data(&PEAK_AGENTS));
 
     section(elements, headings::THROUGHPUT_TABLE, &interval_note);
-    push_table(elements, tables::throughput(variant), "No results.");
+    push_tables(elements, tables::throughput(variant), "No results.");
 
     section(
         elements,
@@ -435,11 +458,11 @@ fn appendix_part<'a>(
     );
     section(elements, headings::PROTOCOL, &seed_note);
     push_table(elements, tables::main(variant), &no_data(&MAIN_AGENTS));
-    let baselines = tables::baselines(variant);
-    if baselines.is_empty() {
-        elements.push(Element::Paragraph(no_data(&BASELINE_AGENTS)));
-    }
-    elements.extend(baselines.into_iter().map(Element::Table));
+    push_tables(
+        elements,
+        tables::baselines(variant),
+        &no_data(&BASELINE_AGENTS),
+    );
     elements.extend(charts.cv_theta.iter().map(Element::Chart));
 }
 
@@ -453,6 +476,13 @@ fn push_table(elements: &mut Vec<Element>, table: Option<Table>, missing: &str) 
         Some(table) => Element::Table(table),
         None => Element::Paragraph(missing.into()),
     });
+}
+
+fn push_tables(elements: &mut Vec<Element>, tables: Vec<Table>, missing: &str) {
+    if tables.is_empty() {
+        elements.push(Element::Paragraph(missing.into()));
+    }
+    elements.extend(tables.into_iter().map(Element::Table));
 }
 
 fn no_data(agents: &[SweepAgent]) -> String {

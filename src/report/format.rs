@@ -11,7 +11,12 @@ pub(crate) const MISSING: &str = "n/a";
 pub(crate) fn decimals(metric: Metric) -> usize {
     match metric {
         Metric::Overflow | Metric::RewardPerAction => 3,
-        Metric::DevPct | Metric::SafetyPct | Metric::CollisionsPer100 | Metric::PressHours => 2,
+        Metric::QueueHours => 3,
+        Metric::DevPct
+        | Metric::SafetyPct
+        | Metric::CollisionsPer100
+        | Metric::PressHours
+        | Metric::IdleHours => 2,
         _ => 1,
     }
 }

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::metrics::Metric;
+use crate::ppo::convergence::TrainingConvergence;
 use crate::report::analysis::{Analysis, LayoutEvaluation, SizingVerdict};
 use crate::scenario::{Scenario, SizingSettings};
 use crate::stats::CONFIDENCE_LEVEL;
@@ -19,6 +20,8 @@ struct SummaryFile<'a> {
     completeness: Completeness,
     /// The sweep's θ per variant, layout and override agent, chosen on tuning shifts.
     theta_star: Vec<ThetaStar<'a>>,
+    /// How the evaluated policies' training ended, per layout and agent.
+    training: &'a [TrainingConvergence],
     sizing: Vec<Sizing<'a>>,
     /// One object per variant, layout, agent and θ.
     summary: Vec<ConfigSummary<'a>>,
@@ -29,6 +32,10 @@ struct ScenarioInfo<'a> {
     name: &'a str,
     source: &'a str,
     hash: &'a str,
+    /// The unit of every volume figure.
+    volume_unit: &'a str,
+    /// Seconds per step: step counts (`idle`, `collisions`) times this / 3600 are hours.
+    step_seconds: f64,
 }
 
 #[derive(Serialize)]
@@ -155,6 +162,8 @@ pub(crate) fn summary(scenario: &Scenario, analysis: &Analysis) -> anyhow::Resul
             name: &file.name,
             source: &scenario.source,
             hash: &scenario.hash,
+            volume_unit: &scenario.volume_unit,
+            step_seconds: file.episode.dt,
         },
         protocol: Protocol {
             policy_seeds: file.evaluation.policy_seeds,
@@ -167,6 +176,7 @@ pub(crate) fn summary(scenario: &Scenario, analysis: &Analysis) -> anyhow::Resul
         targets: &file.sizing,
         completeness: analysis.completeness,
         theta_star,
+        training: &analysis.training,
         sizing,
         summary,
     };

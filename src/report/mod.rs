@@ -124,7 +124,8 @@ pub fn write_report(
         );
     }
     let trace_steps = options.trace_steps.unwrap_or((1, steps));
-    let analysis = Analysis::new(scenario, &results.grid, &results.episodes);
+    let analysis =
+        Analysis::new(scenario, &results.grid, &results.episodes).with_training(&results.training);
     anyhow::ensure!(
         analysis.completeness.is_complete() || options.incomplete == IncompleteStore::Mark,
         "the store holds part of its grid ({}); a report from it would answer from that part. \

@@ -4,6 +4,7 @@
 use crate::agent_kind::SweepAgent;
 use crate::decision::Verdict;
 use crate::metrics::Metric;
+use crate::ppo::convergence::TrainingConvergence;
 use crate::report::analysis::{
     Analysis, CellAnalysis, ConfigAnalysis, EvaluationState, LayoutSize, VariantAnalysis,
 };
@@ -40,14 +41,16 @@ const SAFETY_METRICS: [Metric; 2] = [Metric::Overflow, Metric::SafetyPct];
 /// The sizing targets' figures, split in two tables that fit a PDF page.
 const TARGET_METRICS: [Metric; 3] = [Metric::Overflow, Metric::SafetyPct, Metric::Collisions];
 const QUALITY_METRICS: [Metric; 3] = [Metric::DevPct, Metric::Throughput, Metric::HigherPeakPct];
-/// Throughput per press-hour beside the total volume: layouts with
-/// different numbers of presses compare on the first.
-const THROUGHPUT_METRICS: [Metric; 5] = [
-    Metric::Idle,
+/// Where a shift's hours go: the presses idle, pressing, and containers
+/// queueing for a press (collision steps in hours).
+const HOURS_METRICS: [Metric; 3] = [Metric::IdleHours, Metric::PressHours, Metric::QueueHours];
+/// Output per shift and per press-hour, in the roster's volume unit and in
+/// bales: layouts with different numbers of presses compare per press-hour.
+const OUTPUT_METRICS: [Metric; 4] = [
     Metric::Volume,
     Metric::Throughput,
-    Metric::Empties,
-    Metric::PressHours,
+    Metric::Bales,
+    Metric::BaleThroughput,
 ];
 const THETA_CURVE_METRICS: [Metric; 4] = [
     Metric::Collisions,
@@ -58,11 +61,11 @@ const THETA_CURVE_METRICS: [Metric; 4] = [
 
 /// Key columns, then one column per metric. Metric labels break over two
 /// lines so that a table fits the PDF page at its full font size.
-fn header(first: &[&str], metrics: &[Metric]) -> Vec<String> {
+fn header(first: &[&str], metrics: &[Metric], volume_unit: &str) -> Vec<String> {
     first
         .iter()
         .map(|s| s.to_string())
-        .chain(metrics.iter().map(|m| two_lines(m.label())))
+        .chain(metrics.iter().map(|m| two_lines(&m.label(volume_unit))))
         .collect()
 }
 
@@ -289,7 +292,11 @@ pub(crate) fn evaluated(
     })
     .collect::<Vec<Vec<String>>>();
     Table::new(
-        header(&["layout", "agent", "seed", "θ*", "shifts"], metrics),
+        header(
+            &["layout", "agent", "seed", "θ*", "shifts"],
+            metrics,
+            &variant.volume_unit,
+        ),
         rows,
     )
 }
@@ -310,10 +317,13 @@ pub(crate) fn population_targets(variant: &VariantAnalysis) -> Vec<Table> {
         .collect()
 }
 
-/// Idle time, volume, throughput, empties and press hours of every
-/// deployed policy.
-pub(crate) fn throughput(variant: &VariantAnalysis) -> Option<Table> {
-    evaluated(variant, Answer::Deployed, &THROUGHPUT_METRICS)
+/// Hours (idle, pressing, queueing) and output (per shift and per
+/// press-hour, in volume and in bales) of every deployed policy.
+pub(crate) fn throughput(variant: &VariantAnalysis) -> Vec<Table> {
+    [HOURS_METRICS.as_slice(), OUTPUT_METRICS.as_slice()]
+        .into_iter()
+        .filter_map(|metrics| evaluated(variant, Answer::Deployed, metrics))
+        .collect()
 }
 
 /// Best and median seed of `agents` under the published protocol, each
@@ -344,7 +354,14 @@ pub(crate) fn seed_protocol(
             .filter_map(move |(role, cell)| Some(row(layout, config, role, cell?)))
         })
         .collect();
-    Table::new(header(&["layout", "agent", "θ*", "seed"], metrics), rows)
+    Table::new(
+        header(
+            &["layout", "agent", "θ*", "seed"],
+            metrics,
+            &variant.volume_unit,
+        ),
+        rows,
+    )
 }
 
 /// PPO-CL and PPO-CL-CM: collisions, volume deviation, reward per action.
@@ -428,9 +445,61 @@ pub(crate) fn theta_curve(variant: &VariantAnalysis) -> Option<Table> {
             .collect()
         })
         .collect();
-    let mut columns = header(&["layout", "agent", "θ"], &THETA_CURVE_METRICS);
+    let mut columns = header(
+        &["layout", "agent", "θ"],
+        &THETA_CURVE_METRICS,
+        &variant.volume_unit,
+    );
     columns.push("θ*".to_string());
     Table::new(columns, rows)
+}
+
+/// Per layout and learned agent, how its seeds' training ended.
+pub(crate) fn training(training: &[TrainingConvergence]) -> Option<Table> {
+    let rows = training
+        .iter()
+        .map(|t| {
+            let (final_return, gain) = match &t.figures {
+                Some(f) => (
+                    format!(
+                        "{} ± {}",
+                        format::number(f.final_return, 1),
+                        format::number(f.final_return_se, 1)
+                    ),
+                    format!(
+                        "{}\n[{}, {}]",
+                        format::number(f.gain, 1),
+                        format::number(f.gain_lo, 1),
+                        format::number(f.gain_hi, 1)
+                    ),
+                ),
+                None => (format::MISSING.to_string(), format::MISSING.to_string()),
+            };
+            vec![
+                t.layout.clone(),
+                t.agent.name().to_string(),
+                t.seeds.to_string(),
+                t.env_steps.to_string(),
+                final_return,
+                gain,
+                t.verdict.text().to_string(),
+            ]
+        })
+        .collect();
+    Table::new(
+        [
+            "layout",
+            "agent",
+            "seeds",
+            "env steps\nper seed",
+            "final return",
+            "gain over the\nlast quarter",
+            "returns",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    )
 }
 
 #[cfg(test)]

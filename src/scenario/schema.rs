@@ -358,6 +358,10 @@ pub struct VariantSettings {
     /// Coefficient of variation of a per-episode lognormal `sigma` (0 = fixed).
     #[serde(default)]
     pub sigma_cv: f64,
+    /// A daily inflow profile: the fill drift's multiplier in each hour of
+    /// the shift, e.g. lower during breaks (empty = flat).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub drift_by_hour: Vec<f64>,
 }
 
 impl VariantSettings {
@@ -368,6 +372,7 @@ impl VariantSettings {
             sigma_scale: self.sigma_scale,
             mu_cv: self.mu_cv,
             sigma_cv: self.sigma_cv,
+            drift_by_hour: self.drift_by_hour.clone(),
         }
     }
 
@@ -378,6 +383,7 @@ impl VariantSettings {
             sigma_scale: 1.0,
             mu_cv: 0.0,
             sigma_cv: 0.0,
+            drift_by_hour: Vec::new(),
         }
     }
 }

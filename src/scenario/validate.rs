@@ -6,7 +6,9 @@
 
 use std::fmt;
 
-use super::schema::{LayoutEntry, PhaseSettings, PlannerSettings, RosterFile, ScenarioFile};
+use super::schema::{
+    EpisodeSettings, LayoutEntry, PhaseSettings, PlannerSettings, RosterFile, ScenarioFile,
+};
 use crate::agent_kind::BaselineKind;
 use crate::limits;
 
@@ -339,8 +341,34 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile) -> Vec<Violation> {
         c.positive(key("sigma_scale"), v.sigma_scale);
         c.non_negative(key("mu_cv"), v.mu_cv);
         c.non_negative(key("sigma_cv"), v.sigma_cv);
+        check_drift_by_hour(&mut c, &key("drift_by_hour"), &v.drift_by_hour, &s.episode);
     }
     c.violations
+}
+
+/// A daily inflow profile covers every hour of the shift, with a
+/// non-negative multiplier each and not all of them zero.
+fn check_drift_by_hour(c: &mut Checker, key: &str, profile: &[f64], episode: &EpisodeSettings) {
+    if profile.is_empty() {
+        return;
+    }
+    c.at_most_entries(key, profile.len(), limits::MAX_PROFILE_HOURS);
+    for (hour, &scale) in profile.iter().enumerate() {
+        c.non_negative(format!("{key}[{hour}]"), scale);
+    }
+    if profile.iter().all(|&scale| scale == 0.0) {
+        c.fail(key, "all zero", "at least one hour must have inflow");
+    }
+    let shift_hours = (episode.steps as f64 * episode.dt / 3600.0).ceil();
+    if (profile.len() as f64) < shift_hours {
+        c.fail(
+            key,
+            format!("{} hours", profile.len()),
+            &format!(
+                "one multiplier per hour of the shift: episode.steps × episode.dt is {shift_hours} hours"
+            ),
+        );
+    }
 }
 
 fn check_ppo(c: &mut Checker, s: &ScenarioFile) {

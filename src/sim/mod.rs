@@ -54,7 +54,25 @@ pub struct FillVariant {
     pub mu_cv: f64,
     /// Coefficient of variation of a per-episode lognormal `sigma` (0 = fixed).
     pub sigma_cv: f64,
+    /// The drift's multiplier in each hour of the shift (docs/model.md,
+    /// "Fill-rate variants"); empty = 1 throughout, and a run longer than
+    /// the list starts it again.
+    pub drift_by_hour: Vec<f64>,
 }
+
+impl FillVariant {
+    /// The drift's multiplier during step `t` of `dt` seconds: that of the
+    /// hour the step begins in.
+    pub fn drift_scale(&self, t: usize, dt: f64) -> f64 {
+        if self.drift_by_hour.is_empty() {
+            return 1.0;
+        }
+        let hour = (t as f64 * dt / SECONDS_PER_HOUR) as usize;
+        self.drift_by_hour[hour % self.drift_by_hour.len()]
+    }
+}
+
+const SECONDS_PER_HOUR: f64 = 3600.0;
 
 /// What happened in one step, besides the state change.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -125,14 +143,16 @@ impl Press {
 }
 
 /// One step of every container's fill random walk but the one just
-/// emptied: its drift plus its noise scale times the standard normal
-/// `z(i)`, never below empty. The simulator and the collision model's pair
+/// emptied: its drift times `drift_scale` (the hour's inflow, 1 when
+/// flat; a multiplication by 1 changes no bit) plus its noise scale times
+/// the standard normal `z(i)`, never below empty. The simulator and the collision model's pair
 /// data share it, so their facilities cannot drift apart. Inlined into
 /// `Env::step`, the hot loop: as a call it costs 5% more instructions.
 #[inline(always)]
 pub fn fill(
     volumes: &mut [f64],
     drift_per_step: &[f64],
+    drift_scale: f64,
     noise_per_step: &[f64],
     emptied: Option<usize>,
     mut z: impl FnMut(usize) -> f64,
@@ -140,7 +160,7 @@ pub fn fill(
     let rates = drift_per_step.iter().zip(noise_per_step);
     for (i, (volume, (drift, noise))) in volumes.iter_mut().zip(rates).enumerate() {
         if Some(i) != emptied {
-            *volume = (*volume + drift + noise * z(i)).max(0.0);
+            *volume = (*volume + drift * drift_scale + noise * z(i)).max(0.0);
         }
     }
 }
@@ -294,6 +314,7 @@ impl Env {
         fill(
             &mut self.volumes,
             &self.drift_per_step,
+            config.fill.drift_scale(self.t, config.dt),
             &self.noise_per_step,
             events.emptied.map(|(i, _)| i),
             |_| StandardNormal.sample(rng),

@@ -191,4 +191,7 @@ pub struct SweepResults {
     pub grid: super::grid::Grid,
     pub episodes: Vec<EpisodeRecord>,
     pub traces: Vec<TraceRecord>,
+    /// How the training of the evaluated policies ended (empty without
+    /// learned agents).
+    pub training: Vec<crate::ppo::convergence::TrainingConvergence>,
 }

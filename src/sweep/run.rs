@@ -23,7 +23,8 @@ use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
 use crate::metrics::Metric;
-use crate::ppo::artifacts::{load_policy, policy_dir, SeedFiles, TrainingSpec};
+use crate::ppo::artifacts::{load_policy, policy_dir, read_meta, SeedFiles, TrainingSpec};
+use crate::ppo::convergence::TrainingConvergence;
 use crate::ppo::seeds::SeedStatuses;
 use crate::progress::Bars;
 use crate::scenario::Scenario;
@@ -182,23 +183,28 @@ struct LayoutInputs {
     collision: Option<Arc<CollisionModel>>,
 }
 
+/// The inputs of every layout, and how the training of its policies ended.
 fn load_inputs(
     grid: &Grid,
     scenario: &Scenario,
     models: &Path,
-) -> anyhow::Result<BTreeMap<String, LayoutInputs>> {
+) -> anyhow::Result<(BTreeMap<String, LayoutInputs>, Vec<TrainingConvergence>)> {
     let mut inputs = BTreeMap::new();
+    let mut training = Vec::new();
     for (name, _) in &grid.layouts {
         let layout = Arc::new(scenario.layout(name)?);
         let facility = scenario.facility(&layout);
         let mut policies = BTreeMap::new();
         for agent in grid.learned_agents() {
             let dir = policy_dir(models, name, agent);
+            let mut metas = Vec::new();
             for seed in 0..grid.seeds {
                 let files = SeedFiles::new(&dir, seed);
                 let policy = load_policy(&files.weights, &layout, &facility, false)?;
                 policies.insert((agent, seed), Box::new(policy) as Box<dyn Policy>);
+                metas.push(read_meta(&files.meta)?);
             }
+            training.push(TrainingConvergence::of(name, agent, &metas));
         }
         let collision = if grid.uses_override() {
             Some(Arc::new(CollisionModel::load_for(
@@ -217,7 +223,7 @@ fn load_inputs(
             },
         );
     }
-    Ok(inputs)
+    Ok((inputs, training))
 }
 
 /// Runs `groups` to completion: their tuning cells, then their sequential
@@ -255,7 +261,8 @@ pub fn run_sweep(
         .map(|r| r.cell.id())
         .collect::<BTreeSet<_>>()
         .len();
-    let inputs = load_inputs(grid, scenario, &options.models_dir)?;
+    let (inputs, training) = load_inputs(grid, scenario, &options.models_dir)?;
+    store.record_training(&training)?;
     let configs: BTreeMap<String, Arc<EnvConfig>> = grid
         .variants
         .iter()

@@ -13,11 +13,12 @@ use super::grid::Grid;
 use super::integrity;
 use super::record::{CellKey, EpisodeRecord, Stage, SweepResults, TraceRecord};
 use crate::metrics::Metric;
+use crate::ppo::convergence::TrainingConvergence;
 use crate::scenario::Scenario;
 
 pub const STORE_FILE: &str = "results.sqlite";
 /// Bumped whenever the tables change; a store of another format is refused.
-const STORE_FORMAT: &str = "3";
+const STORE_FORMAT: &str = "4";
 
 /// The store of `dir`.
 pub fn store_path(dir: &Path) -> PathBuf {
@@ -209,6 +210,33 @@ impl Store {
             .with_context(|| format!("{}: missing `{key}`", self.path.display()))
     }
 
+    /// Records how the training of the sweep's policies ended, replacing
+    /// what an earlier run of the sweep recorded.
+    pub fn record_training(&self, training: &[TrainingConvergence]) -> anyhow::Result<()> {
+        self.connection
+            .execute(
+                "INSERT OR REPLACE INTO meta (key, value) VALUES ('training', ?1)",
+                params![serde_json::to_string(training)?],
+            )
+            .with_context(|| format!("{}: recording the training", self.path.display()))?;
+        Ok(())
+    }
+
+    /// What [`Store::record_training`] recorded; empty before a run loaded
+    /// its policies.
+    fn training(&self) -> anyhow::Result<Vec<TrainingConvergence>> {
+        let text: Option<String> = self
+            .connection
+            .query_row("SELECT value FROM meta WHERE key = 'training'", [], |row| {
+                row.get(0)
+            })
+            .optional()?;
+        text.map_or(Ok(Vec::new()), |text| {
+            serde_json::from_str(&text)
+                .with_context(|| format!("{}: unreadable `training`", self.path.display()))
+        })
+    }
+
     /// Ids of the cells already committed.
     pub fn finished_cells(&self) -> anyhow::Result<BTreeSet<String>> {
         let mut statement = self.connection.prepare("SELECT id FROM cells")?;
@@ -339,6 +367,7 @@ impl Store {
             grid: self.grid()?,
             episodes,
             traces,
+            training: self.training()?,
         };
         Ok((results, cells))
     }
@@ -454,6 +483,9 @@ impl Store {
             added += 1;
         }
         tx.commit()?;
+        if mine.training.is_empty() {
+            self.record_training(&theirs.training)?;
+        }
         Ok(added)
     }
 
@@ -462,7 +494,9 @@ impl Store {
         let contents = from.contents()?;
         let mut scenario = contents.scenario;
         scenario.source = from.meta("scenario_source")?;
-        Self::create(path, &scenario, &contents.grid)
+        let store = Self::create(path, &scenario, &contents.grid)?;
+        store.record_training(&contents.training)?;
+        Ok(store)
     }
 }
 
