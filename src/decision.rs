@@ -106,16 +106,7 @@ impl Target {
     /// shift (collisions). `NaN` where undefined.
     pub fn estimate<S: ShiftMetrics>(self, shifts: &[S]) -> f64 {
         match self.pooled() {
-            Some((num, den, scale)) => {
-                let (n, d) = shifts.iter().fold((0.0, 0.0), |(n, d), s| {
-                    (n + s.metric(num), d + s.metric(den))
-                });
-                if d > 0.0 {
-                    scale * n / d
-                } else {
-                    f64::NAN
-                }
-            }
+            Some(pooled) => pooled_estimate(shifts, pooled),
             None => mean(&values(shifts, self.metric())),
         }
     }
@@ -165,13 +156,7 @@ impl Target {
 
     /// Numerator, denominator and scale of a pooled ratio.
     fn pooled(self) -> Option<(Metric, Metric, f64)> {
-        match self {
-            Target::Safety => Some((Metric::SafetyViolations, Metric::Empties, 100.0)),
-            Target::Deviation => Some((Metric::Deviation, Metric::Volume, 100.0)),
-            Target::Throughput => Some((Metric::Volume, Metric::PressHours, 1.0)),
-            Target::HigherPeak => Some((Metric::HitsHi, Metric::Empties, 100.0)),
-            Target::Overflow | Target::Collisions => None,
-        }
+        self.metric().pooled_ratio()
     }
 
     /// A pooled ratio of event counts (safety violations or higher-peak
@@ -244,7 +229,7 @@ pub fn difference<S: ShiftMetrics>(
 ) -> (f64, ConfidenceInterval) {
     let paired = pairing == Pairing::Paired && a.len() == b.len();
     let target = Target::ALL.iter().copied().find(|t| t.metric() == metric);
-    let ci = match (target, target.and_then(Target::pooled)) {
+    let ci = match (target, metric.pooled_ratio()) {
         (Some(Target::Overflow), _) => {
             let overflowed = |s: &S| s.metric(Metric::Overflow) > 0.0;
             if paired {
@@ -264,12 +249,12 @@ pub fn difference<S: ShiftMetrics>(
                 newcombe_interval(count(a), count(b), level)
             }
         }
-        (Some(target), Some((num, den, scale))) => {
+        (_, Some((num, den, scale))) => {
             let parts = |s: &[S]| -> Vec<(f64, f64)> {
                 s.iter().map(|x| (x.metric(num), x.metric(den))).collect()
             };
             let (pa, pb) = (parts(a), parts(b));
-            let ci = if target.counts_events() {
+            let ci = if target.is_some_and(Target::counts_events) {
                 pooled_count_ratio_difference_ci(&pa, &pb, paired, resamples, seed, level)
             } else {
                 pooled_ratio_difference_ci(&pa, &pb, paired, resamples, seed, level)
@@ -289,9 +274,10 @@ pub fn difference<S: ShiftMetrics>(
         }
         _ => welch_interval(&values(a, metric), &values(b, metric), level),
     };
-    let figure = |s: &[S]| match target {
-        Some(target) => target.estimate(s),
-        None => mean(
+    let figure = |s: &[S]| match (target, metric.pooled_ratio()) {
+        (Some(target), _) => target.estimate(s),
+        (None, Some(pooled)) => pooled_estimate(s, pooled),
+        (None, None) => mean(
             &values(s, metric)
                 .into_iter()
                 .filter(|v| v.is_finite())
@@ -299,6 +285,22 @@ pub fn difference<S: ShiftMetrics>(
         ),
     };
     (figure(b) - figure(a), ci)
+}
+
+/// `scale` × Σ numerator / Σ denominator over `shifts` (a
+/// [`Metric::pooled_ratio`]); `NaN` when the denominator sums to 0.
+pub fn pooled_estimate<S: ShiftMetrics>(
+    shifts: &[S],
+    (num, den, scale): (Metric, Metric, f64),
+) -> f64 {
+    let (n, d) = shifts.iter().fold((0.0, 0.0), |(n, d), s| {
+        (n + s.metric(num), d + s.metric(den))
+    });
+    if d > 0.0 {
+        scale * n / d
+    } else {
+        f64::NAN
+    }
 }
 
 fn values<S: ShiftMetrics>(shifts: &[S], metric: Metric) -> Vec<f64> {

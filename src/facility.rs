@@ -92,6 +92,13 @@ pub struct FacilityRecord {
     pub containers: Vec<ContainerSpec>,
 }
 
+/// What [`FacilityRecord::refusal`] refuses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    Policy,
+    CollisionModel,
+}
+
 impl FacilityRecord {
     pub fn new(layout: &Layout, dt_s: f64) -> Self {
         Self {
@@ -100,6 +107,29 @@ impl FacilityRecord {
             dt_s,
             containers: layout.containers.clone(),
         }
+    }
+
+    /// Why a `kind` of model that recorded `recorded` may not run
+    /// `wanted`, or `None` when it may: policies and collision models are
+    /// refused in the same words.
+    pub fn refusal(recorded: Option<&Self>, wanted: &Self, kind: ModelKind) -> Option<String> {
+        let (made, made_for, recordable) = match kind {
+            ModelKind::Policy => ("trained", "trained on", "seeds trained with its settings"),
+            ModelKind::CollisionModel => ("made", "made for", "a model of its layout"),
+        };
+        let Some(own) = recorded else {
+            return Some(format!(
+                "it records no facility ({made} before models recorded theirs: `bunkerlab models --record-facility` records the scenario's in {recordable})"
+            ));
+        };
+        let differences = own.differences(wanted);
+        (!differences.is_empty()).then(|| {
+            format!(
+                "it was {made_for} another facility than layout `{}`: {}",
+                wanted.layout,
+                differences.join("; ")
+            )
+        })
     }
 
     /// How this record (a model's) differs from `wanted` (the facility it

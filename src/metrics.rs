@@ -234,6 +234,21 @@ impl Metric {
         Metric::Overrides,
     ];
 
+    /// Numerator, denominator and scale of a ratio that is pooled over
+    /// shifts (Σ numerator / Σ denominator) rather than averaged per shift:
+    /// a shift with few empties or press-hours then weighs as little as it
+    /// counts. `None` for any other metric.
+    pub fn pooled_ratio(self) -> Option<(Metric, Metric, f64)> {
+        match self {
+            Metric::SafetyPct => Some((Metric::SafetyViolations, Metric::Empties, 100.0)),
+            Metric::DevPct => Some((Metric::Deviation, Metric::Volume, 100.0)),
+            Metric::Throughput => Some((Metric::Volume, Metric::PressHours, 1.0)),
+            Metric::BaleThroughput => Some((Metric::Bales, Metric::PressHours, 1.0)),
+            Metric::HigherPeakPct => Some((Metric::HitsHi, Metric::Empties, 100.0)),
+            _ => None,
+        }
+    }
+
     /// The machine name, as in JSON, CSV and the result store.
     pub fn name(self) -> &'static str {
         match self {

@@ -251,10 +251,15 @@ fn a_trained_policy_runs_on_its_layout_and_is_refused_on_another() {
     // steps until its budget is reached, so one, one and two.
     assert_eq!(meta["env_steps"], 4 * 2048);
     assert!(meta["hyperparameters"]["gamma"].is_number() && meta["schedule"]["phases"].is_array());
-    // Checkpoints: before training and at the end (250k steps never came).
+    // Checkpoints: before training and after every rollout (250k steps
+    // never come; a schedule this short checkpoints every eighth of its
+    // budget, 768 steps, so after each rollout of 2048).
     let checkpoints = meta["checkpoints"].as_array().unwrap();
-    assert_eq!(checkpoints.len(), 2);
-    assert_eq!(checkpoints[1]["env_steps"], 4 * 2048);
+    let steps: Vec<u64> = checkpoints
+        .iter()
+        .map(|c| c["env_steps"].as_u64().unwrap())
+        .collect();
+    assert_eq!(steps, [0, 2048, 2 * 2048, 3 * 2048, 4 * 2048]);
     // One CSV row per update, every field a number of at most five
     // significant digits (the log is committed; more digits are noise).
     let mut log_text = String::new();

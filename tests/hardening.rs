@@ -22,7 +22,7 @@ use bunkerlab::sweep::{run_sweep, store_path, Grid, Store, SweepOptions};
 fn counts_beyond_their_limits_are_refused_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let here = dir.path();
-    let cases: [(&[&str], &str); 9] = [
+    let cases: [(&[&str], &str); 10] = [
         (
             &[
                 "simulate",
@@ -70,6 +70,10 @@ fn counts_beyond_their_limits_are_refused_before_any_work() {
                 "train", "--layout", "7b1p", "--agent", "ppo-cl", "--budget", "1", "--out", "m",
             ],
             "--budget 1: must be from 6144",
+        ),
+        (
+            &["sweep", "--agents", "ppo-cl", "--train-budget", "1"],
+            "--train-budget 1: must be from 6144",
         ),
         (
             &[

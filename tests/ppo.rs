@@ -174,12 +174,14 @@ fn ppo_cl_learns_a_two_container_layout() {
 
     let learned = PpoPolicy::new("ppo-cl".into(), Arc::new(trained.policy), false);
 
-    // Checkpoints: before training, at every 100k steps and at the end,
-    // each scoring the argmax policy's task return on the same episodes.
+    // Checkpoints: before training, after the rollout that crosses every
+    // 50k steps (100k would give fewer than 8 over 400k, so an eighth of
+    // the budget) and at the end, each scoring the argmax policy's task
+    // return on the same episodes.
     let steps: Vec<u64> = trained.checkpoints.iter().map(|c| c.env_steps).collect();
     let end = log.last().unwrap().env_steps;
     let mut expected = vec![0];
-    expected.extend((1..=end / 100_000).map(|k| (k * 100_000).div_ceil(2048) * 2048));
+    expected.extend((1..=end / 50_000).map(|k| (k * 50_000).div_ceil(2048) * 2048));
     if expected.last() != Some(&end) {
         expected.push(end);
     }

@@ -60,8 +60,6 @@ fn small_scenario(seed: u64) -> String {
     s = replace(s, "num_minibatches = 32", "num_minibatches = 4");
     s = replace(s, "eval_episodes = 50", "eval_episodes = 2");
     s = replace(s, "checkpoint_episodes = 16", "checkpoint_episodes = 2");
-    // Checkpoints at 0, 1024, ..., 4096: enough for a last-quarter gain.
-    s = replace(s, "checkpoint_every = 250_000", "checkpoint_every = 1024");
     s = s
         .replace("budget = 3_000_000", "budget = 1024")
         .replace("budget = 6_000_000", "budget = 2048")
@@ -171,7 +169,9 @@ fn the_store_and_report_say_how_training_ended(dir: &Path) {
         [("2b1p", "ppo-cl", 2, 4096), ("3b1p", "ppo-cl", 2, 4096)]
     );
     for t in &results.training {
-        let figures = t.figures.expect("checkpoints every 1024 steps give a gain");
+        let figures = t
+            .figures
+            .expect("a schedule of 4096 steps still checkpoints every 512");
         assert!(figures.gain_lo <= figures.gain && figures.gain <= figures.gain_hi);
         assert_eq!(t.verdict, figures.verdict());
         assert_ne!(t.verdict, ConvergenceVerdict::NoCurve);

@@ -90,15 +90,8 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         grid.seeds = seeds;
     }
     if let Some(budget) = args.train_budget {
-        for agent in grid.learned_agents() {
-            super::train::shorter_schedule(
-                &scenario,
-                &agent.schedule(&scenario),
-                budget,
-                "--train-budget",
-            )?;
-        }
-        grid.training_budget = Some(budget);
+        grid.set_training_budget(budget, &scenario)
+            .map_err(|why| anyhow::anyhow!("--train-budget {budget}: {why}"))?;
     }
     let mut groups = grid.groups();
     let all = groups.len();

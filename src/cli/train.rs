@@ -53,7 +53,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let seeds = parse_seeds(&args.seeds)?;
     let mut schedule = agent.schedule(&scenario);
     if let Some(budget) = args.budget {
-        schedule = shorter_schedule(&scenario, &schedule, budget, "--budget")?;
+        schedule = schedule
+            .shortened(budget, &scenario)
+            .map_err(|why| anyhow::anyhow!("--budget {budget}: {why}"))?;
     }
     let dir = args
         .out
@@ -98,26 +100,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &statuses.to_train(),
         &dir,
     )
-}
-
-/// `schedule` scaled to `budget` total steps (`flag` names the option in
-/// errors); the phases keep their proportions.
-pub(crate) fn shorter_schedule(
-    scenario: &Scenario,
-    schedule: &Schedule,
-    budget: u64,
-    flag: &str,
-) -> anyhow::Result<Schedule> {
-    // One rollout batch per phase at least, or a phase would see no update.
-    let batch = (scenario.file.ppo.num_envs * scenario.file.ppo.num_steps) as u64;
-    let least = batch * schedule.phases.len() as u64;
-    anyhow::ensure!(
-        (least..=limits::MAX_TRAINING_STEPS).contains(&budget),
-        "{flag} {budget}: must be from {least} (one batch of {batch} steps for each of the {} phases) to {}",
-        schedule.phases.len(),
-        limits::MAX_TRAINING_STEPS
-    );
-    Ok(schedule.with_total_budget(budget))
 }
 
 /// Trains `seeds` of `agent` on `layout` into `dir`, in parallel: first

@@ -12,7 +12,7 @@ use super::classifier::{fit, Classifier, Evaluation, GbtParams};
 use super::data::{Dataset, GenerationSettings};
 use super::features::{FeatureSet, MAX_FEATURES};
 use super::PairRisk;
-use crate::facility::FacilityRecord;
+use crate::facility::{FacilityRecord, ModelKind};
 use crate::render::chart::{lines, LineSeries};
 use crate::scenario::CollisionModelSettings;
 
@@ -170,21 +170,10 @@ impl CollisionModel {
             layout,
             layout
         );
-        match &model.facility {
-            None => anyhow::bail!(
-                "{} is refused: it records no facility (made before models recorded theirs: `bunkerlab models --record-facility` records the scenario's in a model of its layout)",
-                path.display()
-            ),
-            Some(own) => {
-                let differences = own.differences(facility);
-                ensure!(
-                    differences.is_empty(),
-                    "{} is refused: it was made for another facility than layout `{}`: {}",
-                    path.display(),
-                    layout,
-                    differences.join("; ")
-                );
-            }
+        if let Some(why) =
+            FacilityRecord::refusal(model.facility.as_ref(), facility, ModelKind::CollisionModel)
+        {
+            anyhow::bail!("{} is refused: {why}", path.display());
         }
         Ok(model)
     }

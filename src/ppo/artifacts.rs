@@ -21,7 +21,7 @@ use super::trainer::{Checkpoint, UpdateLog};
 use super::Schedule;
 use crate::agent::PpoPolicy;
 use crate::agent_kind::LearnedAgent;
-use crate::facility::{FacilityRecord, Layout};
+use crate::facility::{FacilityRecord, Layout, ModelKind};
 use crate::metrics::EpisodeSummaries;
 use crate::nn::{load_safetensors, save_safetensors, Mlp};
 use crate::scenario::Scenario;
@@ -181,22 +181,7 @@ impl PolicyMeta {
     /// Why this seed may not run `wanted`: it records another facility, or
     /// none; `None` when it was trained on this one.
     pub fn facility_mismatch(&self, wanted: &FacilityRecord) -> Option<String> {
-        match &self.facility {
-            None => Some(
-                "it records no facility (trained before models recorded theirs: `bunkerlab models --record-facility` records the scenario's in seeds trained with its settings)"
-                    .to_string(),
-            ),
-            Some(own) => {
-                let differences = own.differences(wanted);
-                (!differences.is_empty()).then(|| {
-                    format!(
-                        "it was trained on another facility than layout `{}`: {}",
-                        wanted.layout,
-                        differences.join("; ")
-                    )
-                })
-            }
-        }
+        FacilityRecord::refusal(self.facility.as_ref(), wanted, ModelKind::Policy)
     }
 }
 

@@ -68,6 +68,23 @@ impl Schedule {
     /// The same phases with every budget scaled so the total is `budget`
     /// (`--budget`: shorter studies keep the schedule's proportions). Every
     /// phase keeps at least one step, so none is skipped.
+    /// This schedule over `budget` env steps instead (see
+    /// [`Schedule::with_total_budget`]), refused (why) below one rollout
+    /// batch per phase, where a phase would see no update, or above
+    /// [`crate::limits::MAX_TRAINING_STEPS`].
+    pub fn shortened(&self, budget: u64, scenario: &Scenario) -> Result<Self, String> {
+        let batch = (scenario.file.ppo.num_envs * scenario.file.ppo.num_steps) as u64;
+        let least = batch * self.phases.len() as u64;
+        if !(least..=crate::limits::MAX_TRAINING_STEPS).contains(&budget) {
+            return Err(format!(
+                "must be from {least} (one batch of {batch} steps for each of the {} phases) to {}",
+                self.phases.len(),
+                crate::limits::MAX_TRAINING_STEPS
+            ));
+        }
+        Ok(self.with_total_budget(budget))
+    }
+
     pub fn with_total_budget(&self, budget: u64) -> Self {
         let total = self.total_budget().max(1) as f64;
         let mut phases = self.phases.clone();

@@ -61,6 +61,10 @@ pub struct Checkpoint {
     pub hits_lo: f64,
 }
 
+/// Checkpoints after the first, at least, over any schedule (when
+/// `ppo.checkpoint_every` is not 0): `checkpoint_every` shrinks to fit.
+pub const MIN_CHECKPOINTS: u64 = 8;
+
 /// The trained networks, their log and their checkpoints.
 pub struct Trained {
     pub policy: Mlp,
@@ -206,6 +210,11 @@ impl Trainer {
     /// Runs every phase of `schedule`; `progress(env_steps_so_far)` is
     /// called after each update.
     pub fn train(mut self, schedule: &Schedule, mut progress: impl FnMut(u64)) -> Trained {
+        // A short schedule (`--budget`, `sweep --train-budget`) still gets a
+        // curve whose last quarter tells whether the returns converged; the
+        // checkpoints only read the policy, so the weights do not change.
+        let most_apart = schedule.total_budget() / MIN_CHECKPOINTS;
+        self.settings.checkpoint_every = self.settings.checkpoint_every.min(most_apart.max(1));
         let batch = self.settings.num_envs * self.settings.num_steps;
         let mut rollout = Rollout::new(batch, self.observation_size);
         let mut log = Vec::new();

@@ -25,7 +25,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::agent_kind::SweepAgent;
-use crate::decision::{select, Assessment, Candidate, Sequential, Target, TargetCheck, Verdict};
+use crate::decision::{
+    pooled_estimate, select, Assessment, Candidate, Sequential, Target, TargetCheck, Verdict,
+};
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
 use crate::report::format;
@@ -326,9 +328,10 @@ pub struct MetricAnalysis {
 
 /// A metric's figure over shifts and its 95% interval: a sizing target's
 /// metric is estimated and bounded as the target is (a Wilson interval for
-/// the overflow rate, a bootstrap over shifts for pooled ratios), bales per
-/// press-hour is pooled as throughput is, any other metric is a mean per
-/// shift with a Student-t interval. A metric that no
+/// the overflow rate, a bootstrap over shifts for pooled ratios), another
+/// pooled ratio ([`Metric::pooled_ratio`], bales per press-hour) with a
+/// bootstrap over shifts, any other metric is a mean per shift with a
+/// Student-t interval. A metric that no
 /// shift has below 0 (a count, a time) gets no interval below 0: the t
 /// interval's symmetry would put one there near 0 collision steps.
 pub fn figure(
@@ -363,26 +366,25 @@ fn unclamped_figure(
             target.estimate(shifts),
             target.interval(shifts, CONFIDENCE_LEVEL, rate, resamples, seed),
         ),
-        // Throughput in bales: the pooled ratio the throughput target uses.
-        None if metric == Metric::BaleThroughput => {
-            let pairs: Vec<(f64, f64)> = shifts
-                .iter()
-                .map(|s| (s.metric(Metric::Bales), s.metric(Metric::PressHours)))
-                .collect();
-            let (bales, hours) = pairs
-                .iter()
-                .fold((0.0, 0.0), |(b, h), &(sb, sh)| (b + sb, h + sh));
-            let estimate = if hours > 0.0 { bales / hours } else { f64::NAN };
-            (
-                estimate,
-                pooled_ratio_ci(&pairs, resamples, seed, CONFIDENCE_LEVEL),
-            )
-        }
-        None => {
-            let values: Vec<f64> = shifts.iter().map(|e| e.metric(metric)).collect();
-            let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-            (mean(&finite), t_interval(&finite, CONFIDENCE_LEVEL))
-        }
+        None => match metric.pooled_ratio() {
+            Some(pooled @ (num, den, scale)) => {
+                let pairs: Vec<(f64, f64)> = shifts
+                    .iter()
+                    .map(|s| (s.metric(num), s.metric(den)))
+                    .collect();
+                let ci = pooled_ratio_ci(&pairs, resamples, seed, CONFIDENCE_LEVEL);
+                let scaled = ConfidenceInterval {
+                    lo: scale * ci.lo,
+                    hi: scale * ci.hi,
+                };
+                (pooled_estimate(shifts, pooled), scaled)
+            }
+            None => {
+                let values: Vec<f64> = shifts.iter().map(|e| e.metric(metric)).collect();
+                let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+                (mean(&finite), t_interval(&finite, CONFIDENCE_LEVEL))
+            }
+        },
     }
 }
 

@@ -76,6 +76,16 @@ impl Grid {
         })
     }
 
+    /// Trains the grid's policies with `budget` env steps per seed, if every
+    /// learned agent's schedule can be shortened to it (why not, if not).
+    pub fn set_training_budget(&mut self, budget: u64, scenario: &Scenario) -> Result<(), String> {
+        for agent in self.learned_agents() {
+            agent.schedule(scenario).shortened(budget, scenario)?;
+        }
+        self.training_budget = Some(budget);
+        Ok(())
+    }
+
     /// The schedule the grid's policies of `agent` are trained with: the
     /// scenario's, scaled to the grid's training budget if it has one.
     pub fn schedule(&self, agent: LearnedAgent, scenario: &Scenario) -> Schedule {
