@@ -135,20 +135,8 @@ impl Target {
                     RateInterval::ClopperPearson => clopper_pearson_interval(events, trials, level),
                 }
             }
-            (_, Some((num, den, scale))) => {
-                let pairs: Vec<(f64, f64)> = shifts
-                    .iter()
-                    .map(|s| (s.metric(num), s.metric(den)))
-                    .collect();
-                let ci = if self.counts_events() {
-                    pooled_count_ratio_ci(&pairs, resamples, seed, level)
-                } else {
-                    pooled_ratio_ci(&pairs, resamples, seed, level)
-                };
-                ConfidenceInterval {
-                    lo: scale * ci.lo,
-                    hi: scale * ci.hi,
-                }
+            (_, Some(pooled)) => {
+                pooled_interval(shifts, pooled, self.counts_events(), level, resamples, seed)
             }
             (_, None) => t_interval(&values(shifts, self.metric()), level),
         }
@@ -300,6 +288,32 @@ pub fn pooled_estimate<S: ShiftMetrics>(
         scale * n / d
     } else {
         f64::NAN
+    }
+}
+
+/// The bootstrap interval over whole shifts of a pooled ratio; one of
+/// event counts (`counts_events`) is widened so that it never collapses at
+/// zero events.
+pub fn pooled_interval<S: ShiftMetrics>(
+    shifts: &[S],
+    (num, den, scale): (Metric, Metric, f64),
+    counts_events: bool,
+    level: f64,
+    resamples: usize,
+    seed: u64,
+) -> ConfidenceInterval {
+    let pairs: Vec<(f64, f64)> = shifts
+        .iter()
+        .map(|s| (s.metric(num), s.metric(den)))
+        .collect();
+    let ci = if counts_events {
+        pooled_count_ratio_ci(&pairs, resamples, seed, level)
+    } else {
+        pooled_ratio_ci(&pairs, resamples, seed, level)
+    };
+    ConfidenceInterval {
+        lo: scale * ci.lo,
+        hi: scale * ci.hi,
     }
 }
 

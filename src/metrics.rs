@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::facility::Layout;
 use crate::reward::{RewardParams, RewardPhase};
-use crate::sim::{EnvConfig, Step};
+use crate::sim::{hours, EnvConfig, Step, SECONDS_PER_HOUR};
 use crate::stats::{summarize, Summary};
 
 /// Counts of one evaluation episode, fed step by step.
@@ -129,14 +129,14 @@ impl EpisodeMetrics {
     pub fn value(&self, metric: Metric) -> f64 {
         let ratio = |num: f64, den: f64| if den > 0.0 { num / den } else { f64::NAN };
         let empties = self.empties as f64;
-        let hours = |steps: usize| steps as f64 * self.step_seconds / SECONDS_PER_HOUR;
+        let step_hours = |steps: usize| hours(steps as f64, self.step_seconds);
         let press_hours = self.press_seconds / SECONDS_PER_HOUR;
         match metric {
             Metric::Steps => self.steps as f64,
             Metric::Idle => self.idle_press_steps as f64 / self.presses as f64,
-            Metric::IdleHours => hours(self.idle_press_steps) / self.presses as f64,
+            Metric::IdleHours => step_hours(self.idle_press_steps) / self.presses as f64,
             Metric::Collisions => self.collisions as f64,
-            Metric::QueueHours => hours(self.collisions),
+            Metric::QueueHours => step_hours(self.collisions),
             Metric::CollisionsPer100 => 100.0 * ratio(self.collisions as f64, self.steps as f64),
             Metric::Empties => empties,
             Metric::Volume => self.volume,
@@ -158,8 +158,6 @@ impl EpisodeMetrics {
         }
     }
 }
-
-const SECONDS_PER_HOUR: f64 = 3600.0;
 
 /// Anything that holds one shift's metrics: what the decision rules read.
 pub trait ShiftMetrics {

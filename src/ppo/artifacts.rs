@@ -358,6 +358,16 @@ pub fn load_policy(
     facility: &FacilityRecord,
     sample: bool,
 ) -> anyhow::Result<PpoPolicy> {
+    load_policy_and_meta(path, layout, facility, sample).map(|(policy, _)| policy)
+}
+
+/// [`load_policy`], with the sidecar it read (its training record).
+pub fn load_policy_and_meta(
+    path: &Path,
+    layout: &Layout,
+    facility: &FacilityRecord,
+    sample: bool,
+) -> anyhow::Result<(PpoPolicy, PolicyMeta)> {
     let meta_path = sidecar(path);
     let meta = read_meta(&meta_path).with_context(|| {
         format!(
@@ -408,11 +418,8 @@ pub fn load_policy(
     let seed = metadata
         .get("seed")
         .map_or(String::new(), |s| format!("/seed{s}"));
-    Ok(PpoPolicy::new(
-        format!("{agent}{seed}"),
-        Arc::new(network),
-        sample,
-    ))
+    let policy = PpoPolicy::new(format!("{agent}{seed}"), Arc::new(network), sample);
+    Ok((policy, meta))
 }
 
 /// Reads a seed's metadata JSON.

@@ -47,8 +47,7 @@ impl Convergence {
                 seeds: metas.len(),
                 curve: mean_curve(metas),
                 last_quarter_gain: last_quarter_gain(metas),
-                verdict: GainFigures::of(metas)
-                    .map_or(ConvergenceVerdict::NoCurve, |f| f.verdict()),
+                verdict: ConvergenceVerdict::of(GainFigures::of(metas)),
             })
     }
 }
@@ -112,6 +111,11 @@ pub enum ConvergenceVerdict {
 }
 
 impl ConvergenceVerdict {
+    /// The verdict of a set of seeds' figures, if they have any.
+    pub fn of(figures: Option<GainFigures>) -> Self {
+        figures.map_or(ConvergenceVerdict::NoCurve, |f| f.verdict())
+    }
+
     pub fn text(self) -> &'static str {
         match self {
             ConvergenceVerdict::LevelledOff => "levelled off",
@@ -158,7 +162,7 @@ impl TrainingConvergence {
             seeds: metas.len(),
             env_steps: metas.iter().map(|m| m.env_steps).max().unwrap_or(0),
             figures,
-            verdict: figures.map_or(ConvergenceVerdict::NoCurve, |f| f.verdict()),
+            verdict: ConvergenceVerdict::of(figures),
         }
     }
 }

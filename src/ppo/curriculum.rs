@@ -65,9 +65,6 @@ impl Schedule {
         self.phases.iter().map(|p| p.budget).sum()
     }
 
-    /// The same phases with every budget scaled so the total is `budget`
-    /// (`--budget`: shorter studies keep the schedule's proportions). Every
-    /// phase keeps at least one step, so none is skipped.
     /// This schedule over `budget` env steps instead (see
     /// [`Schedule::with_total_budget`]), refused (why) below one rollout
     /// batch per phase, where a phase would see no update, or above
@@ -85,6 +82,9 @@ impl Schedule {
         Ok(self.with_total_budget(budget))
     }
 
+    /// The same phases with every budget scaled so the total is `budget`
+    /// (`--budget`: shorter studies keep the schedule's proportions). Every
+    /// phase keeps at least one step, so none is skipped.
     pub fn with_total_budget(&self, budget: u64) -> Self {
         let total = self.total_budget().max(1) as f64;
         let mut phases = self.phases.clone();

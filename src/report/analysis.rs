@@ -26,16 +26,17 @@ use serde::Serialize;
 
 use crate::agent_kind::SweepAgent;
 use crate::decision::{
-    pooled_estimate, select, Assessment, Candidate, Sequential, Target, TargetCheck, Verdict,
+    pooled_estimate, pooled_interval, select, Assessment, Candidate, Sequential, Target,
+    TargetCheck, Verdict,
 };
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
 use crate::report::format;
 use crate::rng::derive_seed;
 use crate::scenario::{RateInterval, Scenario, ThetaCriterion};
+use crate::sim::hours;
 use crate::stats::{
-    mean, nan_last, pooled_ratio_ci, summarize, t_interval, ConfidenceInterval, Summary,
-    CONFIDENCE_LEVEL,
+    mean, nan_last, summarize, t_interval, ConfidenceInterval, Summary, CONFIDENCE_LEVEL,
 };
 use crate::sweep::plan::{Choice, Completeness};
 use crate::sweep::{Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus};
@@ -81,10 +82,7 @@ pub fn describe_target(target: Target, scenario: &Scenario) -> String {
     match target {
         Target::Collisions => format!(
             "{text} ({} h of queueing)",
-            format::metric_value(
-                Metric::QueueHours,
-                limit * scenario.file.episode.dt / 3600.0
-            )
+            format::metric_value(Metric::QueueHours, hours(limit, scenario.file.episode.dt))
         ),
         _ => text,
     }
@@ -367,18 +365,10 @@ fn unclamped_figure(
             target.interval(shifts, CONFIDENCE_LEVEL, rate, resamples, seed),
         ),
         None => match metric.pooled_ratio() {
-            Some(pooled @ (num, den, scale)) => {
-                let pairs: Vec<(f64, f64)> = shifts
-                    .iter()
-                    .map(|s| (s.metric(num), s.metric(den)))
-                    .collect();
-                let ci = pooled_ratio_ci(&pairs, resamples, seed, CONFIDENCE_LEVEL);
-                let scaled = ConfidenceInterval {
-                    lo: scale * ci.lo,
-                    hi: scale * ci.hi,
-                };
-                (pooled_estimate(shifts, pooled), scaled)
-            }
+            Some(pooled) => (
+                pooled_estimate(shifts, pooled),
+                pooled_interval(shifts, pooled, false, CONFIDENCE_LEVEL, resamples, seed),
+            ),
             None => {
                 let values: Vec<f64> = shifts.iter().map(|e| e.metric(metric)).collect();
                 let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();

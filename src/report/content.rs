@@ -9,6 +9,7 @@ use crate::report::charts::{Chart, VariantCharts};
 use crate::report::format;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
 use crate::scenario::{RateInterval, Scenario, ThetaCriterion};
+use crate::sim::hours;
 use crate::stats::CONFIDENCE_LEVEL;
 
 /// One piece of report content.
@@ -137,7 +138,7 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
         ),
         format!(
             "Evaluation: fresh shifts of {} h ({} steps of {} s), looks after {} shifts, {:.2}% intervals at each look; volumes in {}",
-            format::number(file.episode.steps as f64 * file.episode.dt / 3600.0, 2),
+            format::number(hours(file.episode.steps as f64, file.episode.dt), 2),
             file.episode.steps,
             file.episode.dt,
             join(looks.sizes.iter().map(|n| n.to_string())),
@@ -302,9 +303,9 @@ fn interval_note(scenario: &Scenario) -> String {
     format!(
         "Estimate [95% interval] over the evaluation shifts: the overflow rate with a {} \
          interval; safety %, deviation %, throughput (in volume and in bales per press-hour) \
-         and higher-peak share pooled over shifts with a bootstrap over shifts (widened to the Wilson interval of the pooled counts for \
-         safety and higher-peak share); other figures as means per shift with a Student-t \
-         interval.",
+         and higher-peak share pooled over shifts with a bootstrap over shifts (widened to \
+         the Wilson interval of the pooled counts for safety and higher-peak share); other \
+         figures as means per shift with a Student-t interval.",
         rate_text(scenario.file.sizing.rate_interval)
     )
 }

@@ -11,6 +11,7 @@ use super::schema::{
 };
 use crate::agent_kind::BaselineKind;
 use crate::limits;
+use crate::sim::hours;
 
 /// One broken rule.
 #[derive(Debug, Clone, PartialEq)]
@@ -359,7 +360,7 @@ fn check_drift_by_hour(c: &mut Checker, key: &str, profile: &[f64], episode: &Ep
     if profile.iter().all(|&scale| scale == 0.0) {
         c.fail(key, "all zero", "at least one hour must have inflow");
     }
-    let shift_hours = (episode.steps as f64 * episode.dt / 3600.0).ceil();
+    let shift_hours = hours(episode.steps as f64, episode.dt).ceil();
     if (profile.len() as f64) < shift_hours {
         c.fail(
             key,

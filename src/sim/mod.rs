@@ -72,7 +72,12 @@ impl FillVariant {
     }
 }
 
-const SECONDS_PER_HOUR: f64 = 3600.0;
+pub const SECONDS_PER_HOUR: f64 = 3600.0;
+
+/// The hours `steps` steps of `step_seconds` each last.
+pub fn hours(steps: f64, step_seconds: f64) -> f64 {
+    steps * step_seconds / SECONDS_PER_HOUR
+}
 
 /// What happened in one step, besides the state change.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

@@ -23,7 +23,7 @@ use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
 use crate::metrics::Metric;
-use crate::ppo::artifacts::{load_policy, policy_dir, read_meta, SeedFiles, TrainingSpec};
+use crate::ppo::artifacts::{load_policy_and_meta, policy_dir, SeedFiles, TrainingSpec};
 use crate::ppo::convergence::TrainingConvergence;
 use crate::ppo::seeds::SeedStatuses;
 use crate::progress::Bars;
@@ -200,9 +200,10 @@ fn load_inputs(
             let mut metas = Vec::new();
             for seed in 0..grid.seeds {
                 let files = SeedFiles::new(&dir, seed);
-                let policy = load_policy(&files.weights, &layout, &facility, false)?;
+                let (policy, meta) =
+                    load_policy_and_meta(&files.weights, &layout, &facility, false)?;
                 policies.insert((agent, seed), Box::new(policy) as Box<dyn Policy>);
-                metas.push(read_meta(&files.meta)?);
+                metas.push(meta);
             }
             training.push(TrainingConvergence::of(name, agent, &metas));
         }

@@ -201,13 +201,18 @@ impl Store {
     }
 
     fn meta(&self, key: &str) -> anyhow::Result<String> {
+        self.optional_meta(key)?
+            .with_context(|| format!("{}: missing `{key}`", self.path.display()))
+    }
+
+    /// A `meta` value that older runs may not have written.
+    fn optional_meta(&self, key: &str) -> anyhow::Result<Option<String>> {
         self.connection
             .query_row("SELECT value FROM meta WHERE key = ?1", [key], |row| {
                 row.get(0)
             })
             .optional()
-            .with_context(|| format!("{}: unreadable `{key}`", self.path.display()))?
-            .with_context(|| format!("{}: missing `{key}`", self.path.display()))
+            .with_context(|| format!("{}: unreadable `{key}`", self.path.display()))
     }
 
     /// Records how the training of the sweep's policies ended, replacing
@@ -225,16 +230,11 @@ impl Store {
     /// What [`Store::record_training`] recorded; empty before a run loaded
     /// its policies.
     fn training(&self) -> anyhow::Result<Vec<TrainingConvergence>> {
-        let text: Option<String> = self
-            .connection
-            .query_row("SELECT value FROM meta WHERE key = 'training'", [], |row| {
-                row.get(0)
+        self.optional_meta("training")?
+            .map_or(Ok(Vec::new()), |text| {
+                serde_json::from_str(&text)
+                    .with_context(|| format!("{}: unreadable `training`", self.path.display()))
             })
-            .optional()?;
-        text.map_or(Ok(Vec::new()), |text| {
-            serde_json::from_str(&text)
-                .with_context(|| format!("{}: unreadable `training`", self.path.display()))
-        })
     }
 
     /// Ids of the cells already committed.
