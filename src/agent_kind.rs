@@ -73,40 +73,19 @@ impl LearnedAgent {
 
 /// An agent of the sweep. The declaration order is the order in which
 /// tables and legends list agents.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Hash,
-    PartialOrd,
-    Ord,
-    Serialize,
-    Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
 pub enum SweepAgent {
-    #[value(name = "greedy-high")]
     GreedyHigh,
-    #[value(name = "greedy-dual")]
     GreedyDual,
-    #[value(name = "naive-ppo")]
     NaivePpo,
-    #[value(name = "ppo-cl")]
     PpoCl,
     /// PPO-CL wrapped in the collision-model override.
-    #[value(name = "ppo-cl-cm")]
     PpoClCm,
-    #[value(name = "greedy-high+cm")]
     GreedyHighCm,
-    #[value(name = "greedy-dual+cm")]
     GreedyDualCm,
     /// The online Monte Carlo planner over the scenario's `[planner]` base rule.
-    #[value(name = "mc-planner")]
     McPlanner,
-    #[value(name = "mc-planner+cm")]
     McPlannerCm,
 }
 
@@ -245,8 +224,6 @@ mod tests {
             let json = serde_json::to_string(&agent).unwrap();
             assert_eq!(json, format!("\"{}\"", agent.name()));
             assert_eq!(serde_json::from_str::<SweepAgent>(&json).unwrap(), agent);
-            let value = clap::ValueEnum::to_possible_value(&agent).unwrap();
-            assert_eq!(value.get_name(), agent.name());
         }
         let error = "ppo".parse::<SweepAgent>().unwrap_err().to_string();
         assert!(

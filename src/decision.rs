@@ -205,7 +205,7 @@ impl Pairing {
 /// pooled ratio (widened to Newcombe's interval of the pooled counts for a
 /// ratio of event counts), Student's t of the paired differences or
 /// Welch's interval for a mean per shift. With [`Pairing::Paired`], `a[i]`
-/// and `b[i]` are the same shift.
+/// and `b[i]` are the same shift (so `a` and `b` are as long).
 pub fn difference<S: ShiftMetrics>(
     metric: Metric,
     a: &[S],
@@ -215,7 +215,13 @@ pub fn difference<S: ShiftMetrics>(
     resamples: usize,
     seed: u64,
 ) -> (f64, ConfidenceInterval) {
-    let paired = pairing == Pairing::Paired && a.len() == b.len();
+    let paired = pairing == Pairing::Paired;
+    assert!(
+        !paired || a.len() == b.len(),
+        "paired sets of shifts have one shift each per facility seed: {} and {}",
+        a.len(),
+        b.len()
+    );
     let target = Target::ALL.iter().copied().find(|t| t.metric() == metric);
     let ci = match (target, metric.pooled_ratio()) {
         (Some(Target::Overflow), _) => {

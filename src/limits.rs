@@ -64,6 +64,8 @@ pub const MAX_EVAL_EPISODES: u64 = 100_000;
 pub const MAX_TRAINING_STEPS: u64 = 10_000_000_000;
 /// Environment steps per thread of `bench` [5,000,000].
 pub const MAX_BENCH_STEPS: u64 = 10_000_000_000;
+/// Measurements per figure of `bench`, `--repeat` [5].
+pub const MAX_BENCH_REPEAT: u64 = 1_000;
 /// Worker threads, `--jobs` (0 is refused: leave the flag out for all cores).
 pub const MAX_JOBS: usize = 256;
 /// Bytes of a model file (policy weights, collision model) read into memory.

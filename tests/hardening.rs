@@ -22,7 +22,7 @@ use bunkerlab::sweep::{run_sweep, store_path, Grid, Store, SweepOptions};
 fn counts_beyond_their_limits_are_refused_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let here = dir.path();
-    let cases: [(&[&str], &str); 10] = [
+    let cases: [(&[&str], &str); 11] = [
         (
             &[
                 "simulate",
@@ -94,6 +94,7 @@ fn counts_beyond_their_limits_are_refused_before_any_work() {
             "seed 1 is named twice",
         ),
         (&["bench", "--steps", "0"], "--steps 0: must be from 1"),
+        (&["bench", "--repeat", "0"], "--repeat 0: must be from 1"),
     ];
     for (args, expected) in cases {
         refused(bunkerlab(here, args), expected);

@@ -26,6 +26,10 @@ pub struct Args {
     /// Environment steps per measurement and thread.
     #[arg(long, default_value_t = 5_000_000)]
     steps: u64,
+    /// Measurements per figure: the speed of this kind of machine varies
+    /// from run to run, so the table gives the best and the median.
+    #[arg(long, default_value_t = 5)]
+    repeat: u64,
     /// Measure PPO training instead: env steps/s (rollout + update) on
     /// `--layout` with the scenario's hyperparameters, one seed and two in
     /// parallel.
@@ -70,15 +74,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return bench_override(&scenario, &args, model);
     }
     crate::limits::check_flag("--steps", args.steps, 1, crate::limits::MAX_BENCH_STEPS)?;
+    crate::limits::check_flag("--repeat", args.repeat, 1, crate::limits::MAX_BENCH_REPEAT)?;
     let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     let threads = rayon::current_num_threads();
     println!(
-        "environment steps per second ({} steps per thread; all cores = {threads} threads)",
-        args.steps
+        "environment steps per second ({} steps per thread and measurement; best and median of {}; all cores = {threads} threads)",
+        args.steps, args.repeat
     );
     println!(
-        "{:<8} {:<12} {:>16} {:>16}",
-        "layout", "policy", "1 thread", "all cores"
+        "{:<8} {:<12} {:>14} {:>14} {:>14} {:>14}",
+        "layout", "policy", "1 thread best", "1 thread med.", "all cores best", "all cores med."
     );
     let layouts = match &args.layout {
         Some(name) => vec![scenario.layout(name)?],
@@ -87,18 +92,46 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for layout in layouts {
         let layout = Arc::new(layout);
         for kind in [BaselineKind::Random, BaselineKind::GreedyHigh] {
-            let single = steps_per_second(&layout, &config, kind, args.steps, 1);
-            let all = steps_per_second(&layout, &config, kind, args.steps, threads);
+            let measure = |threads| {
+                BestAndMedian::of(
+                    (0..args.repeat)
+                        .map(|_| steps_per_second(&layout, &config, kind, args.steps, threads))
+                        .collect(),
+                )
+            };
+            let (single, all) = (measure(1), measure(threads));
             println!(
-                "{:<8} {:<12} {:>16.0} {:>16.0}",
+                "{:<8} {:<12} {:>14.0} {:>14.0} {:>14.0} {:>14.0}",
                 layout.name,
                 kind.name(),
-                single,
-                all
+                single.best,
+                single.median,
+                all.best,
+                all.median
             );
         }
     }
     Ok(())
+}
+
+/// The best and the median of repeated speed measurements: the best is the
+/// figure least disturbed by other work on the machine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BestAndMedian {
+    pub best: f64,
+    pub median: f64,
+}
+
+impl BestAndMedian {
+    /// Of at least one measurement.
+    pub fn of(mut rates: Vec<f64>) -> Self {
+        assert!(!rates.is_empty(), "at least one measurement");
+        rates.sort_by(f64::total_cmp);
+        Self {
+            median: crate::stats::quantile(&rates, 0.5),
+            best: rates[rates.len() - 1],
+        }
+    }
 }
 
 /// Steps/s of `threads` independent workers, each stepping `steps` times.
@@ -288,4 +321,17 @@ fn bench_planner(scenario: &Scenario, layout: Option<&str>, shifts: u64) -> anyh
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::BestAndMedian;
+
+    #[test]
+    fn the_best_is_the_fastest_and_the_median_the_middle_measurement() {
+        let odd = BestAndMedian::of(vec![3.0, 9.0, 1.0, 4.0, 5.0]);
+        assert_eq!((odd.best, odd.median), (9.0, 4.0));
+        let even = BestAndMedian::of(vec![2.0, 8.0, 4.0, 6.0]);
+        assert_eq!((even.best, even.median), (8.0, 5.0));
+    }
 }

@@ -6,7 +6,7 @@ mod collision;
 mod compare;
 mod fit_roster;
 mod models;
-pub use bench::steps_per_second;
+pub use bench::{steps_per_second, BestAndMedian};
 mod simulate;
 mod sweep;
 mod train;

@@ -282,7 +282,13 @@ impl PairState {
     /// The pair's collision state: every press is busy and a container of
     /// the pair that none works on waits at or above `hi − delta`.
     pub fn in_collision(&self, pair: [&ContainerSpec; 2], delta: f64) -> bool {
-        in_collision(&self.volumes, pair, self.presses(), delta, PAIR_MIN_WAITING)
+        let waiting_levels = pair.map(|k| k.hi - delta);
+        in_collision(
+            &self.volumes,
+            &waiting_levels,
+            self.presses(),
+            PAIR_MIN_WAITING,
+        )
     }
 }
 

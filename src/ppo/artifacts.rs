@@ -292,8 +292,10 @@ pub fn write_log(path: &Path, log: &[UpdateLog]) -> anyhow::Result<()> {
     crate::io::write_atomic(path, &gzip.finish()?)
 }
 
-/// Reads a log [`write_log`] wrote.
-pub fn read_log(path: &Path) -> anyhow::Result<Vec<UpdateLog>> {
+/// Reads a log [`write_log`] wrote (tests: the charts read the sidecars'
+/// checkpoints, not the log).
+#[cfg(test)]
+fn read_log(path: &Path) -> anyhow::Result<Vec<UpdateLog>> {
     let bytes = crate::io::read_bounded(path, crate::limits::MAX_MODEL_BYTES)?;
     let mut text = String::new();
     std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(&bytes[..]), &mut text)

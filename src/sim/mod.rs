@@ -13,7 +13,7 @@ use std::sync::Arc;
 use rand::Rng;
 use rand_distr::{Distribution, LogNormal, StandardNormal};
 
-use crate::facility::{ContainerSpec, Layout};
+use crate::facility::Layout;
 use crate::reward::{RewardParams, RewardPhase};
 use crate::rng::{seeded, SimRng};
 
@@ -170,34 +170,38 @@ pub fn fill(
     }
 }
 
-/// Containers waiting at or above `hi - delta`, not counting those a press
-/// works on (docs/model.md, "Metrics").
-fn waiting_count<'a>(
-    volumes: &[f64],
-    containers: impl IntoIterator<Item = &'a ContainerSpec>,
-    presses: &[Press],
-    delta: f64,
-) -> usize {
-    volumes
+/// Containers waiting at or above their waiting level (`hi - delta`), not
+/// counting those a press works on (docs/model.md, "Metrics"). Counting
+/// every container first and taking the pressed ones off after keeps the
+/// loop over containers free of the presses (it runs at every step).
+fn waiting_count(volumes: &[f64], waiting_levels: &[f64], presses: &[Press]) -> usize {
+    let waits = |i: usize| volumes[i] >= waiting_levels[i];
+    let waiting = volumes
         .iter()
-        .zip(containers)
+        .zip(waiting_levels)
+        .filter(|(v, level)| v >= level)
+        .count();
+    // Two presses may work on one container (emptied again while pressed).
+    let pressed_and_waiting = presses
+        .iter()
         .enumerate()
-        .filter(|(i, (v, k))| **v >= k.hi - delta && presses.iter().all(|p| p.pressing != Some(*i)))
-        .count()
+        .filter_map(|(j, p)| p.pressing.filter(|&i| waits(i)).map(|i| (j, i)))
+        .filter(|&(j, i)| presses[..j].iter().all(|q| q.pressing != Some(i)))
+        .count();
+    waiting - pressed_and_waiting
 }
 
 /// The collision state: every press busy while at least `min_waiting`
 /// containers wait for one (counted only when all are busy: this runs at
-/// every step).
-pub fn in_collision<'a>(
+/// every step). `waiting_levels`: each container's `hi - delta`.
+pub fn in_collision(
     volumes: &[f64],
-    containers: impl IntoIterator<Item = &'a ContainerSpec>,
+    waiting_levels: &[f64],
     presses: &[Press],
-    delta: f64,
     min_waiting: usize,
 ) -> bool {
     presses.iter().all(|p| !p.is_free())
-        && waiting_count(volumes, containers, presses, delta) >= min_waiting
+        && waiting_count(volumes, waiting_levels, presses) >= min_waiting
 }
 
 /// Seconds until the first of `presses` is free (0 when one is).
@@ -235,6 +239,10 @@ pub struct Env {
     drift_per_step: Vec<f64>,
     /// This episode's fill noise per step (`sigma·sqrt(dt)`), after the variant.
     noise_per_step: Vec<f64>,
+    /// Each container's `hi - delta` and capacity, contiguous for the
+    /// checks every step makes.
+    waiting_levels: Vec<f64>,
+    capacities: Vec<f64>,
     /// One per press of the layout, in index order: a request goes to the
     /// lowest-index free one.
     presses: Vec<Press>,
@@ -247,6 +255,12 @@ impl Env {
         let n = layout.len();
         let mut env = Self {
             presses: vec![Press::default(); layout.presses],
+            waiting_levels: layout
+                .containers
+                .iter()
+                .map(|k| k.hi - config.delta)
+                .collect(),
+            capacities: layout.containers.iter().map(|k| k.capacity).collect(),
             layout,
             config,
             volumes: vec![0.0; n],
@@ -329,11 +343,7 @@ impl Env {
         }
         self.t += 1;
 
-        events.overflow = self
-            .volumes
-            .iter()
-            .zip(&self.layout.containers)
-            .position(|(v, k)| *v > k.capacity);
+        events.overflow = first_above(&self.volumes, &self.capacities);
         let terminated = events.overflow.is_some();
         if terminated {
             reward += config.reward.r_overflow;
@@ -368,21 +378,15 @@ impl Env {
     /// Number of containers waiting at or above `hi - delta`, not counting
     /// those a press works on.
     pub fn waiting_count(&self) -> usize {
-        waiting_count(
-            &self.volumes,
-            &self.layout.containers,
-            &self.presses,
-            self.config.delta,
-        )
+        waiting_count(&self.volumes, &self.waiting_levels, &self.presses)
     }
 
     /// The collision state (docs/model.md, "Metrics") of the current state.
     pub fn in_collision(&self) -> bool {
         in_collision(
             &self.volumes,
-            &self.layout.containers,
+            &self.waiting_levels,
             &self.presses,
-            self.config.delta,
             self.config.collision_min_waiting,
         )
     }
@@ -477,6 +481,23 @@ impl Env {
             *press = Press::busy(given.remaining, given.pressing);
         }
     }
+}
+
+/// The first index where `values` exceeds `limits`. Overflows are rare:
+/// the test without an early exit compiles to vector compares, and only
+/// an overflow pays for the search.
+fn first_above(values: &[f64], limits: &[f64]) -> Option<usize> {
+    let any = values
+        .iter()
+        .zip(limits)
+        .fold(false, |any, (value, limit)| any | (value > limit));
+    if !any {
+        return None;
+    }
+    values
+        .iter()
+        .zip(limits)
+        .position(|(value, limit)| value > limit)
 }
 
 /// A fill drift `mu` per second and noise `sigma` per √s as the drift and
