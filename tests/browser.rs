@@ -104,8 +104,8 @@ fn the_paper_report_loads_in_a_browser_with_its_tables_charts_and_filters() {
     let loaded = load(&browser, &page);
     assert!(loaded.console.is_empty(), "{:?}", loaded.console);
     let dom = &loaded.dom;
-    assert!(dom.contains("Summary: containers per press"));
-    assert!(dom.contains("containers per press<br>(deployed policy)"));
+    assert!(dom.contains("Summary: how many containers the presses serve"));
+    assert!(dom.contains("containers<br>(deployed policy)"));
     let count = |text: &str, tag: &str| text.matches(tag).count();
     assert!(count(&source, "<figure") >= 10);
     assert_eq!(count(dom, "<svg"), count(&source, "<svg"));

@@ -15,7 +15,9 @@ use bunkerlab::report::analysis::{
     figure, recommend_size, select_seeds, Analysis, EvaluationState, LayoutEvaluation, SeedChoice,
     SeedScore,
 };
-use bunkerlab::report::{write_report, IncompleteStore, ReportOptions, SweepResults};
+use bunkerlab::report::{
+    write_report, BesideStudy, IncompleteStore, ReportOptions, SizingAnswer, SweepResults,
+};
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::scenario::Scenario;
 use bunkerlab::stats::ConfidenceInterval;
@@ -26,13 +28,15 @@ use bunkerlab::sweep::{
 
 const AGENTS: [SweepAgent; 9] = SweepAgent::ALL;
 
-fn marked() -> ReportOptions {
+fn marked() -> ReportOptions<'static> {
     ReportOptions {
         incomplete: IncompleteStore::Mark,
         ..ReportOptions::default()
     }
 }
 const LAYOUTS: [(&str, usize); 3] = [("7b1p", 7), ("9b1p", 9), ("12b1p", 12)];
+/// The same containers per press as [`LAYOUTS`], with two presses.
+const TWO_PRESS_LAYOUTS: [(&str, usize); 3] = [("14b2p", 14), ("18b2p", 18), ("24b2p", 24)];
 const THETAS: [f64; 2] = [0.1, 0.3];
 const SEEDS: u64 = 3;
 const ROLLOUTS: usize = 2;
@@ -52,9 +56,9 @@ fn scenario() -> Scenario {
     scenario
 }
 
-fn grid(variants: &[&str]) -> Grid {
+fn grid_on(layouts: &[(&str, usize)], variants: &[&str]) -> Grid {
     Grid {
-        layouts: LAYOUTS.iter().map(|(l, n)| (l.to_string(), *n)).collect(),
+        layouts: layouts.iter().map(|(l, n)| (l.to_string(), *n)).collect(),
         variants: variants.iter().map(|v| v.to_string()).collect(),
         agents: AGENTS.to_vec(),
         thetas: THETAS.to_vec(),
@@ -101,8 +105,17 @@ fn episode(
 /// Plausible, self-consistent metrics: more containers mean more
 /// collisions, overflow and volume and less idle time; the override lowers
 /// collisions, more at θ = 0.3; naive PPO makes no higher-peak bales.
+/// Figures that worsen with the containers per press.
 fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f64 {
-    let n = cell.containers as f64;
+    let presses: f64 = cell
+        .layout
+        .trim_end_matches('p')
+        .rsplit('b')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let n = cell.containers as f64 / presses;
     let agent_skill = AGENTS.iter().position(|a| *a == cell.agent).unwrap_or(0) as f64;
     let override_gain = match cell.theta {
         Some(theta) => 10.0 * theta,
@@ -154,7 +167,10 @@ fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f
 /// Container volumes rising from staggered starts and emptied at their
 /// higher peak, so the traces are sawtooth curves.
 fn trace(cell: CellKey, scenario: &Scenario) -> TraceRecord {
-    let containers: Vec<TraceContainer> = scenario.roster[..cell.containers]
+    let containers: Vec<TraceContainer> = scenario
+        .layout(&cell.layout)
+        .unwrap()
+        .containers
         .iter()
         .map(TraceContainer::from)
         .collect();
@@ -179,8 +195,15 @@ fn trace(cell: CellKey, scenario: &Scenario) -> TraceRecord {
 /// evaluation batches the plan asks for until every answer is done; a
 /// trace of each deployed policy's first evaluation shift on 12b1p.
 fn synthetic_results(variants: &[&str]) -> SweepResults {
-    let scenario = scenario();
-    let grid = grid(variants);
+    synthetic_results_on(scenario(), &LAYOUTS, variants)
+}
+
+fn synthetic_results_on(
+    scenario: Scenario,
+    layouts: &[(&str, usize)],
+    variants: &[&str],
+) -> SweepResults {
+    let grid = grid_on(layouts, variants);
     let mut records: BTreeMap<GroupKey, Vec<EpisodeRecord>> = BTreeMap::new();
     let mut traces = Vec::new();
     loop {
@@ -202,7 +225,7 @@ fn synthetic_results(variants: &[&str]) -> SweepResults {
                 let record = episode(cell.clone(), rollout, index, metrics);
                 records.entry(cell.group()).or_default().push(record);
             }
-            if cell.containers == 12 && cell.stage == Stage::Deployed(0) {
+            if cell.layout == layouts[layouts.len() - 1].0 && cell.stage == Stage::Deployed(0) {
                 traces.push(trace(cell.clone(), &scenario));
             }
         }
@@ -660,7 +683,7 @@ fn every_output_file_has_its_expected_content() {
     let markdown = text("report.md");
     for heading in [
         "# Sweep report: paper",
-        "## Summary: containers per press",
+        "## Summary: how many containers the presses serve",
         "## Sizing recommendation",
         "## Variant nominal (main)",
         "## Variant mu-x1.2",
@@ -954,5 +977,109 @@ fn bales_per_press_hour_are_pooled_over_shifts_like_throughput() {
     assert!(
         10.0 <= ci.lo && ci.lo <= estimate && estimate <= ci.hi && ci.hi <= 15.0,
         "{ci:?}"
+    );
+}
+
+/// The one-press study's answers stand beside the two-press study's, each
+/// as its own report gives it, with the ratio of containers per press.
+#[test]
+fn another_studys_answers_stand_beside_this_ones_with_the_ratio_per_press() {
+    // An overflow target the synthetic figures meet at up to 9 containers
+    // per press (their overflow rate is (n − 8)/8) and miss at 12.
+    let mut lenient = scenario();
+    lenient.file.sizing.max_overflow_rate = 0.3;
+    let one = synthetic_results_on(lenient.clone(), &LAYOUTS, &["nominal"]);
+    let two = synthetic_results_on(lenient, &TWO_PRESS_LAYOUTS, &["nominal"]);
+    let (one_dir, two_dir) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let one_summary = write_report(&one, one_dir.path(), &ReportOptions::default()).unwrap();
+    let beside = BesideStudy {
+        label: "reports/paper".into(),
+        results: one,
+    };
+    let options = ReportOptions {
+        beside: Some(&beside),
+        ..ReportOptions::default()
+    };
+    let two_summary = write_report(&two, two_dir.path(), &options).unwrap();
+
+    let markdown = std::fs::read_to_string(two_dir.path().join("report.md")).unwrap();
+    assert!(markdown.contains("How many containers can two presses serve (variant nominal)?"));
+    assert!(markdown.contains("### Sizing answers: beside reports/paper"));
+    let one_markdown = std::fs::read_to_string(one_dir.path().join("report.md")).unwrap();
+    assert!(one_markdown.contains("How many containers can one press serve"));
+    assert!(
+        !one_markdown.contains("beside"),
+        "no other study unless asked"
+    );
+
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(two_dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    let rows = json["beside"]["rows"].as_array().unwrap();
+    assert_eq!(
+        rows.len(),
+        two_summary.sizing.len(),
+        "one row per agent and answer"
+    );
+    let answer_of = |sizing: &[SizingAnswer], row: &serde_json::Value| {
+        sizing
+            .iter()
+            .find(|s| s.agent.name() == row["agent"] && s.answer.name() == row["answer"])
+            .unwrap()
+            .verdict
+            .clone()
+    };
+    let mut exact_ratios = 0;
+    for row in rows {
+        let here = answer_of(&two_summary.sizing, row);
+        let there = answer_of(&one_summary.sizing, row);
+        assert_eq!(row["here"]["text"], here.largest_text().as_str());
+        assert_eq!(row["there"]["text"], there.largest_text().as_str());
+        let passes_everywhere = |v: &bunkerlab::report::analysis::SizingVerdict| {
+            v.largest.is_some() && v.stop.is_none()
+        };
+        let ratio = &row["per_press_ratio"];
+        match (here.largest, there.largest) {
+            (Some(n2), Some(n1)) if !(passes_everywhere(&here) && passes_everywhere(&there)) => {
+                assert_eq!(row["here"]["presses"], 2);
+                assert_eq!(row["there"]["presses"], 1);
+                let expected = (n2 as f64 / 2.0) / n1 as f64;
+                assert!((ratio["value"].as_f64().unwrap() - expected).abs() < 1e-12);
+                let bound = match (passes_everywhere(&here), passes_everywhere(&there)) {
+                    (false, false) => "exact",
+                    (true, false) => "at_least",
+                    _ => "at_most",
+                };
+                assert_eq!(ratio["bound"], bound, "{row}");
+                exact_ratios += usize::from(bound == "exact");
+            }
+            _ => assert!(ratio.is_null(), "{row}"),
+        }
+    }
+    assert!(
+        exact_ratios > 0,
+        "the synthetic studies give some exact ratios: {rows:?}"
+    );
+}
+
+#[test]
+fn an_incomplete_study_is_not_shown_beside_a_report() {
+    let mut partial = synthetic_results(&["nominal"]);
+    partial.episodes.retain(|e| e.cell.stage == Stage::Tuning);
+    let beside = BesideStudy {
+        label: "half-done".into(),
+        results: partial,
+    };
+    let options = ReportOptions {
+        beside: Some(&beside),
+        ..ReportOptions::default()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let error = write_report(&synthetic_results(&["nominal"]), dir.path(), &options).unwrap_err();
+    let text = format!("{error:#}");
+    assert!(
+        text.contains("half-done: the store holds part of its grid")
+            && text.contains("finish its sweep"),
+        "{text}"
     );
 }

@@ -4,7 +4,7 @@ use std::time::Instant;
 use anyhow::Context;
 
 use crate::decision::Looks;
-use crate::report::{write_report, IncompleteStore, ReportOptions};
+use crate::report::{write_report, BesideStudy, IncompleteStore, ReportOptions};
 use crate::scenario::Scenario;
 use crate::sweep::run::{missing_inputs, stale_policies, MissingInput, PolicySeeds};
 use crate::sweep::{plan, run_sweep, store_path, Grid, Shard, Store, SweepOptions, SweepResults};
@@ -61,6 +61,11 @@ pub struct SweepArgs {
     /// the whole shift).
     #[arg(long, value_name = "FROM-TO", value_parser = parse_trace_steps)]
     trace_steps: Option<(usize, usize)>,
+    /// Show the sizing answers of the study in DIR (a sweep output folder)
+    /// beside this one's in the summary, e.g. `--beside reports/paper` for
+    /// two presses against one.
+    #[arg(long, value_name = "DIR")]
+    beside: Option<PathBuf>,
     /// Abort after this many committed cells (to test resuming).
     #[cfg(feature = "fault-injection")]
     #[arg(long, hide = true)]
@@ -70,6 +75,7 @@ pub struct SweepArgs {
 pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     let start = Instant::now();
     let scenario = super::load_scenario(args.scenario.as_ref())?;
+    let beside = args.beside.as_deref().map(beside_study).transpose()?;
     let out = args
         .out
         .clone()
@@ -169,6 +175,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         &ReportOptions {
             incomplete: IncompleteStore::Refuse,
             trace_steps: args.trace_steps,
+            beside: beside.as_ref(),
         },
     )
 }
@@ -290,6 +297,10 @@ pub struct ReportArgs {
     /// the whole shift).
     #[arg(long, value_name = "FROM-TO", value_parser = parse_trace_steps)]
     trace_steps: Option<(usize, usize)>,
+    /// Show the sizing answers of the study in DIR (a sweep output folder)
+    /// beside this one's in the summary.
+    #[arg(long, value_name = "DIR")]
+    beside: Option<PathBuf>,
 }
 
 pub fn report(args: ReportArgs) -> anyhow::Result<()> {
@@ -298,13 +309,25 @@ pub fn report(args: ReportArgs) -> anyhow::Result<()> {
     } else {
         IncompleteStore::Refuse
     };
+    let beside = args.beside.as_deref().map(beside_study).transpose()?;
     report_dir(
         &args.dir,
         &ReportOptions {
             incomplete,
             trace_steps: args.trace_steps,
+            beside: beside.as_ref(),
         },
     )
+}
+
+/// The study `--beside` names, read before any work so that a wrong folder
+/// is refused at once.
+fn beside_study(dir: &std::path::Path) -> anyhow::Result<BesideStudy> {
+    let store = Store::open(&store_path(dir)).context("in --beside")?;
+    Ok(BesideStudy {
+        label: dir.display().to_string(),
+        results: store.contents()?,
+    })
 }
 
 /// `FROM-TO`, two step numbers; their range is checked against the

@@ -5,6 +5,7 @@ use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::decision::{Looks, Target};
 use crate::ppo::convergence::LEVELLED_OFF_SHARE;
 use crate::report::analysis::{self, Analysis, VariantAnalysis};
+use crate::report::beside::{self, Beside};
 use crate::report::charts::{Chart, VariantCharts};
 use crate::report::format;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
@@ -30,7 +31,7 @@ pub(crate) enum Element<'a> {
 
 /// Headings of the report's parts and sections, also checked by tests.
 pub(crate) mod headings {
-    pub const SUMMARY: &str = "Summary: containers per press";
+    pub const SUMMARY: &str = "Summary: how many containers the presses serve";
     pub const SIZING: &str = "Sizing recommendation";
     pub const EVALUATIONS: &str = "Sizing evaluations per layout";
     pub const DEPLOYED: &str = "Deployed policies on evaluation shifts";
@@ -42,6 +43,7 @@ pub(crate) mod headings {
     pub const THROUGHPUT_TABLE: &str = "Throughput and press time: every layout";
     pub const TRACES: &str = "Sample volume traces";
     pub const TRAINING: &str = "Training of the policies";
+    pub const BESIDE: &str = "Sizing answers";
     pub const PROTOCOL: &str = "Published protocol: best and median seed";
     /// Before each variant's tables in full, after every variant's body.
     pub const APPENDIX: &str = "Appendix";
@@ -52,6 +54,7 @@ pub(crate) fn document<'a>(
     scenario: &Scenario,
     analysis: &Analysis,
     charts: &'a [VariantCharts],
+    beside: Option<&Beside>,
 ) -> Vec<Element<'a>> {
     let mut elements = vec![Element::Heading(
         1,
@@ -77,6 +80,9 @@ pub(crate) fn document<'a>(
         return elements;
     }
     summary_part(&mut elements, scenario, analysis, charts);
+    if let Some(beside) = beside {
+        beside_part(&mut elements, scenario, beside);
+    }
     elements.push(Element::Bullets(overview(scenario, analysis)));
     training_part(&mut elements, analysis);
     sizing_part(&mut elements, scenario, analysis);
@@ -226,10 +232,11 @@ fn summary_part<'a>(
     };
     elements.push(Element::Heading(2, headings::SUMMARY.into()));
     elements.push(Element::Paragraph(format!(
-        "How many containers can one press serve (variant {})? Per agent: the largest N \
+        "How many containers can {} serve (variant {})? Per agent: the largest N \
          whose fresh evaluation shifts show, at every N up to it, every target met with the \
          whole interval; \"any trained seed\" asks the same of the trained seeds taken in \
          turn. The binding target is the one closest to its limit at that N. Targets: {}.",
+        presses_phrase(scenario, main),
         main.name,
         join(
             Target::ALL
@@ -244,6 +251,66 @@ fn summary_part<'a>(
             .and_then(|c| c.sizing.as_ref())
             .map(Element::Chart),
     );
+}
+
+/// "one press" or "two presses" when every layout of `variant` has that
+/// many, else "the layouts' presses".
+fn presses_phrase(scenario: &Scenario, variant: &VariantAnalysis) -> String {
+    let mut presses = variant
+        .layouts
+        .iter()
+        .filter_map(|l| scenario.layout(&l.name).ok().map(|l| l.presses));
+    let first = presses.next();
+    match first.filter(|&m| presses.all(|other| other == m)) {
+        Some(1) => "one press".into(),
+        Some(2) => "two presses".into(),
+        Some(m) => format!("{m} presses"),
+        None => "the layouts' presses".into(),
+    }
+}
+
+/// Another study's sizing answers beside this one's (`--beside`).
+fn beside_part(elements: &mut Vec<Element>, scenario: &Scenario, beside: &Beside) {
+    elements.push(Element::Heading(
+        3,
+        format!("{}: beside {}", headings::BESIDE, beside.label),
+    ));
+    let here = format!("{} (this study, variant {})", scenario.file.name, beside.variants[0]);
+    let there = format!("{} (variant {})", beside.label, beside.variants[1]);
+    let not_run = format!("not run in {}", beside.label);
+    let rows = beside
+        .rows
+        .iter()
+        .map(|row| {
+            vec![
+                row.agent.to_string(),
+                beside::answer_text(row.answer).to_string(),
+                beside::size_text(&row.here),
+                row.there
+                    .as_ref()
+                    .map_or(not_run.clone(), beside::size_text),
+                row.per_press_ratio.map_or("—".into(), |r| r.text()),
+            ]
+        })
+        .collect();
+    elements.push(Element::Table(Table {
+        header: vec![
+            "agent".into(),
+            "answer".into(),
+            here,
+            there,
+            "containers per press\n(ratio)".into(),
+        ],
+        rows,
+    }));
+    elements.push(Element::Note(format!(
+        "Each study's own sizing answer, by its own targets and sequential evaluation \
+         ({} is scenario `{}`). The ratio is containers per press here over there; \
+         \"or more\" where every layout studied here passes (this study's answer is a lower \
+         bound), \"or less\" where every layout studied there passes, — where an answer is \
+         none, undecided, or both are lower bounds.",
+        beside.label, beside.scenario
+    )));
 }
 
 /// Whether the learned agents' returns had stopped changing when their

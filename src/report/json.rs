@@ -8,6 +8,7 @@ use serde::Serialize;
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
 use crate::report::analysis::{Analysis, LayoutEvaluation, SizingVerdict};
+use crate::report::beside::Beside;
 use crate::scenario::{Scenario, SizingSettings};
 use crate::stats::CONFIDENCE_LEVEL;
 use crate::sweep::plan::Completeness;
@@ -23,6 +24,9 @@ struct SummaryFile<'a> {
     /// How the evaluated policies' training ended, per layout and agent.
     training: &'a [TrainingConvergence],
     sizing: Vec<Sizing<'a>>,
+    /// Another study's sizing answers beside these (`--beside`), else absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    beside: Option<&'a Beside>,
     /// One object per variant, layout, agent and θ.
     summary: Vec<ConfigSummary<'a>>,
 }
@@ -100,7 +104,11 @@ struct MetricSummary {
 }
 
 /// The pretty-printed JSON document.
-pub(crate) fn summary(scenario: &Scenario, analysis: &Analysis) -> anyhow::Result<String> {
+pub(crate) fn summary(
+    scenario: &Scenario,
+    analysis: &Analysis,
+    beside: Option<&Beside>,
+) -> anyhow::Result<String> {
     let file = &scenario.file;
     let mut theta_star = Vec::new();
     let mut sizing = Vec::new();
@@ -178,6 +186,7 @@ pub(crate) fn summary(scenario: &Scenario, analysis: &Analysis) -> anyhow::Resul
         theta_star,
         training: &analysis.training,
         sizing,
+        beside,
         summary,
     };
     let mut text = serde_json::to_string_pretty(&document)?;

@@ -10,6 +10,7 @@
 //! exporters.
 
 pub mod analysis;
+mod beside;
 mod charts;
 mod comparison;
 mod content;
@@ -31,6 +32,7 @@ use crate::sweep::Answer;
 use analysis::{Analysis, SizingVerdict};
 
 pub use crate::sweep::SweepResults;
+pub use beside::{Beside, BesideRow, BesideStudy, Ratio, SizeAnswer};
 pub use comparison::{write_comparison, ComparisonSummary, Study};
 
 /// What a command prints once the report is written.
@@ -58,7 +60,7 @@ impl fmt::Display for ReportSummary {
         writeln!(f, "Store {}", self.completeness.text())?;
         writeln!(
             f,
-            "Sizing recommendation (containers per press; binding target; next N):"
+            "Sizing recommendation (containers; binding target; next N):"
         )?;
         for answer in &self.sizing {
             writeln!(
@@ -92,14 +94,16 @@ pub enum IncompleteStore {
     Mark,
 }
 
-/// How a report is written; the default refuses an incomplete store and
-/// draws the sample traces over the whole shift.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct ReportOptions {
+/// How a report is written; the default refuses an incomplete store,
+/// draws the sample traces over the whole shift and shows no other study.
+#[derive(Clone, Copy, Default)]
+pub struct ReportOptions<'a> {
     pub incomplete: IncompleteStore,
     /// The decision steps the sample traces show, first and last (as the
     /// chart's x axis numbers them, from 1); `None` for the whole shift.
     pub trace_steps: Option<(usize, usize)>,
+    /// A study whose sizing answers the summary shows beside this one's.
+    pub beside: Option<&'a BesideStudy>,
 }
 
 /// Writes every report file into `dir` (created if needed): `report.md`,
@@ -146,7 +150,11 @@ or add --incomplete to write a report marked incomplete",
             charts::variant_charts(variant, &suffix, scenario, &results.traces, trace_steps)
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let document = content::document(scenario, &analysis, &variant_charts);
+    let beside = options
+        .beside
+        .map(|other| beside::compare(scenario, &analysis, other))
+        .transpose()?;
+    let document = content::document(scenario, &analysis, &variant_charts, beside.as_ref());
 
     let mut files = Vec::new();
     let mut write = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
@@ -161,7 +169,7 @@ or add --incomplete to write a report marked incomplete",
     write("summary.csv", csv::summary(&analysis).as_bytes())?;
     write(
         "summary.json",
-        json::summary(scenario, &analysis)?.as_bytes(),
+        json::summary(scenario, &analysis, beside.as_ref())?.as_bytes(),
     )?;
     for chart in variant_charts.iter().flat_map(charts::VariantCharts::all) {
         write(&chart.file_name, chart.svg.as_bytes())?;

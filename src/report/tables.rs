@@ -139,7 +139,7 @@ pub(crate) fn summary(analysis: &Analysis) -> Option<Table> {
     Table::new(
         [
             "agent",
-            "containers per press\n(deployed policy)",
+            "containers\n(deployed policy)",
             "any trained seed",
             "θ* at that N",
             "deployed seed",
