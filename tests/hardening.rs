@@ -22,7 +22,7 @@ use bunkerlab::sweep::{run_sweep, store_path, Grid, Store, SweepOptions};
 fn counts_beyond_their_limits_are_refused_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let here = dir.path();
-    let cases: [(&[&str], &str); 11] = [
+    let cases: [(&[&str], &str); 12] = [
         (
             &[
                 "simulate",
@@ -95,6 +95,10 @@ fn counts_beyond_their_limits_are_refused_before_any_work() {
         ),
         (&["bench", "--steps", "0"], "--steps 0: must be from 1"),
         (&["bench", "--repeat", "0"], "--repeat 0: must be from 1"),
+        (
+            &["report", "study", "--beside", "elsewhere"],
+            "in --beside: elsewhere/results.sqlite: no result store there",
+        ),
     ];
     for (args, expected) in cases {
         refused(bunkerlab(here, args), expected);

@@ -57,15 +57,8 @@ pub struct SweepArgs {
     /// the policies were trained on a shorter schedule.
     #[arg(long, value_name = "STEPS")]
     train_budget: Option<u64>,
-    /// Draw the sample traces over decision steps FROM-TO only (default:
-    /// the whole shift).
-    #[arg(long, value_name = "FROM-TO", value_parser = parse_trace_steps)]
-    trace_steps: Option<(usize, usize)>,
-    /// Show the sizing answers of the study in DIR (a sweep output folder)
-    /// beside this one's in the summary, e.g. `--beside reports/paper` for
-    /// two presses against one.
-    #[arg(long, value_name = "DIR")]
-    beside: Option<PathBuf>,
+    #[command(flatten)]
+    report: ReportFlags,
     /// Abort after this many committed cells (to test resuming).
     #[cfg(feature = "fault-injection")]
     #[arg(long, hide = true)]
@@ -75,7 +68,7 @@ pub struct SweepArgs {
 pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     let start = Instant::now();
     let scenario = super::load_scenario(args.scenario.as_ref())?;
-    let beside = args.beside.as_deref().map(beside_study).transpose()?;
+    let beside = args.report.beside_study()?;
     let out = args
         .out
         .clone()
@@ -174,7 +167,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         &out,
         &ReportOptions {
             incomplete: IncompleteStore::Refuse,
-            trace_steps: args.trace_steps,
+            trace_steps: args.report.trace_steps,
             beside: beside.as_ref(),
         },
     )
@@ -293,14 +286,37 @@ pub struct ReportArgs {
     /// is refused.
     #[arg(long)]
     incomplete: bool,
+    #[command(flatten)]
+    report: ReportFlags,
+}
+
+/// How the report is drawn, for `sweep` and `report` alike.
+#[derive(clap::Args)]
+struct ReportFlags {
     /// Draw the sample traces over decision steps FROM-TO only (default:
     /// the whole shift).
     #[arg(long, value_name = "FROM-TO", value_parser = parse_trace_steps)]
     trace_steps: Option<(usize, usize)>,
     /// Show the sizing answers of the study in DIR (a sweep output folder)
-    /// beside this one's in the summary.
+    /// beside this one's in the summary, e.g. `--beside reports/paper` for
+    /// two presses against one.
     #[arg(long, value_name = "DIR")]
     beside: Option<PathBuf>,
+}
+
+impl ReportFlags {
+    /// The study `--beside` names, read before any work so that a wrong
+    /// folder is refused at once.
+    fn beside_study(&self) -> anyhow::Result<Option<BesideStudy>> {
+        let Some(dir) = &self.beside else {
+            return Ok(None);
+        };
+        let store = Store::open(&store_path(dir)).context("in --beside")?;
+        Ok(Some(BesideStudy {
+            label: dir.display().to_string(),
+            results: store.contents()?,
+        }))
+    }
 }
 
 pub fn report(args: ReportArgs) -> anyhow::Result<()> {
@@ -309,25 +325,15 @@ pub fn report(args: ReportArgs) -> anyhow::Result<()> {
     } else {
         IncompleteStore::Refuse
     };
-    let beside = args.beside.as_deref().map(beside_study).transpose()?;
+    let beside = args.report.beside_study()?;
     report_dir(
         &args.dir,
         &ReportOptions {
             incomplete,
-            trace_steps: args.trace_steps,
+            trace_steps: args.report.trace_steps,
             beside: beside.as_ref(),
         },
     )
-}
-
-/// The study `--beside` names, read before any work so that a wrong folder
-/// is refused at once.
-fn beside_study(dir: &std::path::Path) -> anyhow::Result<BesideStudy> {
-    let store = Store::open(&store_path(dir)).context("in --beside")?;
-    Ok(BesideStudy {
-        label: dir.display().to_string(),
-        results: store.contents()?,
-    })
 }
 
 /// `FROM-TO`, two step numbers; their range is checked against the

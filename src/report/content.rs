@@ -275,7 +275,10 @@ fn beside_part(elements: &mut Vec<Element>, scenario: &Scenario, beside: &Beside
         3,
         format!("{}: beside {}", headings::BESIDE, beside.label),
     ));
-    let here = format!("{} (this study, variant {})", scenario.file.name, beside.variants[0]);
+    let here = format!(
+        "{} (this study, variant {})",
+        scenario.file.name, beside.variants[0]
+    );
     let there = format!("{} (variant {})", beside.label, beside.variants[1]);
     let not_run = format!("not run in {}", beside.label);
     let rows = beside
