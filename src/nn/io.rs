@@ -99,7 +99,27 @@ fn serialize(nets: &[(&str, &Mlp)], metadata: &BTreeMap<String, String>) -> Resu
                 .collect(),
         )
     };
-    Ok(safetensors::serialize(views, &metadata)?)
+    with_sorted_header(safetensors::serialize(views, &metadata)?)
+}
+
+/// safetensors writes the metadata in hash-map order, which differs from
+/// run to run: the same weights would make a different file each time.
+/// Rewriting the header with every key sorted (the same JSON text in
+/// another order, so the same length and data offsets) makes the file a
+/// function of its contents.
+fn with_sorted_header(mut bytes: Vec<u8>) -> Result<Vec<u8>> {
+    let length = u64::from_le_bytes(bytes[..8].try_into()?) as usize;
+    let header = 8..8 + length;
+    let parsed: serde_json::Value = serde_json::from_slice(&bytes[header.clone()])?;
+    let sorted = serde_json::to_vec(&parsed)?;
+    ensure!(
+        sorted.len() <= length,
+        "the sorted header is longer than safetensors' own"
+    );
+    let (text, padding) = bytes[header].split_at_mut(sorted.len());
+    text.copy_from_slice(&sorted);
+    padding.fill(b' ');
+    Ok(bytes)
 }
 
 fn le_bytes(values: &[f32]) -> Vec<u8> {
@@ -271,6 +291,40 @@ mod tests {
             "no file name in: {message}"
         );
         message
+    }
+
+    #[test]
+    fn the_same_networks_and_metadata_make_the_same_bytes() {
+        let (policy, value) = sample_nets();
+        let metadata: BTreeMap<String, String> =
+            ["seed", "layout", "agent", "format", "containers"]
+                .iter()
+                .map(|k| (k.to_string(), format!("{k} value")))
+                .collect();
+        let nets = [("policy", &policy), ("value", &value)];
+        let first = serialize(&nets, &metadata).unwrap();
+        // Each serialization hashes with a new random state: five orders
+        // of five keys all equal by chance has odds below 1 in 10^8.
+        for _ in 0..5 {
+            assert_eq!(serialize(&nets, &metadata).unwrap(), first);
+        }
+        let length = u64::from_le_bytes(first[..8].try_into().unwrap()) as usize;
+        let header = std::str::from_utf8(&first[8..8 + length]).unwrap();
+        let keys = [
+            "\"agent\"",
+            "\"containers\"",
+            "\"format\"",
+            "\"layout\"",
+            "\"seed\"",
+        ];
+        let at: Vec<usize> = keys.iter().map(|k| header.find(k).unwrap()).collect();
+        assert!(
+            at.windows(2).all(|w| w[0] < w[1]),
+            "metadata keys sorted: {header:.200}"
+        );
+        let (nets, loaded) = deserialize(&first).unwrap();
+        assert_eq!(loaded, metadata);
+        assert_eq!(nets.len(), 2);
     }
 
     #[test]
