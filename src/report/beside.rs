@@ -58,19 +58,11 @@ pub struct SizeAnswer {
 
 impl SizeAnswer {
     fn of(verdict: &SizingVerdict, scenario: &Scenario) -> anyhow::Result<Self> {
-        let mut presses = None;
-        for name in &verdict.layouts {
-            let m = scenario.layout(name)?.presses;
-            presses = match presses {
-                None => Some(Some(m)),
-                Some(Some(seen)) if seen == m => Some(Some(m)),
-                _ => Some(None),
-            };
-        }
+        let presses = scenario.shared_presses(verdict.layouts.iter().map(String::as_str))?;
         Ok(Self {
             text: verdict.largest_text(),
             containers: verdict.largest,
-            presses: presses.flatten(),
+            presses,
             at_least: verdict.largest.is_some() && verdict.stop.is_none(),
         })
     }
@@ -85,16 +77,26 @@ impl SizeAnswer {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Ratio {
     pub value: f64,
-    /// `exact`, `at_least` or `at_most`.
-    pub bound: &'static str,
+    pub bound: RatioBound,
+}
+
+/// What a [`Ratio`]'s value is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RatioBound {
+    Exact,
+    /// Every layout studied here passes: the ratio is at least its value.
+    AtLeast,
+    /// Every layout studied there passes: the ratio is at most its value.
+    AtMost,
 }
 
 impl Ratio {
     fn of(here: &SizeAnswer, there: &SizeAnswer) -> Option<Self> {
         let bound = match (here.at_least, there.at_least) {
-            (false, false) => "exact",
-            (true, false) => "at_least",
-            (false, true) => "at_most",
+            (false, false) => RatioBound::Exact,
+            (true, false) => RatioBound::AtLeast,
+            (false, true) => RatioBound::AtMost,
             (true, true) => return None,
         };
         Some(Self {
@@ -106,9 +108,9 @@ impl Ratio {
     pub fn text(&self) -> String {
         let value = format!("×{}", format::number(self.value, 2));
         match self.bound {
-            "at_least" => format!("{value} or more"),
-            "at_most" => format!("{value} or less"),
-            _ => value,
+            RatioBound::Exact => value,
+            RatioBound::AtLeast => format!("{value} or more"),
+            RatioBound::AtMost => format!("{value} or less"),
         }
     }
 }

@@ -256,12 +256,8 @@ fn summary_part<'a>(
 /// "one press" or "two presses" when every layout of `variant` has that
 /// many, else "the layouts' presses".
 fn presses_phrase(scenario: &Scenario, variant: &VariantAnalysis) -> String {
-    let mut presses = variant
-        .layouts
-        .iter()
-        .filter_map(|l| scenario.layout(&l.name).ok().map(|l| l.presses));
-    let first = presses.next();
-    match first.filter(|&m| presses.all(|other| other == m)) {
+    let names = variant.layouts.iter().map(|l| l.name.as_str());
+    match scenario.shared_presses(names).ok().flatten() {
         Some(1) => "one press".into(),
         Some(2) => "two presses".into(),
         Some(m) => format!("{m} presses"),

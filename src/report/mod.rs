@@ -32,7 +32,7 @@ use crate::sweep::Answer;
 use analysis::{Analysis, SizingVerdict};
 
 pub use crate::sweep::SweepResults;
-pub use beside::{Beside, BesideRow, BesideStudy, Ratio, SizeAnswer};
+pub use beside::{Beside, BesideRow, BesideStudy, Ratio, RatioBound, SizeAnswer};
 pub use comparison::{write_comparison, ComparisonSummary, Study};
 
 /// What a command prints once the report is written.

@@ -266,6 +266,24 @@ impl Scenario {
         }
     }
 
+    /// The presses every named layout has; `None` without names or when
+    /// they differ.
+    pub fn shared_presses<'a>(
+        &self,
+        names: impl IntoIterator<Item = &'a str>,
+    ) -> anyhow::Result<Option<usize>> {
+        let mut shared = None;
+        for name in names {
+            let presses = self.layout(name)?.presses;
+            match shared {
+                None => shared = Some(presses),
+                Some(seen) if seen != presses => return Ok(None),
+                Some(_) => {}
+            }
+        }
+        Ok(shared)
+    }
+
     /// The scenario's episode rules with the given fill-rate variant, scored
     /// by the task (phase-3) reward.
     pub fn env_config(&self, variant: &VariantSettings) -> EnvConfig {
