@@ -161,14 +161,6 @@ pub fn compare(
     })
 }
 
-/// The answer as the summary's columns name it.
-pub(crate) fn answer_text(answer: Answer) -> &'static str {
-    match answer {
-        Answer::Deployed => "deployed policy",
-        Answer::Population => "any trained seed",
-    }
-}
-
 /// `12 (24b2p), 12.0 per press`, or the answer alone when it has no
 /// containers per press.
 pub(crate) fn size_text(answer: &SizeAnswer) -> String {

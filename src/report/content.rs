@@ -283,7 +283,7 @@ fn beside_part(elements: &mut Vec<Element>, scenario: &Scenario, beside: &Beside
         .map(|row| {
             vec![
                 row.agent.to_string(),
-                beside::answer_text(row.answer).to_string(),
+                row.answer.label().to_string(),
                 beside::size_text(&row.here),
                 row.there
                     .as_ref()

@@ -137,16 +137,14 @@ pub(crate) fn summary(analysis: &Analysis) -> Option<Table> {
         })
         .collect();
     Table::new(
-        [
-            "agent",
-            "containers\n(deployed policy)",
-            "any trained seed",
-            "θ* at that N",
-            "deployed seed",
-            "binding target\n(margin)",
-        ]
-        .map(String::from)
-        .to_vec(),
+        vec![
+            "agent".into(),
+            format!("containers\n({})", Answer::Deployed.label()),
+            Answer::Population.label().into(),
+            "θ* at that N".into(),
+            "deployed seed".into(),
+            "binding target\n(margin)".into(),
+        ],
         rows,
     )
 }

@@ -35,6 +35,14 @@ impl Answer {
         }
     }
 
+    /// The answer as a report's summary names it.
+    pub fn label(self) -> &'static str {
+        match self {
+            Answer::Deployed => "deployed policy",
+            Answer::Population => "any trained seed",
+        }
+    }
+
     fn stage(self, batch: usize) -> Stage {
         match self {
             Answer::Deployed => Stage::Deployed(batch),
