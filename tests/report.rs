@@ -1004,7 +1004,18 @@ fn another_studys_answers_stand_beside_this_ones_with_the_ratio_per_press() {
 
     let markdown = std::fs::read_to_string(two_dir.path().join("report.md")).unwrap();
     assert!(markdown.contains("How many containers can two presses serve (variant nominal)?"));
-    assert!(markdown.contains("### Sizing answers: beside reports/paper"));
+    let beside_at = markdown
+        .find("### Sizing answers: beside reports/paper")
+        .unwrap();
+    // After this study's overview (which describes its summary, not the
+    // other study), before the training section.
+    assert!(markdown.find("- Scenario: ").unwrap() < beside_at);
+    assert!(
+        beside_at
+            < markdown
+                .find("### Training of the policies")
+                .unwrap_or(usize::MAX)
+    );
     let one_markdown = std::fs::read_to_string(one_dir.path().join("report.md")).unwrap();
     assert!(one_markdown.contains("How many containers can one press serve"));
     assert!(

@@ -80,10 +80,12 @@ pub(crate) fn document<'a>(
         return elements;
     }
     summary_part(&mut elements, scenario, analysis, charts);
+    // The overview describes this study's summary; the other study's
+    // answers follow it as their own section.
+    elements.push(Element::Bullets(overview(scenario, analysis)));
     if let Some(beside) = beside {
         beside_part(&mut elements, scenario, beside);
     }
-    elements.push(Element::Bullets(overview(scenario, analysis)));
     training_part(&mut elements, analysis);
     sizing_part(&mut elements, scenario, analysis);
     for (index, (variant, charts)) in analysis.variants.iter().zip(charts).enumerate() {

@@ -65,7 +65,8 @@ impl Axis {
         }
         let mut step = nice_step((hi - lo) / target_ticks.max(1) as f64);
         if counts {
-            step = step.max(1.0);
+            // 2.5 is the one nice step that is not whole: 12..24 gets 2.
+            step = step.max(1.0).floor();
         }
         let (data_lo, data_hi) = (lo, hi);
         let mut lo = (data_lo / step).floor() * step;

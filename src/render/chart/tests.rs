@@ -347,6 +347,12 @@ fn container_counts_get_whole_number_ticks() {
         assert!(ticks.len() >= 6, "{ticks:?}");
         assert!(ticks.iter().all(|t| t.fract() == 0.0), "{ticks:?}");
     }
+    // Two presses: 12 to 24 containers, where the nice step would be 2.5.
+    let two_presses = Axis::covering((12..=24).step_by(2).map(f64::from), Zero::Never, 5);
+    assert_eq!(
+        two_presses.ticks,
+        [10.0, 12.0, 14.0, 16.0, 18.0, 20.0, 22.0, 24.0, 26.0]
+    );
     // Whole numbers that are not counts keep fractional ticks.
     let unit = Axis::covering([0.0, 1.0].into_iter(), Zero::Never, 5);
     assert!(unit.ticks.iter().any(|t| t.fract() != 0.0));
