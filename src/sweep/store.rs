@@ -452,28 +452,27 @@ impl Store {
             other.path.display(),
             self.path.display()
         );
-        let mine = self.contents()?;
-        let have = by_cell_ref(&mine.episodes);
+        // Digests, not contents: the target grows with every shard merged
+        // into it, and rereading it whole for each would make a merge of
+        // many shards quadratic.
+        let have = self.cell_digests()?;
         let theirs = other.contents()?;
         let traces: BTreeMap<String, &TraceRecord> =
             theirs.traces.iter().map(|t| (t.cell.id(), t)).collect();
         let mut added = 0;
         let tx = self.connection.transaction()?;
         for (id, episodes) in by_cell_ref(&theirs.episodes) {
+            let trace = traces.get(&id).copied();
+            let digest = cell_digest(&id, episodes.iter().copied(), trace);
             match have.get(&id) {
-                Some(kept) if !same_shifts(kept, &episodes) => bail!(
+                Some(kept) if *kept != digest => bail!(
                     "{} holds cell {id} with other results than a store merged before it: refusing to merge (shards of one sweep never share a cell; was one of them run with other code, or edited?)",
                     other.path.display()
                 ),
                 Some(_) => continue,
                 None => {}
             }
-            let trace = traces.get(&id).copied();
-            insert_cell(
-                &tx,
-                &episodes[0].cell,
-                &cell_digest(&id, episodes.iter().copied(), trace),
-            )?;
+            insert_cell(&tx, &episodes[0].cell, &digest)?;
             for episode in &episodes {
                 insert_episode(&tx, episode)?;
             }
@@ -483,7 +482,7 @@ impl Store {
             added += 1;
         }
         tx.commit()?;
-        if mine.training.is_empty() {
+        if self.training()?.is_empty() {
             self.record_training(&theirs.training)?;
         }
         Ok(added)
@@ -498,21 +497,6 @@ impl Store {
         store.record_training(&contents.training)?;
         Ok(store)
     }
-}
-
-/// Whether two stores' copies of a cell agree bit for bit (a missing
-/// metric, stored as NULL, reads as the same NaN from both).
-fn same_shifts(a: &[&EpisodeRecord], b: &[&EpisodeRecord]) -> bool {
-    let bits = |e: &EpisodeRecord| e.metrics.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-    a.len() == b.len()
-        && a.iter().zip(b).all(|(x, y)| {
-            x.rollout == y.rollout
-                && x.episode == y.episode
-                && x.shift_seed == y.shift_seed
-                && bits(x) == bits(y)
-                && x.valid_per_container == y.valid_per_container
-                && x.invalid_per_container == y.invalid_per_container
-        })
 }
 
 fn cell_of(cells: &BTreeMap<String, CellKey>, id: String) -> anyhow::Result<CellKey> {
