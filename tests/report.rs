@@ -1010,12 +1010,7 @@ fn another_studys_answers_stand_beside_this_ones_with_the_ratio_per_press() {
     // After this study's overview (which describes its summary, not the
     // other study), before the training section.
     assert!(markdown.find("- Scenario: ").unwrap() < beside_at);
-    assert!(
-        beside_at
-            < markdown
-                .find("### Training of the policies")
-                .unwrap_or(usize::MAX)
-    );
+    assert!(beside_at < markdown.find("### Training of the policies").unwrap());
     let one_markdown = std::fs::read_to_string(one_dir.path().join("report.md")).unwrap();
     assert!(one_markdown.contains("How many containers can one press serve"));
     assert!(

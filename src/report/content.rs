@@ -12,6 +12,7 @@ use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGEN
 use crate::scenario::{RateInterval, Scenario, ThetaCriterion};
 use crate::sim::hours;
 use crate::stats::CONFIDENCE_LEVEL;
+use crate::sweep::Answer;
 
 /// One piece of report content.
 #[derive(Debug, Clone, PartialEq)]
@@ -236,10 +237,11 @@ fn summary_part<'a>(
     elements.push(Element::Paragraph(format!(
         "How many containers can {} serve (variant {})? Per agent: the largest N \
          whose fresh evaluation shifts show, at every N up to it, every target met with the \
-         whole interval; \"any trained seed\" asks the same of the trained seeds taken in \
+         whole interval; \"{}\" asks the same of the trained seeds taken in \
          turn. The binding target is the one closest to its limit at that N. Targets: {}.",
         presses_phrase(scenario, main),
         main.name,
+        Answer::Population.label(),
         join(
             Target::ALL
                 .iter()
