@@ -63,7 +63,7 @@ enum Command {
 }
 
 /// Parses `args` (without the program name) as a command line, running
-/// nothing: `tests/docs_commands.rs` checks every documented command with it.
+/// nothing: `tests/it/docs_commands.rs` checks every documented command with it.
 pub fn parse_only(args: &[String]) -> Result<(), String> {
     let argv = std::iter::once("bunkerlab".to_string()).chain(args.iter().cloned());
     Cli::try_parse_from(argv)

@@ -60,7 +60,6 @@ pub struct SweepArgs {
     #[command(flatten)]
     report: ReportFlags,
     /// Abort after this many committed cells (to test resuming).
-    #[cfg(feature = "fault-injection")]
     #[arg(long, hide = true)]
     fail_after: Option<usize>,
 }
@@ -133,7 +132,6 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         out_dir: out.clone(),
         models_dir: models.clone(),
         fresh: args.fresh,
-        #[cfg(feature = "fault-injection")]
         fail_after: args.fail_after,
         progress: true,
     };

@@ -38,7 +38,6 @@ pub struct SweepOptions {
     pub fresh: bool,
     /// Abort the process after this many committed cells, as a crash
     /// would (for the resume test).
-    #[cfg(feature = "fault-injection")]
     pub fail_after: Option<usize>,
     pub progress: bool,
 }
@@ -281,7 +280,6 @@ pub fn run_sweep(
         .map(|(name, _)| name.clone());
 
     let store = Mutex::new(&mut store);
-    #[cfg(feature = "fault-injection")]
     let committed = std::sync::atomic::AtomicUsize::new(0);
     let mut ran = 0;
     // A group with nothing left to run stays so: its records do not change.
@@ -329,13 +327,10 @@ pub fn run_sweep(
                     .expect("no panic while holding the store")
                     .commit_cell(cell, &episodes, trace.as_ref())?;
                 bars.finish_cell(cell);
-                #[cfg(feature = "fault-injection")]
-                {
-                    let done = committed.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
-                    if options.fail_after == Some(done) {
-                        eprintln!("fault injection: aborting after {done} committed cells");
-                        std::process::abort();
-                    }
+                let done = committed.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+                if options.fail_after == Some(done) {
+                    eprintln!("fault injection: aborting after {done} committed cells");
+                    std::process::abort();
                 }
                 results
                     .lock()

@@ -1,10 +1,8 @@
 //! The fill increments follow N(mu·dt, sigma²·dt) (docs/model.md, "The facility").
 
-mod common;
-
+use crate::common::*;
 use bunkerlab::facility::ContainerSpec;
 use bunkerlab::sim::Press;
-use common::*;
 
 #[test]
 fn fill_increments_have_the_specified_mean_and_variance() {

@@ -1,9 +1,8 @@
 //! The collision model: labels, features, classifier quality, the override.
 
-mod common;
-
 use std::sync::{Arc, OnceLock};
 
+use crate::common::*;
 use bunkerlab::agent::{pair_features, Baseline, CollisionOverride, OverrideSettings, Policy};
 use bunkerlab::agent_kind::BaselineKind;
 use bunkerlab::collision::data::{
@@ -18,7 +17,6 @@ use bunkerlab::metrics::EpisodeMetrics;
 use bunkerlab::rng::seeded;
 use bunkerlab::scenario::{RiskScore, Scenario};
 use bunkerlab::sim::Press;
-use common::*;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 

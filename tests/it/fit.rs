@@ -2,16 +2,14 @@
 //! fitted back within 3 standard errors, and a bad log is refused naming
 //! its file, line and problem.
 
-mod common;
-
 use std::path::Path;
 
+use crate::common::{bunkerlab_in, refused, repo};
 use bunkerlab::agent::Baseline;
 use bunkerlab::agent_kind::BaselineKind;
 use bunkerlab::fit::synthetic::{plant_logs, Sampling};
 use bunkerlab::fit::{fit_roster, FitInputs, IncrementRules};
 use bunkerlab::scenario::Scenario;
-use common::{bunkerlab_in, refused, repo};
 
 const LAYOUT: &str = "4b1p";
 

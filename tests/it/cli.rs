@@ -1,10 +1,8 @@
 //! The command line end to end, through the built binary.
 
-mod common;
-
 use std::process::{Command, Output};
 
-use common::{bunkerlab_in, refused};
+use crate::common::{bunkerlab_in, refused};
 
 fn bunkerlab(args: &[&str], threads: Option<&str>) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_bunkerlab"));

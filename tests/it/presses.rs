@@ -1,18 +1,16 @@
 //! Several presses (docs/model.md, "Several presses"): one-press layouts
 //! step exactly as before presses were counted.
 
-mod common;
-
 use std::path::Path;
 use std::sync::Arc;
 
+use crate::common::paper_config;
 use bunkerlab::agent::{Baseline, CollisionOverride, OverrideSettings, Policy};
 use bunkerlab::agent_kind::BaselineKind;
 use bunkerlab::collision::CollisionModel;
 use bunkerlab::ppo::artifacts::load_policy;
 use bunkerlab::scenario::{RiskScore, Scenario};
 use bunkerlab::sim::{Env, Press};
-use common::paper_config;
 use sha2::{Digest, Sha256};
 
 fn repo(path: &str) -> std::path::PathBuf {

@@ -6,8 +6,7 @@ use std::path::Path;
 
 use bunkerlab::metrics::Metric;
 
-mod common;
-use common::{bunkerlab_in as bunkerlab, refused, scenario_dir};
+use crate::common::{bunkerlab_in as bunkerlab, refused, scenario_dir};
 
 /// paper.toml cut down to two rule-based agents, two seeds of two shifts
 /// and evaluations of 20 shifts, with `layouts` and `extra` edits.

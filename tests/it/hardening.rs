@@ -7,8 +7,7 @@ use std::sync::{Arc, OnceLock};
 
 use proptest::prelude::*;
 
-mod common;
-use common::{bunkerlab_in as bunkerlab, refused, repo, scenario_dir};
+use crate::common::{bunkerlab_in as bunkerlab, refused, repo, scenario_dir};
 
 use bunkerlab::agent::Baseline;
 use bunkerlab::agent_kind::BaselineKind;

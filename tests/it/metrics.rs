@@ -1,12 +1,10 @@
 //! Every metric of docs/model.md ("Metrics") on a hand-built trace, answers worked by hand.
 
-mod common;
-
+use crate::common::*;
 use bunkerlab::facility::Layout;
 use bunkerlab::metrics::{EpisodeMetrics, Metric};
 use bunkerlab::sim::{Step, StepEvents};
 use bunkerlab::stats::summarize;
-use common::*;
 
 fn step(events: StepEvents, terminated: bool) -> Step {
     Step {

@@ -1,7 +1,5 @@
 //! The PPO engine: frozen phases, target-KL stop, determinism and real learning.
 
-mod common;
-
 use std::sync::Arc;
 
 use bunkerlab::agent::{Baseline, Policy, PpoPolicy};

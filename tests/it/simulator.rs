@@ -1,11 +1,9 @@
 //! Invariants of the facility dynamics (docs/model.md, "The facility").
 
-mod common;
-
+use crate::common::*;
 use bunkerlab::agent::{Baseline, Policy};
 use bunkerlab::agent_kind::BaselineKind;
 use bunkerlab::sim::Press;
-use common::*;
 
 #[test]
 fn volumes_never_go_negative_and_emptied_containers_read_zero() {

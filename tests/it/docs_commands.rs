@@ -6,8 +6,7 @@
 use std::path::Path;
 use std::process::Command;
 
-mod common;
-use common::repo;
+use crate::common::repo;
 
 /// A documented command: where it is written and its words after the
 /// program (`bunkerlab` or `cargo run --release --`).

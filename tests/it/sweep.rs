@@ -11,8 +11,7 @@ use bunkerlab::sweep::plan::tuning_cells;
 use bunkerlab::sweep::{store_path, Grid, GroupKey, Shard, Stage, Store};
 use tempfile::TempDir;
 
-mod common;
-use common::bunkerlab_in as bunkerlab;
+use crate::common::bunkerlab_in as bunkerlab;
 
 fn ok(out: Output) -> String {
     assert!(

@@ -3,11 +3,9 @@
 //! name, a plant's models live in their own folder, and a set of seeds
 //! trained in several folders is checked as one.
 
-mod common;
-
 use std::path::Path;
 
-use common::{bunkerlab_in, refused, repo, scenario_dir};
+use crate::common::{bunkerlab_in, refused, repo, scenario_dir};
 
 /// A plant scenario `s.toml` whose roster is the shipped one but for
 /// C1-30's fill drift, named `plant`.

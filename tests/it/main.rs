@@ -1,0 +1,26 @@
+//! The integration tests, one module per concern, compiled into one test
+//! binary: linking one binary instead of twenty keeps `cargo test --release`
+//! within minutes on two cores (see README, "Tests").
+
+mod common;
+
+mod browser;
+mod cli;
+mod collision;
+mod compare;
+mod docs_commands;
+mod facility;
+mod fill_statistics;
+mod fit;
+mod hardening;
+mod intervals;
+mod layers;
+mod metrics;
+mod planner;
+mod ppo;
+mod presses;
+mod report;
+mod scenario_errors;
+mod simulator;
+mod sizing;
+mod sweep;
