@@ -1,5 +1,7 @@
-//! The layer order of docs/architecture.md holds in the code: every
-//! `crate::…` path in a module names a module of a lower layer.
+//! The shape of `src/` that docs/architecture.md promises: the layer order
+//! holds (every `crate::…` path in a module names a module of a lower
+//! layer), no function outside tests is longer than a screenful or two, and
+//! no file holds more than one job's worth of code.
 
 use std::collections::BTreeSet;
 use std::fs;
@@ -127,4 +129,89 @@ fn the_path_scanner_finds_imports_and_skips_comments() {
     let text = "use crate::sim::Env;\n/// [`crate::cli`] in a doc comment\nlet x = crate::stats::mean(&v); // crate::report\nlet y = my_crate::report::f();\n";
     let found: Vec<(usize, String)> = crate_paths(text);
     assert_eq!(found, [(1, "sim".to_string()), (3, "stats".to_string())]);
+}
+
+/// The longest function outside tests, in lines (docs/architecture.md).
+const MAX_FUNCTION_LINES: usize = 120;
+/// The most lines of non-test code in one file of `src/`.
+const MAX_FILE_LINES: usize = 900;
+
+/// The lines of `text` before its test module (`#[cfg(test)]` followed by
+/// `mod`); a file named `tests.rs` is all tests.
+fn non_test_lines<'a>(path: &Path, text: &'a str) -> Vec<&'a str> {
+    if path.file_name().is_some_and(|n| n == "tests.rs") {
+        return Vec::new();
+    }
+    let lines: Vec<&str> = text.lines().collect();
+    let end = lines
+        .windows(2)
+        .position(|w| w[0].starts_with("#[cfg(test)]") && w[1].starts_with("mod "))
+        .unwrap_or(lines.len());
+    lines[..end].to_vec()
+}
+
+/// Every `fn` of `lines` with its length: from its signature to the
+/// closing brace at its own indentation (rustfmt's layout).
+fn function_lengths(lines: &[&str]) -> Vec<(usize, String, usize)> {
+    let mut found = Vec::new();
+    for (start, line) in lines.iter().enumerate() {
+        let code = line.trim_start();
+        let indent = &line[..line.len() - code.len()];
+        let after_qualifiers = ["pub(crate) ", "pub(super) ", "pub ", "const ", "unsafe "]
+            .iter()
+            .fold(code, |rest, q| rest.strip_prefix(q).unwrap_or(rest));
+        let Some(signature) = after_qualifiers.strip_prefix("fn ") else {
+            continue;
+        };
+        let name: String = signature
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
+        if code.ends_with(';') || code.ends_with('}') {
+            continue;
+        }
+        let closing = format!("{indent}}}");
+        if let Some(end) = lines[start..].iter().position(|l| *l == closing) {
+            found.push((start + 1, name, end + 1));
+        }
+    }
+    found
+}
+
+#[test]
+fn no_function_or_file_outgrows_its_bound() {
+    let mut files = Vec::new();
+    rust_files(Path::new("src"), &mut files);
+    files.sort();
+    let mut problems = Vec::new();
+    for file in &files {
+        let text = fs::read_to_string(file).expect("a readable source file");
+        let lines = non_test_lines(file, &text);
+        if lines.len() > MAX_FILE_LINES {
+            problems.push(format!(
+                "{}: {} lines of non-test code (at most {MAX_FILE_LINES})",
+                file.display(),
+                lines.len()
+            ));
+        }
+        for (line, name, length) in function_lengths(&lines) {
+            if length > MAX_FUNCTION_LINES {
+                problems.push(format!(
+                    "{}:{line}: fn {name} is {length} lines (at most {MAX_FUNCTION_LINES})",
+                    file.display()
+                ));
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+#[test]
+fn the_function_scanner_measures_to_the_closing_brace_at_its_indentation() {
+    let text = "pub fn a() {\n    if x {\n    }\n}\nfn b() -> u8 { 1 }\nimpl T {\n    pub(crate) fn c(\n        x: u8,\n    ) {\n    }\n    fn d();\n}\n";
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        function_lengths(&lines),
+        [(1, "a".to_string(), 4), (7, "c".to_string(), 4)]
+    );
 }
