@@ -177,7 +177,9 @@ impl<T: ShiftMetrics + ?Sized> ShiftMetrics for &T {
     }
 }
 
-/// The metrics every report and `simulate --json` name.
+/// The metrics every report and `simulate --json` name. Each one's name,
+/// label, unit, precision, pooling and direction are its [`MetricInfo`]
+/// ([`Metric::info`]); that is the one place a metric is described.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Metric {
     Steps,
@@ -205,7 +207,81 @@ pub enum Metric {
     Overrides,
 }
 
+/// Everything the store, the reports, `simulate` and `bunkerlab models`
+/// know of a metric besides how [`EpisodeMetrics::value`] computes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MetricInfo {
+    /// The machine name, as in JSON, CSV and the result store's columns.
+    pub name: &'static str,
+    /// What the metric measures, without its unit: [`MetricInfo::label_in`]
+    /// adds that.
+    pub label: &'static str,
+    pub unit: Unit,
+    /// Decimals in tables: enough to tell agents apart, no more.
+    pub decimals: usize,
+    pub aggregation: Aggregation,
+    pub direction: Direction,
+}
+
+/// The unit a metric's label ends with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unit {
+    /// The label's words already say what is counted ("collision steps",
+    /// "bales per press-hour").
+    InWords,
+    /// Shown in parentheses after the label: "hours", "%".
+    Fixed(&'static str),
+    /// The roster's `volume_unit` and then these words (" per press-hour"),
+    /// in parentheses after the label (docs/model.md: volumes are in the
+    /// roster's unit, which the reports name).
+    Volume(&'static str),
+}
+
+/// How a metric's per-shift values combine over shifts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Aggregation {
+    /// The mean of the per-shift values (for the 0/1 `overflow`, the rate of
+    /// shifts that overflowed).
+    Mean,
+    /// Σ numerator / Σ denominator × scale, pooled over shifts rather than
+    /// averaged per shift: a shift with few empties or press-hours then
+    /// weighs as little as it counts (docs/sweep.md, "Intervals right for each
+    /// kind of figure").
+    PooledRatio {
+        numerator: Metric,
+        denominator: Metric,
+        scale: f64,
+    },
+}
+
+/// Which way a metric is better for the plant. The sizing targets fix it
+/// for their metrics (docs/sweep.md: overflow, safety, collisions and
+/// deviation are capped, throughput and higher-peak bales have a floor);
+/// the other metrics follow the target they count towards, or are neutral
+/// when more is neither better nor worse (idle and press time, empties,
+/// lower-peak hits, overrides).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Direction {
+    HigherIsBetter,
+    LowerIsBetter,
+    Neutral,
+}
+
+impl MetricInfo {
+    /// The label with its unit, for tables and plots; volumes are in
+    /// `volume_unit` (the roster's `volume_unit`).
+    pub fn label_in(&self, volume_unit: &str) -> String {
+        match self.unit {
+            Unit::InWords => self.label.to_string(),
+            Unit::Fixed(unit) => format!("{} ({unit})", self.label),
+            Unit::Volume(rest) => format!("{} ({volume_unit}{rest})", self.label),
+        }
+    }
+}
+
 impl Metric {
+    /// In declaration order, which is the order of the store's columns and
+    /// of the CSV files.
     pub const ALL: [Metric; 23] = [
         Metric::Steps,
         Metric::Idle,
@@ -232,81 +308,300 @@ impl Metric {
         Metric::Overrides,
     ];
 
-    /// Numerator, denominator and scale of a ratio that is pooled over
-    /// shifts (Σ numerator / Σ denominator) rather than averaged per shift:
-    /// a shift with few empties or press-hours then weighs as little as it
-    /// counts. `None` for any other metric.
-    pub fn pooled_ratio(self) -> Option<(Metric, Metric, f64)> {
+    /// The metric's descriptor. The match has no default arm, so a new
+    /// metric does not compile until it has one.
+    pub const fn info(self) -> MetricInfo {
         match self {
-            Metric::SafetyPct => Some((Metric::SafetyViolations, Metric::Empties, 100.0)),
-            Metric::DevPct => Some((Metric::Deviation, Metric::Volume, 100.0)),
-            Metric::Throughput => Some((Metric::Volume, Metric::PressHours, 1.0)),
-            Metric::BaleThroughput => Some((Metric::Bales, Metric::PressHours, 1.0)),
-            Metric::HigherPeakPct => Some((Metric::HitsHi, Metric::Empties, 100.0)),
-            _ => None,
+            Metric::Steps => STEPS,
+            Metric::Idle => IDLE,
+            Metric::IdleHours => IDLE_HOURS,
+            Metric::Collisions => COLLISIONS,
+            Metric::QueueHours => QUEUE_HOURS,
+            Metric::CollisionsPer100 => COLLISIONS_PER_100,
+            Metric::Empties => EMPTIES,
+            Metric::Volume => VOLUME,
+            Metric::Throughput => THROUGHPUT,
+            Metric::Bales => BALES,
+            Metric::BaleThroughput => BALE_THROUGHPUT,
+            Metric::PressHours => PRESS_HOURS,
+            Metric::Deviation => DEVIATION,
+            Metric::DevPct => DEV_PCT,
+            Metric::HitsHi => HITS_HI,
+            Metric::HitsLo => HITS_LO,
+            Metric::HigherPeakPct => HIGHER_PEAK_PCT,
+            Metric::SafetyViolations => SAFETY_VIOLATIONS,
+            Metric::SafetyPct => SAFETY_PCT,
+            Metric::Overflow => OVERFLOW,
+            Metric::RewardPerAction => REWARD_PER_ACTION,
+            Metric::InvalidRequests => INVALID_REQUESTS,
+            Metric::Overrides => OVERRIDES,
         }
+    }
+
+    /// The position in [`Metric::ALL`], where per-metric values are stored.
+    pub const fn index(self) -> usize {
+        self as usize
     }
 
     /// The machine name, as in JSON, CSV and the result store.
     pub fn name(self) -> &'static str {
-        match self {
-            Metric::Steps => "steps",
-            Metric::Idle => "idle",
-            Metric::IdleHours => "idle_hours",
-            Metric::Collisions => "collisions",
-            Metric::QueueHours => "queue_hours",
-            Metric::CollisionsPer100 => "collisions_per_100",
-            Metric::Empties => "empties",
-            Metric::Volume => "volume",
-            Metric::Throughput => "throughput",
-            Metric::Bales => "bales",
-            Metric::BaleThroughput => "bale_throughput",
-            Metric::PressHours => "press_hours",
-            Metric::Deviation => "deviation",
-            Metric::DevPct => "dev_pct",
-            Metric::HitsHi => "hits_hi",
-            Metric::HitsLo => "hits_lo",
-            Metric::HigherPeakPct => "higher_peak_pct",
-            Metric::SafetyViolations => "safety_violations",
-            Metric::SafetyPct => "safety_pct",
-            Metric::Overflow => "overflow",
-            Metric::RewardPerAction => "reward_per_action",
-            Metric::InvalidRequests => "invalid_requests",
-            Metric::Overrides => "overrides",
-        }
+        self.info().name
     }
 
     /// A label with units, for tables and plots; volumes are in
     /// `volume_unit` (the roster's `volume_unit`).
     pub fn label(self, volume_unit: &str) -> String {
-        let fixed = match self {
-            Metric::Steps => "steps survived",
-            Metric::Idle => "press idle (steps per press)",
-            Metric::IdleHours => "press idle (hours per press)",
-            Metric::Collisions => "collision steps",
-            Metric::QueueHours => "collision queueing (hours)",
-            Metric::CollisionsPer100 => "collisions per 100 steps",
-            Metric::Empties => "empties",
-            Metric::Volume => return format!("volume per shift ({volume_unit})"),
-            Metric::Throughput => return format!("throughput ({volume_unit} per press-hour)"),
-            Metric::Bales => "bales per shift",
-            Metric::BaleThroughput => "bales per press-hour",
-            Metric::PressHours => "press hours",
-            Metric::Deviation => return format!("volume deviation ({volume_unit})"),
-            Metric::DevPct => "volume deviation (%)",
-            Metric::HitsHi => "higher-peak hits",
-            Metric::HitsLo => "lower-peak hits",
-            Metric::HigherPeakPct => "higher-peak bales (% of empties)",
-            Metric::SafetyViolations => "safety-limit violations",
-            Metric::SafetyPct => "safety-limit violations (%)",
-            Metric::Overflow => "overflow rate",
-            Metric::RewardPerAction => "reward per action",
-            Metric::InvalidRequests => "lost requests",
-            Metric::Overrides => "overrides",
-        };
-        fixed.to_string()
+        self.info().label_in(volume_unit)
+    }
+
+    /// Numerator, denominator and scale of a ratio that is pooled over
+    /// shifts ([`Aggregation::PooledRatio`]); `None` for a mean.
+    pub fn pooled_ratio(self) -> Option<(Metric, Metric, f64)> {
+        match self.info().aggregation {
+            Aggregation::PooledRatio {
+                numerator,
+                denominator,
+                scale,
+            } => Some((numerator, denominator, scale)),
+            Aggregation::Mean => None,
+        }
     }
 }
+
+// The descriptors, in the order of `Metric::ALL`; what each metric counts
+// is in docs/model.md, "Metrics".
+
+const STEPS: MetricInfo = MetricInfo {
+    name: "steps",
+    label: "steps survived",
+    unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::HigherIsBetter,
+};
+
+const IDLE: MetricInfo = MetricInfo {
+    name: "idle",
+    label: "press idle",
+    unit: Unit::Fixed("steps per press"),
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::Neutral,
+};
+
+const IDLE_HOURS: MetricInfo = MetricInfo {
+    name: "idle_hours",
+    label: "press idle",
+    unit: Unit::Fixed("hours per press"),
+    decimals: 2,
+    aggregation: Aggregation::Mean,
+    direction: Direction::Neutral,
+};
+
+const COLLISIONS: MetricInfo = MetricInfo {
+    name: "collisions",
+    label: "collision steps",
+    unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::LowerIsBetter,
+};
+
+const QUEUE_HOURS: MetricInfo = MetricInfo {
+    name: "queue_hours",
+    label: "collision queueing",
+    unit: Unit::Fixed("hours"),
+    decimals: 3,
+    aggregation: Aggregation::Mean,
+    direction: Direction::LowerIsBetter,
+};
+
+const COLLISIONS_PER_100: MetricInfo = MetricInfo {
+    name: "collisions_per_100",
+    label: "collisions per 100 steps",
+    unit: Unit::InWords,
+    decimals: 2,
+    aggregation: Aggregation::Mean,
+    direction: Direction::LowerIsBetter,
+};
+
+// More empties are as often smaller bales as more output (docs/sweep.md,
+// `sizing.min_higher_peak_pct`).
+const EMPTIES: MetricInfo = MetricInfo {
+    name: "empties",
+    label: "empties",
+    unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::Neutral,
+};
+
+// θ* is the θ with the most volume among those that meet the targets
+// (docs/sweep.md, "Tuning and evaluation").
+const VOLUME: MetricInfo = MetricInfo {
+    name: "volume",
+    label: "volume per shift",
+    unit: Unit::Volume(""),
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::HigherIsBetter,
+};
+
+const THROUGHPUT: MetricInfo = MetricInfo {
+    name: "throughput",
+    label: "throughput",
+    unit: Unit::Volume(" per press-hour"),
+    decimals: 1,
+    aggregation: Aggregation::PooledRatio {
+        numerator: Metric::Volume,
+        denominator: Metric::PressHours,
+        scale: 1.0,
+    },
+    direction: Direction::HigherIsBetter,
+};
+
+const BALES: MetricInfo = MetricInfo {
+    name: "bales",
+    label: "bales per shift",
+    unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::HigherIsBetter,
+};
+
+const BALE_THROUGHPUT: MetricInfo = MetricInfo {
+    name: "bale_throughput",
+    label: "bales per press-hour",
+    unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::PooledRatio {
+        numerator: Metric::Bales,
+        denominator: Metric::PressHours,
+        scale: 1.0,
+    },
+    direction: Direction::HigherIsBetter,
+};
+
+const PRESS_HOURS: MetricInfo = MetricInfo {
+    name: "press_hours",
+    label: "press hours",
+    unit: Unit::InWords,
+    decimals: 2,
+    aggregation: Aggregation::Mean,
+    direction: Direction::Neutral,
+};
+
+const DEVIATION: MetricInfo = MetricInfo {
+    name: "deviation",
+    label: "volume deviation",
+    unit: Unit::Volume(""),
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::LowerIsBetter,
+};
+
+const DEV_PCT: MetricInfo = MetricInfo {
+    name: "dev_pct",
+    label: "volume deviation",
+    unit: Unit::Fixed("%"),
+    decimals: 2,
+    aggregation: Aggregation::PooledRatio {
+        numerator: Metric::Deviation,
+        denominator: Metric::Volume,
+        scale: 100.0,
+    },
+    direction: Direction::LowerIsBetter,
+};
+
+const HITS_HI: MetricInfo = MetricInfo {
+    name: "hits_hi",
+    label: "higher-peak hits",
+    unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::HigherIsBetter,
+};
+
+// A lower-peak bale is better than a stray one and worse than a higher-peak one.
+const HITS_LO: MetricInfo = MetricInfo {
+    name: "hits_lo",
+    label: "lower-peak hits",
+    unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::Neutral,
+};
+
+const HIGHER_PEAK_PCT: MetricInfo = MetricInfo {
+    name: "higher_peak_pct",
+    label: "higher-peak bales",
+    unit: Unit::Fixed("% of empties"),
+    decimals: 1,
+    aggregation: Aggregation::PooledRatio {
+        numerator: Metric::HitsHi,
+        denominator: Metric::Empties,
+        scale: 100.0,
+    },
+    direction: Direction::HigherIsBetter,
+};
+
+const SAFETY_VIOLATIONS: MetricInfo = MetricInfo {
+    name: "safety_violations",
+    label: "safety-limit violations",
+    unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::LowerIsBetter,
+};
+
+const SAFETY_PCT: MetricInfo = MetricInfo {
+    name: "safety_pct",
+    label: "safety-limit violations",
+    unit: Unit::Fixed("%"),
+    decimals: 2,
+    aggregation: Aggregation::PooledRatio {
+        numerator: Metric::SafetyViolations,
+        denominator: Metric::Empties,
+        scale: 100.0,
+    },
+    direction: Direction::LowerIsBetter,
+};
+
+const OVERFLOW: MetricInfo = MetricInfo {
+    name: "overflow",
+    label: "overflow rate",
+    unit: Unit::InWords,
+    decimals: 3,
+    aggregation: Aggregation::Mean,
+    direction: Direction::LowerIsBetter,
+};
+
+const REWARD_PER_ACTION: MetricInfo = MetricInfo {
+    name: "reward_per_action",
+    label: "reward per action",
+    unit: Unit::InWords,
+    decimals: 3,
+    aggregation: Aggregation::Mean,
+    direction: Direction::HigherIsBetter,
+};
+
+const INVALID_REQUESTS: MetricInfo = MetricInfo {
+    name: "invalid_requests",
+    label: "lost requests",
+    unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::LowerIsBetter,
+};
+
+const OVERRIDES: MetricInfo = MetricInfo {
+    name: "overrides",
+    label: "overrides",
+    unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::Neutral,
+};
 
 /// Summaries of every metric over a set of episodes.
 pub fn summarize_all(episodes: &[EpisodeMetrics]) -> Vec<(Metric, Summary)> {
@@ -410,5 +705,88 @@ mod tests {
             serde_json::json!({"mean": 400.0, "n": 3, "se": std / 3f64.sqrt(), "std": std})
         );
         assert_eq!(json.as_object().unwrap().len(), Metric::ALL.len());
+    }
+
+    #[test]
+    fn all_lists_every_metric_once_in_declaration_order() {
+        for (position, metric) in Metric::ALL.iter().enumerate() {
+            assert_eq!(metric.index(), position, "{metric:?}");
+        }
+        let names: std::collections::BTreeSet<&str> =
+            Metric::ALL.iter().map(|m| m.name()).collect();
+        assert_eq!(names.len(), Metric::ALL.len());
+    }
+
+    #[test]
+    fn labels_carry_their_unit_and_the_roster_volume_unit() {
+        assert_eq!(Metric::Volume.label("m³"), "volume per shift (m³)");
+        assert_eq!(
+            Metric::Throughput.label("m³"),
+            "throughput (m³ per press-hour)"
+        );
+        assert_eq!(Metric::Deviation.label("l"), "volume deviation (l)");
+        assert_eq!(Metric::DevPct.label("l"), "volume deviation (%)");
+        assert_eq!(
+            Metric::HigherPeakPct.label("l"),
+            "higher-peak bales (% of empties)"
+        );
+        assert_eq!(Metric::QueueHours.label("l"), "collision queueing (hours)");
+        assert_eq!(Metric::Collisions.label("l"), "collision steps");
+    }
+
+    #[test]
+    fn the_table_decimals_are_the_reports() {
+        let decimals = |m: Metric| m.info().decimals;
+        assert_eq!(decimals(Metric::Overflow), 3);
+        assert_eq!(decimals(Metric::RewardPerAction), 3);
+        assert_eq!(decimals(Metric::QueueHours), 3);
+        assert_eq!(decimals(Metric::SafetyPct), 2);
+        assert_eq!(decimals(Metric::IdleHours), 2);
+        assert_eq!(decimals(Metric::Volume), 1);
+        assert_eq!(decimals(Metric::Collisions), 1);
+    }
+
+    #[test]
+    fn ratios_pool_their_counts_and_the_rest_are_means() {
+        assert_eq!(
+            Metric::SafetyPct.pooled_ratio(),
+            Some((Metric::SafetyViolations, Metric::Empties, 100.0))
+        );
+        assert_eq!(
+            Metric::Throughput.pooled_ratio(),
+            Some((Metric::Volume, Metric::PressHours, 1.0))
+        );
+        let pooled: Vec<Metric> = Metric::ALL
+            .into_iter()
+            .filter(|m| m.pooled_ratio().is_some())
+            .collect();
+        assert_eq!(
+            pooled,
+            [
+                Metric::Throughput,
+                Metric::BaleThroughput,
+                Metric::DevPct,
+                Metric::HigherPeakPct,
+                Metric::SafetyPct
+            ]
+        );
+        assert_eq!(Metric::Overflow.info().aggregation, Aggregation::Mean);
+    }
+
+    #[test]
+    fn the_sizing_targets_metrics_point_the_way_their_limits_do() {
+        // docs/sweep.md, "The targets and their defaults": maxima and minima.
+        for metric in [
+            Metric::Overflow,
+            Metric::SafetyPct,
+            Metric::Collisions,
+            Metric::DevPct,
+        ] {
+            assert_eq!(metric.info().direction, Direction::LowerIsBetter);
+        }
+        for metric in [Metric::Throughput, Metric::HigherPeakPct] {
+            assert_eq!(metric.info().direction, Direction::HigherIsBetter);
+        }
+        assert_eq!(Metric::IdleHours.info().direction, Direction::Neutral);
     }
 }

@@ -14,18 +14,20 @@ use crate::agent_kind::{BaselineKind, LearnedAgent};
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
 use crate::metrics::{EpisodeMetrics, Metric};
+use crate::render::markdown::{table, Align, Rule};
 use crate::scenario::Scenario;
 use crate::sim::EnvConfig;
 use crate::stats::summarize;
 
-/// The columns of the table, as (metric, header, decimals).
-const COLUMNS: [(Metric, &str, usize); 6] = [
-    (Metric::Overflow, "overflow rate", 2),
-    (Metric::Volume, "volume", 0),
-    (Metric::Collisions, "collisions", 1),
-    (Metric::SafetyPct, "safety %", 2),
-    (Metric::HitsHi, "higher-peak hits", 1),
-    (Metric::HitsLo, "lower-peak hits", 1),
+/// The columns of the table, as (metric, header); each metric is shown at
+/// its descriptor's decimals ([`Metric::info`]), as in the reports.
+const COLUMNS: [(Metric, &str); 6] = [
+    (Metric::Overflow, "overflow rate"),
+    (Metric::Volume, "volume"),
+    (Metric::Collisions, "collisions"),
+    (Metric::SafetyPct, "safety %"),
+    (Metric::HitsHi, "higher-peak hits"),
+    (Metric::HitsLo, "lower-peak hits"),
 ];
 
 const BASELINES: [BaselineKind; 2] = [BaselineKind::GreedyHigh, BaselineKind::GreedyDual];
@@ -148,16 +150,26 @@ impl LayoutComparison {
             "\n### {} ({} containers), {} evaluation episodes\n",
             self.layout, self.containers, self.episodes
         )?;
-        writeln!(out, "| agent | {} |", COLUMNS.map(|c| c.1).join(" | "))?;
-        writeln!(out, "|---|{}", "---:|".repeat(COLUMNS.len()))?;
-        for Row { name, values } in &self.rows {
-            let cells: Vec<String> = values
-                .iter()
-                .zip(COLUMNS)
-                .map(|(v, (_, _, d))| format!("{v:.d$}"))
-                .collect();
-            writeln!(out, "| {name} | {} |", cells.join(" | "))?;
-        }
+        let header: Vec<&str> = ["agent"]
+            .into_iter()
+            .chain(COLUMNS.map(|(_, header)| header))
+            .collect();
+        let aligns: Vec<Align> = [Align::Default]
+            .into_iter()
+            .chain(COLUMNS.map(|_| Align::Right))
+            .collect();
+        let rows: Vec<Vec<String>> = self
+            .rows
+            .iter()
+            .map(|Row { name, values }| {
+                let cells = values.iter().zip(COLUMNS).map(|(v, (metric, _))| {
+                    let decimals = metric.info().decimals;
+                    format!("{v:.decimals$}")
+                });
+                std::iter::once(name.clone()).chain(cells).collect()
+            })
+            .collect();
+        writeln!(out, "{}", table(&header, &rows, Rule::Aligned(&aligns)))?;
         for note in &self.notes {
             writeln!(out, "\nWarning: {note}")?;
         }
@@ -179,14 +191,14 @@ impl LayoutComparison {
 fn seed_values(meta: &PolicyMeta) -> Vec<f64> {
     COLUMNS
         .iter()
-        .map(|&(metric, _, _)| meta.evaluation.mean(metric))
+        .map(|&(metric, _)| meta.evaluation.mean(metric))
         .collect()
 }
 
 fn means(episodes: &[EpisodeMetrics]) -> Vec<f64> {
     COLUMNS
         .iter()
-        .map(|(m, _, _)| summarize(episodes.iter().map(|e| e.value(*m))).mean)
+        .map(|(m, _)| summarize(episodes.iter().map(|e| e.value(*m))).mean)
         .collect()
 }
 

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::artifacts::PolicyMeta;
 use crate::agent_kind::LearnedAgent;
 use crate::render::chart::{lines, LineSeries};
+use crate::render::markdown::{table, Align, Rule};
 use crate::stats::{summarize, t_interval, ConfidenceInterval};
 
 /// Shares of the budget at which the convergence table reads the
@@ -232,50 +233,40 @@ pub fn convergence_table(
          seed's own gain over the last quarter, mean ± SE, and what its 95% interval says \
          (levelled off: within ±5% of the final return).\n"
     )?;
-    let shares: Vec<String> = CONVERGENCE_AT
-        .iter()
-        .map(|f| format!("{}%", f * 100.0))
+    let header: Vec<String> = std::iter::once("agent".to_string())
+        .chain(CONVERGENCE_AT.iter().map(|f| format!("{}%", f * 100.0)))
+        .chain(["gain 75% → 100%".to_string(), "returns".to_string()])
         .collect();
-    writeln!(
-        out,
-        "| agent | {} | gain 75% → 100% | returns |",
-        shares.join(" | ")
-    )?;
-    writeln!(out, "|---|{}---|", "---:|".repeat(CONVERGENCE_AT.len() + 1))?;
-    for Convergence {
-        agent,
-        seeds,
-        curve,
-        last_quarter_gain: (gain, gain_se),
-        verdict,
-    } in curves
-    {
-        let steps: Vec<f64> = curve.iter().map(|p| p.env_steps).collect();
-        let cells: Vec<String> = CONVERGENCE_AT
-            .iter()
-            .map(|&share| {
-                let (mean, se) = nearest_checkpoint(&steps, share)
-                    .map_or((f64::NAN, f64::NAN), |k| (curve[k].mean, curve[k].se));
-                format!("{mean:.1} ± {se:.1}")
-            })
-            .collect();
-        writeln!(
-            out,
-            "| {} ({} seeds) | {} | {gain:+.1} ± {gain_se:.1} | {} |",
-            agent.name(),
-            seeds,
-            cells.join(" | "),
-            verdict.text()
-        )?;
-    }
-    for (name, value) in references {
-        let cell = format!("{value:.1}");
-        writeln!(
-            out,
-            "| {name} | {} | | |",
-            vec![cell; CONVERGENCE_AT.len()].join(" | ")
-        )?;
-    }
+    let aligns: Vec<Align> = std::iter::once(Align::Default)
+        .chain([Align::Right; CONVERGENCE_AT.len() + 1])
+        .chain([Align::Default])
+        .collect();
+    let curve_rows = curves.iter().map(|c| {
+        let (gain, gain_se) = c.last_quarter_gain;
+        let steps: Vec<f64> = c.curve.iter().map(|p| p.env_steps).collect();
+        let at_shares = CONVERGENCE_AT.iter().map(|&share| {
+            let (mean, se) = nearest_checkpoint(&steps, share)
+                .map_or((f64::NAN, f64::NAN), |k| (c.curve[k].mean, c.curve[k].se));
+            format!("{mean:.1} ± {se:.1}")
+        });
+        std::iter::once(format!("{} ({} seeds)", c.agent.name(), c.seeds))
+            .chain(at_shares)
+            .chain([
+                format!("{gain:+.1} ± {gain_se:.1}"),
+                c.verdict.text().to_string(),
+            ])
+            .collect::<Vec<String>>()
+    });
+    // A rule-based agent has one return and no curve: the same figure at
+    // every share, and no gain or verdict.
+    let reference_rows = references.iter().map(|(name, value)| {
+        std::iter::once(name.clone())
+            .chain(CONVERGENCE_AT.map(|_| format!("{value:.1}")))
+            .chain([String::new(), String::new()])
+            .collect::<Vec<String>>()
+    });
+    let rows: Vec<Vec<String>> = curve_rows.chain(reference_rows).collect();
+    writeln!(out, "{}", table(&header, &rows, Rule::Aligned(&aligns)))?;
     Ok(out)
 }
 

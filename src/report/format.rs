@@ -7,20 +7,6 @@ use crate::stats::{ConfidenceInterval, Summary};
 /// What a table shows for an undefined value.
 pub(crate) const MISSING: &str = "n/a";
 
-/// Decimals of a metric in tables: enough to tell agents apart, no more.
-pub(crate) fn decimals(metric: Metric) -> usize {
-    match metric {
-        Metric::Overflow | Metric::RewardPerAction => 3,
-        Metric::QueueHours => 3,
-        Metric::DevPct
-        | Metric::SafetyPct
-        | Metric::CollisionsPer100
-        | Metric::PressHours
-        | Metric::IdleHours => 2,
-        _ => 1,
-    }
-}
-
 /// `value` with `decimals` decimals, `None` when it is not finite. Never
 /// writes "-0.0": a rounded-away sign reads as a sign error.
 pub(crate) fn fixed(value: f64, decimals: usize) -> Option<String> {
@@ -44,14 +30,14 @@ pub(crate) fn number(value: f64, decimals: usize) -> String {
     fixed(value, decimals).unwrap_or_else(|| MISSING.to_string())
 }
 
-/// A metric's value at its table precision.
+/// A metric's value at the precision of its descriptor ([`Metric::info`]).
 pub(crate) fn metric_value(metric: Metric, value: f64) -> String {
-    number(value, decimals(metric))
+    number(value, metric.info().decimals)
 }
 
 /// `mean ± std`, as the seed tables show a seed's rollouts.
 pub(crate) fn mean_std(metric: Metric, summary: &Summary) -> String {
-    match fixed(summary.mean, decimals(metric)) {
+    match fixed(summary.mean, metric.info().decimals) {
         Some(mean) => format!("{mean} ± {}", metric_value(metric, summary.std)),
         None => MISSING.to_string(),
     }
@@ -60,7 +46,7 @@ pub(crate) fn mean_std(metric: Metric, summary: &Summary) -> String {
 /// `mean [lo, hi]` with the 95% confidence interval, the interval on a line
 /// of its own so that PDF tables stay narrow (Markdown joins the lines).
 pub(crate) fn mean_ci(metric: Metric, mean: f64, ci: &ConfidenceInterval) -> String {
-    match fixed(mean, decimals(metric)) {
+    match fixed(mean, metric.info().decimals) {
         Some(mean) => format!(
             "{mean}\n[{}, {}]",
             metric_value(metric, ci.lo),

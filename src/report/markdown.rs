@@ -1,8 +1,8 @@
 //! `report.md`: the report as GitHub-flavoured Markdown, charts linked as
 //! images beside it.
 
+use crate::render::markdown::{self, Rule};
 use crate::report::content::Element;
-use crate::report::tables::Table;
 
 /// Renders the report elements as one Markdown document.
 pub(crate) fn render(elements: &[Element]) -> String {
@@ -18,7 +18,7 @@ pub(crate) fn render(elements: &[Element]) -> String {
                 .map(|item| format!("- {item}"))
                 .collect::<Vec<_>>()
                 .join("\n"),
-            Element::Table(table) => table_text(table),
+            Element::Table(table) => markdown::table(&table.header, &table.rows, Rule::Plain),
             Element::Chart(chart) => format!("![{}]({})", chart.title, chart.file_name),
         })
         .collect();
@@ -27,25 +27,10 @@ pub(crate) fn render(elements: &[Element]) -> String {
     text
 }
 
-fn table_text(table: &Table) -> String {
-    let row = |cells: &[String]| {
-        let cells: Vec<String> = cells
-            .iter()
-            .map(|c| c.replace('|', "\\|").replace('\n', " "))
-            .collect();
-        format!("| {} |", cells.join(" | "))
-    };
-    let rule = format!("|{}", " --- |".repeat(table.header.len()));
-    [row(&table.header), rule]
-        .into_iter()
-        .chain(table.rows.iter().map(|r| row(r)))
-        .collect::<Vec<_>>()
-        .join("\n")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::report::tables::Table;
 
     #[test]
     fn table_cells_escape_pipes_and_join_lines() {

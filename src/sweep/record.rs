@@ -139,11 +139,10 @@ pub struct EpisodeRecord {
 
 impl EpisodeRecord {
     pub fn metric(&self, metric: Metric) -> f64 {
-        let index = Metric::ALL
-            .iter()
-            .position(|&m| m == metric)
-            .expect("every metric is in ALL");
-        self.metrics.get(index).copied().unwrap_or(f64::NAN)
+        self.metrics
+            .get(metric.index())
+            .copied()
+            .unwrap_or(f64::NAN)
     }
 }
 

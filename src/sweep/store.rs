@@ -60,10 +60,21 @@ fn lock(path: &Path, access: Access) -> anyhow::Result<std::fs::File> {
     }
 }
 
+/// The episodes table's metric columns, one per metric named by its
+/// descriptor, in [`Metric::ALL`] order.
 fn metric_columns() -> String {
     Metric::ALL
         .iter()
         .map(|m| format!("{} REAL", m.name()))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The metric columns' names, as a SELECT or INSERT lists them.
+fn metric_names() -> String {
+    Metric::ALL
+        .iter()
+        .map(|m| m.name())
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -319,11 +330,7 @@ impl Store {
             )
         })?;
         let cells = self.cells()?;
-        let metrics = Metric::ALL
-            .iter()
-            .map(|m| m.name())
-            .collect::<Vec<_>>()
-            .join(", ");
+        let metrics = metric_names();
         let mut statement = self.connection.prepare(&format!(
             "SELECT cell, rollout, episode, shift_seed, {metrics}, valid_per_container, invalid_per_container
              FROM episodes ORDER BY cell, rollout"
@@ -559,11 +566,7 @@ fn by_cell_ref(episodes: &[EpisodeRecord]) -> BTreeMap<String, Vec<&EpisodeRecor
 
 fn insert_episode(tx: &rusqlite::Transaction, e: &EpisodeRecord) -> anyhow::Result<()> {
     let n = Metric::ALL.len();
-    let names = Metric::ALL
-        .iter()
-        .map(|m| m.name())
-        .collect::<Vec<_>>()
-        .join(", ");
+    let names = metric_names();
     let placeholders = (1..=n + 6)
         .map(|i| format!("?{i}"))
         .collect::<Vec<_>>()
