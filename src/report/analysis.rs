@@ -1,7 +1,8 @@
 //! The statistics a report shows (docs/sweep.md): per-configuration
-//! figures with the interval right for each kind of figure, the published
-//! protocol's seed tables, and the sizing answers from the sequential
-//! evaluation.
+//! figures with the interval right for each kind of figure
+//! ([`crate::decision::figure`]), the published protocol's seed tables, and
+//! the sizing answers from the sequential evaluation
+//! ([`crate::decision::recommend_size`]).
 //!
 //! Rules the report states and tests pin down:
 //! - **Configurations**: tuning configurations (every θ of every agent over
@@ -13,305 +14,22 @@
 //!   seed scored by its mean collision steps over its rollouts; the best
 //!   seed has the lowest score (ties: smaller seed), the median seed is the
 //!   median of the other seeds (for an even count the lower middle one).
-//! - **Sizing**: walking up the studied N, the recommendation is the
-//!   largest N such that it and every smaller N pass (layouts sharing an N
-//!   must all pass); the first N that fails or stays undecided stops the
-//!   walk and is named. A layout without a finished evaluation is undecided.
 
-use std::cmp::Ordering;
 use std::collections::BTreeMap;
 
 use rayon::prelude::*;
-use serde::Serialize;
 
 use crate::agent_kind::SweepAgent;
-use crate::decision::{
-    pooled_estimate, pooled_interval, select, Assessment, Candidate, Sequential, Target,
-    TargetCheck, Verdict,
-};
+use crate::decision::{figure, select, select_seeds, Candidate, SeedChoice, SeedScore};
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
-use crate::report::format;
+use crate::report::order::Order;
+use crate::report::sizing::{variant_sizing, AgentSizing};
 use crate::rng::derive_seed;
-use crate::scenario::{RateInterval, Scenario, ThetaCriterion};
-use crate::sim::hours;
-use crate::stats::{
-    mean, nan_last, summarize, t_interval, ConfidenceInterval, Summary, CONFIDENCE_LEVEL,
-};
-use crate::sweep::plan::{Choice, Completeness};
+use crate::scenario::{Scenario, ThetaCriterion};
+use crate::stats::{summarize, ConfidenceInterval, Summary};
+use crate::sweep::plan::Completeness;
 use crate::sweep::{Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus};
-
-/// A policy seed scored by its mean collision steps over its rollouts.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SeedScore {
-    pub seed: u64,
-    pub mean_collisions: f64,
-}
-
-/// The seeds the published protocol's tables report.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SeedChoice {
-    pub best: u64,
-    /// `None` with a single seed.
-    pub median: Option<u64>,
-}
-
-/// Best seed (fewest collisions, ties to the smaller seed) and the median
-/// of the remaining seeds (lower middle for an even count).
-pub fn select_seeds(scores: &[SeedScore]) -> Option<SeedChoice> {
-    let mut ranked = scores.to_vec();
-    ranked.sort_by(|a, b| nan_last(a.mean_collisions, b.mean_collisions).then(a.seed.cmp(&b.seed)));
-    let (best, rest) = ranked.split_first()?;
-    Some(SeedChoice {
-        best: best.seed,
-        median: (!rest.is_empty()).then(|| rest[(rest.len() - 1) / 2].seed),
-    })
-}
-
-/// E.g. `overflow rate ≤ 0.050`; the collision target also in hours of
-/// queueing, e.g. `collision steps ≤ 5.0 (0.014 h of queueing)`.
-pub fn describe_target(target: Target, scenario: &Scenario) -> String {
-    let metric = target.metric();
-    let limit = target.limit(&scenario.file.sizing);
-    let text = format!(
-        "{} {} {}",
-        metric.label(&scenario.volume_unit),
-        target.relation(),
-        format::metric_value(metric, limit)
-    );
-    match target {
-        Target::Collisions => format!(
-            "{text} ({} h of queueing)",
-            format::metric_value(Metric::QueueHours, hours(limit, scenario.file.episode.dt))
-        ),
-        _ => text,
-    }
-}
-
-/// Where the sequential evaluation of one answer on one layout stands.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "state", rename_all = "snake_case")]
-pub enum EvaluationState {
-    /// Tuning cells are missing: nothing is chosen yet.
-    Untuned { missing_cells: usize },
-    /// Stopped before a decision (a killed run or a shard): more shifts due.
-    Unfinished { shifts: usize },
-    /// Decided at a look, or undecided at the cap.
-    Finished { assessment: Assessment },
-}
-
-impl EvaluationState {
-    /// The verdict the sizing counts: an unfinished evaluation is undecided.
-    pub fn verdict(&self) -> Verdict {
-        match self {
-            EvaluationState::Finished { assessment } => assessment.verdict,
-            _ => Verdict::Undecided,
-        }
-    }
-
-    pub fn assessment(&self) -> Option<&Assessment> {
-        match self {
-            EvaluationState::Finished { assessment } => Some(assessment),
-            _ => None,
-        }
-    }
-
-    pub fn is_finished(&self) -> bool {
-        matches!(self, EvaluationState::Finished { .. })
-    }
-}
-
-/// One answer of one agent on one layout.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct LayoutEvaluation {
-    pub layout: String,
-    pub containers: usize,
-    pub answer: Answer,
-    /// The deployed seed (learned agents' deployed answer only).
-    pub seed: Option<u64>,
-    pub theta: Option<f64>,
-    /// Evaluation shifts stored.
-    pub shifts: usize,
-    pub state: EvaluationState,
-}
-
-/// The passing target closest to its limit at the recommended N.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Binding {
-    pub layout: String,
-    pub check: TargetCheck,
-}
-
-/// The first studied N that does not pass.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Stop {
-    pub containers: usize,
-    pub layout: String,
-    pub verdict: Verdict,
-    /// The failing targets, or the undecided ones (empty when unfinished).
-    pub checks: Vec<TargetCheck>,
-    pub shifts: usize,
-    pub finished: bool,
-}
-
-/// The sizing answer of one agent for one [`Answer`].
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SizingVerdict {
-    /// Largest recommended N; `None` when the smallest N does not pass.
-    pub largest: Option<usize>,
-    /// The layouts of that N.
-    pub layouts: Vec<String>,
-    pub binding: Option<Binding>,
-    /// `None` when every studied layout passes.
-    pub stop: Option<Stop>,
-}
-
-impl SizingVerdict {
-    /// E.g. `at least 12 (every studied layout passes)`, `10 (10b1p)`,
-    /// `none (fails at 7)` or `undecided at 7`.
-    pub fn largest_text(&self) -> String {
-        match (self.largest, &self.stop) {
-            (Some(n), None) => format!("at least {n} (every studied layout passes)"),
-            (Some(n), Some(_)) => format!("{n} ({})", self.layouts.join(", ")),
-            (None, Some(stop)) if stop.verdict == Verdict::Fail => {
-                format!("none (fails at {})", stop.containers)
-            }
-            (None, Some(stop)) => format!("undecided at {}", stop.containers),
-            (None, None) => "no data".to_string(),
-        }
-    }
-
-    /// The binding target at the recommended N and its margin, e.g.
-    /// `safety 3.10 ≤ 5.00 (margin 38.0%)`.
-    pub fn margin_text(&self) -> String {
-        let Some(binding) = &self.binding else {
-            return "—".to_string();
-        };
-        let check = &binding.check;
-        let metric = check.target.metric();
-        format!(
-            "{} {} {} {} (margin {}%)",
-            check.target.name(),
-            format::metric_value(metric, check.deciding_bound()),
-            check.target.relation(),
-            format::metric_value(metric, check.limit),
-            format::number(100.0 * check.margin(), 1)
-        )
-    }
-
-    /// What happens at the next N, e.g. `fails at 11: safety 5.2–7.3 > 5.00`
-    /// or `undecided at 11 (overflow 0.031–0.068 around 0.050 after 2000
-    /// shifts)`, or `none within the studied layouts`.
-    pub fn stop_text(&self) -> String {
-        let Some(stop) = &self.stop else {
-            return "none within the studied layouts".to_string();
-        };
-        let interval = |c: &TargetCheck| {
-            let metric = c.target.metric();
-            format!(
-                "{} {}–{}",
-                c.target.name(),
-                format::metric_value(metric, c.interval.lo),
-                format::metric_value(metric, c.interval.hi)
-            )
-        };
-        match (stop.verdict, stop.finished) {
-            (Verdict::Fail, _) => format!(
-                "fails at {} ({}): {} after {} shifts",
-                stop.containers,
-                stop.layout,
-                stop.checks
-                    .iter()
-                    .map(|c| format!(
-                        "{} {} limit {}",
-                        interval(c),
-                        if c.target.side() == crate::decision::Side::AtMost {
-                            "above"
-                        } else {
-                            "below"
-                        },
-                        format::metric_value(c.target.metric(), c.limit)
-                    ))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                stop.shifts
-            ),
-            (_, true) => format!(
-                "undecided at {} ({}): {} around {} after {} shifts",
-                stop.containers,
-                stop.layout,
-                stop.checks
-                    .iter()
-                    .map(interval)
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                stop.checks
-                    .iter()
-                    .map(|c| format::metric_value(c.target.metric(), c.limit))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                stop.shifts
-            ),
-            (_, false) => format!(
-                "undecided at {} ({}): evaluation unfinished after {} shifts",
-                stop.containers, stop.layout, stop.shifts
-            ),
-        }
-    }
-}
-
-/// Walks up the studied N (see the module rules).
-pub fn recommend_size(evaluations: &[&LayoutEvaluation]) -> SizingVerdict {
-    let mut sorted: Vec<&LayoutEvaluation> = evaluations.to_vec();
-    sorted.sort_by(|a, b| {
-        a.containers
-            .cmp(&b.containers)
-            .then_with(|| a.layout.cmp(&b.layout))
-    });
-    let mut verdict = SizingVerdict {
-        largest: None,
-        layouts: Vec::new(),
-        binding: None,
-        stop: None,
-    };
-    for group in sorted.chunk_by(|a, b| a.containers == b.containers) {
-        let worst = group
-            .iter()
-            .max_by_key(|e| e.state.verdict())
-            .expect("chunks are not empty");
-        if worst.state.verdict() != Verdict::Pass {
-            let checks = worst.state.assessment().map_or(Vec::new(), |a| {
-                a.checks
-                    .iter()
-                    .filter(|c| c.verdict == a.verdict)
-                    .copied()
-                    .collect()
-            });
-            verdict.stop = Some(Stop {
-                containers: worst.containers,
-                layout: worst.layout.clone(),
-                verdict: worst.state.verdict(),
-                checks,
-                shifts: worst.shifts,
-                finished: worst.state.is_finished(),
-            });
-            break;
-        }
-        verdict.largest = Some(group[0].containers);
-        verdict.layouts = group.iter().map(|e| e.layout.clone()).collect();
-        verdict.binding = group
-            .iter()
-            .filter_map(|e| {
-                let check = e.state.assessment()?.binding()?;
-                Some(Binding {
-                    layout: e.layout.clone(),
-                    check: *check,
-                })
-            })
-            .min_by(|a, b| nan_last(a.check.margin(), b.check.margin()));
-    }
-    verdict
-}
 
 /// A metric over the episodes of one configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -322,60 +40,6 @@ pub struct MetricAnalysis {
     pub estimate: f64,
     /// Its 95% interval, of the kind right for the figure.
     pub ci: ConfidenceInterval,
-}
-
-/// A metric's figure over shifts and its 95% interval: a sizing target's
-/// metric is estimated and bounded as the target is (a Wilson interval for
-/// the overflow rate, a bootstrap over shifts for pooled ratios), another
-/// pooled ratio ([`Metric::pooled_ratio`], bales per press-hour) with a
-/// bootstrap over shifts, any other metric is a mean per shift with a
-/// Student-t interval. A metric that no
-/// shift has below 0 (a count, a time) gets no interval below 0: the t
-/// interval's symmetry would put one there near 0 collision steps.
-pub fn figure(
-    metric: Metric,
-    shifts: &[&EpisodeRecord],
-    rate: RateInterval,
-    resamples: usize,
-    seed: u64,
-) -> (f64, ConfidenceInterval) {
-    let (estimate, ci) = unclamped_figure(metric, shifts, rate, resamples, seed);
-    let non_negative = shifts.iter().all(|s| {
-        let value = s.metric(metric);
-        value >= 0.0 || value.is_nan()
-    });
-    let lo = if non_negative && ci.lo < 0.0 {
-        0.0
-    } else {
-        ci.lo
-    };
-    (estimate, ConfidenceInterval { lo, ..ci })
-}
-
-fn unclamped_figure(
-    metric: Metric,
-    shifts: &[&EpisodeRecord],
-    rate: RateInterval,
-    resamples: usize,
-    seed: u64,
-) -> (f64, ConfidenceInterval) {
-    match Target::ALL.iter().find(|t| t.metric() == metric) {
-        Some(target) => (
-            target.estimate(shifts),
-            target.interval(shifts, CONFIDENCE_LEVEL, rate, resamples, seed),
-        ),
-        None => match metric.pooled_ratio() {
-            Some(pooled) => (
-                pooled_estimate(shifts, pooled),
-                pooled_interval(shifts, pooled, false, CONFIDENCE_LEVEL, resamples, seed),
-            ),
-            None => {
-                let values: Vec<f64> = shifts.iter().map(|e| e.metric(metric)).collect();
-                let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-                (mean(&finite), t_interval(&finite, CONFIDENCE_LEVEL))
-            }
-        },
-    }
 }
 
 /// One cell (a seed) of a configuration: every metric over its rollouts.
@@ -462,16 +126,6 @@ impl ConfigAnalysis {
 pub struct LayoutSize {
     pub name: String,
     pub containers: usize,
-}
-
-/// An agent's sizing for one answer in one variant.
-#[derive(Debug, Clone, PartialEq)]
-pub struct AgentSizing {
-    pub agent: SweepAgent,
-    pub answer: Answer,
-    /// By layout size.
-    pub evaluations: Vec<LayoutEvaluation>,
-    pub verdict: SizingVerdict,
 }
 
 /// Everything the report says about one fill-rate variant.
@@ -656,34 +310,14 @@ fn analyse_variant(
     let mut agents = grid.agents.clone();
     agents.sort();
 
-    let mut sizing = Vec::new();
-    for &agent in &agents {
-        let groups: Vec<(&GroupKey, &GroupStatus)> = statuses
+    let sizing = variant_sizing(statuses, name, &agents, |group, answer| {
+        configs
             .iter()
-            .filter(|(g, _)| g.variant == name && g.agent == agent)
-            .collect();
-        let answers = groups
-            .first()
-            .map_or(&[][..], |(g, _)| crate::sweep::plan::answers(g));
-        for &answer in answers {
-            let mut evaluations: Vec<LayoutEvaluation> = groups
-                .iter()
-                .map(|(group, status)| layout_evaluation(group, status, answer, &configs))
-                .collect();
-            evaluations.sort_by(|a, b| {
-                a.containers
-                    .cmp(&b.containers)
-                    .then_with(|| a.layout.cmp(&b.layout))
-            });
-            let verdict = recommend_size(&evaluations.iter().collect::<Vec<_>>());
-            sizing.push(AgentSizing {
-                agent,
-                answer,
-                evaluations,
-                verdict,
-            });
-        }
-    }
+            .find(|c| {
+                c.layout == group.layout && c.agent == group.agent && c.answer == Some(answer)
+            })
+            .map_or(0, |c| c.episodes)
+    });
     VariantAnalysis {
         name: name.to_string(),
         volume_unit: scenario.volume_unit.clone(),
@@ -691,52 +325,6 @@ fn analyse_variant(
         agents,
         configs,
         sizing,
-    }
-}
-
-fn layout_evaluation(
-    group: &GroupKey,
-    status: &GroupStatus,
-    answer: Answer,
-    configs: &[ConfigAnalysis],
-) -> LayoutEvaluation {
-    let shifts = configs
-        .iter()
-        .find(|c| c.layout == group.layout && c.agent == group.agent && c.answer == Some(answer))
-        .map_or(0, |c| c.episodes);
-    let (seed, theta, state) = match status {
-        GroupStatus::Tuning { missing } => (
-            None,
-            None,
-            EvaluationState::Untuned {
-                missing_cells: missing.len(),
-            },
-        ),
-        GroupStatus::Evaluating {
-            choice, answers, ..
-        } => {
-            let Choice { theta, deployed } = choice;
-            let (seed, theta) = match answer {
-                Answer::Deployed => (group.agent.learned().map(|_| deployed.seed), deployed.theta),
-                Answer::Population => (None, *theta),
-            };
-            let state = match answers.iter().find(|(a, _)| *a == answer) {
-                Some((_, Sequential::Done(assessment))) => EvaluationState::Finished {
-                    assessment: assessment.clone(),
-                },
-                _ => EvaluationState::Unfinished { shifts },
-            };
-            (seed, theta, state)
-        }
-    };
-    LayoutEvaluation {
-        layout: group.layout.clone(),
-        containers: group.containers,
-        answer,
-        seed,
-        theta,
-        shifts,
-        state,
     }
 }
 
@@ -865,135 +453,4 @@ fn metric_index(metric: Metric) -> usize {
 /// A stored metric; `NaN` if a record predates the metric.
 fn metric_at(episode: &EpisodeRecord, index: usize) -> f64 {
     episode.metrics.get(index).copied().unwrap_or(f64::NAN)
-}
-
-/// The report's order: variants as in the scenario, layouts by size, agents
-/// in [`SweepAgent`] order, tuning before evaluation (deployed, then
-/// population), θ ascending; tuning configurations split by θ, evaluation
-/// ones by answer only (their θ is fixed).
-struct Order {
-    variants: Vec<String>,
-}
-
-impl Order {
-    fn new(scenario: &Scenario) -> Order {
-        Order {
-            variants: scenario
-                .file
-                .variants
-                .iter()
-                .map(|v| v.name.clone())
-                .collect(),
-        }
-    }
-
-    fn variant(&self, a: &str, b: &str) -> Ordering {
-        let rank = |name: &str| {
-            self.variants
-                .iter()
-                .position(|v| v == name)
-                .unwrap_or(usize::MAX)
-        };
-        rank(a).cmp(&rank(b)).then_with(|| a.cmp(b))
-    }
-
-    fn config(&self, a: &CellKey, b: &CellKey) -> Ordering {
-        let theta = |t: Option<f64>, u: Option<f64>| match (t, u) {
-            (Some(t), Some(u)) => t.total_cmp(&u),
-            (t, u) => t.is_some().cmp(&u.is_some()),
-        };
-        let (answer_a, answer_b) = (Answer::of(a.stage), Answer::of(b.stage));
-        self.variant(&a.variant, &b.variant)
-            .then(a.containers.cmp(&b.containers))
-            .then_with(|| a.layout.cmp(&b.layout))
-            .then(a.agent.cmp(&b.agent))
-            .then(answer_a.cmp(&answer_b))
-            .then_with(|| {
-                if answer_a.is_none() {
-                    theta(a.theta, b.theta)
-                } else {
-                    Ordering::Equal
-                }
-            })
-    }
-
-    fn cell(&self, a: &CellKey, b: &CellKey) -> Ordering {
-        self.config(a, b)
-            .then(a.stage.cmp(&b.stage))
-            .then(a.seed.cmp(&b.seed))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::decision::Side;
-
-    fn evaluation(layout: &str, containers: usize, verdict: Verdict) -> LayoutEvaluation {
-        let check = TargetCheck {
-            target: Target::Collisions,
-            limit: 120.0,
-            estimate: 100.0,
-            interval: ConfidenceInterval {
-                lo: 90.0,
-                hi: if verdict == Verdict::Pass {
-                    110.0
-                } else {
-                    130.0
-                },
-            },
-            verdict,
-        };
-        assert_eq!(check.target.side(), Side::AtMost);
-        LayoutEvaluation {
-            layout: layout.into(),
-            containers,
-            answer: Answer::Deployed,
-            seed: None,
-            theta: None,
-            shifts: 75,
-            state: EvaluationState::Finished {
-                assessment: Assessment {
-                    shifts: 75,
-                    level: 0.99,
-                    checks: vec![check],
-                    verdict,
-                },
-            },
-        }
-    }
-
-    #[test]
-    fn a_layout_sharing_its_size_with_an_undecided_one_is_not_recommended() {
-        let evaluations = [
-            evaluation("7b1p", 7, Verdict::Pass),
-            evaluation("8a", 8, Verdict::Pass),
-            evaluation("8b", 8, Verdict::Undecided),
-        ];
-        let verdict = recommend_size(&evaluations.iter().collect::<Vec<_>>());
-        assert_eq!(verdict.largest, Some(7));
-        let stop = verdict.stop.as_ref().expect("N = 8 does not pass");
-        assert_eq!((stop.containers, stop.layout.as_str()), (8, "8b"));
-        assert_eq!(stop.verdict, Verdict::Undecided);
-        assert!(verdict.stop_text().starts_with("undecided at 8 (8b)"));
-    }
-
-    #[test]
-    fn when_every_layout_passes_the_answer_says_at_least() {
-        let evaluations = [
-            evaluation("7b1p", 7, Verdict::Pass),
-            evaluation("12b1p", 12, Verdict::Pass),
-        ];
-        let verdict = recommend_size(&evaluations.iter().collect::<Vec<_>>());
-        assert_eq!(
-            verdict.largest_text(),
-            "at least 12 (every studied layout passes)"
-        );
-        assert_eq!(verdict.binding.as_ref().unwrap().layout, "12b1p");
-        // Upper bound 110 against 120: 8% of the limit to spare.
-        assert_eq!(
-            verdict.margin_text(),
-            "collisions 110.0 ≤ 120.0 (margin 8.3%)"
-        );
-    }
 }

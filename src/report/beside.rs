@@ -7,8 +7,10 @@
 use serde::Serialize;
 
 use crate::agent_kind::SweepAgent;
-use crate::report::analysis::{Analysis, SizingVerdict};
+use crate::decision::SizingVerdict;
+use crate::report::analysis::Analysis;
 use crate::report::format;
+use crate::report::wording::VerdictWording;
 use crate::scenario::Scenario;
 use crate::sweep::{Answer, SweepResults};
 

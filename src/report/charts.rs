@@ -5,7 +5,8 @@
 use crate::decision::{Side, Target};
 use crate::metrics::Metric;
 use crate::render::chart::{self, LineSeries, Panel, Series};
-use crate::report::analysis::{describe_target, ConfigAnalysis, VariantAnalysis};
+use crate::report::analysis::{ConfigAnalysis, VariantAnalysis};
+use crate::report::wording::describe_target;
 use crate::scenario::Scenario;
 use crate::sweep::Answer;
 use crate::sweep::TraceRecord;

@@ -22,7 +22,8 @@ use crate::report::content::Element;
 use crate::report::csv::document as csv_document;
 use crate::report::format::{self, csv_float};
 use crate::report::tables::Table;
-use crate::report::{html, markdown, pdf_report};
+use crate::report::wording::VerdictWording;
+use crate::report::{exports, write_exports, Export};
 use crate::rng::derive_seed;
 use crate::stats::{ConfidenceInterval, CONFIDENCE_LEVEL};
 use crate::sweep::{Answer, EpisodeRecord, Stage, SweepResults};
@@ -117,18 +118,19 @@ pub fn write_comparison(studies: &[Study], dir: &Path) -> anyhow::Result<Compari
     let chart = differences_chart(&columns, &differences)?;
     let elements = document(&columns, &differences, &chart);
 
-    let mut files = Vec::new();
-    let mut write = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
-        let path = dir.join(name);
-        crate::io::write_atomic(&path, bytes)?;
-        files.push(path);
-        Ok(())
-    };
-    write("compare.md", markdown::render(&elements).as_bytes())?;
-    write("compare.html", html::render(&elements).as_bytes())?;
-    write("compare.csv", csv(&columns, &differences).as_bytes())?;
-    write(&chart.file_name, chart.svg.as_bytes())?;
-    write("compare.pdf", &pdf_report::render(&elements)?)?;
+    let files = write_exports(
+        dir,
+        &elements,
+        exports(
+            "compare",
+            [
+                Export::new("compare.csv", |_| {
+                    Ok(csv(&columns, &differences).into_bytes())
+                }),
+                Export::chart(&chart),
+            ],
+        ),
+    )?;
 
     // One row per compared (size, agent): its overflow-rate difference.
     let compared: Vec<&Difference> = differences
@@ -326,19 +328,54 @@ fn size_text(per_press: f64) -> String {
     format::number(per_press, if per_press.fract() == 0.0 { 0 } else { 1 })
 }
 
+/// The comparison's document: the studies, their sizing answers side by
+/// side, and the differences from the baseline (chart and tables).
 fn document<'a>(
     columns: &[Column],
     differences: &[Difference],
     chart: &'a Chart,
 ) -> Vec<Element<'a>> {
-    let base = &columns[0].label;
-    let several = columns.len() > 2;
     let labels: Vec<&str> = columns.iter().map(|c| c.label.as_str()).collect();
-    let mut elements = vec![Element::Heading(
-        1,
-        format!("Comparison: {}", labels.join(" vs ")),
-    )];
-    elements.push(Element::Bullets(
+    let mut elements = vec![
+        Element::Heading(1, format!("Comparison: {}", labels.join(" vs "))),
+        studies(columns),
+        Element::Heading(2, "Sizing answers side by side".into()),
+        sizing_answers(columns),
+        Element::Note(
+            "Each study's recommended number of containers, by its own targets and sequential \
+             evaluation, as its report gives it; n/a where the study did not run the agent. A \
+             layout NbMp has N containers and M presses."
+                .into(),
+        ),
+    ];
+    let base = &columns[0].label;
+    elements.push(Element::Heading(2, format!("Differences from {base}")));
+    elements.push(Element::Chart(chart));
+    elements.push(Element::Note(format!(
+        "Each difference is the study's figure minus the baseline's ({base}) for the same \
+         agent's deployed policy on its evaluation shifts, at the same number of containers \
+         per press, with its {:.0}% interval. Paired: both ran the same layout on the same \
+         facility seeds, and the interval is of the per-shift differences. Unpaired: \
+         independent shifts. Overflow rate: Newcombe's score interval; pooled ratios: a \
+         bootstrap over whole shifts; means per shift: Student's t (paired) or Welch \
+         (unpaired). An interval that excludes 0 is a difference the data show.",
+        CONFIDENCE_LEVEL * 100.0
+    )));
+    for metric in SHOWN {
+        if let Some(table) = difference_table(columns, differences, metric) {
+            elements.push(Element::Heading(
+                3,
+                metric.label(&columns[0].variant.volume_unit),
+            ));
+            elements.push(Element::Table(table));
+        }
+    }
+    elements
+}
+
+/// Each column's study: scenario, seed, variant and layouts.
+fn studies<'a>(columns: &[Column]) -> Element<'a> {
+    Element::Bullets(
         columns
             .iter()
             .enumerate()
@@ -355,9 +392,11 @@ fn document<'a>(
                 )
             })
             .collect(),
-    ));
+    )
+}
 
-    elements.push(Element::Heading(2, "Sizing answers side by side".into()));
+/// Every (agent, answer) any column sized, with each column's answer.
+fn sizing_answers<'a>(columns: &[Column]) -> Element<'a> {
     let mut answers: Vec<(SweepAgent, Answer)> = Vec::new();
     for column in columns {
         for sizing in &column.variant.sizing {
@@ -369,7 +408,7 @@ fn document<'a>(
     answers.sort();
     let header = ["agent".to_string(), "answer".to_string()]
         .into_iter()
-        .chain(labels.iter().map(|l| l.to_string()))
+        .chain(columns.iter().map(|c| c.label.clone()))
         .collect();
     let rows = answers
         .iter()
@@ -383,74 +422,58 @@ fn document<'a>(
             row
         })
         .collect();
-    elements.push(Element::Table(Table { header, rows }));
-    elements.push(Element::Note(
-        "Each study's recommended number of containers, by its own targets and sequential \
-         evaluation, as its report gives it; n/a where the study did not run the agent. A \
-         layout NbMp has N containers and M presses."
-            .into(),
-    ));
+    Element::Table(Table { header, rows })
+}
 
-    elements.push(Element::Heading(2, format!("Differences from {base}")));
-    elements.push(Element::Chart(chart));
-    elements.push(Element::Note(format!(
-        "Each difference is the study's figure minus the baseline's ({base}) for the same \
-         agent's deployed policy on its evaluation shifts, at the same number of containers \
-         per press, with its {:.0}% interval. Paired: both ran the same layout on the same \
-         facility seeds, and the interval is of the per-shift differences. Unpaired: \
-         independent shifts. Overflow rate: Newcombe's score interval; pooled ratios: a \
-         bootstrap over whole shifts; means per shift: Student's t (paired) or Welch \
-         (unpaired). An interval that excludes 0 is a difference the data show.",
-        CONFIDENCE_LEVEL * 100.0
-    )));
-    for metric in SHOWN {
-        let rows: Vec<Vec<String>> = differences
-            .iter()
-            .filter(|d| d.metric == metric)
-            .map(|d| {
-                let mut row = vec![
-                    size_text(d.per_press),
-                    d.agent.to_string(),
-                    format!("{} / {}", d.layouts.0, d.layouts.1),
-                ];
-                if several {
-                    row.push(columns[d.column].label.clone());
-                }
-                row.extend([
-                    format::mean_ci(metric, d.figures[0].0, &d.figures[0].1),
-                    format::mean_ci(metric, d.figures[1].0, &d.figures[1].1),
-                    format::mean_ci(metric, d.difference, &d.ci),
-                    d.pairing.name().to_string(),
-                    format!("{} / {}", d.shifts.0, d.shifts.1),
-                ]);
-                row
-            })
-            .collect();
-        if rows.is_empty() {
-            continue;
-        }
-        let mut header: Vec<String> = ["per press", "agent", "layout"].map(String::from).to_vec();
-        if several {
-            header.push("study".into());
-        }
-        header.extend([
-            base.clone(),
+/// One row per difference of `metric`, with a study column when more than
+/// one study is compared with the baseline; `None` without a difference.
+fn difference_table(
+    columns: &[Column],
+    differences: &[Difference],
+    metric: Metric,
+) -> Option<Table> {
+    let several = columns.len() > 2;
+    let rows: Vec<Vec<String>> = differences
+        .iter()
+        .filter(|d| d.metric == metric)
+        .map(|d| {
+            let mut row = vec![
+                size_text(d.per_press),
+                d.agent.to_string(),
+                format!("{} / {}", d.layouts.0, d.layouts.1),
+            ];
             if several {
-                "study's".to_string()
-            } else {
-                columns[1].label.clone()
-            },
-            "difference".into(),
-            "pairing".into(),
-            "shifts".into(),
-        ]);
-        elements.push(Element::Heading(
-            3,
-            metric.label(&columns[0].variant.volume_unit),
-        ));
-        elements.push(Element::Table(Table { header, rows }));
+                row.push(columns[d.column].label.clone());
+            }
+            row.extend([
+                format::mean_ci(metric, d.figures[0].0, &d.figures[0].1),
+                format::mean_ci(metric, d.figures[1].0, &d.figures[1].1),
+                format::mean_ci(metric, d.difference, &d.ci),
+                d.pairing.name().to_string(),
+                format!("{} / {}", d.shifts.0, d.shifts.1),
+            ]);
+            row
+        })
+        .collect();
+    if rows.is_empty() {
+        return None;
     }
-    elements
+    let mut header: Vec<String> = ["per press", "agent", "layout"].map(String::from).to_vec();
+    if several {
+        header.push("study".into());
+    }
+    header.extend([
+        columns[0].label.clone(),
+        if several {
+            "study's".to_string()
+        } else {
+            columns[1].label.clone()
+        },
+        "difference".into(),
+        "pairing".into(),
+        "shifts".into(),
+    ]);
+    Some(Table { header, rows })
 }
 
 /// One panel per sizing target: the difference from the baseline against

@@ -4,11 +4,12 @@
 use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::decision::{Looks, Target};
 use crate::ppo::convergence::LEVELLED_OFF_SHARE;
-use crate::report::analysis::{self, Analysis, VariantAnalysis};
+use crate::report::analysis::{Analysis, VariantAnalysis};
 use crate::report::beside::{self, Beside};
 use crate::report::charts::{Chart, VariantCharts};
 use crate::report::format;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
+use crate::report::wording::describe_target;
 use crate::scenario::{RateInterval, Scenario, ThetaCriterion};
 use crate::sim::hours;
 use crate::stats::CONFIDENCE_LEVEL;
@@ -242,11 +243,7 @@ fn summary_part<'a>(
         presses_phrase(scenario, main),
         main.name,
         Answer::Population.label(),
-        join(
-            Target::ALL
-                .iter()
-                .map(|&t| analysis::describe_target(t, scenario))
-        )
+        join(Target::ALL.iter().map(|&t| describe_target(t, scenario)))
     )));
     push_table(elements, tables::summary(analysis), "No agent has results.");
     elements.extend(
@@ -358,7 +355,7 @@ fn sizing_part(elements: &mut Vec<Element>, scenario: &Scenario, analysis: &Anal
     elements.push(Element::Bullets(
         Target::ALL
             .iter()
-            .map(|&t| format!("target: {}", analysis::describe_target(t, scenario)))
+            .map(|&t| format!("target: {}", describe_target(t, scenario)))
             .collect(),
     ));
     push_table(elements, tables::sizing(analysis), "No agent has results.");

@@ -5,13 +5,16 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use crate::decision::{EvaluationState, LayoutEvaluation, SizingVerdict};
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
-use crate::report::analysis::{Analysis, LayoutEvaluation, SizingVerdict};
+use crate::report::analysis::Analysis;
 use crate::report::beside::Beside;
+use crate::report::wording::VerdictWording;
 use crate::scenario::{Scenario, SizingSettings};
 use crate::stats::CONFIDENCE_LEVEL;
 use crate::sweep::plan::Completeness;
+use crate::sweep::Answer;
 
 #[derive(Serialize)]
 struct SummaryFile<'a> {
@@ -70,7 +73,34 @@ struct Sizing<'a> {
     recommendation: String,
     binding_text: String,
     next_text: String,
-    evaluations: &'a [LayoutEvaluation],
+    evaluations: Vec<Evaluation<'a>>,
+}
+
+/// A [`LayoutEvaluation`] as `summary.json` lists it, with the answer it
+/// evaluates (a sweep's answer, which the decision layer does not know).
+#[derive(Serialize)]
+struct Evaluation<'a> {
+    layout: &'a str,
+    containers: usize,
+    answer: Answer,
+    seed: Option<u64>,
+    theta: Option<f64>,
+    shifts: usize,
+    state: &'a EvaluationState,
+}
+
+impl<'a> Evaluation<'a> {
+    fn of(evaluation: &'a LayoutEvaluation, answer: Answer) -> Evaluation<'a> {
+        Evaluation {
+            layout: &evaluation.layout,
+            containers: evaluation.containers,
+            answer,
+            seed: evaluation.seed,
+            theta: evaluation.theta,
+            shifts: evaluation.shifts,
+            state: &evaluation.state,
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -154,15 +184,21 @@ pub(crate) fn summary(
                 metrics,
             });
         }
-        sizing.extend(variant.sizing.iter().map(|s| Sizing {
-            variant: &variant.name,
-            agent: s.agent.name(),
-            answer: s.answer.name(),
-            verdict: &s.verdict,
-            recommendation: s.verdict.largest_text(),
-            binding_text: s.verdict.margin_text(),
-            next_text: s.verdict.stop_text(),
-            evaluations: &s.evaluations,
+        sizing.extend(variant.sizing.iter().map(|s| {
+            Sizing {
+                variant: &variant.name,
+                agent: s.agent.name(),
+                answer: s.answer.name(),
+                verdict: &s.verdict,
+                recommendation: s.verdict.largest_text(),
+                binding_text: s.verdict.margin_text(),
+                next_text: s.verdict.stop_text(),
+                evaluations: s
+                    .evaluations
+                    .iter()
+                    .map(|e| Evaluation::of(e, s.answer))
+                    .collect(),
+            }
         }));
     }
     let document = SummaryFile {

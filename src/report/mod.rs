@@ -7,7 +7,8 @@
 //! SVGs), `html` (`report.html`) and `pdf_report` (`report.pdf`). The
 //! Markdown, HTML and PDF render the same `content`. [`write_comparison`]
 //! writes `bunkerlab compare`'s report from several stores with the same
-//! exporters.
+//! exporters; both list their files as [`Export`]s for one writer,
+//! [`write_exports`]. How a decision is worded is in `wording`.
 
 pub mod analysis;
 mod beside;
@@ -19,21 +20,29 @@ mod format;
 mod html;
 mod json;
 mod markdown;
+mod order;
 mod pdf_report;
+mod sizing;
 mod tables;
+mod wording;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::agent_kind::SweepAgent;
+use crate::decision::SizingVerdict;
 use crate::io::write_atomic;
 use crate::sweep::plan::Completeness;
 use crate::sweep::Answer;
-use analysis::{Analysis, SizingVerdict};
+use analysis::Analysis;
+use charts::Chart;
+use content::Element;
 
 pub use crate::sweep::SweepResults;
 pub use beside::{Beside, BesideRow, BesideStudy, Ratio, RatioBound, SizeAnswer};
 pub use comparison::{write_comparison, ComparisonSummary, Study};
+pub use sizing::AgentSizing;
+pub use wording::VerdictWording;
 
 /// What a command prints once the report is written.
 #[derive(Debug, Clone, PartialEq)]
@@ -156,25 +165,22 @@ or add --incomplete to write a report marked incomplete",
         .transpose()?;
     let document = content::document(scenario, &analysis, &variant_charts, beside.as_ref());
 
-    let mut files = Vec::new();
-    let mut write = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
-        let path = dir.join(name);
-        write_atomic(&path, bytes)?;
-        files.push(path);
-        Ok(())
-    };
-    write("report.md", markdown::render(&document).as_bytes())?;
-    write("report.html", html::render(&document).as_bytes())?;
-    write("cells.csv", csv::cells(&analysis).as_bytes())?;
-    write("summary.csv", csv::summary(&analysis).as_bytes())?;
-    write(
-        "summary.json",
-        json::summary(scenario, &analysis, beside.as_ref())?.as_bytes(),
+    let data = [
+        Export::new("cells.csv", |_| Ok(csv::cells(&analysis).into_bytes())),
+        Export::new("summary.csv", |_| Ok(csv::summary(&analysis).into_bytes())),
+        Export::new("summary.json", |_| {
+            Ok(json::summary(scenario, &analysis, beside.as_ref())?.into_bytes())
+        }),
+    ];
+    let charts = variant_charts
+        .iter()
+        .flat_map(charts::VariantCharts::all)
+        .map(Export::chart);
+    let files = write_exports(
+        dir,
+        &document,
+        exports("report", data.into_iter().chain(charts)),
     )?;
-    for chart in variant_charts.iter().flat_map(charts::VariantCharts::all) {
-        write(&chart.file_name, chart.svg.as_bytes())?;
-    }
-    write("report.pdf", &pdf_report::render(&document)?)?;
 
     let sizing = analysis
         .variants
@@ -193,4 +199,89 @@ or add --incomplete to write a report marked incomplete",
         sizing,
         files,
     })
+}
+
+/// How a report file's bytes are rendered from the report's document (the
+/// elements its Markdown, HTML and PDF show).
+type Render<'a> = Box<dyn Fn(&[Element]) -> anyhow::Result<Vec<u8>> + 'a>;
+
+/// One file of a report: its name and how it is rendered.
+pub(crate) struct Export<'a> {
+    name: String,
+    render: Render<'a>,
+}
+
+impl<'a> Export<'a> {
+    pub(crate) fn new(
+        name: impl Into<String>,
+        render: impl Fn(&[Element]) -> anyhow::Result<Vec<u8>> + 'a,
+    ) -> Export<'a> {
+        Export {
+            name: name.into(),
+            render: Box::new(render),
+        }
+    }
+
+    /// A chart's SVG under its file name.
+    pub(crate) fn chart(chart: &'a Chart) -> Export<'a> {
+        Export::new(chart.file_name.as_str(), |_| {
+            Ok(chart.svg.as_bytes().to_vec())
+        })
+    }
+}
+
+/// A report's files in writing order: `<stem>.md` and `<stem>.html`, the
+/// files `between` (data and charts), then `<stem>.pdf`, the slowest to
+/// render.
+pub(crate) fn exports<'a>(
+    stem: &str,
+    between: impl IntoIterator<Item = Export<'a>>,
+) -> Vec<Export<'a>> {
+    let mut files = vec![
+        Export::new(format!("{stem}.md"), |d| {
+            Ok(markdown::render(d).into_bytes())
+        }),
+        Export::new(format!("{stem}.html"), |d| Ok(html::render(d).into_bytes())),
+    ];
+    files.extend(between);
+    files.push(Export::new(format!("{stem}.pdf"), pdf_report::render));
+    files
+}
+
+/// Renders each export from `document` and writes it into `dir` (each file
+/// atomically, in list order); the paths written, in that order.
+pub(crate) fn write_exports(
+    dir: &Path,
+    document: &[Element],
+    exports: Vec<Export>,
+) -> anyhow::Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for export in exports {
+        let path = dir.join(&export.name);
+        write_atomic(&path, &(export.render)(document)?)?;
+        files.push(path);
+    }
+    Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_report_writes_its_document_first_its_files_between_and_the_pdf_last() {
+        let dir = tempfile::tempdir().unwrap();
+        let document = [Element::Heading(1, "Title".into())];
+        let between = [Export::new("data.csv", |_| Ok(b"a,b\n".to_vec()))];
+        let files = write_exports(dir.path(), &document, exports("study", between)).unwrap();
+        let names: Vec<String> = files
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["study.md", "study.html", "data.csv", "study.pdf"]);
+        let read = |name: &str| std::fs::read(dir.path().join(name)).unwrap();
+        assert_eq!(read("study.md"), markdown::render(&document).into_bytes());
+        assert_eq!(read("data.csv"), b"a,b\n");
+        assert!(read("study.pdf").starts_with(b"%PDF"));
+    }
 }

@@ -2,13 +2,14 @@
 //! exporters so that both show the same numbers.
 
 use crate::agent_kind::SweepAgent;
-use crate::decision::Verdict;
+use crate::decision::{EvaluationState, Verdict};
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
 use crate::report::analysis::{
-    Analysis, CellAnalysis, ConfigAnalysis, EvaluationState, LayoutSize, VariantAnalysis,
+    Analysis, CellAnalysis, ConfigAnalysis, LayoutSize, VariantAnalysis,
 };
 use crate::report::format;
+use crate::report::wording::VerdictWording;
 use crate::sweep::Answer;
 
 /// A header row and body rows of text cells.

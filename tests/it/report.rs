@@ -7,16 +7,17 @@ use std::path::Path;
 use rand::Rng;
 
 use bunkerlab::agent_kind::{LearnedAgent, SweepAgent};
-use bunkerlab::decision::{Assessment, Target, TargetCheck, Verdict};
+use bunkerlab::decision::{
+    figure, recommend_size, select_seeds, Assessment, EvaluationState, LayoutEvaluation,
+    SeedChoice, SeedScore, Target, TargetCheck, Verdict,
+};
 use bunkerlab::metrics::Metric;
 use bunkerlab::ppo::convergence::{ConvergenceVerdict, GainFigures, TrainingConvergence};
 use bunkerlab::render::pdf::page_count;
-use bunkerlab::report::analysis::{
-    figure, recommend_size, select_seeds, Analysis, EvaluationState, LayoutEvaluation, SeedChoice,
-    SeedScore,
-};
+use bunkerlab::report::analysis::Analysis;
 use bunkerlab::report::{
     write_report, BesideStudy, IncompleteStore, ReportOptions, SizingAnswer, SweepResults,
+    VerdictWording,
 };
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::scenario::Scenario;
@@ -314,7 +315,6 @@ fn layout_evaluation(
     LayoutEvaluation {
         layout: layout.into(),
         containers,
-        answer: Answer::Deployed,
         seed: Some(0),
         theta: None,
         shifts: 2000,
@@ -1041,9 +1041,8 @@ fn another_studys_answers_stand_beside_this_ones_with_the_ratio_per_press() {
         let there = answer_of(&one_summary.sizing, row);
         assert_eq!(row["here"]["text"], here.largest_text().as_str());
         assert_eq!(row["there"]["text"], there.largest_text().as_str());
-        let passes_everywhere = |v: &bunkerlab::report::analysis::SizingVerdict| {
-            v.largest.is_some() && v.stop.is_none()
-        };
+        let passes_everywhere =
+            |v: &bunkerlab::decision::SizingVerdict| v.largest.is_some() && v.stop.is_none();
         let ratio = &row["per_press_ratio"];
         match (here.largest, there.largest) {
             (Some(n2), Some(n1)) if !(passes_everywhere(&here) && passes_everywhere(&there)) => {

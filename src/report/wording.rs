@@ -1,0 +1,186 @@
+//! How the report words the decisions of [`crate::decision`]: a target, and
+//! a sizing verdict's answer, binding target and next N, the same in every
+//! table, the JSON and what `report` prints.
+
+use crate::decision::{Side, SizingVerdict, Target, TargetCheck, Verdict};
+use crate::metrics::Metric;
+use crate::report::format;
+use crate::scenario::Scenario;
+use crate::sim::hours;
+
+/// E.g. `overflow rate ≤ 0.050`; the collision target also in hours of
+/// queueing, e.g. `collision steps ≤ 5.0 (0.014 h of queueing)`.
+pub(crate) fn describe_target(target: Target, scenario: &Scenario) -> String {
+    let metric = target.metric();
+    let limit = target.limit(&scenario.file.sizing);
+    let text = format!(
+        "{} {} {}",
+        metric.label(&scenario.volume_unit),
+        target.relation(),
+        format::metric_value(metric, limit)
+    );
+    match target {
+        Target::Collisions => format!(
+            "{text} ({} h of queueing)",
+            format::metric_value(Metric::QueueHours, hours(limit, scenario.file.episode.dt))
+        ),
+        _ => text,
+    }
+}
+
+/// A sizing verdict in words.
+pub trait VerdictWording {
+    /// E.g. `at least 12 (every studied layout passes)`, `10 (10b1p)`,
+    /// `none (fails at 7)` or `undecided at 7`.
+    fn largest_text(&self) -> String;
+    /// The binding target at the recommended N and its margin, e.g.
+    /// `safety 3.10 ≤ 5.00 (margin 38.0%)`.
+    fn margin_text(&self) -> String;
+    /// What happens at the next N, e.g. `fails at 11: safety 5.2–7.3 > 5.00`
+    /// or `undecided at 11 (overflow 0.031–0.068 around 0.050 after 2000
+    /// shifts)`, or `none within the studied layouts`.
+    fn stop_text(&self) -> String;
+}
+
+impl VerdictWording for SizingVerdict {
+    fn largest_text(&self) -> String {
+        match (self.largest, &self.stop) {
+            (Some(n), None) => format!("at least {n} (every studied layout passes)"),
+            (Some(n), Some(_)) => format!("{n} ({})", self.layouts.join(", ")),
+            (None, Some(stop)) if stop.verdict == Verdict::Fail => {
+                format!("none (fails at {})", stop.containers)
+            }
+            (None, Some(stop)) => format!("undecided at {}", stop.containers),
+            (None, None) => "no data".to_string(),
+        }
+    }
+
+    fn margin_text(&self) -> String {
+        let Some(binding) = &self.binding else {
+            return "—".to_string();
+        };
+        let check = &binding.check;
+        let metric = check.target.metric();
+        format!(
+            "{} {} {} {} (margin {}%)",
+            check.target.name(),
+            format::metric_value(metric, check.deciding_bound()),
+            check.target.relation(),
+            format::metric_value(metric, check.limit),
+            format::number(100.0 * check.margin(), 1)
+        )
+    }
+
+    fn stop_text(&self) -> String {
+        let Some(stop) = &self.stop else {
+            return "none within the studied layouts".to_string();
+        };
+        let interval = |c: &TargetCheck| {
+            let metric = c.target.metric();
+            format!(
+                "{} {}–{}",
+                c.target.name(),
+                format::metric_value(metric, c.interval.lo),
+                format::metric_value(metric, c.interval.hi)
+            )
+        };
+        let listed = |text: &dyn Fn(&TargetCheck) -> String| {
+            stop.checks.iter().map(text).collect::<Vec<_>>().join(", ")
+        };
+        match (stop.verdict, stop.finished) {
+            (Verdict::Fail, _) => format!(
+                "fails at {} ({}): {} after {} shifts",
+                stop.containers,
+                stop.layout,
+                listed(&|c| format!(
+                    "{} {} limit {}",
+                    interval(c),
+                    if c.target.side() == Side::AtMost {
+                        "above"
+                    } else {
+                        "below"
+                    },
+                    format::metric_value(c.target.metric(), c.limit)
+                )),
+                stop.shifts
+            ),
+            (_, true) => format!(
+                "undecided at {} ({}): {} around {} after {} shifts",
+                stop.containers,
+                stop.layout,
+                listed(&interval),
+                listed(&|c| format::metric_value(c.target.metric(), c.limit)),
+                stop.shifts
+            ),
+            (_, false) => format!(
+                "undecided at {} ({}): evaluation unfinished after {} shifts",
+                stop.containers, stop.layout, stop.shifts
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::decision::{Binding, Stop};
+    use crate::stats::ConfidenceInterval;
+
+    /// Collision steps ≤ 120 with the interval 90–`hi`.
+    fn collisions(hi: f64, verdict: Verdict) -> TargetCheck {
+        TargetCheck {
+            target: Target::Collisions,
+            limit: 120.0,
+            estimate: 100.0,
+            interval: ConfidenceInterval { lo: 90.0, hi },
+            verdict,
+        }
+    }
+
+    #[test]
+    fn an_undecided_stop_names_its_size_layout_intervals_and_limits() {
+        let verdict = SizingVerdict {
+            largest: Some(7),
+            layouts: vec!["7b1p".into()],
+            binding: None,
+            stop: Some(Stop {
+                containers: 8,
+                layout: "8b".into(),
+                verdict: Verdict::Undecided,
+                checks: vec![collisions(130.0, Verdict::Undecided)],
+                shifts: 75,
+                finished: true,
+            }),
+        };
+        assert!(verdict.stop_text().starts_with("undecided at 8 (8b)"));
+        assert_eq!(
+            verdict.stop_text(),
+            "undecided at 8 (8b): collisions 90.0–130.0 around 120.0 after 75 shifts"
+        );
+        assert_eq!(verdict.largest_text(), "7 (7b1p)");
+        assert_eq!(verdict.margin_text(), "—");
+    }
+
+    #[test]
+    fn when_every_layout_passes_the_answer_says_at_least() {
+        let verdict = SizingVerdict {
+            largest: Some(12),
+            layouts: vec!["12b1p".into()],
+            binding: Some(Binding {
+                layout: "12b1p".into(),
+                check: collisions(110.0, Verdict::Pass),
+            }),
+            stop: None,
+        };
+        assert_eq!(
+            verdict.largest_text(),
+            "at least 12 (every studied layout passes)"
+        );
+        // Upper bound 110 against 120: 8% of the limit to spare.
+        assert_eq!(
+            verdict.margin_text(),
+            "collisions 110.0 ≤ 120.0 (margin 8.3%)"
+        );
+        assert_eq!(verdict.stop_text(), "none within the studied layouts");
+    }
+}
