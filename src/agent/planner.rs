@@ -36,27 +36,24 @@ pub struct PlannerConfig {
 
 impl PlannerConfig {
     /// The scenario's `[planner]` settings, its base rule, and the
-    /// evaluation's safety margin.
+    /// evaluation's safety margin, all as the scenario checker passed them:
+    /// a loaded scenario's planner needs no check of its own, so this never
+    /// fails (the `Result` keeps its callers' signature).
     pub fn from_scenario(scenario: &Scenario) -> anyhow::Result<(Self, BaselineKind)> {
-        let p = &scenario.file.planner;
-        let base = BaselineKind::from_name(&p.base)
-            .ok_or_else(|| anyhow::anyhow!("planner.base `{}` is not a rule", p.base))?;
-        let reward_phase = RewardPhase::from_number(p.reward_phase).ok_or_else(|| {
-            anyhow::anyhow!("planner.reward_phase {} is not 1 to 3", p.reward_phase)
-        })?;
+        let p = scenario.planner;
         let settings = Self {
             rollouts: p.rollouts,
             horizon: p.horizon,
             min_fill: p.min_fill,
             objective: PlanningObjective {
-                reward_phase,
+                reward_phase: p.reward_phase,
                 overflow_penalty: p.overflow_penalty,
                 safety_penalty: p.safety_penalty,
                 safety_margin: scenario.file.evaluation.safety_margin,
                 collision_penalty: p.collision_penalty,
             },
         };
-        Ok((settings, base))
+        Ok((settings, p.base))
     }
 
     /// The same settings with `rollouts` × `horizon` instead (a cost grid).
@@ -93,6 +90,9 @@ pub struct McPlanner {
 
 impl McPlanner {
     /// A planner over `base`, refusing a plan of no rollouts or no steps.
+    /// Every planner is made here, so this is the one guard of settings made
+    /// or narrowed in code ([`PlannerConfig::with_budget`], tests); a
+    /// scenario's own settings already passed its checker.
     pub fn new(base: Box<dyn Policy>, settings: PlannerConfig) -> anyhow::Result<Self> {
         anyhow::ensure!(
             settings.rollouts >= 1,

@@ -1,5 +1,7 @@
 //! Scenario files: parsing, validation and the resolved study a run uses.
 
+mod grid;
+mod planner;
 pub mod schema;
 mod validate;
 
@@ -8,6 +10,8 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
+pub use grid::tuning_thetas;
+pub use planner::CheckedPlanner;
 pub use schema::*;
 pub use validate::Violation;
 
@@ -99,6 +103,8 @@ pub struct Scenario {
     /// The roster's volume unit, as reports print it.
     pub volume_unit: String,
     pub layouts: Vec<Layout>,
+    /// The `[planner]` settings as the checker passed them.
+    pub planner: CheckedPlanner,
     /// SHA-256 over the scenario text and the roster text: identifies the
     /// study in model metadata and result stores.
     pub hash: String,
@@ -175,7 +181,8 @@ impl Scenario {
     ) -> Result<Self, ScenarioError> {
         let roster_file: RosterFile = parse(roster_source, roster_text)?;
         let mut violations = validate::check_roster(roster_source, &roster_file);
-        violations.extend(validate::check_scenario(&source, &file));
+        let checked = validate::check_scenario(&source, &file);
+        violations.extend(checked.violations);
         let roster = container_specs(&roster_file);
         let mut layouts = Vec::new();
         for (i, entry) in file.layouts.iter().enumerate() {
@@ -196,9 +203,10 @@ impl Scenario {
                 }),
             }
         }
-        if !violations.is_empty() {
-            return Err(ScenarioError::Invalid(violations));
-        }
+        let planner = match checked.planner {
+            Some(planner) if violations.is_empty() => planner,
+            _ => return Err(ScenarioError::Invalid(violations)),
+        };
         let hash = sha256_hex(format!("{text}\0{roster_text}").as_bytes());
         Ok(Self {
             source,
@@ -206,6 +214,7 @@ impl Scenario {
             roster,
             volume_unit: roster_file.volume_unit.trim().to_string(),
             layouts,
+            planner,
             hash,
             text,
             roster_text: roster_text.to_string(),

@@ -6,10 +6,13 @@
 
 use std::fmt;
 
+use super::grid::tuning_thetas;
+use super::planner::{check_planner, CheckedPlanner};
 use super::schema::{
-    EpisodeSettings, LayoutEntry, PhaseSettings, PlannerSettings, RosterFile, ScenarioFile,
+    CollisionModelSettings, CollisionSettings, CurriculumSettings, EpisodeSettings,
+    EvaluationSettings, ExplicitLayout, LayoutEntry, PhaseSettings, PpoSettings, RewardSettings,
+    RosterFile, ScenarioFile, SizingSettings,
 };
-use crate::agent_kind::BaselineKind;
 use crate::limits;
 use crate::sim::hours;
 
@@ -172,52 +175,83 @@ pub(crate) fn check_roster(file: &str, roster: &RosterFile) -> Vec<Violation> {
     c.violations
 }
 
-pub(crate) fn check_scenario(file: &str, s: &ScenarioFile) -> Vec<Violation> {
+/// What checking a scenario file gives: every rule it breaks, and its
+/// `[planner]` typed when that table broke none.
+pub(crate) struct ScenarioCheck {
+    pub(crate) violations: Vec<Violation>,
+    pub(crate) planner: Option<CheckedPlanner>,
+}
+
+/// Every rule the file breaks, table by table in a fixed order, so that a
+/// user fixes the file in one pass.
+pub(crate) fn check_scenario(file: &str, s: &ScenarioFile) -> ScenarioCheck {
     let mut c = Checker::new(file);
     c.path_name("name", &s.name);
+    check_episode(&mut c, s);
+    check_reward(&mut c, &s.reward);
+    check_collision(&mut c, &s.collision);
+    check_ppo(&mut c, &s.ppo);
+    check_curriculum(&mut c, &s.curriculum);
+    check_sweep(&mut c, s);
+    check_sizing(&mut c, &s.sizing);
+    check_evaluation(&mut c, &s.evaluation);
+    let planner = check_planner(&mut c, &s.planner);
+    check_layouts(&mut c, &s.layouts);
+    check_variants(&mut c, s);
+    ScenarioCheck {
+        violations: c.violations,
+        planner,
+    }
+}
+
+/// The shift's steps and its initial volumes.
+fn check_episode(c: &mut Checker, s: &ScenarioFile) {
     c.positive("episode.dt", s.episode.dt);
     c.within("episode.steps", s.episode.steps, 1, limits::MAX_STEPS);
     c.non_negative("init.max", s.init.max);
+}
 
-    c.finite("reward.r_pen", s.reward.r_pen);
-    c.finite("reward.r_overflow", s.reward.r_overflow);
-    c.finite("reward.phase1.h", s.reward.phase1.h);
-    c.positive("reward.phase1.w", s.reward.phase1.w);
-    c.finite("reward.phase2.h_hi", s.reward.phase2.h_hi);
-    c.finite("reward.phase2.h_lo", s.reward.phase2.h_lo);
-    c.positive("reward.phase2.w_hi", s.reward.phase2.w_hi);
-    c.positive("reward.phase2.w_lo", s.reward.phase2.w_lo);
-    c.non_negative("reward.phase3.tolerance", s.reward.phase3.tolerance);
+fn check_reward(c: &mut Checker, r: &RewardSettings) {
+    c.finite("reward.r_pen", r.r_pen);
+    c.finite("reward.r_overflow", r.r_overflow);
+    c.finite("reward.phase1.h", r.phase1.h);
+    c.positive("reward.phase1.w", r.phase1.w);
+    c.finite("reward.phase2.h_hi", r.phase2.h_hi);
+    c.finite("reward.phase2.h_lo", r.phase2.h_lo);
+    c.positive("reward.phase2.w_hi", r.phase2.w_hi);
+    c.positive("reward.phase2.w_lo", r.phase2.w_lo);
+    c.non_negative("reward.phase3.tolerance", r.phase3.tolerance);
+}
 
-    c.non_negative("collision.delta", s.collision.delta);
+fn check_collision(c: &mut Checker, collision: &CollisionSettings) {
+    c.non_negative("collision.delta", collision.delta);
     c.within(
         "collision.min_waiting",
-        s.collision.min_waiting,
+        collision.min_waiting,
         1,
         limits::MAX_CONTAINERS,
     );
-    if s.collision.theta_grid.is_empty() {
+    let grid = &collision.theta_grid;
+    if grid.is_empty() {
         c.fail("collision.theta_grid", "[]", "must list at least one θ");
     }
-    c.at_most_entries(
-        "collision.theta_grid",
-        s.collision.theta_grid.len(),
-        limits::MAX_THETAS,
-    );
-    let mut thetas = s.collision.theta_grid.clone();
+    c.at_most_entries("collision.theta_grid", grid.len(), limits::MAX_THETAS);
+    let mut thetas = grid.clone();
     thetas.sort_by(f64::total_cmp);
     if thetas.windows(2).any(|w| w[0] == w[1]) {
         c.fail(
             "collision.theta_grid",
-            format!("{:?}", s.collision.theta_grid),
+            format!("{grid:?}"),
             "must not repeat a θ",
         );
     }
-    for (i, theta) in s.collision.theta_grid.iter().enumerate() {
+    for (i, theta) in grid.iter().enumerate() {
         c.unit_interval(format!("collision.theta_grid[{i}]"), *theta);
     }
+    check_collision_model(c, &collision.model);
+}
 
-    let m = &s.collision.model;
+fn check_collision_model(c: &mut Checker, m: &CollisionModelSettings) {
     c.within(
         "collision.model.repetitions",
         m.repetitions,
@@ -254,31 +288,26 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile) -> Vec<Violation> {
         1,
         limits::MAX_TREE_DEPTH,
     );
+}
 
-    check_ppo(&mut c, s);
-    check_sweep(&mut c, s);
-
+fn check_evaluation(c: &mut Checker, e: &EvaluationSettings) {
     c.within(
         "evaluation.policy_seeds",
-        s.evaluation.policy_seeds,
+        e.policy_seeds,
         1,
         limits::MAX_POLICY_SEEDS,
     );
-    c.within(
-        "evaluation.rollouts",
-        s.evaluation.rollouts,
-        1,
-        limits::MAX_ROLLOUTS,
-    );
-    c.non_negative("evaluation.safety_margin", s.evaluation.safety_margin);
-    check_planner(&mut c, &s.planner);
+    c.within("evaluation.rollouts", e.rollouts, 1, limits::MAX_ROLLOUTS);
+    c.non_negative("evaluation.safety_margin", e.safety_margin);
+}
 
-    if s.layouts.is_empty() {
+fn check_layouts(c: &mut Checker, layouts: &[LayoutEntry]) {
+    if layouts.is_empty() {
         c.fail("layouts", "[]", "must list at least one layout");
     }
-    c.at_most_entries("layouts", s.layouts.len(), limits::MAX_LAYOUTS);
+    c.at_most_entries("layouts", layouts.len(), limits::MAX_LAYOUTS);
     let mut layout_names = std::collections::BTreeSet::new();
-    for (i, entry) in s.layouts.iter().enumerate() {
+    for (i, entry) in layouts.iter().enumerate() {
         let name = match entry {
             LayoutEntry::Prefix(text) => {
                 let shape = super::parse_prefix_layout(text)
@@ -292,25 +321,7 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile) -> Vec<Violation> {
                 text.clone()
             }
             LayoutEntry::Explicit(layout) => {
-                if layout.containers.is_empty() {
-                    c.fail(
-                        format!("layouts[{i}].containers"),
-                        "[]",
-                        "must name at least one roster container",
-                    );
-                }
-                c.path_name(format!("layouts[{i}].name"), &layout.name);
-                c.at_most_entries(
-                    &format!("layouts[{i}].containers"),
-                    layout.containers.len(),
-                    limits::MAX_CONTAINERS,
-                );
-                c.within(
-                    format!("layouts[{i}].presses"),
-                    layout.presses,
-                    1,
-                    layout.containers.len().clamp(1, limits::MAX_PRESSES),
-                );
+                check_explicit_layout(c, i, layout);
                 layout.name.clone()
             }
         };
@@ -322,7 +333,31 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile) -> Vec<Violation> {
             );
         }
     }
+}
 
+fn check_explicit_layout(c: &mut Checker, i: usize, layout: &ExplicitLayout) {
+    if layout.containers.is_empty() {
+        c.fail(
+            format!("layouts[{i}].containers"),
+            "[]",
+            "must name at least one roster container",
+        );
+    }
+    c.path_name(format!("layouts[{i}].name"), &layout.name);
+    c.at_most_entries(
+        &format!("layouts[{i}].containers"),
+        layout.containers.len(),
+        limits::MAX_CONTAINERS,
+    );
+    c.within(
+        format!("layouts[{i}].presses"),
+        layout.presses,
+        1,
+        layout.containers.len().clamp(1, limits::MAX_PRESSES),
+    );
+}
+
+fn check_variants(c: &mut Checker, s: &ScenarioFile) {
     if s.variants.is_empty() {
         c.fail("variant", "[]", "must list at least one [[variant]]");
     }
@@ -342,9 +377,8 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile) -> Vec<Violation> {
         c.positive(key("sigma_scale"), v.sigma_scale);
         c.non_negative(key("mu_cv"), v.mu_cv);
         c.non_negative(key("sigma_cv"), v.sigma_cv);
-        check_drift_by_hour(&mut c, &key("drift_by_hour"), &v.drift_by_hour, &s.episode);
+        check_drift_by_hour(c, &key("drift_by_hour"), &v.drift_by_hour, &s.episode);
     }
-    c.violations
 }
 
 /// A daily inflow profile covers every hour of the shift, with a
@@ -372,8 +406,7 @@ fn check_drift_by_hour(c: &mut Checker, key: &str, profile: &[f64], episode: &Ep
     }
 }
 
-fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
-    let p = &s.ppo;
+fn check_ppo(c: &mut Checker, p: &PpoSettings) {
     c.within("ppo.num_envs", p.num_envs, 1, limits::MAX_NUM_ENVS);
     c.within("ppo.num_steps", p.num_steps, 1, limits::MAX_BATCH);
     let batch = p.num_envs.saturating_mul(p.num_steps);
@@ -439,32 +472,21 @@ fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
             limits::MAX_EVAL_EPISODES,
         );
     }
+}
+
+/// Each schedule's phases, then the budgets that make the two learned
+/// agents' comparison fair.
+fn check_curriculum(c: &mut Checker, curriculum: &CurriculumSettings) {
     let schedules = [
-        ("curriculum.ppo-cl", &s.curriculum.ppo_cl),
-        ("curriculum.naive-ppo", &s.curriculum.naive_ppo),
+        ("curriculum.ppo-cl", &curriculum.ppo_cl),
+        ("curriculum.naive-ppo", &curriculum.naive_ppo),
     ];
     for (name, phases) in schedules {
         if phases.is_empty() {
             c.fail(name, "[]", "must list at least one phase");
         }
         for (i, phase) in phases.iter().enumerate() {
-            let key = |field: &str| format!("{name}[{i}].{field}");
-            if !(1..=3).contains(&phase.reward) {
-                c.fail(key("reward"), phase.reward, "must be 1, 2 or 3");
-            }
-            c.within(key("budget"), phase.budget, 1, limits::MAX_TRAINING_STEPS);
-            if !(0.0..1.0).contains(&phase.frozen_fraction) {
-                c.fail(
-                    key("frozen_fraction"),
-                    phase.frozen_fraction,
-                    "must lie in [0, 1)",
-                );
-            }
-            c.positive(key("learning_rate"), phase.learning_rate);
-            c.positive(key("clip_coef"), phase.clip_coef);
-            if let Some(kl) = phase.target_kl {
-                c.positive(key("target_kl"), kl);
-            }
+            check_phase(c, &format!("{name}[{i}]"), phase);
         }
     }
     let total = |phases: &[PhaseSettings]| {
@@ -472,7 +494,7 @@ fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
             .iter()
             .fold(0u64, |sum, p| sum.saturating_add(p.budget))
     };
-    let (cl, naive) = (total(&s.curriculum.ppo_cl), total(&s.curriculum.naive_ppo));
+    let (cl, naive) = (total(&curriculum.ppo_cl), total(&curriculum.naive_ppo));
     for (name, total) in [("curriculum.ppo-cl", cl), ("curriculum.naive-ppo", naive)] {
         if total > limits::MAX_TRAINING_STEPS {
             c.fail(
@@ -489,12 +511,33 @@ fn check_ppo(c: &mut Checker, s: &ScenarioFile) {
             &format!("must equal the ppo-cl total budget {cl}, so the comparison is fair"),
         );
     }
-    if s.curriculum.naive_ppo.iter().any(|p| p.reward != 3) {
+    if curriculum.naive_ppo.iter().any(|p| p.reward != 3) {
         c.fail(
             "curriculum.naive-ppo",
             "a phase with reward != 3",
             "naive PPO trains on the phase-3 reward only",
         );
+    }
+}
+
+/// One phase of a schedule, its keys under `at` (e.g. `curriculum.ppo-cl[0]`).
+fn check_phase(c: &mut Checker, at: &str, phase: &PhaseSettings) {
+    let key = |field: &str| format!("{at}.{field}");
+    if !(1..=3).contains(&phase.reward) {
+        c.fail(key("reward"), phase.reward, "must be 1, 2 or 3");
+    }
+    c.within(key("budget"), phase.budget, 1, limits::MAX_TRAINING_STEPS);
+    if !(0.0..1.0).contains(&phase.frozen_fraction) {
+        c.fail(
+            key("frozen_fraction"),
+            phase.frozen_fraction,
+            "must lie in [0, 1)",
+        );
+    }
+    c.positive(key("learning_rate"), phase.learning_rate);
+    c.positive(key("clip_coef"), phase.clip_coef);
+    if let Some(kl) = phase.target_kl {
+        c.positive(key("target_kl"), kl);
     }
 }
 
@@ -528,75 +571,50 @@ fn check_sweep(c: &mut Checker, s: &ScenarioFile) {
         100,
         limits::MAX_BOOTSTRAP_RESAMPLES,
     );
-    c.unit_interval("sizing.max_overflow_rate", s.sizing.max_overflow_rate);
-    c.non_negative("sizing.max_safety_pct", s.sizing.max_safety_pct);
+}
+
+fn check_sizing(c: &mut Checker, sizing: &SizingSettings) {
+    c.unit_interval("sizing.max_overflow_rate", sizing.max_overflow_rate);
+    c.non_negative("sizing.max_safety_pct", sizing.max_safety_pct);
     c.non_negative(
         "sizing.max_collisions_per_shift",
-        s.sizing.max_collisions_per_shift,
+        sizing.max_collisions_per_shift,
     );
-    c.non_negative("sizing.max_dev_pct", s.sizing.max_dev_pct);
-    c.non_negative("sizing.min_throughput", s.sizing.min_throughput);
-    if !(0.0..=100.0).contains(&s.sizing.min_higher_peak_pct) {
+    c.non_negative("sizing.max_dev_pct", sizing.max_dev_pct);
+    c.non_negative("sizing.min_throughput", sizing.min_throughput);
+    if !(0.0..=100.0).contains(&sizing.min_higher_peak_pct) {
         c.fail(
             "sizing.min_higher_peak_pct",
-            s.sizing.min_higher_peak_pct,
+            sizing.min_higher_peak_pct,
             "must be a percentage in [0, 100]",
         );
     }
     c.within(
         "sizing.first_look",
-        s.sizing.first_look,
+        sizing.first_look,
         10,
         limits::MAX_SIZING_EPISODES,
     );
     c.within(
         "sizing.max_episodes",
-        s.sizing.max_episodes,
-        s.sizing.first_look.max(10),
+        sizing.max_episodes,
+        sizing.first_look.max(10),
         limits::MAX_SIZING_EPISODES,
     );
-}
-
-fn check_planner(c: &mut Checker, p: &PlannerSettings) {
-    c.within(
-        "planner.rollouts",
-        p.rollouts,
-        1,
-        limits::MAX_PLANNER_ROLLOUTS,
-    );
-    c.within("planner.horizon", p.horizon, 1, limits::MAX_PLANNER_HORIZON);
-    if BaselineKind::from_name(&p.base).is_none() {
-        c.fail(
-            "planner.base",
-            format!("\"{}\"", p.base),
-            &format!(
-                "must be a rule-based agent: {}",
-                BaselineKind::ALL.map(BaselineKind::name).join(", ")
-            ),
-        );
-    }
-    c.non_negative("planner.min_fill", p.min_fill);
-    c.within("planner.reward_phase", p.reward_phase, 1, 3);
-    c.non_negative("planner.overflow_penalty", p.overflow_penalty);
-    c.non_negative("planner.safety_penalty", p.safety_penalty);
-    c.non_negative("planner.collision_penalty", p.collision_penalty);
 }
 
 /// The most shifts the scenario's full grid can store: every tuning shift,
 /// and both answers of every group at their cap.
 fn sweep_shifts(s: &ScenarioFile) -> u64 {
-    let variants = if s.sweep.variants.is_empty() {
-        s.variants.len()
-    } else {
-        s.sweep.variants.len()
-    } as u64;
-    let thetas = s.collision.theta_grid.len().max(1) as u64;
+    let variants = s.sweep_variants().len() as u64;
     let per_layout_variant: u64 = s
         .sweep
         .agents
         .iter()
-        .map(|agent| {
-            let cells = if agent.uses_override() { thetas } else { 1 };
+        .map(|&agent| {
+            // An empty θ grid is refused above; it counts as one θ here, so
+            // that the other factors are still bounded.
+            let cells = tuning_thetas(agent, &s.collision.theta_grid).len().max(1) as u64;
             let tuning = cells
                 .saturating_mul(s.evaluation.policy_seeds as u64)
                 .saturating_mul(s.evaluation.rollouts as u64);

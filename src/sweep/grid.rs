@@ -48,15 +48,12 @@ impl Grid {
                 .collect::<anyhow::Result<_>>()?,
         };
         let variants: Vec<String> = match variants {
-            Some("all") => f.variants.iter().map(|v| v.name.clone()).collect(),
+            Some("all") => f.variant_names().into_iter().map(String::from).collect(),
             Some(list) => split(list, "--variants")?
                 .into_iter()
                 .map(|v| scenario.variant(Some(v)).map(|v| v.name))
                 .collect::<anyhow::Result<_>>()?,
-            None if f.sweep.variants.is_empty() => {
-                f.variants.iter().map(|v| v.name.clone()).collect()
-            }
-            None => f.sweep.variants.clone(),
+            None => f.sweep_variants().into_iter().map(String::from).collect(),
         };
         let agents = match agents {
             Some(list) => split(list, "--agents")?

@@ -13,7 +13,7 @@ use super::grid::Grid;
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage};
 use crate::decision::{select, Assessment, Candidate, Looks, Sequential};
 use crate::rng::derive_seed;
-use crate::scenario::Scenario;
+use crate::scenario::{tuning_thetas, Scenario};
 
 /// The two sizing answers (docs/sweep.md, "Two answers").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -70,12 +70,7 @@ pub struct Choice {
 
 /// The cells of the grid's tuning stage for `group`, in canonical order.
 pub fn tuning_cells(grid: &Grid, group: &GroupKey) -> Vec<CellKey> {
-    let thetas: Vec<Option<f64>> = if group.agent.uses_override() {
-        grid.thetas.iter().copied().map(Some).collect()
-    } else {
-        vec![None]
-    };
-    thetas
+    tuning_thetas(group.agent, &grid.thetas)
         .into_iter()
         .flat_map(|theta| (0..grid.seeds).map(move |seed| group.cell(Stage::Tuning, theta, seed)))
         .collect()

@@ -1,0 +1,136 @@
+//! The `[planner]` table (docs/scenario.md) in the planner's terms: the
+//! checker types it while it checks it, so that the planner of a loaded
+//! scenario reads a rule and a reward phase, never the file's text.
+
+use super::schema::PlannerSettings;
+use super::validate::Checker;
+use crate::agent_kind::BaselineKind;
+use crate::limits;
+use crate::reward::RewardPhase;
+
+/// A scenario's `[planner]` settings once every rule of the table held
+/// (docs/planner.md); a loaded [`Scenario`](super::Scenario) holds the one
+/// its checker made.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CheckedPlanner {
+    /// Rollouts per candidate action (K).
+    pub rollouts: usize,
+    /// Steps per rollout (H), the candidate's own step included.
+    pub horizon: usize,
+    /// The rule a rollout follows after its first step.
+    pub base: BaselineKind,
+    /// A container is a candidate from this share of its lower peak on.
+    pub min_fill: f64,
+    /// The reward phase whose emptying reward each empty earns.
+    pub reward_phase: RewardPhase,
+    pub overflow_penalty: f64,
+    pub safety_penalty: f64,
+    pub collision_penalty: f64,
+}
+
+/// Fails every rule `[planner]` breaks; its typed form when it breaks none.
+pub(super) fn check_planner(c: &mut Checker, p: &PlannerSettings) -> Option<CheckedPlanner> {
+    let broken_before = c.violations.len();
+    c.within(
+        "planner.rollouts",
+        p.rollouts,
+        1,
+        limits::MAX_PLANNER_ROLLOUTS,
+    );
+    c.within("planner.horizon", p.horizon, 1, limits::MAX_PLANNER_HORIZON);
+    let base = BaselineKind::from_name(&p.base);
+    if base.is_none() {
+        c.fail(
+            "planner.base",
+            format!("\"{}\"", p.base),
+            &format!(
+                "must be a rule-based agent: {}",
+                BaselineKind::ALL.map(BaselineKind::name).join(", ")
+            ),
+        );
+    }
+    c.non_negative("planner.min_fill", p.min_fill);
+    let reward_phase = RewardPhase::from_number(p.reward_phase);
+    if reward_phase.is_none() {
+        c.fail(
+            "planner.reward_phase",
+            p.reward_phase,
+            "must be an integer from 1 to 3",
+        );
+    }
+    c.non_negative("planner.overflow_penalty", p.overflow_penalty);
+    c.non_negative("planner.safety_penalty", p.safety_penalty);
+    c.non_negative("planner.collision_penalty", p.collision_penalty);
+    if c.violations.len() > broken_before {
+        return None;
+    }
+    Some(CheckedPlanner {
+        rollouts: p.rollouts,
+        horizon: p.horizon,
+        base: base?,
+        min_fill: p.min_fill,
+        reward_phase: reward_phase?,
+        overflow_penalty: p.overflow_penalty,
+        safety_penalty: p.safety_penalty,
+        collision_penalty: p.collision_penalty,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn checked(p: &PlannerSettings) -> (Option<CheckedPlanner>, Vec<String>) {
+        let mut c = Checker::new("s.toml");
+        let planner = check_planner(&mut c, p);
+        (
+            planner,
+            c.violations.iter().map(|v| v.to_string()).collect(),
+        )
+    }
+
+    #[test]
+    fn the_default_table_is_typed_as_it_reads() {
+        let (planner, violations) = checked(&PlannerSettings::default());
+        assert_eq!(violations, Vec::<String>::new());
+        assert_eq!(
+            planner,
+            Some(CheckedPlanner {
+                rollouts: 16,
+                horizon: 30,
+                base: BaselineKind::GreedyDual,
+                min_fill: 0.75,
+                reward_phase: RewardPhase::Two,
+                overflow_penalty: 10.0,
+                safety_penalty: 1.0,
+                collision_penalty: 0.1,
+            })
+        );
+    }
+
+    #[test]
+    fn a_broken_rule_gives_no_typed_table_and_every_rule_is_reported() {
+        let p = PlannerSettings {
+            rollouts: 0,
+            base: "ppo-cl".into(),
+            reward_phase: 4,
+            ..PlannerSettings::default()
+        };
+        let (planner, violations) = checked(&p);
+        assert_eq!(planner, None);
+        assert_eq!(
+            violations,
+            [
+                "s.toml: `planner.rollouts` = 0: must be an integer from 1 to 4096",
+                "s.toml: `planner.base` = \"ppo-cl\": must be a rule-based agent: random, noop, greedy-high, greedy-dual",
+                "s.toml: `planner.reward_phase` = 4: must be an integer from 1 to 3",
+            ]
+        );
+        // A broken number alone also keeps the table untyped.
+        let p = PlannerSettings {
+            collision_penalty: -0.1,
+            ..PlannerSettings::default()
+        };
+        assert_eq!(checked(&p).0, None);
+    }
+}
