@@ -155,7 +155,7 @@ pub struct SeedRange<'a> {
 /// processed (ties keep the seed order). `bunkerlab models` asks whether a
 /// seed is a usable operator, and an overflow stops the line while volume is
 /// its throughput; the sweep's paper protocol asks about collisions and
-/// ranks by them instead ([`crate::report::analysis::select_seeds`]).
+/// ranks by them instead (`decision::select_seeds`, a layer above).
 pub fn rank_by_operation(metas: &[PolicyMeta]) -> Option<SeedRange<'_>> {
     let mut ranked: Vec<&PolicyMeta> = metas.iter().collect();
     ranked.sort_by(|a, b| {

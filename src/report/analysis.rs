@@ -53,7 +53,7 @@ pub struct CellAnalysis {
 
 impl CellAnalysis {
     pub fn metric(&self, metric: Metric) -> &Summary {
-        &self.metrics[metric_index(metric)]
+        &self.metrics[metric.index()]
     }
 }
 
@@ -90,7 +90,7 @@ pub struct ConfigAnalysis {
 
 impl ConfigAnalysis {
     pub fn metric(&self, metric: Metric) -> &MetricAnalysis {
-        &self.metrics[metric_index(metric)]
+        &self.metrics[metric.index()]
     }
 
     /// The published protocol's configuration of its agent: θ\* (lowest
@@ -393,7 +393,7 @@ fn analyse_config(scenario: &Scenario, episodes: &[&EpisodeRecord]) -> ConfigAna
         })
         .collect();
     let total = |metric: Metric| {
-        let index = metric_index(metric);
+        let index = metric.index();
         episodes
             .iter()
             .map(|e| metric_at(e, index))
@@ -441,13 +441,6 @@ fn config_id(key: &CellKey) -> String {
         "{stage}/{}/{}/{}{theta}",
         key.layout, key.variant, key.agent
     )
-}
-
-fn metric_index(metric: Metric) -> usize {
-    Metric::ALL
-        .iter()
-        .position(|&m| m == metric)
-        .expect("every metric is in ALL")
 }
 
 /// A stored metric; `NaN` if a record predates the metric.
