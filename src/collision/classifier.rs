@@ -1,5 +1,5 @@
-//! Offline collision classifier: predicts whether a pair of containers will need the
-//! shared baling press at the same time.
+//! Offline collision classifier: predicts whether a pair of containers will need a
+//! press while every press is busy (docs/collision.md, "Several presses").
 //!
 //! Training uses forust-ml's gradient-boosted trees with the log-loss objective. The
 //! simulator queries the model many times per decision step, so after training (or
@@ -20,7 +20,7 @@ pub const MODEL_FORMAT: &str = "bunkerlab-collision-model";
 /// Version of the saved model file layout this build reads and writes.
 pub const MODEL_VERSION: u64 = 1;
 
-/// Number of equal-width probability bins in [`Evaluation::reliability`].
+/// Number of equal-width probability bins in [`ClassifierQuality::reliability`].
 const RELIABILITY_BINS: usize = 10;
 /// Probabilities are clamped this far from 0 and 1 so log-loss stays finite.
 const LOG_LOSS_EPSILON: f64 = 1e-15;
@@ -284,11 +284,11 @@ impl Classifier {
     }
 
     /// Scores the classifier on row-major `features` and 0/1 `labels`.
-    pub fn evaluate(&self, features: &[f32], labels: &[f32]) -> Result<Evaluation> {
+    pub fn evaluate(&self, features: &[f32], labels: &[f32]) -> Result<ClassifierQuality> {
         let rows = check_dataset(features, labels, self.n_features)?;
         let mut probabilities = vec![0.0; rows];
         self.predict_proba_batch(features, &mut probabilities);
-        Ok(Evaluation {
+        Ok(ClassifierQuality {
             auc: roc_auc(&probabilities, labels),
             brier: brier_score(&probabilities, labels),
             log_loss: log_loss(&probabilities, labels),
@@ -660,7 +660,7 @@ fn f32_threshold(split_value: f64) -> f32 {
 
 /// Held-out quality of a classifier.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Evaluation {
+pub struct ClassifierQuality {
     /// Exact ROC AUC (Mann–Whitney, ties count half); `None` if only one class is present.
     pub auc: Option<f64>,
     /// Mean squared error of the probabilities.

@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{ensure, Context};
 use serde::Serialize;
 
-use super::classifier::{fit, Classifier, Evaluation, GbtParams};
+use super::classifier::{fit, Classifier, ClassifierQuality, GbtParams};
 use super::data::{Dataset, GenerationSettings};
 use super::features::{FeatureSet, MAX_FEATURES};
 use super::PairRisk;
@@ -47,7 +47,7 @@ pub struct FitReport {
     pub training_rows: usize,
     pub holdout_rows: usize,
     pub fit_seconds: f64,
-    pub holdout: Evaluation,
+    pub holdout: ClassifierQuality,
     pub feature_importance: Vec<(String, f64)>,
     pub generation: GenerationSettings,
 }
