@@ -1,13 +1,15 @@
-//! Decision makers: one [`Policy`] trait for rule-based, learned and
-//! overridden agents alike.
+//! Decision makers: one [`Policy`] trait for rule-based, learned, planning
+//! and overridden agents alike, and the [`build`]er that makes any of them.
 
 mod baseline;
 mod collision_override;
+mod factory;
 mod planner;
 mod ppo_policy;
 
 pub use baseline::Baseline;
 pub use collision_override::{pair_features, CollisionOverride, OverrideSettings};
+pub use factory::{build, Override, PolicySpec};
 pub use planner::{McPlanner, PlannerConfig, PlanningObjective};
 pub use ppo_policy::PpoPolicy;
 

@@ -5,11 +5,8 @@ use std::time::Instant;
 use anyhow::Context;
 use rayon::prelude::*;
 
-use crate::agent::{
-    Baseline, CollisionOverride, McPlanner, OverrideSettings, PlannerConfig, Policy,
-};
-use crate::agent_kind::BaselineKind;
-use crate::agent_kind::LearnedAgent;
+use crate::agent::{self, Baseline, McPlanner, Override, OverrideSettings, PlannerConfig, Policy};
+use crate::agent_kind::{BaselineKind, LearnedAgent};
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
@@ -201,18 +198,16 @@ fn bench_override(scenario: &Scenario, args: &Args, model: &std::path::Path) -> 
     let layout = Arc::new(scenario.layout(args.layout.as_deref().unwrap_or(DEFAULT_LAYOUT))?);
     let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     let facility = scenario.facility(&layout);
-    let base = super::simulate::make_policy(&args.policy, &layout, &facility, false)?;
+    let base = super::simulate::policy_spec(&args.policy, &layout, &facility, false)?;
     let settings = OverrideSettings::new(
         args.theta,
         scenario.file.collision.delta,
         scenario.file.collision.risk,
     )
     .context("in --theta")?;
-    let wrapped = CollisionOverride::new(
-        base.clone(),
-        Arc::new(CollisionModel::load_for(model, &facility)?),
-        settings,
-    );
+    let model = Arc::new(CollisionModel::load_for(model, &facility)?);
+    let unwrapped = agent::build(base.clone(), scenario)?;
+    let wrapped = agent::build(base.overridden(Override { model, settings }), scenario)?;
     let evaluation = Evaluation {
         layout: layout.clone(),
         config,
@@ -232,8 +227,8 @@ fn bench_override(scenario: &Scenario, args: &Args, model: &std::path::Path) -> 
             steps as f64 / episodes as f64,
         )
     };
-    let (plain, plain_steps) = rate(base.as_ref());
-    let (overridden, overridden_steps) = rate(&wrapped);
+    let (plain, plain_steps) = rate(unwrapped.as_ref());
+    let (overridden, overridden_steps) = rate(wrapped.as_ref());
     println!(
         "{} on {}, {episodes} episodes on {} threads:",
         args.policy,

@@ -4,9 +4,7 @@ use std::sync::Arc;
 use anyhow::Context;
 use serde_json::json;
 
-use crate::agent::{
-    Baseline, CollisionOverride, McPlanner, OverrideSettings, PlannerConfig, Policy,
-};
+use crate::agent::{self, Override, OverrideSettings, Policy, PolicySpec};
 use crate::agent_kind::BaselineKind;
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
@@ -14,7 +12,7 @@ use crate::facility::{FacilityRecord, Layout};
 use crate::limits;
 use crate::metrics::{summarize_all, EpisodeMetrics, EpisodeSummaries};
 use crate::ppo::artifacts::load_policy;
-use crate::scenario::{RiskScore, Scenario};
+use crate::scenario::RiskScore;
 use crate::sim::{Env, Step};
 
 #[derive(clap::Args)]
@@ -86,15 +84,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.planner_base.is_none() || args.policy == PLANNER,
         "--planner-base applies to --policy {PLANNER} only"
     );
-    let mut policy = if args.policy == PLANNER {
-        planner(
-            &scenario,
-            args.planner_base.as_deref(),
-            &layout,
-            args.sample,
-        )?
+    let mut spec = if args.policy == PLANNER {
+        let base = args
+            .planner_base
+            .as_deref()
+            .map(|name| policy_spec(name, &layout, &facility, args.sample))
+            .transpose()
+            .context("in --planner-base")?;
+        PolicySpec::Planner {
+            base: base.map(Box::new),
+        }
     } else {
-        make_policy(&args.policy, &layout, &facility, args.sample)?
+        policy_spec(&args.policy, &layout, &facility, args.sample)?
     };
     if let Some(path) = &args.override_model {
         let settings = OverrideSettings::new(
@@ -104,9 +105,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .map_or(scenario.file.collision.risk, RiskArg::into),
         )
         .context("in --theta")?;
-        let model = CollisionModel::load_for(path, &facility)?;
-        policy = Box::new(CollisionOverride::new(policy, Arc::new(model), settings));
+        let model = Arc::new(CollisionModel::load_for(path, &facility)?);
+        spec = spec.overridden(Override { model, settings });
     }
+    let policy = agent::build(spec, &scenario)?;
     let seed = args.seed.unwrap_or(scenario.file.seed);
     let evaluation = Evaluation {
         layout: layout.clone(),
@@ -161,42 +163,27 @@ impl From<RiskArg> for RiskScore {
 /// The `--policy` name of the online Monte Carlo planner.
 const PLANNER: &str = "mc-planner";
 
-/// The scenario's planner, over `base` (a rule or a trained policy file)
-/// instead of its planner.base when given.
-fn planner(
-    scenario: &Scenario,
-    base: Option<&str>,
-    layout: &Layout,
-    sample: bool,
-) -> anyhow::Result<Box<dyn Policy>> {
-    let (config, rule) = PlannerConfig::from_scenario(scenario)?;
-    let base = match base {
-        Some(spec) => make_policy(spec, layout, &scenario.facility(layout), sample)
-            .context("in --planner-base")?,
-        None => Box::new(Baseline::new(rule)),
-    };
-    Ok(Box::new(McPlanner::new(base, config)?))
-}
-
-pub(crate) fn make_policy(
-    spec: &str,
+/// The policy `name` gives (a rule or a trained policy file), to run on
+/// `layout` of `facility`.
+pub(crate) fn policy_spec(
+    name: &str,
     layout: &Layout,
     facility: &FacilityRecord,
     sample: bool,
-) -> anyhow::Result<Box<dyn Policy>> {
-    if let Some(kind) = BaselineKind::from_name(spec) {
-        return Ok(Box::new(Baseline::new(kind)));
+) -> anyhow::Result<PolicySpec> {
+    if let Some(kind) = BaselineKind::from_name(name) {
+        return Ok(PolicySpec::Rule(kind));
     }
-    if spec.ends_with(".safetensors") {
-        return Ok(Box::new(load_policy(
-            Path::new(spec),
+    if name.ends_with(".safetensors") {
+        return Ok(PolicySpec::Trained(load_policy(
+            Path::new(name),
             layout,
             facility,
             sample,
         )?));
     }
     anyhow::bail!(
-        "unknown policy `{spec}`: use one of {}, {PLANNER}, or a trained policy file (*.safetensors)",
+        "unknown policy `{name}`: use one of {}, {PLANNER}, or a trained policy file (*.safetensors)",
         BaselineKind::ALL.map(|k| k.name()).join(", ")
     )
 }

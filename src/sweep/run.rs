@@ -5,6 +5,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use anyhow::Context;
@@ -15,10 +16,8 @@ use super::grid::Grid;
 use super::plan::{cell_shifts, stage_root_seed, GroupStatus};
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage, TraceContainer, TraceRecord};
 use super::store::{store_path, Store};
-use crate::agent::{
-    Baseline, CollisionOverride, McPlanner, OverrideSettings, PlannerConfig, Policy,
-};
-use crate::agent_kind::{Composition, LearnedAgent, OverrideBase};
+use crate::agent::{self, Override, OverrideSettings, Policy, PolicySpec, PpoPolicy};
+use crate::agent_kind::LearnedAgent;
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
@@ -178,7 +177,7 @@ pub fn stale_policies(
 /// The loaded inputs of one layout.
 struct LayoutInputs {
     layout: Arc<Layout>,
-    policies: BTreeMap<(LearnedAgent, u64), Box<dyn Policy>>,
+    policies: BTreeMap<(LearnedAgent, u64), PpoPolicy>,
     collision: Option<Arc<CollisionModel>>,
 }
 
@@ -201,7 +200,7 @@ fn load_inputs(
                 let files = SeedFiles::new(&dir, seed);
                 let (policy, meta) =
                     load_policy_and_meta(&files.weights, &layout, &facility, false)?;
-                policies.insert((agent, seed), Box::new(policy) as Box<dyn Policy>);
+                policies.insert((agent, seed), policy);
                 metas.push(meta);
             }
             training.push(TrainingConvergence::of(name, agent, &metas));
@@ -226,6 +225,9 @@ fn load_inputs(
     Ok((inputs, training))
 }
 
+/// The records of a sweep so far, by group.
+type RecordsByGroup = BTreeMap<GroupKey, Vec<EpisodeRecord>>;
+
 /// Runs `groups` to completion: their tuning cells, then their sequential
 /// evaluation batch by batch, committing each cell to the store as it
 /// finishes. The inputs must be there: see [`missing_inputs`].
@@ -236,24 +238,9 @@ pub fn run_sweep(
     options: &SweepOptions,
 ) -> anyhow::Result<SweepOutcome> {
     let path = store_path(&options.out_dir);
-    let mut store = if !path.exists() {
-        Store::create(&path, scenario, grid)?
-    } else if options.fresh {
-        Store::remove(&path)?;
-        Store::create(&path, scenario, grid)?
-    } else {
-        if options.progress {
-            eprintln!(
-                "{} exists: resuming it, finished cells are kept (--fresh starts over)",
-                path.display()
-            );
-        }
-        Store::resume(&path, scenario, grid)?
-    };
-    let mut records: BTreeMap<GroupKey, Vec<EpisodeRecord>> = BTreeMap::new();
-    for record in store.contents()?.episodes {
-        records.entry(record.cell.group()).or_default().push(record);
-    }
+    let mut store = open_store(&path, scenario, grid, options)?;
+    let mut records = RecordsByGroup::new();
+    add_records(&mut records, store.contents()?.episodes);
     // Every committed cell has its shifts, so the records name every one.
     let skipped = records
         .values()
@@ -263,86 +250,34 @@ pub fn run_sweep(
         .len();
     let (inputs, training) = load_inputs(grid, scenario, &options.models_dir)?;
     store.record_training(&training)?;
-    let configs: BTreeMap<String, Arc<EnvConfig>> = grid
-        .variants
-        .iter()
-        .map(|v| {
-            Ok((
-                v.clone(),
-                Arc::new(scenario.env_config(&scenario.variant(Some(v))?)),
-            ))
-        })
-        .collect::<anyhow::Result<_>>()?;
-    let largest = grid
-        .layouts
-        .iter()
-        .max_by_key(|(_, n)| *n)
-        .map(|(name, _)| name.clone());
-
-    let store = Mutex::new(&mut store);
-    let committed = std::sync::atomic::AtomicUsize::new(0);
+    let cells = Cells {
+        scenario,
+        grid,
+        options,
+        inputs,
+        configs: variant_configs(scenario, grid)?,
+        largest: grid
+            .layouts
+            .iter()
+            .max_by_key(|(_, n)| *n)
+            .map(|(name, _)| name.clone()),
+        store: Mutex::new(&mut store),
+        committed: AtomicUsize::new(0),
+    };
     let mut ran = 0;
     // A group with nothing left to run stays so: its records do not change.
     let mut open = groups;
     for round in 0.. {
-        let next: Vec<(GroupKey, Vec<CellKey>)> = open
-            .into_par_iter()
-            .map(|group| {
-                let stored: Vec<&EpisodeRecord> = records
-                    .get(&group)
-                    .map_or(Vec::new(), |r| r.iter().collect());
-                let cells = GroupStatus::new(scenario, grid, &group, &stored)
-                    .next_cells()
-                    .to_vec();
-                (group, cells)
-            })
-            .filter(|(_, cells)| !cells.is_empty())
-            .collect();
-        let pending: Vec<CellKey> = next.iter().flat_map(|(_, c)| c.clone()).collect();
-        open = next.into_iter().map(|(group, _)| group).collect();
+        let (still_open, pending) = next_round(scenario, grid, open, &records);
+        open = still_open;
         if pending.is_empty() {
             break;
         }
-        let label = if round == 0 && pending.iter().all(|c| c.stage == Stage::Tuning) {
-            "tuning".to_string()
-        } else {
-            format!("evaluation {round}")
-        };
-        let bars = Progress::new(options.progress, &label, &pending);
-        let results = Mutex::new(Vec::new());
-        pending
-            .par_iter()
-            .try_for_each(|cell| -> anyhow::Result<()> {
-                let input = &inputs[&cell.layout];
-                let (episodes, trace) = run_cell(
-                    scenario,
-                    grid,
-                    cell,
-                    input,
-                    configs[&cell.variant].clone(),
-                    largest.as_deref() == Some(&cell.layout),
-                )?;
-                store
-                    .lock()
-                    .expect("no panic while holding the store")
-                    .commit_cell(cell, &episodes, trace.as_ref())?;
-                bars.finish_cell(cell);
-                let done = committed.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
-                if options.fail_after == Some(done) {
-                    eprintln!("fault injection: aborting after {done} committed cells");
-                    std::process::abort();
-                }
-                results
-                    .lock()
-                    .expect("no panic while holding the results")
-                    .extend(episodes);
-                Ok(())
-            })?;
-        bars.finish();
+        add_records(
+            &mut records,
+            cells.run_round(&round_label(round, &pending), &pending)?,
+        );
         ran += pending.len();
-        for record in results.into_inner().expect("workers are done") {
-            records.entry(record.cell.group()).or_default().push(record);
-        }
     }
     Ok(SweepOutcome {
         skipped,
@@ -351,65 +286,165 @@ pub fn run_sweep(
     })
 }
 
-/// The policy of a cell.
-fn cell_policy(
-    cell: &CellKey,
-    input: &LayoutInputs,
-    scenario: &Scenario,
-) -> anyhow::Result<Box<dyn Policy>> {
-    let planner = || -> anyhow::Result<Box<dyn Policy>> {
-        let (config, base) = PlannerConfig::from_scenario(scenario)?;
-        Ok(Box::new(McPlanner::over_rule(base, config)?))
-    };
-    let base = |base: OverrideBase| -> anyhow::Result<Box<dyn Policy>> {
-        Ok(match base {
-            OverrideBase::Baseline(kind) => Box::new(Baseline::new(kind)),
-            OverrideBase::PpoCl => input.policies[&(LearnedAgent::PpoCl, cell.seed)].clone_box(),
-            OverrideBase::Planner => planner()?,
-        })
-    };
-    Ok(match cell.agent.composition() {
-        Composition::Rule(kind) => Box::new(Baseline::new(kind)),
-        Composition::Learned(learned) => input.policies[&(learned, cell.seed)].clone_box(),
-        Composition::Planner => planner()?,
-        Composition::Overridden(b) => {
-            let model = input
-                .collision
-                .clone()
-                .context("override agent without a collision model")?;
-            let settings = OverrideSettings::new(
-                cell.theta.context("override cell without θ")?,
-                scenario.file.collision.delta,
-                scenario.file.collision.risk,
-            )?;
-            Box::new(CollisionOverride::new(base(b)?, model, settings))
-        }
-    })
-}
-
-/// Runs a cell's shifts ([`cell_shifts`]) from its stage's stream: every
-/// agent meets the same facility randomness in the same shift, and tuning
-/// and evaluation streams are disjoint. The first evaluation shift of a
-/// deployed policy on the largest layout is traced.
-fn run_cell(
+/// The store at `path`: created, replaced when `options.fresh`, or else
+/// resumed.
+fn open_store(
+    path: &Path,
     scenario: &Scenario,
     grid: &Grid,
-    cell: &CellKey,
-    input: &LayoutInputs,
-    config: Arc<EnvConfig>,
-    trace_layout: bool,
-) -> anyhow::Result<(Vec<EpisodeRecord>, Option<TraceRecord>)> {
-    let policy = cell_policy(cell, input, scenario)?;
-    let evaluation = Evaluation {
-        layout: input.layout.clone(),
-        config: config.clone(),
-        root_seed: stage_root_seed(scenario, cell.stage, &cell.variant),
-        safety_margin: scenario.file.evaluation.safety_margin,
-    };
-    let shifts = cell_shifts(scenario, grid.seeds, cell);
-    // A late evaluation batch is one cell of many shifts: they run in parallel.
-    let runs = evaluation.run(policy.as_ref(), shifts.clone());
-    let trace = (trace_layout && cell.stage == Stage::Deployed(0) && shifts.first() == Some(&0))
+    options: &SweepOptions,
+) -> anyhow::Result<Store> {
+    if !path.exists() {
+        Store::create(path, scenario, grid)
+    } else if options.fresh {
+        Store::remove(path)?;
+        Store::create(path, scenario, grid)
+    } else {
+        if options.progress {
+            eprintln!(
+                "{} exists: resuming it, finished cells are kept (--fresh starts over)",
+                path.display()
+            );
+        }
+        Store::resume(path, scenario, grid)
+    }
+}
+
+fn add_records(records: &mut RecordsByGroup, new: Vec<EpisodeRecord>) {
+    for record in new {
+        records.entry(record.cell.group()).or_default().push(record);
+    }
+}
+
+/// The episode rules of every variant of the grid.
+fn variant_configs(
+    scenario: &Scenario,
+    grid: &Grid,
+) -> anyhow::Result<BTreeMap<String, Arc<EnvConfig>>> {
+    grid.variants
+        .iter()
+        .map(|v| {
+            Ok((
+                v.clone(),
+                Arc::new(scenario.env_config(&scenario.variant(Some(v))?)),
+            ))
+        })
+        .collect()
+}
+
+/// The groups of `open` that have cells left to run after `records`, and
+/// those cells.
+fn next_round(
+    scenario: &Scenario,
+    grid: &Grid,
+    open: Vec<GroupKey>,
+    records: &RecordsByGroup,
+) -> (Vec<GroupKey>, Vec<CellKey>) {
+    let next: Vec<(GroupKey, Vec<CellKey>)> = open
+        .into_par_iter()
+        .map(|group| {
+            let stored: Vec<&EpisodeRecord> = records
+                .get(&group)
+                .map_or(Vec::new(), |r| r.iter().collect());
+            let cells = GroupStatus::new(scenario, grid, &group, &stored)
+                .next_cells()
+                .to_vec();
+            (group, cells)
+        })
+        .filter(|(_, cells)| !cells.is_empty())
+        .collect();
+    let pending = next.iter().flat_map(|(_, c)| c.clone()).collect();
+    (next.into_iter().map(|(group, _)| group).collect(), pending)
+}
+
+/// The progress label of a round: the tuning round, or the evaluation's
+/// look it runs.
+fn round_label(round: usize, pending: &[CellKey]) -> String {
+    if round == 0 && pending.iter().all(|c| c.stage == Stage::Tuning) {
+        "tuning".to_string()
+    } else {
+        format!("evaluation {round}")
+    }
+}
+
+/// What every cell of a sweep runs with and commits to.
+struct Cells<'a> {
+    scenario: &'a Scenario,
+    grid: &'a Grid,
+    options: &'a SweepOptions,
+    inputs: BTreeMap<String, LayoutInputs>,
+    configs: BTreeMap<String, Arc<EnvConfig>>,
+    /// The layout of the traced shift: the largest.
+    largest: Option<String>,
+    store: Mutex<&'a mut Store>,
+    committed: AtomicUsize,
+}
+
+impl Cells<'_> {
+    /// Runs `pending` in parallel under a progress bar labelled `label`,
+    /// committing each cell as it finishes; the records of them all.
+    fn run_round(&self, label: &str, pending: &[CellKey]) -> anyhow::Result<Vec<EpisodeRecord>> {
+        let bars = Progress::new(self.options.progress, label, pending);
+        let results = Mutex::new(Vec::new());
+        pending
+            .par_iter()
+            .try_for_each(|cell| -> anyhow::Result<()> {
+                let episodes = self.run_and_commit(cell, &bars)?;
+                results
+                    .lock()
+                    .expect("no panic while holding the results")
+                    .extend(episodes);
+                Ok(())
+            })?;
+        bars.finish();
+        Ok(results.into_inner().expect("workers are done"))
+    }
+
+    /// Runs `cell` and commits it; aborts the process after
+    /// `options.fail_after` committed cells, as a crash would.
+    fn run_and_commit(
+        &self,
+        cell: &CellKey,
+        bars: &Progress,
+    ) -> anyhow::Result<Vec<EpisodeRecord>> {
+        let (episodes, trace) = self.run_cell(cell)?;
+        self.store
+            .lock()
+            .expect("no panic while holding the store")
+            .commit_cell(cell, &episodes, trace.as_ref())?;
+        bars.finish_cell(cell);
+        let done = self.committed.fetch_add(1, Ordering::SeqCst) + 1;
+        if self.options.fail_after == Some(done) {
+            eprintln!("fault injection: aborting after {done} committed cells");
+            std::process::abort();
+        }
+        Ok(episodes)
+    }
+
+    /// Runs a cell's shifts ([`cell_shifts`]) from its stage's stream: every
+    /// agent meets the same facility randomness in the same shift, and tuning
+    /// and evaluation streams are disjoint. The first evaluation shift of a
+    /// deployed policy on the largest layout is traced.
+    fn run_cell(
+        &self,
+        cell: &CellKey,
+    ) -> anyhow::Result<(Vec<EpisodeRecord>, Option<TraceRecord>)> {
+        let (scenario, input) = (self.scenario, &self.inputs[&cell.layout]);
+        let config = self.configs[&cell.variant].clone();
+        let trace_layout = self.largest.as_deref() == Some(&cell.layout);
+        let policy = cell_policy(cell, input, scenario)?;
+        let evaluation = Evaluation {
+            layout: input.layout.clone(),
+            config: config.clone(),
+            root_seed: stage_root_seed(scenario, cell.stage, &cell.variant),
+            safety_margin: scenario.file.evaluation.safety_margin,
+        };
+        let shifts = cell_shifts(scenario, self.grid.seeds, cell);
+        // A late evaluation batch is one cell of many shifts: they run in parallel.
+        let runs = evaluation.run(policy.as_ref(), shifts.clone());
+        let trace = (trace_layout
+            && cell.stage == Stage::Deployed(0)
+            && shifts.first() == Some(&0))
         .then(|| {
             // Shift 0 once more, recording its volumes: the same seed gives
             // the same shift.
@@ -429,21 +464,48 @@ fn run_cell(
                 volumes,
             }
         });
-    let episodes = shifts
-        .iter()
-        .zip(runs)
-        .enumerate()
-        .map(|(rollout, (&index, metrics))| EpisodeRecord {
-            cell: cell.clone(),
-            rollout,
-            episode: index,
-            shift_seed: evaluation.episode_seed(index),
-            metrics: Metric::ALL.iter().map(|&m| metrics.value(m)).collect(),
-            valid_per_container: metrics.valid_per_container,
-            invalid_per_container: metrics.invalid_per_container,
-        })
-        .collect();
-    Ok((episodes, trace))
+        let episodes = shifts
+            .iter()
+            .zip(runs)
+            .enumerate()
+            .map(|(rollout, (&index, metrics))| EpisodeRecord {
+                cell: cell.clone(),
+                rollout,
+                episode: index,
+                shift_seed: evaluation.episode_seed(index),
+                metrics: Metric::ALL.iter().map(|&m| metrics.value(m)).collect(),
+                valid_per_container: metrics.valid_per_container,
+                invalid_per_container: metrics.invalid_per_container,
+            })
+            .collect();
+        Ok((episodes, trace))
+    }
+}
+
+/// The policy of a cell: its agent over the layout's trained seed and
+/// collision model, with the cell's θ.
+fn cell_policy(
+    cell: &CellKey,
+    input: &LayoutInputs,
+    scenario: &Scenario,
+) -> anyhow::Result<Box<dyn Policy>> {
+    let spec = PolicySpec::of_agent(
+        cell.agent,
+        |learned| input.policies[&(learned, cell.seed)].clone(),
+        || {
+            let model = input
+                .collision
+                .clone()
+                .context("override agent without a collision model")?;
+            let settings = OverrideSettings::new(
+                cell.theta.context("override cell without θ")?,
+                scenario.file.collision.delta,
+                scenario.file.collision.risk,
+            )?;
+            Ok(Override { model, settings })
+        },
+    )?;
+    agent::build(spec, scenario)
 }
 
 /// An overall bar with ETA and a bar per layout.
