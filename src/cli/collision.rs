@@ -1,19 +1,17 @@
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::PathBuf;
+use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::Context;
 use clap::Subcommand;
+use indicatif::ProgressBar;
 
 use crate::agent::{Baseline, Policy};
-use crate::agent_kind::BaselineKind;
-use crate::collision::data::{self, BackgroundLoad, GenerationSettings, JOB_QUANTILES};
-use crate::collision::model::{fit_with_holdout, gbt_params, reliability_svg};
+use crate::collision::data::{self, BackgroundLoad, JOB_QUANTILES};
+use crate::collision::make::{self, ModelProgress, BACKGROUND_POLICY};
 use crate::collision::CollisionModel;
 use crate::facility::Layout;
 use crate::progress;
-use crate::scenario::{CollisionModelSettings, Scenario};
-use crate::sim::Env;
 
 #[derive(Subcommand)]
 pub enum Command {
@@ -86,13 +84,22 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     }
     let layout = scenario.layout(&args.layout)?;
     let seed = args.seed.unwrap_or(scenario.file.seed);
-    let settings = generation_settings(&scenario, &layout, &model, seed)?;
+    let progress = ModelBar::default();
+    let mut rule = Baseline::new(BACKGROUND_POLICY);
+    let settings = make::generation_settings(
+        &scenario,
+        &layout,
+        &model,
+        seed,
+        |env| rule.act(env),
+        &progress,
+    )?;
     crate::io::check_writable(&args.out)?;
     if let Some(csv) = &args.csv {
         crate::io::check_writable(csv)?;
     }
     let start = Instant::now();
-    let data = generate_with_progress(&layout, &settings)?;
+    let data = make::generate(&layout, &settings, &progress)?;
     data::save(&data, &args.out)?;
     if let Some(csv) = &args.csv {
         let mut out = std::io::BufWriter::new(
@@ -111,31 +118,25 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Shifts of the base policy that measure a layout's press load.
-const BACKGROUND_SHIFTS: u64 = 200;
+/// The making of a collision model on stderr: the layout and its measured
+/// press load in words, and a bar of the pair simulations.
+#[derive(Default)]
+pub(crate) struct ModelBar {
+    bar: Mutex<Option<ProgressBar>>,
+}
 
-/// The base policy whose press load a pair's background presses carry.
-const BACKGROUND_POLICY: BaselineKind = BaselineKind::GreedyHigh;
+impl ModelBar {
+    fn bar(&self) -> std::sync::MutexGuard<'_, Option<ProgressBar>> {
+        self.bar.lock().expect("no panic while drawing")
+    }
+}
 
-/// The generation settings of `layout`'s pair data with root seed `seed`;
-/// with several presses, with the background load measured on
-/// [`BACKGROUND_SHIFTS`] nominal shifts of the layout under greedy-high.
-pub(crate) fn generation_settings(
-    scenario: &Scenario,
-    layout: &Layout,
-    model: &CollisionModelSettings,
-    seed: u64,
-) -> anyhow::Result<GenerationSettings> {
-    let mut settings = GenerationSettings::new(scenario, layout, model);
-    settings.seed = seed;
-    if layout.presses > 1 {
-        let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
-        let mut env = Env::new(Arc::new(layout.clone()), config);
-        let mut policy = Baseline::new(BACKGROUND_POLICY);
-        let load =
-            BackgroundLoad::measure(&mut env, &policy.name(), BACKGROUND_SHIFTS, seed, |env| {
-                policy.act(env)
-            })?;
+impl ModelProgress for ModelBar {
+    fn making(&self, layout: &str) {
+        eprintln!("fitting the collision model of {layout}");
+    }
+
+    fn background_measured(&self, layout: &Layout, load: &BackgroundLoad) {
         eprintln!(
             "{}: presses busy {:.1}% of the time under {} ({} shifts), median job {:.0} s",
             layout.name,
@@ -144,23 +145,26 @@ pub(crate) fn generation_settings(
             load.shifts,
             load.job_seconds[JOB_QUANTILES / 2]
         );
-        settings.background = Some(load);
     }
-    Ok(settings)
-}
 
-/// Generates pair data with a progress bar.
-pub(crate) fn generate_with_progress(
-    layout: &Layout,
-    settings: &GenerationSettings,
-) -> anyhow::Result<data::Dataset> {
-    let bar = progress::lone(
-        settings.repetitions,
-        "pair simulations [{bar:30}] {human_pos}/{human_len} {per_sec}, ETA {eta}",
-    );
-    let data = data::generate(layout, settings, |n| bar.inc(n))?;
-    bar.finish_and_clear();
-    Ok(data)
+    fn generating(&self, total: u64) {
+        *self.bar() = Some(progress::lone(
+            total,
+            "pair simulations [{bar:30}] {human_pos}/{human_len} {per_sec}, ETA {eta}",
+        ));
+    }
+
+    fn simulated(&self, pairs: u64) {
+        if let Some(bar) = self.bar().as_ref() {
+            bar.inc(pairs);
+        }
+    }
+
+    fn generated(&self) {
+        if let Some(bar) = self.bar().take() {
+            bar.finish_and_clear();
+        }
+    }
 }
 
 fn fit(args: FitArgs) -> anyhow::Result<()> {
@@ -179,7 +183,7 @@ fn fit(args: FitArgs) -> anyhow::Result<()> {
         data.settings.scenario_hash,
         scenario.hash
     );
-    let report = fit_and_save(&scenario, &data, &args.out)?;
+    let report = make::fit_and_save(&scenario, &data, &args.out)?;
     println!(
         "{}: AUC {:.4}, Brier {:.4}, log-loss {:.4}, base rate {:.4} on {} held-out rows; fitted on {} rows in {:.1} s",
         args.out.display(),
@@ -192,39 +196,6 @@ fn fit(args: FitArgs) -> anyhow::Result<()> {
         report.fit_seconds
     );
     Ok(())
-}
-
-/// `cm-12b1p.json` → `cm-12b1p.metrics.json` / `cm-12b1p.reliability.svg`.
-pub(crate) fn sibling(model: &Path, suffix: &str) -> PathBuf {
-    let stem = model
-        .file_stem()
-        .map_or_else(|| "model".into(), |s| s.to_string_lossy().into_owned());
-    model.with_file_name(format!("{stem}{suffix}"))
-}
-
-/// Fits a model on `data`, writes it with its metrics JSON and reliability SVG.
-pub(crate) fn fit_and_save(
-    scenario: &Scenario,
-    data: &data::Dataset,
-    out: &Path,
-) -> anyhow::Result<crate::collision::model::FitReport> {
-    let settings = &scenario.file.collision.model;
-    let (mut model, report) = fit_with_holdout(
-        data,
-        &gbt_params(settings, data.settings.seed),
-        settings.holdout,
-    )?;
-    model.facility = Some(scenario.facility(&scenario.layout(&data.settings.layout)?));
-    model.save(out)?;
-    crate::io::write_atomic(
-        &sibling(out, ".metrics.json"),
-        serde_json::to_string_pretty(&report)?.as_bytes(),
-    )?;
-    crate::io::write_atomic(
-        &sibling(out, ".reliability.svg"),
-        reliability_svg(&report)?.as_bytes(),
-    )?;
-    Ok(report)
 }
 
 fn eval(args: EvalArgs) -> anyhow::Result<()> {

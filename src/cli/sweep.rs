@@ -3,10 +3,12 @@ use std::time::Instant;
 
 use anyhow::Context;
 
+use super::collision::ModelBar;
+use super::train::TrainingBars;
 use crate::decision::Looks;
 use crate::report::{write_report, BesideStudy, IncompleteStore, ReportOptions};
-use crate::scenario::Scenario;
-use crate::sweep::run::{missing_inputs, stale_policies, MissingInput, PolicySeeds};
+use crate::sweep::make::{how_to_make, make_missing_inputs, train_command};
+use crate::sweep::run::{missing_inputs, stale_policies};
 use crate::sweep::{plan, run_sweep, store_path, Grid, Shard, Store, SweepOptions, SweepResults};
 
 #[derive(clap::Args)]
@@ -116,16 +118,22 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| scenario.default_models_dir());
     if args.train_missing {
-        make_missing_inputs(&scenario, &grid, &models, args.force)?;
+        make_missing_inputs(
+            &scenario,
+            &grid,
+            &models,
+            args.force,
+            &TrainingBars::default(),
+            &ModelBar::default(),
+        )?;
     }
-    let flag = scenario.scenario_flag();
     for stale in stale_policies(&scenario, &grid, &models)? {
         eprintln!(
             "warning: {} seeds {:?} were trained with other settings than {} and are used as they are; to replace them: {} --force",
             stale.dir.display(),
             stale.seeds,
             scenario.source,
-            train_command(&flag, &stale, grid.seeds)
+            train_command(&stale, &scenario, &grid)
         );
     }
     let options = SweepOptions {
@@ -142,7 +150,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     if !missing.is_empty() {
         let list: Vec<String> = missing
             .iter()
-            .map(|input| how_to_make(input, &flag, grid.seeds))
+            .map(|input| how_to_make(input, &scenario, &grid))
             .collect();
         anyhow::bail!(
             "the sweep needs inputs that are missing or refused (or add --train-missing to make the missing ones first, and --force to replace the refused ones):\n{}",
@@ -169,110 +177,6 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
             beside: beside.as_ref(),
         },
     )
-}
-
-/// What is missing or refused and the commands that make it, on indented
-/// lines.
-fn how_to_make(input: &MissingInput, flag: &str, seeds: u64) -> String {
-    let (what, why, how) = match input {
-        MissingInput::Policies(absent) => {
-            let force = if absent.refused.is_empty() { "" } else { " --force" };
-            (
-                format!("{} seeds {:?}", absent.dir.display(), absent.seeds),
-                absent
-                    .refused
-                    .iter()
-                    .map(|(seed, why)| format!("seed {seed} is refused: {why}"))
-                    .collect(),
-                format!("{}{force}", train_command(flag, absent, seeds)),
-            )
-        }
-        MissingInput::CollisionModel {
-            layout,
-            path,
-            refused,
-        } => (
-            path.display().to_string(),
-            refused.iter().cloned().collect::<Vec<_>>(),
-            format!(
-                "bunkerlab collision generate{flag} --layout {layout} --out data/cm-{layout}.bin && bunkerlab collision fit{flag} --data data/cm-{layout}.bin --out {}{}",
-                path.display(),
-                if refused.is_some() { " --force" } else { "" }
-            ),
-        ),
-    };
-    let why: String = why.iter().map(|line| format!("\n    {line}")).collect();
-    format!("  {what}{why}\n    make it with: {how}")
-}
-
-/// The command that trains all `seeds` of the agent of `policies` (the
-/// sweep uses seeds `0..seeds`) into their folder.
-fn train_command(flag: &str, policies: &PolicySeeds, seeds: u64) -> String {
-    format!(
-        "bunkerlab train{flag} --layout {} --agent {} --seeds 0..{seeds} --out {}",
-        policies.layout,
-        policies.agent.name(),
-        policies.dir.display()
-    )
-}
-
-/// Trains missing seeds and fits missing collision models; refused ones
-/// (damaged, or of another facility) only with `force`, and otherwise
-/// refuses before training anything.
-fn make_missing_inputs(
-    scenario: &Scenario,
-    grid: &Grid,
-    models: &std::path::Path,
-    force: bool,
-) -> anyhow::Result<()> {
-    let missing = missing_inputs(scenario, grid, models)?;
-    let refused: Vec<String> = missing
-        .iter()
-        .flat_map(|input| match input {
-            MissingInput::Policies(seeds) => seeds
-                .refused
-                .iter()
-                .map(|(seed, why)| format!("  {} seed {seed}: {why}", seeds.dir.display()))
-                .collect(),
-            MissingInput::CollisionModel {
-                refused: Some(why), ..
-            } => vec![format!("  {why}")],
-            MissingInput::CollisionModel { .. } => Vec::new(),
-        })
-        .collect();
-    anyhow::ensure!(
-        force || refused.is_empty(),
-        "--train-missing would replace models that exist but are refused; add --force to replace them, or point --models at another folder:\n{}",
-        refused.join("\n")
-    );
-    for input in missing {
-        match input {
-            MissingInput::Policies(absent) => {
-                let layout = scenario.layout(&absent.layout)?;
-                super::train::train_seeds(
-                    scenario,
-                    &layout,
-                    absent.agent,
-                    &grid.schedule(absent.agent, scenario),
-                    &absent.seeds,
-                    &absent.dir,
-                )?;
-            }
-            MissingInput::CollisionModel { layout, path, .. } => {
-                eprintln!("fitting the collision model of {layout}");
-                let layout = scenario.layout(&layout)?;
-                let settings = super::collision::generation_settings(
-                    scenario,
-                    &layout,
-                    &scenario.file.collision.model,
-                    scenario.file.seed,
-                )?;
-                let data = super::collision::generate_with_progress(&layout, &settings)?;
-                super::collision::fit_and_save(scenario, &data, &path)?;
-            }
-        }
-    }
-    Ok(())
 }
 
 #[derive(clap::Args)]

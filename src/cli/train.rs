@@ -1,21 +1,17 @@
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
-use std::time::Instant;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Mutex;
 
 use anyhow::Context;
-use rayon::prelude::*;
+use indicatif::ProgressBar;
 
 use crate::agent_kind::LearnedAgent;
-use crate::facility::Layout;
 use crate::limits;
 use crate::metrics::Metric;
-use crate::ppo::artifacts::{policy_dir, TrainingSpec};
-use crate::ppo::job::TrainJob;
+use crate::ppo::artifacts::{policy_dir, PolicyMeta, TrainingSpec};
+use crate::ppo::job::{train_seeds, TrainingPlan, TrainingProgress};
 use crate::ppo::seeds::SeedStatuses;
-use crate::ppo::{Schedule, Trainer};
 use crate::progress::Bars;
-use crate::scenario::Scenario;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -99,98 +95,106 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &schedule,
         &statuses.to_train(),
         &dir,
+        &TrainingBars::default(),
     )
 }
 
-/// Trains `seeds` of `agent` on `layout` into `dir`, in parallel: first
-/// says how many seeds and steps and how long they should take here (from
-/// a measured warm-up), then shows a bar per running seed and an overall
-/// bar with the ETA.
-pub(crate) fn train_seeds(
-    scenario: &Scenario,
-    layout: &Layout,
-    agent: LearnedAgent,
-    schedule: &Schedule,
-    seeds: &[u64],
-    dir: &Path,
-) -> anyhow::Result<()> {
-    if seeds.is_empty() {
-        return Ok(());
+/// Training's progress on stderr: the plan and its expected time in words,
+/// then an overall bar with the ETA and a bar per running seed.
+#[derive(Default)]
+pub(crate) struct TrainingBars {
+    drawn: Mutex<Option<DrawnBars>>,
+}
+
+/// The bars of one [`train_seeds`] call.
+struct DrawnBars {
+    group: Bars,
+    overall: ProgressBar,
+    budget: u64,
+    seeds: BTreeMap<u64, ProgressBar>,
+}
+
+impl TrainingBars {
+    fn with_drawn<T>(&self, draw: impl FnOnce(&mut DrawnBars) -> T) -> T {
+        let mut drawn = self.drawn.lock().expect("no panic while drawing");
+        draw(drawn.as_mut().expect("a training plan before its seeds"))
     }
-    let budget = schedule.total_budget();
-    let total = budget * seeds.len() as u64;
-    let at_once = seeds.len().min(rayon::current_num_threads()).max(1);
-    let rate = warm_up_rate(scenario, layout, schedule)?;
-    eprintln!(
-        "training {} on {}: {} seed(s) × {} env steps = {} steps; about {} on {} thread(s) here ({:.0} steps/s per seed in a warm-up)",
-        agent.name(),
-        layout.name,
-        seeds.len(),
-        budget,
-        total,
-        duration_text(total as f64 / (rate * at_once as f64)),
-        at_once,
-        rate
-    );
-    let bars = Bars::new(true);
-    let overall = bars.overall(
-        total,
-        "{prefix} [{bar:30}] {human_pos}/{human_len} steps, {per_sec}, ETA {eta}",
-        format!("{} {} ({} seeds)", layout.name, agent.name(), seeds.len()),
-    );
-    let finished = AtomicUsize::new(0);
-    seeds
-        .par_iter()
-        .map(|&seed| {
-            let bar = bars.item(
-                budget,
+}
+
+impl TrainingProgress for TrainingBars {
+    fn planned(&self, plan: &TrainingPlan) {
+        eprintln!(
+            "training {} on {}: {} seed(s) × {} env steps = {} steps; about {} on {} thread(s) here ({:.0} steps/s per seed in a warm-up)",
+            plan.agent.name(),
+            plan.layout,
+            plan.seeds,
+            plan.budget,
+            plan.total_steps(),
+            duration_text(plan.expected_seconds()),
+            plan.at_once,
+            plan.rate
+        );
+        let group = Bars::new(true);
+        let overall = group.overall(
+            plan.total_steps(),
+            "{prefix} [{bar:30}] {human_pos}/{human_len} steps, {per_sec}, ETA {eta}",
+            format!(
+                "{} {} ({} seeds)",
+                plan.layout,
+                plan.agent.name(),
+                plan.seeds
+            ),
+        );
+        *self.drawn.lock().expect("no panic while drawing") = Some(DrawnBars {
+            group,
+            overall,
+            budget: plan.budget,
+            seeds: BTreeMap::new(),
+        });
+    }
+
+    fn seed_started(&self, seed: u64) {
+        self.with_drawn(|drawn| {
+            let bar = drawn.group.item(
+                drawn.budget,
                 "  seed {prefix:>3} [{bar:30}] {percent:>3}% {msg}",
                 seed.to_string(),
             );
-            let mut last = 0;
-            let job = TrainJob {
-                scenario,
-                layout,
-                agent,
-                schedule: schedule.clone(),
-                seed,
-            };
-            let meta = job.run(dir, |steps| {
-                bar.set_position(steps);
-                overall.inc(steps - last);
-                last = steps;
-            })?;
-            bar.finish_with_message(format!(
+            drawn.seeds.insert(seed, bar);
+        });
+    }
+
+    fn seed_advanced(&self, seed: u64, steps: u64, new: u64) {
+        self.with_drawn(|drawn| {
+            drawn.seeds[&seed].set_position(steps);
+            drawn.overall.inc(new);
+        });
+    }
+
+    fn seed_finished(&self, seed: u64, meta: &PolicyMeta) {
+        self.with_drawn(|drawn| {
+            drawn.seeds[&seed].finish_with_message(format!(
                 "overflow {:.2}, volume {:.0}, {:.0} s",
                 meta.evaluation.mean(Metric::Overflow),
                 meta.evaluation.mean(Metric::Volume),
                 meta.wall_time_s
             ));
-            finished.fetch_add(1, Ordering::Relaxed);
-            Ok(())
-        })
-        .collect::<anyhow::Result<Vec<()>>>()?;
-    overall.finish();
-    eprintln!(
-        "{}: trained {} seed(s) of {} on {}",
-        dir.display(),
-        finished.load(Ordering::Relaxed),
-        agent.name(),
-        layout.name
-    );
-    Ok(())
-}
+        });
+    }
 
-/// Env steps per second of one seed's training on this machine, from a
-/// warm-up of one rollout batch per phase (nothing is written).
-fn warm_up_rate(scenario: &Scenario, layout: &Layout, schedule: &Schedule) -> anyhow::Result<f64> {
-    let batch = (scenario.file.ppo.num_envs * scenario.file.ppo.num_steps) as u64;
-    let steps = (batch * schedule.phases.len() as u64).min(schedule.total_budget());
-    let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
-    let start = Instant::now();
-    let trainer = Trainer::new(Arc::new(layout.clone()), config, &scenario.file.ppo, 0);
-    trainer.train(&schedule.with_total_budget(steps), |_| {});
-    Ok(steps as f64 / start.elapsed().as_secs_f64().max(1e-9))
+    fn finished(&self, plan: &TrainingPlan) {
+        let drawn = self.drawn.lock().expect("no panic while drawing").take();
+        if let Some(drawn) = &drawn {
+            drawn.overall.finish();
+        }
+        eprintln!(
+            "{}: trained {} seed(s) of {} on {}",
+            plan.dir.display(),
+            plan.seeds,
+            plan.agent.name(),
+            plan.layout
+        );
+    }
 }
 
 /// `95 s`, `12 min`, `3.4 h`.

@@ -1,9 +1,11 @@
 //! The offline pairwise collision model (docs/collision.md): Monte Carlo data,
-//! features, the boosted-tree classifier and its evaluation.
+//! features, the boosted-tree classifier and its quality, and the [`make`]ing
+//! of a layout's model end to end.
 
 pub mod classifier;
 pub mod data;
 pub mod features;
+pub mod make;
 pub mod model;
 
 pub use model::CollisionModel;

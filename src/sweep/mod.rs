@@ -1,7 +1,9 @@
-//! Sweeps: grid expansion, parallel execution and a resumable result store.
+//! Sweeps: grid expansion, making the inputs it misses, parallel execution
+//! and a resumable result store.
 
 pub mod grid;
 pub mod integrity;
+pub mod make;
 pub mod plan;
 pub mod record;
 pub mod run;

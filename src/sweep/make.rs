@@ -1,0 +1,219 @@
+//! Making the inputs a sweep finds missing ([`missing_inputs`]): training
+//! the seeds of its learned agents and fitting its collision models
+//! (`sweep --train-missing`), and the commands that make each by hand.
+
+use std::path::Path;
+
+use super::grid::Grid;
+use super::run::{missing_inputs, MissingInput, PolicySeeds};
+use crate::agent::{Baseline, Policy};
+use crate::collision::make::{make_model, ModelProgress, BACKGROUND_POLICY};
+use crate::ppo::job::{train_seeds, TrainingProgress};
+use crate::scenario::Scenario;
+
+/// Trains missing seeds and fits missing collision models in `models`;
+/// refused ones (damaged, or of another facility) only with `force`, and
+/// otherwise refuses before training anything.
+pub fn make_missing_inputs(
+    scenario: &Scenario,
+    grid: &Grid,
+    models: &Path,
+    force: bool,
+    training: &dyn TrainingProgress,
+    fitting: &dyn ModelProgress,
+) -> anyhow::Result<()> {
+    let missing = missing_inputs(scenario, grid, models)?;
+    let refused: Vec<String> = missing
+        .iter()
+        .flat_map(|input| match input {
+            MissingInput::Policies(seeds) => seeds
+                .refused
+                .iter()
+                .map(|(seed, why)| format!("  {} seed {seed}: {why}", seeds.dir.display()))
+                .collect(),
+            MissingInput::CollisionModel {
+                refused: Some(why), ..
+            } => vec![format!("  {why}")],
+            MissingInput::CollisionModel { .. } => Vec::new(),
+        })
+        .collect();
+    anyhow::ensure!(
+        force || refused.is_empty(),
+        "--train-missing would replace models that exist but are refused; add --force to replace them, or point --models at another folder:\n{}",
+        refused.join("\n")
+    );
+    for input in missing {
+        match input {
+            MissingInput::Policies(absent) => train_seeds(
+                scenario,
+                &scenario.layout(&absent.layout)?,
+                absent.agent,
+                &grid.schedule(absent.agent, scenario),
+                &absent.seeds,
+                &absent.dir,
+                training,
+            )?,
+            MissingInput::CollisionModel { layout, path, .. } => {
+                let mut rule = Baseline::new(BACKGROUND_POLICY);
+                make_model(
+                    scenario,
+                    &scenario.layout(&layout)?,
+                    &path,
+                    |env| rule.act(env),
+                    fitting,
+                )?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// What is missing or refused and the commands that make it, on indented
+/// lines.
+pub fn how_to_make(input: &MissingInput, scenario: &Scenario, grid: &Grid) -> String {
+    let flag = scenario.scenario_flag();
+    let (what, why, how) = match input {
+        MissingInput::Policies(absent) => {
+            let force = if absent.refused.is_empty() { "" } else { " --force" };
+            (
+                format!("{} seeds {:?}", absent.dir.display(), absent.seeds),
+                absent
+                    .refused
+                    .iter()
+                    .map(|(seed, why)| format!("seed {seed} is refused: {why}"))
+                    .collect(),
+                format!("{}{force}", train_command(absent, scenario, grid)),
+            )
+        }
+        MissingInput::CollisionModel {
+            layout,
+            path,
+            refused,
+        } => (
+            path.display().to_string(),
+            refused.iter().cloned().collect::<Vec<_>>(),
+            format!(
+                "bunkerlab collision generate{flag} --layout {layout} --out data/cm-{layout}.bin && bunkerlab collision fit{flag} --data data/cm-{layout}.bin --out {}{}",
+                path.display(),
+                if refused.is_some() { " --force" } else { "" }
+            ),
+        ),
+    };
+    let why: String = why.iter().map(|line| format!("\n    {line}")).collect();
+    format!("  {what}{why}\n    make it with: {how}")
+}
+
+/// The command that trains all the grid's seeds of the agent of
+/// `policies` (a sweep uses seeds `0..grid.seeds`) into their folder.
+pub fn train_command(policies: &PolicySeeds, scenario: &Scenario, grid: &Grid) -> String {
+    format!(
+        "bunkerlab train{} --layout {} --agent {} --seeds 0..{} --out {}",
+        scenario.scenario_flag(),
+        policies.layout,
+        policies.agent.name(),
+        grid.seeds,
+        policies.dir.display()
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    use super::*;
+    use crate::agent_kind::LearnedAgent;
+
+    fn study() -> (Scenario, Grid) {
+        let scenario = Scenario::embedded();
+        let mut grid = Grid::from_scenario(&scenario, Some("4b1p"), None, None).unwrap();
+        grid.seeds = 3;
+        (scenario, grid)
+    }
+
+    fn seeds(refused: Vec<(u64, String)>) -> PolicySeeds {
+        PolicySeeds {
+            layout: "4b1p".into(),
+            agent: LearnedAgent::PpoCl,
+            dir: PathBuf::from("models/4b1p/ppo-cl"),
+            seeds: vec![1, 2],
+            refused,
+        }
+    }
+
+    #[test]
+    fn missing_seeds_are_made_by_training_all_of_the_grids() {
+        let (scenario, grid) = study();
+        assert_eq!(
+            how_to_make(&MissingInput::Policies(seeds(Vec::new())), &scenario, &grid),
+            "  models/4b1p/ppo-cl seeds [1, 2]\n    make it with: bunkerlab train --layout 4b1p --agent ppo-cl --seeds 0..3 --out models/4b1p/ppo-cl"
+        );
+        let refused = seeds(vec![(2, "damaged".into())]);
+        assert_eq!(
+            how_to_make(&MissingInput::Policies(refused), &scenario, &grid),
+            "  models/4b1p/ppo-cl seeds [1, 2]\n    seed 2 is refused: damaged\n    make it with: bunkerlab train --layout 4b1p --agent ppo-cl --seeds 0..3 --out models/4b1p/ppo-cl --force"
+        );
+    }
+
+    #[test]
+    fn a_missing_collision_model_is_generated_then_fitted() {
+        let (scenario, grid) = study();
+        let model = |refused: Option<&str>| MissingInput::CollisionModel {
+            layout: "4b1p".into(),
+            path: PathBuf::from("models/cm-4b1p.json"),
+            refused: refused.map(String::from),
+        };
+        assert_eq!(
+            how_to_make(&model(None), &scenario, &grid),
+            "  models/cm-4b1p.json\n    make it with: bunkerlab collision generate --layout 4b1p --out data/cm-4b1p.bin && bunkerlab collision fit --data data/cm-4b1p.bin --out models/cm-4b1p.json"
+        );
+        assert!(how_to_make(&model(Some("of another facility")), &scenario, &grid).ends_with(
+            "\n    of another facility\n    make it with: bunkerlab collision generate --layout 4b1p --out data/cm-4b1p.bin && bunkerlab collision fit --data data/cm-4b1p.bin --out models/cm-4b1p.json --force"
+        ));
+    }
+
+    #[test]
+    fn refused_models_are_replaced_only_when_forced() {
+        let (scenario, grid) = study();
+        let models = tempfile::tempdir().unwrap();
+        let dir = crate::ppo::artifacts::policy_dir(models.path(), "4b1p", LearnedAgent::PpoCl);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("seed0.json"), "not a record").unwrap();
+        let error = make_missing_inputs(&scenario, &grid, models.path(), false, &Silent, &Silent)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.starts_with(
+                "--train-missing would replace models that exist but are refused; add --force"
+            ) && error.contains(&format!("  {} seed 0: ", dir.display())),
+            "{error}"
+        );
+    }
+
+    /// Shows nothing; a refused run reports nothing either.
+    struct Silent;
+
+    impl TrainingProgress for Silent {
+        fn planned(&self, _: &crate::ppo::job::TrainingPlan) {
+            panic!("nothing is trained");
+        }
+        fn seed_started(&self, _: u64) {}
+        fn seed_advanced(&self, _: u64, _: u64, _: u64) {}
+        fn seed_finished(&self, _: u64, _: &crate::ppo::artifacts::PolicyMeta) {}
+        fn finished(&self, _: &crate::ppo::job::TrainingPlan) {}
+    }
+
+    impl ModelProgress for Silent {
+        fn making(&self, _: &str) {
+            panic!("nothing is fitted");
+        }
+        fn background_measured(
+            &self,
+            _: &crate::facility::Layout,
+            _: &crate::collision::data::BackgroundLoad,
+        ) {
+        }
+        fn generating(&self, _: u64) {}
+        fn simulated(&self, _: u64) {}
+        fn generated(&self) {}
+    }
+}
