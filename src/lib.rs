@@ -1,8 +1,11 @@
-//! bunkerlab: design exploration for containers that share one baling press.
+//! bunkerlab: design exploration for containers that share one or more
+//! baling presses (docs/model.md, "The facility" and "Several presses").
 //!
-//! The crate is organised by concern: [`scenario`] files, the [`sim`]ulator,
+//! The crate is a stack of layers, each importing only from those below it
+//! (docs/architecture.md): among them [`scenario`] files, the [`sim`]ulator,
 //! [`reward`]s and [`metrics`], [`agent`]s, [`evaluate`] (running episodes),
-//! and the [`cli`].
+//! the [`collision`] model, [`ppo`] training, [`sweep`]s and their
+//! [`report`]s, and on top the [`cli`].
 
 pub mod agent;
 pub mod agent_kind;

@@ -1,5 +1,6 @@
 //! The command line: one module per subcommand, each a thin layer over the
-//! library.
+//! library that parses its arguments, calls the library and words its typed
+//! results (docs/architecture.md).
 
 mod bench;
 mod collision;
@@ -23,10 +24,11 @@ use crate::scenario::Scenario;
 #[command(
     name = "bunkerlab",
     version,
-    about = "Containers sharing one baling press: simulate, train, sweep, report",
+    about = "Containers sharing one or more baling presses: simulate, train, sweep, report",
     long_about = "bunkerlab explores facility designs for the last stage of a waste-sorting \
-plant, where containers fill at random rates and share one press. It simulates layouts \
-under rule-based and learned agents and reports throughput, safety and collisions."
+plant, where containers fill at random rates and share one or more presses. It simulates \
+layouts under rule-based, learned and planning agents and reports throughput, safety and \
+collisions."
 )]
 struct Cli {
     #[command(subcommand)]
