@@ -81,7 +81,7 @@ pub fn build(spec: PolicySpec, scenario: &Scenario) -> anyhow::Result<Box<dyn Po
         PolicySpec::Rule(kind) => Box::new(Baseline::new(kind)),
         PolicySpec::Trained(policy) => Box::new(policy),
         PolicySpec::Planner { base } => {
-            let (config, rule) = PlannerConfig::from_scenario(scenario)?;
+            let (config, rule) = PlannerConfig::from_scenario(scenario);
             let base = match base.map(|base| *base) {
                 None => PolicySpec::Rule(rule),
                 Some(base @ (PolicySpec::Rule(_) | PolicySpec::Trained(_))) => base,
@@ -234,16 +234,12 @@ mod tests {
                 "the planner's rollouts follow a rule or a trained policy (docs/planner.md), not another planner or an overridden policy"
             );
         }
-        scenario.file.planner.rollouts = 0;
+        // A scenario's settings passed its checker (and its base is a
+        // rule by type); settings changed in code meet the planner's guard.
+        scenario.planner.rollouts = 0;
         assert_eq!(
             refusal(PolicySpec::Planner { base: None }, &scenario),
             "the planner needs at least 1 rollout per candidate (planner.rollouts = 0)"
-        );
-        scenario.file.planner.rollouts = 16;
-        scenario.file.planner.base = "mc-planner".into();
-        assert_eq!(
-            refusal(PolicySpec::Planner { base: None }, &scenario),
-            "planner.base `mc-planner` is not a rule"
         );
     }
 }

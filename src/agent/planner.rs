@@ -37,9 +37,8 @@ pub struct PlannerConfig {
 impl PlannerConfig {
     /// The scenario's `[planner]` settings, its base rule, and the
     /// evaluation's safety margin, all as the scenario checker passed them:
-    /// a loaded scenario's planner needs no check of its own, so this never
-    /// fails (the `Result` keeps its callers' signature).
-    pub fn from_scenario(scenario: &Scenario) -> anyhow::Result<(Self, BaselineKind)> {
+    /// a loaded scenario's planner needs no check of its own.
+    pub fn from_scenario(scenario: &Scenario) -> (Self, BaselineKind) {
         let p = scenario.planner;
         let settings = Self {
             rollouts: p.rollouts,
@@ -53,7 +52,7 @@ impl PlannerConfig {
                 collision_penalty: p.collision_penalty,
             },
         };
-        Ok((settings, p.base))
+        (settings, p.base)
     }
 
     /// The same settings with `rollouts` × `horizon` instead (a cost grid).
@@ -241,7 +240,7 @@ mod tests {
     use crate::sim::Press;
 
     fn defaults() -> (PlannerConfig, BaselineKind) {
-        PlannerConfig::from_scenario(&Scenario::embedded()).unwrap()
+        PlannerConfig::from_scenario(&Scenario::embedded())
     }
 
     fn planner(rollouts: usize, horizon: usize) -> McPlanner {

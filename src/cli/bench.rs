@@ -255,7 +255,7 @@ const PLANNER_HORIZONS: [usize; 3] = [30, 60, 120];
 /// rollout), and the simulated plant time per wall-clock second.
 fn bench_planner(scenario: &Scenario, layout: Option<&str>, shifts: u64) -> anyhow::Result<()> {
     crate::limits::check_flag("--shifts", shifts, 1, crate::limits::MAX_EPISODES)?;
-    let (defaults, base) = PlannerConfig::from_scenario(scenario)?;
+    let (defaults, base) = PlannerConfig::from_scenario(scenario);
     let config = Arc::new(scenario.env_config(&scenario.variant(None)?));
     let layouts = match layout {
         Some(name) => vec![name],

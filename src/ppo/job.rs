@@ -322,7 +322,10 @@ mod tests {
                 .collect();
             // Whole rollout batches, so a phase may overrun its share a little.
             let trained = advanced.last().unwrap().0;
-            assert!(trained >= 3 * batch && trained.is_multiple_of(batch), "{trained}");
+            assert!(
+                trained >= 3 * batch && trained.is_multiple_of(batch),
+                "{trained}"
+            );
             assert_eq!(advanced.iter().map(|(_, new)| new).sum::<u64>(), trained);
             assert!(SeedFiles::new(dir.path(), seed).check().is_ok());
         }

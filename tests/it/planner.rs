@@ -16,7 +16,7 @@ fn a_seed_gives_the_same_shifts_on_any_number_of_threads() {
         root_seed: 11,
         safety_margin: s.file.evaluation.safety_margin,
     };
-    let (config, base) = PlannerConfig::from_scenario(&s).unwrap();
+    let (config, base) = PlannerConfig::from_scenario(&s);
     let planner = McPlanner::over_rule(base, config.with_budget(4, 30)).unwrap();
     let on = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
