@@ -65,6 +65,49 @@ pub fn check_writable(path: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The path a file or folder has once `.`, `..` and links are resolved,
+/// also for one that does not exist yet (its nearest existing ancestor is
+/// resolved and the rest appended), so two spellings of one place compare
+/// equal: `st`, `./st/`, `st/../st` and a link to `st`.
+pub fn resolved(path: &Path) -> std::path::PathBuf {
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let mut missing = Vec::new();
+    let mut existing = absolute.as_path();
+    loop {
+        if let Ok(real) = existing.canonicalize() {
+            return missing.iter().rev().fold(real, |p, part| p.join(part));
+        }
+        match (existing.parent(), existing.file_name()) {
+            (Some(parent), Some(name)) => {
+                missing.push(name.to_os_string());
+                existing = parent;
+            }
+            _ => return absolute,
+        }
+    }
+}
+
+/// Refuses an output that is one of the inputs, however either is spelled,
+/// with or without `--force`: a command never writes over what it reads.
+/// Each is a flag (or argument name) and its path.
+pub fn refuse_output_among_inputs(
+    output: (&str, &Path),
+    inputs: &[(&str, &Path)],
+) -> anyhow::Result<()> {
+    let written = resolved(output.1);
+    for (flag, input) in inputs {
+        anyhow::ensure!(
+            resolved(input) != written,
+            "{} {} is the same place as {flag} {}: a command never writes over its inputs; choose another {}",
+            output.0,
+            output.1.display(),
+            input.display(),
+            output.0
+        );
+    }
+    Ok(())
+}
+
 /// The bytes of `path`, refused when the file holds more than `max`: a
 /// model file of gigabytes is a wrong file, not a model.
 pub fn read_bounded(path: &Path, max: u64) -> anyhow::Result<Vec<u8>> {
@@ -87,4 +130,51 @@ pub fn read_bounded(path: &Path, max: u64) -> anyhow::Result<Vec<u8>> {
 pub fn read_bounded_text(path: &Path, max: u64) -> anyhow::Result<String> {
     String::from_utf8(read_bounded(path, max)?)
         .with_context(|| format!("{}: not UTF-8 text", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_spelling_of_one_place_resolves_alike_and_is_refused_as_output() {
+        let dir = tempfile::tempdir().unwrap();
+        let study = dir.path().join("st");
+        fs::create_dir(&study).unwrap();
+        let link = dir.path().join("link");
+        std::os::unix::fs::symlink(&study, &link).unwrap();
+        let spellings = [
+            study.clone(),
+            study.join("."),
+            study.join("../st"),
+            link.clone(),
+        ];
+        for spelling in &spellings {
+            assert_eq!(
+                resolved(spelling),
+                resolved(&study),
+                "{}",
+                spelling.display()
+            );
+        }
+        // A place that does not exist yet resolves through its parent.
+        assert_eq!(
+            resolved(&link.join("new/roster.toml")),
+            resolved(&study).join("new/roster.toml")
+        );
+        let error = refuse_output_among_inputs(("--out", &link), &[("--fill", &study)])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("--out")
+                && error.contains("--fill")
+                && error.contains("never writes over"),
+            "{error}"
+        );
+        assert!(refuse_output_among_inputs(
+            ("--out", &dir.path().join("other")),
+            &[("--fill", &study)]
+        )
+        .is_ok());
+    }
 }

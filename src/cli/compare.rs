@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
+use crate::io;
 use crate::report::{write_comparison, Study};
 use crate::sweep::{store_path, Store};
 
@@ -20,6 +21,10 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    refuse_a_study_twice(&args.studies)?;
+    for study in &args.studies {
+        io::refuse_output_among_inputs(("--out", &args.out), &[("study", study)])?;
+    }
     let labels = labels(&args.studies);
     let studies = args
         .studies
@@ -52,6 +57,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!("Wrote {} files:", summary.files.len());
     for file in &summary.files {
         println!("  {}", file.display());
+    }
+    Ok(())
+}
+
+/// One store named twice (`st`, `./st/`, `st/../st`, a link to it) would
+/// be compared with itself, every difference 0: refused by resolved path.
+fn refuse_a_study_twice(dirs: &[PathBuf]) -> anyhow::Result<()> {
+    for (i, dir) in dirs.iter().enumerate() {
+        if let Some(first) = dirs[..i]
+            .iter()
+            .find(|earlier| io::resolved(earlier) == io::resolved(dir))
+        {
+            anyhow::bail!(
+                "{} and {} are the same study: compare needs two different stores",
+                first.display(),
+                dir.display()
+            );
+        }
     }
     Ok(())
 }

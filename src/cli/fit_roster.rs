@@ -9,6 +9,7 @@ use crate::agent::Baseline;
 use crate::agent_kind::BaselineKind;
 use crate::fit::synthetic::{plant_logs, Sampling};
 use crate::fit::{fit_roster, FitInputs, IncrementRules};
+use crate::io;
 
 #[derive(clap::Args)]
 pub struct FitArgs {
@@ -50,11 +51,6 @@ pub fn fit(args: FitArgs) -> anyhow::Result<()> {
         "--min-increments {}: must be at least 2",
         args.min_increments
     );
-    anyhow::ensure!(
-        args.force || !args.out.exists(),
-        "{} exists: add --force to replace it",
-        args.out.display()
-    );
     let report = args.report.clone().unwrap_or_else(|| {
         let stem = args
             .out
@@ -62,6 +58,18 @@ pub fn fit(args: FitArgs) -> anyhow::Result<()> {
             .map_or_else(|| "roster".into(), |s| s.to_string_lossy().into_owned());
         args.out.with_file_name(format!("{stem}.fit"))
     });
+    let inputs = [
+        ("--fill", args.fill.as_path()),
+        ("--press", args.press.as_path()),
+        ("--facts", args.facts.as_path()),
+    ];
+    io::refuse_output_among_inputs(("--out", &args.out), &inputs)?;
+    io::refuse_output_among_inputs(("--report", &report), &inputs)?;
+    anyhow::ensure!(
+        args.force || !args.out.exists(),
+        "{} exists: add --force to replace it",
+        args.out.display()
+    );
     let fit = fit_roster(&FitInputs {
         fill_log: args.fill,
         press_log: args.press,

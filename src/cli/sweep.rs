@@ -6,6 +6,7 @@ use anyhow::Context;
 use super::collision::ModelBar;
 use super::train::TrainingBars;
 use crate::decision::Looks;
+use crate::io;
 use crate::report::{write_report, BesideStudy, IncompleteStore, ReportOptions};
 use crate::sweep::make::{how_to_make, make_missing_inputs, train_command};
 use crate::sweep::run::{missing_inputs, stale_policies};
@@ -281,6 +282,10 @@ pub struct MergeArgs {
 pub fn merge(args: MergeArgs) -> anyhow::Result<()> {
     let path_of = |p: &PathBuf| if p.is_dir() { store_path(p) } else { p.clone() };
     let target = store_path(&args.out);
+    for shard in &args.shards {
+        // Else the merge would wait on its own output's lock.
+        io::refuse_output_among_inputs(("OUT", &target), &[("shard", &path_of(shard))])?;
+    }
     let partial = target.with_extension("sqlite.partial");
     if partial.exists() {
         // Left by a merge that was killed: nothing else writes this name.

@@ -680,3 +680,62 @@ proptest! {
         }
     }
 }
+
+/// An output that is one of the inputs, however spelled, is refused with
+/// or without `--force`, and the input is left as it was; one study named
+/// twice is not compared with itself.
+#[test]
+fn no_command_writes_over_its_inputs_or_compares_a_study_with_itself() {
+    let dir = tempfile::tempdir().unwrap();
+    let here = dir.path();
+    for file in ["fill.csv", "press.csv", "plant.toml"] {
+        std::fs::copy(
+            repo(&format!("scenarios/example-plant/{file}")),
+            here.join(file),
+        )
+        .unwrap();
+    }
+    let fill = std::fs::read(here.join("fill.csv")).unwrap();
+    for out in ["fill.csv", "./fill.csv"] {
+        let args = [
+            "fit-roster",
+            "--fill",
+            "fill.csv",
+            "--press",
+            "press.csv",
+            "--facts",
+            "plant.toml",
+            "--out",
+            out,
+            "--force",
+        ];
+        refused(
+            bunkerlab(here, &args),
+            "is the same place as --fill fill.csv",
+        );
+    }
+    assert_eq!(
+        std::fs::read(here.join("fill.csv")).unwrap(),
+        fill,
+        "the log is untouched"
+    );
+
+    std::fs::create_dir(here.join("st")).unwrap();
+    std::os::unix::fs::symlink(here.join("st"), here.join("alias")).unwrap();
+    for twice in ["./st/", "st/../st", "alias"] {
+        let out = bunkerlab(here, &["compare", "st", twice, "--out", "cmp"]);
+        refused(out, "are the same study");
+        assert!(
+            !here.join("cmp").exists(),
+            "a refused compare writes nothing"
+        );
+    }
+    refused(
+        bunkerlab(here, &["compare", "st", "other", "--out", "st/"]),
+        "--out st/ is the same place as study st",
+    );
+    refused(
+        bunkerlab(here, &["merge", "st", "shard0", "./st"]),
+        "is the same place as shard",
+    );
+}
