@@ -126,7 +126,7 @@ impl SweepAgent {
             SweepAgent::GreedyDual => "greedy-dual",
             SweepAgent::NaivePpo => "naive-ppo",
             SweepAgent::PpoCl => "ppo-cl",
-            SweepAgent::PpoClCm => "ppo-cl-cm",
+            SweepAgent::PpoClCm => "ppo-cl+cm",
             SweepAgent::GreedyHighCm => "greedy-high+cm",
             SweepAgent::GreedyDualCm => "greedy-dual+cm",
             SweepAgent::McPlanner => "mc-planner",
@@ -182,19 +182,30 @@ impl fmt::Display for SweepAgent {
     }
 }
 
+/// Names that earlier versions used, with the agent they now spell
+/// otherwise: every override agent is `BASE+cm` (docs/sweep.md, "Agents").
+const RENAMED: [(&str, SweepAgent); 1] = [("ppo-cl-cm", SweepAgent::PpoClCm)];
+
 /// An unknown agent name, with the names that exist.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown sweep agent `{0}`: use one of {names}", names = SweepAgent::names())]
-pub struct UnknownAgent(pub String);
+pub enum UnknownAgent {
+    #[error("unknown sweep agent `{0}`: use one of {names}", names = SweepAgent::names())]
+    Unknown(String),
+    #[error("sweep agent `{0}` is now spelled `{1}` (docs/sweep.md, \"Agents\")")]
+    Renamed(String, SweepAgent),
+}
 
 impl FromStr for SweepAgent {
     type Err = UnknownAgent;
 
     fn from_str(name: &str) -> Result<Self, UnknownAgent> {
-        Self::ALL
-            .into_iter()
-            .find(|a| a.name() == name)
-            .ok_or_else(|| UnknownAgent(name.to_string()))
+        if let Some(agent) = Self::ALL.into_iter().find(|a| a.name() == name) {
+            return Ok(agent);
+        }
+        Err(match RENAMED.iter().find(|(old, _)| *old == name) {
+            Some(&(old, agent)) => UnknownAgent::Renamed(old.to_string(), agent),
+            None => UnknownAgent::Unknown(name.to_string()),
+        })
     }
 }
 
@@ -229,6 +240,17 @@ mod tests {
         assert!(
             error.contains("`ppo`") && error.contains("greedy-dual+cm"),
             "{error}"
+        );
+    }
+
+    #[test]
+    fn every_override_agent_is_spelled_base_plus_cm_and_the_old_spelling_says_so() {
+        for agent in SweepAgent::ALL.into_iter().filter(|a| a.uses_override()) {
+            assert!(agent.name().ends_with("+cm"), "{agent}");
+        }
+        assert_eq!(
+            "ppo-cl-cm".parse::<SweepAgent>().unwrap_err().to_string(),
+            "sweep agent `ppo-cl-cm` is now spelled `ppo-cl+cm` (docs/sweep.md, \"Agents\")"
         );
     }
 

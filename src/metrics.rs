@@ -152,7 +152,7 @@ impl EpisodeMetrics {
             Metric::SafetyViolations => self.safety_violations as f64,
             Metric::SafetyPct => 100.0 * ratio(self.safety_violations as f64, empties),
             Metric::Overflow => f64::from(u8::from(self.overflow_step.is_some())),
-            Metric::RewardPerAction => ratio(self.request_reward, empties),
+            Metric::RewardPerEmpty => ratio(self.request_reward, empties),
             Metric::InvalidRequests => self.invalid_requests as f64,
             Metric::Overrides => self.overrides as f64,
         }
@@ -202,7 +202,9 @@ pub enum Metric {
     SafetyViolations,
     SafetyPct,
     Overflow,
-    RewardPerAction,
+    /// The published method's "reward per action"; it divides by valid
+    /// empties, not by actions (docs/model.md, "Metrics").
+    RewardPerEmpty,
     InvalidRequests,
     Overrides,
 }
@@ -303,7 +305,7 @@ impl Metric {
         Metric::SafetyViolations,
         Metric::SafetyPct,
         Metric::Overflow,
-        Metric::RewardPerAction,
+        Metric::RewardPerEmpty,
         Metric::InvalidRequests,
         Metric::Overrides,
     ];
@@ -332,7 +334,7 @@ impl Metric {
             Metric::SafetyViolations => SAFETY_VIOLATIONS,
             Metric::SafetyPct => SAFETY_PCT,
             Metric::Overflow => OVERFLOW,
-            Metric::RewardPerAction => REWARD_PER_ACTION,
+            Metric::RewardPerEmpty => REWARD_PER_EMPTY,
             Metric::InvalidRequests => INVALID_REQUESTS,
             Metric::Overrides => OVERRIDES,
         }
@@ -576,9 +578,9 @@ const OVERFLOW: MetricInfo = MetricInfo {
     direction: Direction::LowerIsBetter,
 };
 
-const REWARD_PER_ACTION: MetricInfo = MetricInfo {
-    name: "reward_per_action",
-    label: "reward per action",
+const REWARD_PER_EMPTY: MetricInfo = MetricInfo {
+    name: "reward_per_empty",
+    label: "reward per empty",
     unit: Unit::InWords,
     decimals: 3,
     aggregation: Aggregation::Mean,
@@ -738,7 +740,7 @@ mod tests {
     fn the_table_decimals_are_the_reports() {
         let decimals = |m: Metric| m.info().decimals;
         assert_eq!(decimals(Metric::Overflow), 3);
-        assert_eq!(decimals(Metric::RewardPerAction), 3);
+        assert_eq!(decimals(Metric::RewardPerEmpty), 3);
         assert_eq!(decimals(Metric::QueueHours), 3);
         assert_eq!(decimals(Metric::SafetyPct), 2);
         assert_eq!(decimals(Metric::IdleHours), 2);

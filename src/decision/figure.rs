@@ -317,8 +317,8 @@ mod tests {
             Figure::Mean(Metric::Collisions)
         );
         assert_eq!(
-            Figure::of(Metric::RewardPerAction),
-            Figure::Mean(Metric::RewardPerAction)
+            Figure::of(Metric::RewardPerEmpty),
+            Figure::Mean(Metric::RewardPerEmpty)
         );
     }
 
@@ -352,14 +352,8 @@ mod tests {
     #[test]
     fn a_mean_leaves_out_the_shifts_where_the_metric_is_undefined() {
         // A reward below 0, so that the interval is not clamped at 0.
-        let reward = shifts(Metric::RewardPerAction, &[-1.0, f64::NAN, 3.0]);
-        let (estimate, ci) = figure(
-            Metric::RewardPerAction,
-            &reward,
-            RateInterval::Wilson,
-            10,
-            1,
-        );
+        let reward = shifts(Metric::RewardPerEmpty, &[-1.0, f64::NAN, 3.0]);
+        let (estimate, ci) = figure(Metric::RewardPerEmpty, &reward, RateInterval::Wilson, 10, 1);
         assert_eq!(estimate, 1.0);
         assert_eq!(ci, t_interval(&[-1.0, 3.0], CONFIDENCE_LEVEL));
         let (a, b) = (

@@ -36,7 +36,7 @@ pub(crate) const BASELINE_AGENTS: [SweepAgent; 3] = [
     SweepAgent::GreedyDual,
     SweepAgent::GreedyDualCm,
 ];
-const MAIN_METRICS: [Metric; 3] = [Metric::Collisions, Metric::DevPct, Metric::RewardPerAction];
+const MAIN_METRICS: [Metric; 3] = [Metric::Collisions, Metric::DevPct, Metric::RewardPerEmpty];
 /// What the baselines add to the main table's metrics.
 const SAFETY_METRICS: [Metric; 2] = [Metric::Overflow, Metric::SafetyPct];
 /// The sizing targets' figures, split in two tables that fit a PDF page.
@@ -363,7 +363,7 @@ pub(crate) fn seed_protocol(
     )
 }
 
-/// PPO-CL and PPO-CL-CM: collisions, volume deviation, reward per action.
+/// PPO-CL and PPO-CL+CM: collisions, volume deviation, reward per empty.
 pub(crate) fn main(variant: &VariantAnalysis) -> Option<Table> {
     seed_protocol(variant, &MAIN_AGENTS, &MAIN_METRICS)
 }

@@ -560,7 +560,7 @@ impl Default for CurriculumSettings {
 #[serde(deny_unknown_fields)]
 pub struct SweepSettings {
     /// Agents of the grid: greedy-high, greedy-dual, naive-ppo, ppo-cl,
-    /// ppo-cl-cm, and any rule-based `NAME+cm`.
+    /// ppo-cl+cm, and any rule-based `NAME+cm`.
     #[serde(default = "default_sweep_agents")]
     pub agents: Vec<SweepAgent>,
     /// Fill-rate variants of the grid (names of `[[variant]]`); empty = all.

@@ -61,7 +61,7 @@ pub struct CellKey {
     pub containers: usize,
     pub variant: String,
     pub agent: SweepAgent,
-    /// The override threshold θ, for `ppo-cl-cm` and `*+cm` agents only.
+    /// The override threshold θ, for `ppo-cl+cm` and `*+cm` agents only.
     pub theta: Option<f64>,
     /// Training seed of a learned agent; for rule-based agents the index of
     /// an evaluation group with its own episodes, so every agent has the
@@ -70,7 +70,7 @@ pub struct CellKey {
 }
 
 impl CellKey {
-    /// A stable text key, e.g. `tuning/12b1p/nominal/ppo-cl-cm/theta=0.05/seed=3`
+    /// A stable text key, e.g. `tuning/12b1p/nominal/ppo-cl+cm/theta=0.05/seed=3`
     /// or `deployed-2/12b1p/nominal/ppo-cl/seed=7`.
     pub fn id(&self) -> String {
         let theta = self.theta.map_or(String::new(), |t| format!("/theta={t}"));

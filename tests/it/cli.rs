@@ -64,7 +64,7 @@ fn simulate_json_has_every_metric_and_is_byte_identical_across_runs_and_threads(
         "hits_lo",
         "safety_pct",
         "overflow",
-        "reward_per_action",
+        "reward_per_empty",
         "invalid_requests",
     ] {
         let m = &v["metrics"][name];

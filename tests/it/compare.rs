@@ -20,7 +20,7 @@ fn small_study(layouts: &str, extra: &[(&str, &str)]) -> tempfile::TempDir {
         ("policy_seeds = 15", "policy_seeds = 2"),
         ("rollouts = 5 ", "rollouts = 2 "),
         (
-            r#"agents = ["greedy-high", "greedy-dual", "naive-ppo", "ppo-cl", "ppo-cl-cm", "greedy-dual+cm", "mc-planner"]"#,
+            r#"agents = ["greedy-high", "greedy-dual", "naive-ppo", "ppo-cl", "ppo-cl+cm", "greedy-dual+cm", "mc-planner"]"#,
             r#"agents = ["greedy-high", "greedy-dual"]"#,
         ),
         // One look of 20 shifts: both studies of a pair run the same shifts.

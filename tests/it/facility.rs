@@ -86,7 +86,7 @@ fn a_model_of_another_roster_with_the_same_layout_name_is_refused() {
         .concat();
         bunkerlab_in(here, &args)
     };
-    let out = sweep("ppo-cl-cm", &[]);
+    let out = sweep("ppo-cl+cm", &[]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(

@@ -117,7 +117,7 @@ fn metrics_of_a_hand_built_episode() {
         (Metric::SafetyPct, 100.0 / 3.0),
         (Metric::Overflow, 1.0),
         // Phase-3 rewards of the requests: 1 (hit) − 0.1 (lost) + 1 (hit) + 0, over 3 empties.
-        (Metric::RewardPerAction, 1.9 / 3.0),
+        (Metric::RewardPerEmpty, 1.9 / 3.0),
         (Metric::InvalidRequests, 1.0),
         (Metric::Overrides, 0.0),
     ];
@@ -139,7 +139,7 @@ fn ratios_over_no_empties_are_undefined_not_zero() {
     let m = EpisodeMetrics::new(3, 1, 1.0);
     assert!(m.value(Metric::DevPct).is_nan());
     assert!(m.value(Metric::SafetyPct).is_nan());
-    assert!(m.value(Metric::RewardPerAction).is_nan());
+    assert!(m.value(Metric::RewardPerEmpty).is_nan());
 }
 
 #[test]

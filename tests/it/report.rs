@@ -159,7 +159,7 @@ fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f
         Metric::SafetyViolations => violations,
         Metric::SafetyPct => 100.0 * violations / empties,
         Metric::Overflow => overflow,
-        Metric::RewardPerAction => reward,
+        Metric::RewardPerEmpty => reward,
         Metric::InvalidRequests => n,
         Metric::Overrides => overrides,
     }
@@ -422,7 +422,7 @@ fn best_seed_is_the_fewest_collisions_and_median_is_the_lower_middle_of_the_rest
 
 #[test]
 fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
-    // ppo-cl-cm on one layout: θ = 0.1 has collisions 10, 30 / 11, 29 /
+    // ppo-cl+cm on one layout: θ = 0.1 has collisions 10, 30 / 11, 29 /
     // 12, 31 (CV ≈ 53%), θ = 0.3 has 20, 22 / 18, 20 / 40, 42 (CV ≈ 42%);
     // seed means at θ = 0.3: 21, 19, 41.
     let layout = ("8b1p", 8);
@@ -569,7 +569,7 @@ fn every_output_file_has_its_expected_content() {
                 "press idle time (hours per press and shift)",
                 "layout (NbMp: N containers, M presses)",
                 "greedy-high",
-                "ppo-cl-cm",
+                "ppo-cl+cm",
                 "12b1p",
             ],
         ),
@@ -586,7 +586,7 @@ fn every_output_file_has_its_expected_content() {
             &[
                 "override threshold θ (collision probability)",
                 "CV of collision steps (%)",
-                "ppo-cl-cm",
+                "ppo-cl+cm",
                 "greedy-high+cm",
                 "7b1p",
                 "9b1p",
@@ -616,13 +616,13 @@ fn every_output_file_has_its_expected_content() {
             "threshold-12b1p.svg",
             &[
                 "override threshold θ (collision probability)",
-                "θ* of ppo-cl-cm",
+                "θ* of ppo-cl+cm",
                 "overflow rate ≤ 0.050",
                 "empties",
             ],
         ),
         (
-            "trace-ppo-cl-cm.svg",
+            "trace-ppo-cl+cm.svg",
             &[
                 "higher peak",
                 "critical limit",
@@ -670,7 +670,7 @@ fn every_output_file_has_its_expected_content() {
         deployed.deployed_seed().unwrap()
     );
     assert!(
-        svg_texts(&text("trace-ppo-cl-cm.svg"))
+        svg_texts(&text("trace-ppo-cl+cm.svg"))
             .iter()
             .any(|t| t.ends_with(&trace_title)),
         "the trace of the deployed policy: {trace_title}"
@@ -883,7 +883,7 @@ fn a_partial_sweep_still_makes_a_report() {
     let files = read_dir(dir.path());
     assert!(!files.contains_key("cv_theta.svg"));
     let markdown = String::from_utf8(files["report.md"].clone()).unwrap();
-    assert!(markdown.contains("No results for ppo-cl, ppo-cl-cm in this variant."));
+    assert!(markdown.contains("No results for ppo-cl, ppo-cl+cm in this variant."));
     assert!(markdown.contains("No override agent in this variant."));
     assert!(markdown.contains("No trace was stored for this variant."));
     assert_eq!(summary.sizing.len(), 1);

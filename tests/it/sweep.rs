@@ -51,8 +51,8 @@ fn small_scenario(seed: u64) -> String {
     s = replace(s, "max_episodes = 2000 ", "max_episodes = 80 ");
     s = replace(
         s,
-        "agents = [\"greedy-high\", \"greedy-dual\", \"naive-ppo\", \"ppo-cl\", \"ppo-cl-cm\", \"greedy-dual+cm\", \"mc-planner\"]",
-        "agents = [\"greedy-high\", \"ppo-cl\", \"ppo-cl-cm\"]",
+        "agents = [\"greedy-high\", \"greedy-dual\", \"naive-ppo\", \"ppo-cl\", \"ppo-cl+cm\", \"greedy-dual+cm\", \"mc-planner\"]",
+        "agents = [\"greedy-high\", \"ppo-cl\", \"ppo-cl+cm\"]",
     );
     s = replace(s, "num_envs = 16", "num_envs = 4");
     s = replace(s, "num_steps = 128", "num_steps = 64");
@@ -99,7 +99,7 @@ fn grid_expansion_counts_every_group_and_tuning_cell() {
         &paper,
         Some("7b1p,12b1p"),
         Some("all"),
-        Some("greedy-high,ppo-cl-cm"),
+        Some("greedy-high,ppo-cl+cm"),
     )
     .unwrap();
     assert_eq!(all_variants.tuning_cells(), 2 * 3 * (1 + 9) * 15);
@@ -614,7 +614,7 @@ fn the_planner_sweeps_with_and_without_the_override_on_any_number_of_threads() {
     let dir = study.path();
     let planner = small_scenario(5)
         .replacen(
-            "agents = [\"greedy-high\", \"ppo-cl\", \"ppo-cl-cm\"]",
+            "agents = [\"greedy-high\", \"ppo-cl\", \"ppo-cl+cm\"]",
             "agents = [\"greedy-dual\", \"mc-planner\", \"mc-planner+cm\"]",
             1,
         )
