@@ -22,9 +22,12 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     refuse_a_study_twice(&args.studies)?;
-    for study in &args.studies {
-        io::refuse_output_among_inputs(("--out", &args.out), &[("study", study)])?;
-    }
+    let inputs: Vec<(&str, &Path)> = args
+        .studies
+        .iter()
+        .map(|s| ("study", s.as_path()))
+        .collect();
+    io::refuse_output_among_inputs(("--out", &args.out), &inputs)?;
     let labels = labels(&args.studies);
     let studies = args
         .studies
@@ -64,11 +67,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// One store named twice (`st`, `./st/`, `st/../st`, a link to it) would
 /// be compared with itself, every difference 0: refused by resolved path.
 fn refuse_a_study_twice(dirs: &[PathBuf]) -> anyhow::Result<()> {
+    let places: Vec<PathBuf> = dirs.iter().map(|d| io::resolved(d)).collect();
     for (i, dir) in dirs.iter().enumerate() {
-        if let Some(first) = dirs[..i]
-            .iter()
-            .find(|earlier| io::resolved(earlier) == io::resolved(dir))
-        {
+        if let Some(earlier) = places[..i].iter().position(|p| *p == places[i]) {
+            let first = &dirs[earlier];
             anyhow::bail!(
                 "{} and {} are the same study: compare needs two different stores",
                 first.display(),

@@ -1,4 +1,4 @@
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
@@ -282,10 +282,13 @@ pub struct MergeArgs {
 pub fn merge(args: MergeArgs) -> anyhow::Result<()> {
     let path_of = |p: &PathBuf| if p.is_dir() { store_path(p) } else { p.clone() };
     let target = store_path(&args.out);
-    for shard in &args.shards {
-        // Else the merge would wait on its own output's lock.
-        io::refuse_output_among_inputs(("OUT", &target), &[("shard", &path_of(shard))])?;
-    }
+    // Else the merge would wait on its own output's lock.
+    let shard_stores: Vec<PathBuf> = args.shards.iter().map(path_of).collect();
+    let inputs: Vec<(&str, &Path)> = shard_stores
+        .iter()
+        .map(|s| ("shard", s.as_path()))
+        .collect();
+    io::refuse_output_among_inputs(("OUT", &target), &inputs)?;
     let partial = target.with_extension("sqlite.partial");
     if partial.exists() {
         // Left by a merge that was killed: nothing else writes this name.
