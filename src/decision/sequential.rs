@@ -22,9 +22,14 @@ pub struct Looks {
 
 impl Looks {
     pub fn new(targets: &SizingSettings) -> Looks {
-        let cap = targets.max_episodes.max(1);
+        Looks::doubling(targets.first_look, targets.max_episodes)
+    }
+
+    /// `first`, then twice as many each time, and last `cap`.
+    pub fn doubling(first: usize, cap: usize) -> Looks {
+        let cap = cap.max(1);
         let mut sizes = Vec::new();
-        let mut size = targets.first_look.clamp(1, cap);
+        let mut size = first.clamp(1, cap);
         loop {
             sizes.push(size);
             if size >= cap {
