@@ -149,6 +149,18 @@ impl SweepAgent {
         }
     }
 
+    /// The agent an override agent wraps (itself for any other): what
+    /// the override's paired measure runs without it.
+    pub fn without_override(self) -> SweepAgent {
+        match self {
+            SweepAgent::PpoClCm => SweepAgent::PpoCl,
+            SweepAgent::GreedyHighCm => SweepAgent::GreedyHigh,
+            SweepAgent::GreedyDualCm => SweepAgent::GreedyDual,
+            SweepAgent::McPlannerCm => SweepAgent::McPlanner,
+            other => other,
+        }
+    }
+
     pub fn uses_override(self) -> bool {
         matches!(self.composition(), Composition::Overridden(_))
     }

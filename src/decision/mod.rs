@@ -25,7 +25,7 @@ use crate::stats::{nan_last, ConfidenceInterval};
 
 pub use choice::{select, select_seeds, Candidate, SeedChoice, SeedScore};
 pub use figure::{difference, figure, Figure, Pairing};
-pub use race::{race, Departure, Exit, Finish, Outcome, Race, RaceSettings, RISK};
+pub use race::{race, Departure, Exit, Finish, Outcome, Race, RaceSettings, RaceSummary, RISK};
 pub use sequential::{sequential, Looks, Sequential};
 pub use sizing::{recommend_size, Binding, EvaluationState, LayoutEvaluation, SizingVerdict, Stop};
 

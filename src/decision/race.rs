@@ -89,6 +89,27 @@ pub struct Outcome {
     pub departures: Vec<Departure>,
 }
 
+/// A finished race as the report lists it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RaceSummary {
+    pub entrants: usize,
+    pub left: usize,
+    /// Common tuning shifts of the last round.
+    pub shifts: usize,
+    pub finish: Finish,
+}
+
+impl Outcome {
+    pub fn summary(&self, entrants: usize) -> RaceSummary {
+        RaceSummary {
+            entrants,
+            left: self.left.len(),
+            shifts: self.shifts,
+            finish: self.finish,
+        }
+    }
+}
+
 /// Where a race stands.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Race {

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use crate::stats::nan_last;
 
-use super::{Assessment, TargetCheck, Verdict};
+use super::{Assessment, RaceSummary, TargetCheck, Verdict};
 
 /// Where the sequential evaluation of one answer on one layout stands.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -52,6 +52,9 @@ pub struct LayoutEvaluation {
     /// The deployed seed (learned agents' deployed answer only).
     pub seed: Option<u64>,
     pub theta: Option<f64>,
+    /// The race that chose the deployed policy (deployed answer only, when
+    /// there was a choice).
+    pub race: Option<RaceSummary>,
     /// Evaluation shifts stored.
     pub shifts: usize,
     pub state: EvaluationState,
@@ -172,6 +175,7 @@ mod tests {
             containers,
             seed: None,
             theta: None,
+            race: None,
             shifts: 75,
             state: EvaluationState::Finished {
                 assessment: Assessment {

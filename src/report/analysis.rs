@@ -24,12 +24,13 @@ use crate::decision::{figure, select, select_seeds, Candidate, SeedChoice, SeedS
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
 use crate::report::order::Order;
+use crate::report::override_effect::{override_effects, OverrideEffect};
 use crate::report::sizing::{variant_sizing, AgentSizing};
 use crate::rng::derive_seed;
 use crate::scenario::{Scenario, ThetaCriterion};
 use crate::stats::{summarize, ConfidenceInterval, Summary};
 use crate::sweep::plan::Completeness;
-use crate::sweep::{Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus};
+use crate::sweep::{Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus, Stage};
 
 /// A metric over the episodes of one configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,6 +143,8 @@ pub struct VariantAnalysis {
     pub configs: Vec<ConfigAnalysis>,
     /// Per agent, its deployed answer then (learned agents) its population.
     pub sizing: Vec<AgentSizing>,
+    /// What the override does to one policy, per layout and override agent.
+    pub override_effects: Vec<OverrideEffect>,
 }
 
 impl VariantAnalysis {
@@ -241,12 +244,24 @@ impl Analysis {
             .variants
             .iter()
             .map(|variant| {
-                let records: Vec<&EpisodeRecord> = sorted
+                // A configuration is the grid's tuning or an answer's
+                // evaluation; race rounds and runs without the override
+                // are read through the plan's choice and the override's
+                // paired measure.
+                let all: Vec<&EpisodeRecord> = sorted
                     .iter()
                     .copied()
                     .filter(|r| &r.cell.variant == variant)
                     .collect();
-                analyse_variant(scenario, grid, variant, &order, &records, &statuses)
+                let records: Vec<&EpisodeRecord> = all
+                    .iter()
+                    .copied()
+                    .filter(|r| r.cell.stage == Stage::Tuning || Answer::of(r.cell.stage).is_some())
+                    .collect();
+                let mut analysis =
+                    analyse_variant(scenario, grid, variant, &order, &records, &statuses);
+                analysis.override_effects = override_effects(scenario, &all);
+                analysis
             })
             .collect();
         Analysis {
@@ -325,6 +340,7 @@ fn analyse_variant(
         agents,
         configs,
         sizing,
+        override_effects: Vec::new(),
     }
 }
 

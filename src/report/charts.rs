@@ -6,6 +6,7 @@ use crate::decision::{Side, Target};
 use crate::metrics::Metric;
 use crate::render::chart::{self, LineSeries, Panel, Series};
 use crate::report::analysis::{ConfigAnalysis, VariantAnalysis};
+use crate::report::override_effect::Pairs;
 use crate::report::wording::describe_target;
 use crate::scenario::Scenario;
 use crate::sweep::Answer;
@@ -26,6 +27,8 @@ pub(crate) struct VariantCharts {
     /// Idle time, volume, safety and collisions.
     pub throughput: Vec<Chart>,
     pub cv_theta: Option<Chart>,
+    /// The override's paired effect on collision steps.
+    pub override_effect: Option<Chart>,
     /// The threshold study, one chart per layout.
     pub threshold: Vec<Chart>,
     pub traces: Vec<Chart>,
@@ -36,6 +39,7 @@ impl VariantCharts {
         self.sizing
             .iter()
             .chain(&self.throughput)
+            .chain(&self.override_effect)
             .chain(&self.threshold)
             .chain(&self.cv_theta)
             .chain(&self.traces)
@@ -85,6 +89,7 @@ pub(crate) fn variant_charts(
         sizing: sizing_chart(variant, &namer, scenario)?,
         throughput,
         cv_theta: cv_theta_chart(variant, &namer)?,
+        override_effect: override_effect_chart(variant, &namer)?,
         threshold: threshold_charts(variant, &namer, scenario)?,
         traces: trace_charts(variant, &namer, scenario, traces, trace_steps)?,
     })
@@ -203,6 +208,55 @@ fn collisions_by_size(
         namer.title("Collision steps by layout size, deployed policies, mean and 95% interval");
     let svg = chart::lines(&title, SIZE_AXIS, "collision steps per shift", &series, &[])?;
     Ok(Some(namer.chart("collisions", &title, svg)))
+}
+
+/// Collision steps with the override minus without, on the same policy and
+/// shifts, by layout size: one line per override agent and pairing.
+fn override_effect_chart(
+    variant: &VariantAnalysis,
+    namer: &ChartNamer,
+) -> anyhow::Result<Option<Chart>> {
+    let mut series: Vec<LineSeries> = Vec::new();
+    for effect in &variant.override_effects {
+        let name = match effect.pairs {
+            Pairs::Deployed { .. } => format!("{}, deployed policy", effect.agent),
+            Pairs::EverySeed { .. } => format!("{}, every trained seed", effect.agent),
+        };
+        let figure = &effect.figures[0];
+        debug_assert_eq!(figure.metric, Metric::Collisions);
+        let index = match series.iter().position(|s| s.name == name) {
+            Some(index) => index,
+            None => {
+                series.push(LineSeries {
+                    name,
+                    points: Vec::new(),
+                    err: Some(Vec::new()),
+                });
+                series.len() - 1
+            }
+        };
+        let line = &mut series[index];
+        line.points
+            .push((effect.containers as f64, figure.difference));
+        if let Some(err) = line.err.as_mut() {
+            err.push((figure.ci.lo, figure.ci.hi));
+        }
+    }
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let title = namer.title(
+        "What the override does: collision steps with minus without it, same policy and shifts, 95% interval",
+    );
+    let zero = [("no effect".to_string(), 0.0)];
+    let svg = chart::lines(
+        &title,
+        SIZE_AXIS,
+        "collision steps per shift, with − without",
+        &series,
+        &zero,
+    )?;
+    Ok(Some(namer.chart("override", &title, svg)))
 }
 
 fn cv_theta_chart(variant: &VariantAnalysis, namer: &ChartNamer) -> anyhow::Result<Option<Chart>> {

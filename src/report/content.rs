@@ -40,6 +40,7 @@ pub(crate) mod headings {
     pub const POPULATION: &str = "Any trained seed on evaluation shifts";
     pub const PEAKS: &str = "Peak hits and actions per container";
     pub const THROUGHPUT: &str = "Throughput and press time";
+    pub const OVERRIDE: &str = "What the override does";
     pub const THETA: &str = "Threshold study on tuning shifts";
     pub const THETA_TABLE: &str = "Threshold study: every θ";
     pub const THROUGHPUT_TABLE: &str = "Throughput and press time: every layout";
@@ -413,6 +414,22 @@ fn variant_part<'a>(
         elements.push(Element::Paragraph("No results.".into()));
     }
     elements.extend(charts.throughput.iter().map(Element::Chart));
+
+    section(
+        elements,
+        headings::OVERRIDE,
+        "One policy with and without the collision override, on the same evaluation shifts: \
+         the deployed policy of each override agent at its θ*, and every trained PPO-CL seed \
+         (where PPO-CL's population ran the same seeds and shifts). Each cell is the figure \
+         without → with the override, then the paired difference (with minus without) and its \
+         95% interval: an interval below 0 means the override lowers the figure on that policy.",
+    );
+    push_tables(
+        elements,
+        tables::override_effects(variant),
+        "No override agent was evaluated with and without its override in this variant.",
+    );
+    elements.extend(charts.override_effect.iter().map(Element::Chart));
 
     section(
         elements,

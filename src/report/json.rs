@@ -5,11 +5,12 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use crate::decision::{EvaluationState, LayoutEvaluation, SizingVerdict};
+use crate::decision::{EvaluationState, LayoutEvaluation, RaceSummary, SizingVerdict};
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
-use crate::report::analysis::Analysis;
+use crate::report::analysis::{Analysis, VariantAnalysis};
 use crate::report::beside::Beside;
+use crate::report::override_effect::Pairs;
 use crate::report::wording::VerdictWording;
 use crate::scenario::{Scenario, SizingSettings};
 use crate::stats::CONFIDENCE_LEVEL;
@@ -27,11 +28,35 @@ struct SummaryFile<'a> {
     /// How the evaluated policies' training ended, per layout and agent.
     training: &'a [TrainingConvergence],
     sizing: Vec<Sizing<'a>>,
+    /// What the override does to one policy (with minus without, paired).
+    override_effects: Vec<EffectSummary<'a>>,
     /// Another study's sizing answers beside these (`--beside`), else absent.
     #[serde(skip_serializing_if = "Option::is_none")]
     beside: Option<&'a Beside>,
     /// One object per variant, layout, agent and θ.
     summary: Vec<ConfigSummary<'a>>,
+}
+
+#[derive(Serialize)]
+struct EffectSummary<'a> {
+    variant: &'a str,
+    layout: &'a str,
+    containers: usize,
+    agent: &'static str,
+    theta: Option<f64>,
+    #[serde(flatten)]
+    pairs: Pairs,
+    paired_shifts: usize,
+    figures: BTreeMap<&'static str, EffectValues>,
+}
+
+#[derive(Serialize)]
+struct EffectValues {
+    without: f64,
+    with: f64,
+    difference: f64,
+    ci_lo: f64,
+    ci_hi: f64,
 }
 
 #[derive(Serialize)]
@@ -71,6 +96,8 @@ struct Sizing<'a> {
     #[serde(flatten)]
     verdict: &'a SizingVerdict,
     recommendation: String,
+    /// Exact, or a lower bound (every studied layout passes).
+    kind: &'static str,
     binding_text: String,
     next_text: String,
     evaluations: Vec<Evaluation<'a>>,
@@ -85,6 +112,8 @@ struct Evaluation<'a> {
     answer: Answer,
     seed: Option<u64>,
     theta: Option<f64>,
+    /// The race that chose the deployed policy on common tuning shifts.
+    race: Option<RaceSummary>,
     shifts: usize,
     state: &'a EvaluationState,
 }
@@ -97,6 +126,7 @@ impl<'a> Evaluation<'a> {
             answer,
             seed: evaluation.seed,
             theta: evaluation.theta,
+            race: evaluation.race,
             shifts: evaluation.shifts,
             state: &evaluation.state,
         }
@@ -134,6 +164,33 @@ struct MetricSummary {
 }
 
 /// The pretty-printed JSON document.
+/// A variant's override effects as `summary.json` lists them.
+fn effect_summaries(variant: &VariantAnalysis) -> impl Iterator<Item = EffectSummary<'_>> {
+    variant.override_effects.iter().map(|e| EffectSummary {
+        variant: &variant.name,
+        layout: &e.layout,
+        containers: e.containers,
+        agent: e.agent.name(),
+        theta: e.theta,
+        pairs: e.pairs,
+        paired_shifts: e.shifts,
+        figures: e
+            .figures
+            .iter()
+            .map(|f| {
+                let values = EffectValues {
+                    without: f.without,
+                    with: f.with,
+                    difference: f.difference,
+                    ci_lo: f.ci.lo,
+                    ci_hi: f.ci.hi,
+                };
+                (f.metric.name(), values)
+            })
+            .collect(),
+    })
+}
+
 pub(crate) fn summary(
     scenario: &Scenario,
     analysis: &Analysis,
@@ -143,7 +200,9 @@ pub(crate) fn summary(
     let mut theta_star = Vec::new();
     let mut sizing = Vec::new();
     let mut summary = Vec::new();
+    let mut override_effects = Vec::new();
     for variant in &analysis.variants {
+        override_effects.extend(effect_summaries(variant));
         for config in &variant.configs {
             if config.theta_star {
                 theta_star.push(ThetaStar {
@@ -191,6 +250,7 @@ pub(crate) fn summary(
                 answer: s.answer.name(),
                 verdict: &s.verdict,
                 recommendation: s.verdict.largest_text(),
+                kind: s.verdict.kind_text(),
                 binding_text: s.verdict.margin_text(),
                 next_text: s.verdict.stop_text(),
                 evaluations: s
@@ -222,6 +282,7 @@ pub(crate) fn summary(
         theta_star,
         training: &analysis.training,
         sizing,
+        override_effects,
         beside,
         summary,
     };

@@ -21,6 +21,7 @@ mod html;
 mod json;
 mod markdown;
 mod order;
+mod override_effect;
 mod pdf_report;
 mod sizing;
 mod tables;

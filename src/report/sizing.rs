@@ -72,8 +72,9 @@ fn layout_evaluation(
     answer: Answer,
     shifts: usize,
 ) -> LayoutEvaluation {
-    let (seed, theta, state) = match status {
-        GroupStatus::Tuning { missing } => (
+    let (seed, theta, race, state) = match status {
+        GroupStatus::Tuning { missing } | GroupStatus::Racing { missing } => (
+            None,
             None,
             None,
             EvaluationState::Untuned {
@@ -83,10 +84,18 @@ fn layout_evaluation(
         GroupStatus::Evaluating {
             choice, answers, ..
         } => {
-            let Choice { theta, deployed } = choice;
-            let (seed, theta) = match answer {
-                Answer::Deployed => (group.agent.learned().map(|_| deployed.seed), deployed.theta),
-                Answer::Population => (None, *theta),
+            let Choice {
+                theta,
+                deployed,
+                race,
+            } = choice;
+            let (seed, theta, race) = match answer {
+                Answer::Deployed => (
+                    group.agent.learned().map(|_| deployed.seed),
+                    deployed.theta,
+                    race.as_ref().map(|r| r.outcome.summary(r.entrants.len())),
+                ),
+                Answer::Population => (None, *theta, None),
             };
             let state = match answers.iter().find(|(a, _)| *a == answer) {
                 Some((_, Sequential::Done(assessment))) => EvaluationState::Finished {
@@ -94,7 +103,7 @@ fn layout_evaluation(
                 },
                 _ => EvaluationState::Unfinished { shifts },
             };
-            (seed, theta, state)
+            (seed, theta, race, state)
         }
     };
     LayoutEvaluation {
@@ -102,6 +111,7 @@ fn layout_evaluation(
         containers: group.containers,
         seed,
         theta,
+        race,
         shifts,
         state,
     }

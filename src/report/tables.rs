@@ -9,6 +9,7 @@ use crate::report::analysis::{
     Analysis, CellAnalysis, ConfigAnalysis, LayoutSize, VariantAnalysis,
 };
 use crate::report::format;
+use crate::report::override_effect::{Pairs, EFFECT_METRICS};
 use crate::report::wording::VerdictWording;
 use crate::sweep::Answer;
 
@@ -134,6 +135,7 @@ pub(crate) fn summary(analysis: &Analysis) -> Option<Table> {
                 chosen.map_or("—".into(), |e| theta_text(e.theta)),
                 chosen.map_or("—".into(), |e| seed_text(e.seed)),
                 deployed.verdict.margin_text(),
+                deployed.verdict.kind_text().replacen(": ", ":\n", 1),
             ])
         })
         .collect();
@@ -145,6 +147,7 @@ pub(crate) fn summary(analysis: &Analysis) -> Option<Table> {
             "θ* at that N".into(),
             "deployed seed".into(),
             "binding target\n(margin)".into(),
+            "kind of answer".into(),
         ],
         rows,
     )
@@ -163,6 +166,7 @@ pub(crate) fn sizing(analysis: &Analysis) -> Option<Table> {
                     sizing.agent.to_string(),
                     sizing.answer.name().to_string(),
                     sizing.verdict.largest_text(),
+                    sizing.verdict.kind_text().replacen(": ", ":\n", 1),
                     sizing.verdict.margin_text(),
                     sizing.verdict.stop_text(),
                     sizing
@@ -181,6 +185,7 @@ pub(crate) fn sizing(analysis: &Analysis) -> Option<Table> {
             "agent",
             "answer",
             "recommended N",
+            "kind of answer",
             "binding target\n(margin)",
             "next N",
             "shifts used\n(per layout)",
@@ -228,6 +233,15 @@ pub(crate) fn evaluations(variant: &VariantAnalysis) -> Option<Table> {
                 sizing.answer.name().to_string(),
                 seed_text(e.seed),
                 theta_text(e.theta),
+                e.race.map_or("—".to_string(), |r| {
+                    format!(
+                        "{} of {} left after {} shifts\n({})",
+                        r.left,
+                        r.entrants,
+                        r.shifts,
+                        r.finish.describe()
+                    )
+                }),
                 e.shifts.to_string(),
                 verdict,
                 deciding,
@@ -241,6 +255,7 @@ pub(crate) fn evaluations(variant: &VariantAnalysis) -> Option<Table> {
             "answer",
             "seed",
             "θ*",
+            "race on tuning shifts",
             "shifts",
             "verdict",
             "deciding target\n[interval] vs limit",
@@ -322,6 +337,61 @@ pub(crate) fn throughput(variant: &VariantAnalysis) -> Vec<Table> {
     [HOURS_METRICS.as_slice(), OUTPUT_METRICS.as_slice()]
         .into_iter()
         .filter_map(|metrics| evaluated(variant, Answer::Deployed, metrics))
+        .collect()
+}
+
+/// What the override does: per layout and override agent, each figure
+/// without → with the override and the paired difference with its 95%
+/// interval; the risk figures in one table, the output in the other.
+pub(crate) fn override_effects(variant: &VariantAnalysis) -> Vec<Table> {
+    let (risk, output) = EFFECT_METRICS.split_at(3);
+    [risk, output]
+        .into_iter()
+        .filter_map(|metrics| {
+            let header = header(
+                &["layout", "agent", "policies", "θ", "paired shifts"],
+                metrics,
+                &variant.volume_unit,
+            );
+            let rows = variant
+                .override_effects
+                .iter()
+                .map(|effect| {
+                    let policies = match effect.pairs {
+                        Pairs::Deployed { seed: Some(seed) } => format!("deployed (seed {seed})"),
+                        Pairs::Deployed { seed: None } => "deployed".to_string(),
+                        Pairs::EverySeed { seeds } => format!("every seed ({seeds})"),
+                    };
+                    [
+                        effect.layout.clone(),
+                        effect.agent.to_string(),
+                        policies,
+                        theta_text(effect.theta),
+                        effect.shifts.to_string(),
+                    ]
+                    .into_iter()
+                    .chain(metrics.iter().map(|&metric| {
+                        let figure = effect
+                            .figures
+                            .iter()
+                            .find(|f| f.metric == metric)
+                            .expect("an effect has every figure");
+                        let value = |v| format::metric_value(metric, v);
+                        let sign = if figure.difference > 0.0 { "+" } else { "" };
+                        format!(
+                            "{} → {}\n{sign}{} [{}, {}]",
+                            value(figure.without),
+                            value(figure.with),
+                            value(figure.difference),
+                            value(figure.ci.lo),
+                            value(figure.ci.hi)
+                        )
+                    }))
+                    .collect()
+                })
+                .collect();
+            Table::new(header, rows)
+        })
         .collect()
 }
 

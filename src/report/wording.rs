@@ -40,6 +40,10 @@ pub trait VerdictWording {
     /// or `undecided at 11 (overflow 0.031–0.068 around 0.050 after 2000
     /// shifts)`, or `none within the studied layouts`.
     fn stop_text(&self) -> String;
+    /// What kind of answer it is: exact where a studied layout past it
+    /// fails or stays undecided, a lower bound where every studied layout
+    /// passes (docs/sweep.md, "Two answers").
+    fn kind_text(&self) -> &'static str;
 }
 
 impl VerdictWording for SizingVerdict {
@@ -52,6 +56,15 @@ impl VerdictWording for SizingVerdict {
             }
             (None, Some(stop)) => format!("undecided at {}", stop.containers),
             (None, None) => "no data".to_string(),
+        }
+    }
+
+    fn kind_text(&self) -> &'static str {
+        match (self.largest, &self.stop) {
+            (Some(_), None) => "lower bound: every studied layout passes",
+            (_, Some(stop)) if stop.verdict == Verdict::Fail => "exact: the next layout fails",
+            (_, Some(_)) => "exact: the next layout is undecided",
+            (None, None) => "no data",
         }
     }
 

@@ -33,6 +33,17 @@ pub fn tuning_thetas(agent: SweepAgent, thetas: &[f64]) -> Vec<Option<f64>> {
     }
 }
 
+/// The policy seeds tuned per θ: every trained seed of a learned agent
+/// (or of PPO-CL under the override); one for any other agent, which has
+/// no seed to choose and runs the same common shifts at every seed.
+pub fn tuning_seeds(agent: SweepAgent, policy_seeds: u64) -> u64 {
+    if agent.learned().is_some() {
+        policy_seeds
+    } else {
+        1
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -324,7 +324,8 @@ pub struct EvaluationSettings {
     /// Training seeds per agent and layout.
     #[serde(default = "default_policy_seeds")]
     pub policy_seeds: usize,
-    /// Evaluation episodes per policy seed.
+    /// Common tuning shifts of every candidate (θ, seed) before the race
+    /// narrows them (docs/sweep.md, "Tuning and evaluation").
     #[serde(default = "default_rollouts")]
     pub rollouts: usize,
     /// An empty above `hi + safety_margin` violates the critical limit.
@@ -440,7 +441,7 @@ fn default_policy_seeds() -> usize {
     15
 }
 fn default_rollouts() -> usize {
-    5
+    10
 }
 fn default_safety_margin() -> f64 {
     5.0
@@ -572,6 +573,11 @@ pub struct SweepSettings {
     /// How θ\* is chosen per layout and override agent.
     #[serde(default)]
     pub theta_star: ThetaCriterion,
+    /// Common tuning shifts a race of candidates may reach (with
+    /// `theta_star = "targets"`): rounds double `evaluation.rollouts` up to
+    /// it (docs/sweep.md, "The race").
+    #[serde(default = "default_race_budget")]
+    pub race_budget: usize,
 }
 
 /// The online Monte Carlo planner (docs/planner.md): at each decision with
@@ -669,6 +675,7 @@ impl Default for SweepSettings {
             variants: default_sweep_variants(),
             bootstrap_resamples: default_bootstrap_resamples(),
             theta_star: ThetaCriterion::default(),
+            race_budget: default_race_budget(),
         }
     }
 }
@@ -748,6 +755,9 @@ fn default_sweep_agents() -> Vec<SweepAgent> {
 }
 fn default_sweep_variants() -> Vec<String> {
     vec!["nominal".to_string()]
+}
+fn default_race_budget() -> usize {
+    320
 }
 fn default_bootstrap_resamples() -> usize {
     2000

@@ -6,7 +6,7 @@
 
 use std::fmt;
 
-use super::grid::tuning_thetas;
+use super::grid::{tuning_seeds, tuning_thetas};
 use super::planner::{check_planner, CheckedPlanner};
 use super::schema::{
     CollisionModelSettings, CollisionSettings, CurriculumSettings, EpisodeSettings,
@@ -560,11 +560,17 @@ fn check_sweep(c: &mut Checker, s: &ScenarioFile) {
             "sweep",
             format!("a full sweep of up to {shifts} shifts"),
             &format!(
-                "must hold at most {} shifts (layouts × variants × agents × θ × policy_seeds × rollouts, plus sizing.max_episodes per agent and layout): narrow the grid",
+                "must hold at most {} shifts (layouts × variants × agents × θ × policy_seeds × sweep.race_budget, plus sizing.max_episodes per agent and layout): narrow the grid",
                 limits::MAX_SWEEP_SHIFTS
             ),
         );
     }
+    c.within(
+        "sweep.race_budget",
+        s.sweep.race_budget,
+        s.evaluation.rollouts,
+        limits::MAX_ROLLOUTS,
+    );
     c.within(
         "sweep.bootstrap_resamples",
         s.sweep.bootstrap_resamples,
@@ -615,9 +621,9 @@ fn sweep_shifts(s: &ScenarioFile) -> u64 {
             // An empty θ grid is refused above; it counts as one θ here, so
             // that the other factors are still bounded.
             let cells = tuning_thetas(agent, &s.collision.theta_grid).len().max(1) as u64;
-            let tuning = cells
-                .saturating_mul(s.evaluation.policy_seeds as u64)
-                .saturating_mul(s.evaluation.rollouts as u64);
+            let seeds = tuning_seeds(agent, s.evaluation.policy_seeds as u64);
+            let shifts = s.evaluation.rollouts.max(s.sweep.race_budget) as u64;
+            let tuning = cells.saturating_mul(seeds).saturating_mul(shifts);
             tuning.saturating_add(2u64.saturating_mul(s.sizing.max_episodes as u64))
         })
         .fold(0, u64::saturating_add);

@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 
 use super::grid::Grid;
-use super::plan::{cell_shifts, shift_seed};
+use super::plan::{cell_shifts, race_rounds, shift_seed};
 use super::record::{CellKey, EpisodeRecord, Stage, TraceRecord};
 use crate::decision::Looks;
 use crate::scenario::Scenario;
@@ -26,11 +26,12 @@ pub fn problems(
 ) -> Vec<String> {
     let mut problems = Vec::new();
     let looks = Looks::new(&scenario.file.sizing);
+    let rounds = race_rounds(scenario);
     for (id, cell) in cells {
         if *id != cell.id() {
             problems.push(format!("cell {id} holds the fields of {}", cell.id()));
         }
-        if let Some(why) = outside_grid(grid, &looks, cell) {
+        if let Some(why) = outside_grid(grid, &looks, &rounds, cell) {
             problems.push(format!("cell {id} is not in the store's grid: {why}"));
         }
     }
@@ -83,7 +84,7 @@ pub fn describe(problems: &[String]) -> String {
     text
 }
 
-fn outside_grid(grid: &Grid, looks: &Looks, cell: &CellKey) -> Option<String> {
+fn outside_grid(grid: &Grid, looks: &Looks, rounds: &Looks, cell: &CellKey) -> Option<String> {
     if !grid
         .layouts
         .iter()
@@ -103,22 +104,42 @@ fn outside_grid(grid: &Grid, looks: &Looks, cell: &CellKey) -> Option<String> {
     if cell.seed >= grid.seeds {
         return Some(format!("seed {} (the grid has {})", cell.seed, grid.seeds));
     }
+    let without_override = matches!(cell.stage, Stage::WithoutOverride(_));
     match cell.theta {
-        Some(theta) if !cell.agent.uses_override() || !grid.thetas.contains(&theta) => {
+        Some(theta)
+            if !cell.agent.uses_override() || without_override || !grid.thetas.contains(&theta) =>
+        {
             return Some(format!("θ = {theta}"));
         }
-        None if cell.agent.uses_override() => return Some("an override agent without θ".into()),
+        None if cell.agent.uses_override() && !without_override => {
+            return Some("an override agent without θ".into())
+        }
         _ => {}
     }
     let rule = cell.agent.learned().is_none();
     match cell.stage {
-        Stage::Tuning => None,
-        Stage::Deployed(k) | Stage::Population(k) if k >= looks.sizes.len() => Some(format!(
-            "evaluation batch {k} (the sizing has {} looks)",
-            looks.sizes.len()
+        Stage::Tuning | Stage::Race(_) if rule && cell.seed != 0 => Some(format!(
+            "a rule's tuning seed {} (a rule has seed 0)",
+            cell.seed
         )),
+        Stage::Race(r) if r == 0 || r >= rounds.sizes.len() => Some(format!(
+            "race round {r} (the race has rounds 1 to {})",
+            rounds.sizes.len() - 1
+        )),
+        Stage::WithoutOverride(_) if !cell.agent.uses_override() => {
+            Some("a run without the override of an agent without one".into())
+        }
+        Stage::Tuning | Stage::Race(_) => None,
+        Stage::Deployed(k) | Stage::Population(k) | Stage::WithoutOverride(k)
+            if k >= looks.sizes.len() =>
+        {
+            Some(format!(
+                "evaluation batch {k} (the sizing has {} looks)",
+                looks.sizes.len()
+            ))
+        }
         Stage::Population(_) if rule => Some("a population evaluation of a rule".into()),
-        Stage::Deployed(_) if rule && cell.seed != 0 => Some(format!(
+        Stage::Deployed(_) | Stage::WithoutOverride(_) if rule && cell.seed != 0 => Some(format!(
             "a rule's deployed seed {} (a rule has seed 0)",
             cell.seed
         )),

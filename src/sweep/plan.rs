@@ -11,9 +11,11 @@ use serde::Serialize;
 
 use super::grid::Grid;
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage};
-use crate::decision::{select, Assessment, Candidate, Looks, Sequential};
+use crate::decision::{
+    race, select, Assessment, Candidate, Looks, Outcome, Race, RaceSettings, Sequential,
+};
 use crate::rng::derive_seed;
-use crate::scenario::{tuning_thetas, Scenario};
+use crate::scenario::{tuning_seeds, tuning_thetas, Scenario, ThetaCriterion};
 
 /// The two sizing answers (docs/sweep.md, "Two answers").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -52,7 +54,7 @@ impl Answer {
 
     pub fn of(stage: Stage) -> Option<Answer> {
         match stage {
-            Stage::Tuning => None,
+            Stage::Tuning | Stage::Race(_) | Stage::WithoutOverride(_) => None,
             Stage::Deployed(_) => Some(Answer::Deployed),
             Stage::Population(_) => Some(Answer::Population),
         }
@@ -64,21 +66,51 @@ impl Answer {
 pub struct Choice {
     /// θ\* over every seed's tuning shifts (override agents only).
     pub theta: Option<f64>,
-    /// The deployed seed (at θ\*), and its tuning figures.
+    /// The deployed seed (at θ\*), and its figures on the tuning shifts it ran.
     pub deployed: Candidate,
+    /// The race that chose it, when there was a choice to race for.
+    pub race: Option<RaceRecord>,
 }
 
-/// The cells of the grid's tuning stage for `group`, in canonical order.
+/// A finished race, with its candidates as (θ, seed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RaceRecord {
+    pub entrants: Vec<(Option<f64>, u64)>,
+    pub outcome: Outcome,
+}
+
+/// The cells of the grid's tuning stage for `group`, in canonical order:
+/// every θ and tuning seed on the same shifts.
 pub fn tuning_cells(grid: &Grid, group: &GroupKey) -> Vec<CellKey> {
+    let seeds = tuning_seeds(group.agent, grid.seeds);
     tuning_thetas(group.agent, &grid.thetas)
         .into_iter()
-        .flat_map(|theta| (0..grid.seeds).map(move |seed| group.cell(Stage::Tuning, theta, seed)))
+        .flat_map(|theta| (0..seeds).map(move |seed| group.cell(Stage::Tuning, theta, seed)))
         .collect()
 }
 
+/// The common tuning shifts after each round of a race: `evaluation.rollouts`,
+/// doubled up to `sweep.race_budget`.
+pub fn race_rounds(scenario: &Scenario) -> Looks {
+    let file = &scenario.file;
+    Looks::doubling(file.evaluation.rollouts, file.sweep.race_budget)
+}
+
+/// Where the choice of a group stands once its tuning cells are stored.
+enum Choosing {
+    /// Race cells of the next round still to run.
+    Racing(Vec<CellKey>),
+    Chosen(Choice),
+}
+
 /// θ\* and the deployed seed, by `sweep.theta_star`, from a group's tuning
-/// records (all of them present).
-fn choose(scenario: &Scenario, records: &[&EpisodeRecord]) -> Choice {
+/// and race records (every tuning cell present). With `targets`, θ\* of
+/// PPO-CL under the override is chosen over every seed's tuning shifts,
+/// then a race on common shifts picks the seed at θ\*; a rule under the
+/// override races its θ; a learned agent races its seeds
+/// (docs/sweep.md, "The race"). The other criteria choose on the tuning
+/// shifts alone, as the published protocol does.
+fn choose(scenario: &Scenario, group: &GroupKey, records: &[&EpisodeRecord]) -> Choosing {
     let criterion = scenario.file.sweep.theta_star;
     let tuning: Vec<&EpisodeRecord> = records
         .iter()
@@ -87,23 +119,67 @@ fn choose(scenario: &Scenario, records: &[&EpisodeRecord]) -> Choice {
         .collect();
     let pooled = select(&candidates(scenario, &tuning, false), criterion)
         .expect("a group has tuning records");
-    let deployed = if tuning[0].cell.agent.learned().is_some() {
-        // The seed is chosen at the group's θ*, itself chosen over every
-        // seed's shifts: choosing seed and θ jointly among every pair, on
-        // a few shifts each, picked pairs whose luck did not last on fresh
-        // shifts (docs/sweep.md, "Tuning and evaluation").
-        let at_theta: Vec<Candidate> = candidates(scenario, &tuning, true)
+    let by_seed = candidates(scenario, &tuning, true);
+    let learned = group.agent.learned().is_some();
+    let entrants: Vec<(Option<f64>, u64)> = by_seed
+        .iter()
+        .filter(|c| !learned || c.theta == pooled.theta)
+        .map(|c| (c.theta, c.seed))
+        .collect();
+    if criterion != ThetaCriterion::Targets || entrants.len() < 2 {
+        let at_theta: Vec<Candidate> = by_seed
             .into_iter()
             .filter(|c| c.theta == pooled.theta)
             .collect();
-        select(&at_theta, criterion).expect("a group has tuning records")
-    } else {
-        // A rule has no seed to choose: its tuning seeds are only groups of shifts.
-        Candidate { seed: 0, ..pooled }
+        return Choosing::Chosen(Choice {
+            theta: pooled.theta,
+            deployed: select(&at_theta, criterion).expect("a group has tuning records"),
+            race: None,
+        });
+    }
+    let shifts: Vec<Vec<&EpisodeRecord>> = entrants
+        .iter()
+        .map(|&(theta, seed)| {
+            let mut shifts: Vec<&EpisodeRecord> = records
+                .iter()
+                .copied()
+                .filter(|r| {
+                    matches!(r.cell.stage, Stage::Tuning | Stage::Race(_))
+                        && r.cell.theta == theta
+                        && r.cell.seed == seed
+                })
+                .collect();
+            shifts.sort_by_key(|r| r.episode);
+            shifts
+        })
+        .collect();
+    let slices: Vec<&[&EpisodeRecord]> = shifts.iter().map(Vec::as_slice).collect();
+    let file = &scenario.file;
+    let stream = format!("race/{}/{}/{}", group.variant, group.layout, group.agent);
+    let settings = RaceSettings {
+        rounds: race_rounds(scenario),
+        targets: &file.sizing,
+        resamples: file.sweep.bootstrap_resamples,
+        seed: derive_seed(file.seed, &stream, 0),
     };
-    Choice {
-        theta: pooled.theta,
-        deployed,
+    match race(&slices, &settings) {
+        Race::Run { round, left } => Choosing::Racing(
+            left.into_iter()
+                .map(|i| {
+                    let (theta, seed) = entrants[i];
+                    group.cell(Stage::Race(round), theta, seed)
+                })
+                .collect(),
+        ),
+        Race::Done(outcome) => {
+            let (theta, seed) = entrants[outcome.winner];
+            let winner = &slices[outcome.winner][..outcome.shifts];
+            Choosing::Chosen(Choice {
+                theta,
+                deployed: Candidate::new(theta, seed, winner, &file.sizing),
+                race: Some(RaceRecord { entrants, outcome }),
+            })
+        }
     }
 }
 
@@ -153,6 +229,10 @@ fn batch_cells(
 ) -> Vec<CellKey> {
     let cell = |seed: u64, theta: Option<f64>| group.cell(answer.stage(k), theta, seed);
     match answer {
+        Answer::Deployed if group.agent.uses_override() => vec![
+            cell(choice.deployed.seed, choice.deployed.theta),
+            group.cell(Stage::WithoutOverride(k), None, choice.deployed.seed),
+        ],
         Answer::Deployed => vec![cell(choice.deployed.seed, choice.deployed.theta)],
         Answer::Population => (0..grid.seeds)
             .map(|seed| cell(seed, choice.theta))
@@ -161,18 +241,18 @@ fn batch_cells(
     }
 }
 
-/// The shift indices a cell runs in its stage's stream: tuning cell `s`
-/// runs shifts `s·R … s·R + R − 1` (R = `evaluation.rollouts`); deployed
-/// batch `k` the shifts between looks `k − 1` and `k`; population batch
-/// `k`, seed `s`, those of them with index ≡ `s` (mod `seeds`).
+/// The shift indices a cell runs in its stage's stream: every tuning cell
+/// the first R (= `evaluation.rollouts`), race round `r` those between
+/// rounds `r − 1` and `r` (common random numbers: every candidate of a
+/// group meets the same shifts); deployed batch `k` (and the same without
+/// the override) the shifts between looks `k − 1` and `k`; population
+/// batch `k`, seed `s`, those of them with index ≡ `s` (mod `seeds`).
 pub fn cell_shifts(scenario: &Scenario, seeds: u64, cell: &CellKey) -> Vec<u64> {
     let looks = Looks::new(&scenario.file.sizing);
     match cell.stage {
-        Stage::Tuning => {
-            let rollouts = scenario.file.evaluation.rollouts as u64;
-            (cell.seed * rollouts..(cell.seed + 1) * rollouts).collect()
-        }
-        Stage::Deployed(k) => range(&looks, k).collect(),
+        Stage::Tuning => range(&race_rounds(scenario), 0).collect(),
+        Stage::Race(r) => range(&race_rounds(scenario), r).collect(),
+        Stage::Deployed(k) | Stage::WithoutOverride(k) => range(&looks, k).collect(),
         Stage::Population(k) => range(&looks, k)
             .filter(|j| j % seeds.max(1) == cell.seed)
             .collect(),
@@ -183,8 +263,8 @@ pub fn cell_shifts(scenario: &Scenario, seeds: u64, cell: &CellKey) -> Vec<u64> 
 /// shifts never share a seed.
 pub fn stage_root_seed(scenario: &Scenario, stage: Stage, variant: &str) -> u64 {
     let purpose = match stage {
-        Stage::Tuning => "tuning",
-        Stage::Deployed(_) | Stage::Population(_) => "evaluation",
+        Stage::Tuning | Stage::Race(_) => "tuning",
+        Stage::Deployed(_) | Stage::Population(_) | Stage::WithoutOverride(_) => "evaluation",
     };
     derive_seed(scenario.file.seed, &format!("{purpose}/{variant}"), 0)
 }
@@ -245,6 +325,8 @@ fn assess(
 pub enum GroupStatus {
     /// Tuning cells still missing.
     Tuning { missing: Vec<CellKey> },
+    /// Tuning done; the race's cells of its next round still missing.
+    Racing { missing: Vec<CellKey> },
     /// Tuning done; per answer, its sequential state, and the cells of the
     /// batches due (none when every answer is done).
     Evaluating {
@@ -270,7 +352,16 @@ impl GroupStatus {
         if !missing.is_empty() {
             return GroupStatus::Tuning { missing };
         }
-        let choice = choose(scenario, records);
+        let choice = match choose(scenario, group, records) {
+            Choosing::Chosen(choice) => choice,
+            Choosing::Racing(cells) => {
+                let missing = cells
+                    .into_iter()
+                    .filter(|c| !finished.contains(&c.id()))
+                    .collect();
+                return GroupStatus::Racing { missing };
+            }
+        };
         let looks = Looks::new(&scenario.file.sizing);
         let answers: Vec<(Answer, Sequential)> = answers(group)
             .iter()
@@ -303,7 +394,7 @@ impl GroupStatus {
     /// The cells to run next (none when the group is done).
     pub fn next_cells(&self) -> &[CellKey] {
         match self {
-            GroupStatus::Tuning { missing } => missing,
+            GroupStatus::Tuning { missing } | GroupStatus::Racing { missing } => missing,
             GroupStatus::Evaluating { pending, .. } => pending,
         }
     }
@@ -357,6 +448,7 @@ impl Completeness {
                 GroupStatus::Tuning { missing } => {
                     completeness.tuning_cells += tuning - missing.len();
                 }
+                GroupStatus::Racing { .. } => completeness.tuning_cells += tuning,
                 GroupStatus::Evaluating { answers, .. } => {
                     completeness.tuning_cells += tuning;
                     completeness.evaluations_finished += answers

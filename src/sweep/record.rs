@@ -12,23 +12,32 @@ use crate::metrics::{Metric, ShiftMetrics};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "stage", content = "batch")]
 pub enum Stage {
-    /// The grid: every θ and seed on `evaluation.rollouts` tuning shifts
-    /// each, from which θ\* and the deployed seed are chosen (and the
-    /// published protocol's tables are made).
+    /// The grid: every θ and seed on the same `evaluation.rollouts` tuning
+    /// shifts, from which θ\* is chosen, the race starts and the published
+    /// protocol's tables are made.
     Tuning,
+    /// Round `r` (from 1) of the race for the deployed policy: the
+    /// candidates still in it on the next common tuning shifts.
+    Race(usize),
     /// Batch `k` of the sequential evaluation of the deployed policy.
     Deployed(usize),
     /// Batch `k` of the sequential evaluation of the trained seeds as a
     /// population: shift `j` of the batch runs seed `j mod policy_seeds`.
     Population(usize),
+    /// Batch `k` of an override agent's deployed policy with the override
+    /// switched off, on the shifts of `Deployed(k)`: what the override does
+    /// to one policy, paired shift by shift.
+    WithoutOverride(usize),
 }
 
 impl Stage {
     pub fn name(self) -> &'static str {
         match self {
             Stage::Tuning => "tuning",
+            Stage::Race(_) => "race",
             Stage::Deployed(_) => "deployed",
             Stage::Population(_) => "population",
+            Stage::WithoutOverride(_) => "without_override",
         }
     }
 
@@ -36,7 +45,10 @@ impl Stage {
     pub fn batch(self) -> Option<usize> {
         match self {
             Stage::Tuning => None,
-            Stage::Deployed(k) | Stage::Population(k) => Some(k),
+            Stage::Race(k)
+            | Stage::Deployed(k)
+            | Stage::Population(k)
+            | Stage::WithoutOverride(k) => Some(k),
         }
     }
 
@@ -44,8 +56,10 @@ impl Stage {
     pub fn from_parts(name: &str, batch: Option<usize>) -> Option<Stage> {
         match (name, batch) {
             ("tuning", None) => Some(Stage::Tuning),
+            ("race", Some(k)) if k >= 1 => Some(Stage::Race(k)),
             ("deployed", Some(k)) => Some(Stage::Deployed(k)),
             ("population", Some(k)) => Some(Stage::Population(k)),
+            ("without_override", Some(k)) => Some(Stage::WithoutOverride(k)),
             _ => None,
         }
     }
@@ -63,9 +77,7 @@ pub struct CellKey {
     pub agent: SweepAgent,
     /// The override threshold θ, for `ppo-cl+cm` and `*+cm` agents only.
     pub theta: Option<f64>,
-    /// Training seed of a learned agent; for rule-based agents the index of
-    /// an evaluation group with its own episodes, so every agent has the
-    /// same number of seeds.
+    /// Training seed of a learned agent; 0 for any other.
     pub seed: u64,
 }
 

@@ -13,7 +13,7 @@ use indicatif::ProgressBar;
 use rayon::prelude::*;
 
 use super::grid::Grid;
-use super::plan::{cell_shifts, stage_root_seed, GroupStatus};
+use super::plan::{cell_shifts, stage_root_seed, Answer, GroupStatus};
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage, TraceContainer, TraceRecord};
 use super::store::{store_path, Store};
 use crate::agent::{self, Override, OverrideSettings, Policy, PolicySpec, PpoPolicy};
@@ -360,11 +360,16 @@ fn next_round(
 /// The progress label of a round: the tuning round, or the evaluation's
 /// look it runs.
 fn round_label(round: usize, pending: &[CellKey]) -> String {
-    if round == 0 && pending.iter().all(|c| c.stage == Stage::Tuning) {
-        "tuning".to_string()
-    } else {
-        format!("evaluation {round}")
-    }
+    let has = |f: fn(Stage) -> bool| pending.iter().any(|c| f(c.stage));
+    let parts: Vec<&str> = [
+        (has(|s| s == Stage::Tuning), "tuning"),
+        (has(|s| matches!(s, Stage::Race(_))), "race"),
+        (has(|s| Answer::of(s).is_some()), "evaluation"),
+    ]
+    .into_iter()
+    .filter_map(|(present, part)| present.then_some(part))
+    .collect();
+    format!("round {}: {}", round + 1, parts.join(", "))
 }
 
 /// What every cell of a sweep runs with and commits to.
@@ -489,8 +494,13 @@ fn cell_policy(
     input: &LayoutInputs,
     scenario: &Scenario,
 ) -> anyhow::Result<Box<dyn Policy>> {
+    // A run without the override builds the policy the override wraps.
+    let agent = match cell.stage {
+        Stage::WithoutOverride(_) => cell.agent.without_override(),
+        _ => cell.agent,
+    };
     let spec = PolicySpec::of_agent(
-        cell.agent,
+        agent,
         |learned| input.policies[&(learned, cell.seed)].clone(),
         || {
             let model = input

@@ -169,7 +169,7 @@ fn validate_reports_a_good_file_and_refuses_a_bad_one() {
     std::fs::copy("scenarios/roster.toml", dir.join("roster.toml")).unwrap();
     let bad = std::fs::read_to_string("scenarios/paper.toml")
         .unwrap()
-        .replace("rollouts = 5", "rollouts = 0");
+        .replace("rollouts = 10", "rollouts = 0");
     let path = dir.join("bad.toml");
     std::fs::write(&path, bad).unwrap();
     let out = bunkerlab(&["validate", path.to_str().unwrap()], None);

@@ -110,7 +110,7 @@ fn counts_beyond_their_limits_are_refused_before_any_work() {
 
     for (key, value, expected) in [
         (
-            "rollouts = 5 ",
+            "rollouts = 10 ",
             "rollouts = 1000000000000 ",
             "`evaluation.rollouts` = 1000000000000: must be an integer from 1 to 10000",
         ),
@@ -602,7 +602,8 @@ fn small_store() -> &'static (tempfile::TempDir, Vec<u8>) {
                 "layouts = [\"2b1p\"]",
             ),
             ("policy_seeds = 15", "policy_seeds = 2"),
-            ("rollouts = 5 ", "rollouts = 2 "),
+            ("rollouts = 10 ", "rollouts = 2 "),
+            ("race_budget = 320", "race_budget = 8"),
             ("first_look = 75 ", "first_look = 10 "),
             ("max_episodes = 2000 ", "max_episodes = 20 "),
         ]);

@@ -317,6 +317,7 @@ fn layout_evaluation(
         containers,
         seed: Some(0),
         theta: None,
+        race: None,
         shifts: 2000,
         state: EvaluationState::Finished {
             assessment: Assessment {
@@ -476,8 +477,9 @@ fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
 }
 
 /// The pages the synthetic two-variant report takes: 35 checked by eye with
-/// seven agents, 42 once the two planner agents joined.
-const SYNTHETIC_PDF_PAGES: usize = 46;
+/// seven agents, 42 once the two planner agents joined, 49 with the
+/// override's paired effect.
+const SYNTHETIC_PDF_PAGES: usize = 49;
 
 #[test]
 fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
@@ -725,11 +727,12 @@ fn every_output_file_has_its_expected_content() {
     assert!(!markdown.contains("Warning: incomplete"));
     for answer in &summary.sizing {
         let row = format!(
-            "| {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} |",
             answer.variant,
             answer.agent,
             answer.answer.name(),
             answer.verdict.largest_text(),
+            answer.verdict.kind_text(),
             answer.verdict.margin_text(),
             answer.verdict.stop_text()
         );
@@ -777,10 +780,11 @@ fn every_output_file_has_its_expected_content() {
     assert!(
         cells.starts_with("variant,stage,layout,containers,agent,theta,seed,rollouts,steps,idle,")
     );
-    // Tuning per variant: 3 layouts × (5 agents + 4 override agents × 2 θ) × 3 seeds.
+    // Tuning per variant: 3 layouts × (2 learned agents × 3 seeds, ppo-cl+cm
+    // at 2 θ × 3 seeds, 3 rules once, 3 rules under the override at 2 θ).
     assert_eq!(
         cells.lines().filter(|l| l.contains(",tuning,")).count(),
-        2 * 3 * 13 * 3
+        2 * 3 * (2 * 3 + 2 * 3 + 3 + 3 * 2)
     );
     let summary_csv = text("summary.csv");
     // Per variant: 39 tuning configurations, and per layout 12 answers.
@@ -807,7 +811,7 @@ fn an_incomplete_store_is_flagged_and_its_gaps_are_undecided() {
         let cell = &e.cell;
         let ppo_cl_evaluation = cell.layout == "12b1p"
             && cell.agent == SweepAgent::PpoCl
-            && cell.stage != Stage::Tuning;
+            && Answer::of(cell.stage).is_some();
         let greedy_tuning = cell.layout == "9b1p"
             && cell.agent == SweepAgent::GreedyDual
             && cell.stage == Stage::Tuning
@@ -815,7 +819,7 @@ fn an_incomplete_store_is_flagged_and_its_gaps_are_undecided() {
         !(ppo_cl_evaluation || greedy_tuning)
     });
     let dir = tempfile::tempdir().unwrap();
-    let flag = "incomplete: 116 of 117 tuning cells; 33 of 36 sizing evaluations finished";
+    let flag = "incomplete: 62 of 63 tuning cells; 33 of 36 sizing evaluations finished";
     let refusal = write_report(&results, dir.path(), &ReportOptions::default()).unwrap_err();
     assert!(refusal.to_string().contains(flag), "{refusal}");
     assert!(refusal.to_string().contains("--incomplete"), "{refusal}");

@@ -69,7 +69,12 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
             "policy_seeds = 0",
             &["evaluation.policy_seeds"],
         ),
-        ("rollouts = 5", "rollouts = 0", &["evaluation.rollouts"]),
+        ("rollouts = 10", "rollouts = 0", &["evaluation.rollouts"]),
+        (
+            "race_budget = 320",
+            "race_budget = 5",
+            &["sweep.race_budget"],
+        ),
         (
             "rollouts = 16 ",
             "rollouts = 0 ",

@@ -8,7 +8,7 @@ use std::process::Output;
 use bunkerlab::ppo::convergence::ConvergenceVerdict;
 use bunkerlab::scenario::Scenario;
 use bunkerlab::sweep::plan::tuning_cells;
-use bunkerlab::sweep::{store_path, Grid, GroupKey, Shard, Stage, Store};
+use bunkerlab::sweep::{store_path, CellKey, Grid, GroupKey, Shard, Stage, Store};
 use tempfile::TempDir;
 
 use crate::common::bunkerlab_in as bunkerlab;
@@ -46,7 +46,8 @@ fn small_scenario(seed: u64) -> String {
     );
     s = replace(s, "repetitions = 2_000_000", "repetitions = 20_000");
     s = replace(s, "policy_seeds = 15", "policy_seeds = 2");
-    s = replace(s, "rollouts = 5 ", "rollouts = 2 ");
+    s = replace(s, "rollouts = 10 ", "rollouts = 2 ");
+    s = replace(s, "race_budget = 320", "race_budget = 8");
     s = replace(s, "first_look = 75 ", "first_look = 20 ");
     s = replace(s, "max_episodes = 2000 ", "max_episodes = 80 ");
     s = replace(
@@ -93,8 +94,9 @@ fn grid_expansion_counts_every_group_and_tuning_cell() {
     let paper = Scenario::embedded();
     let grid = Grid::from_scenario(&paper, None, None, None).unwrap();
     assert_eq!(grid.groups().len(), 6 * 7);
-    // 6 layouts × 1 variant × (5 plain agents + 2 override agents × 9 θ) × 15 seeds.
-    assert_eq!(grid.tuning_cells(), 6 * (5 + 2 * 9) * 15);
+    // 6 layouts × 1 variant × (3 learned agents' 15 seeds, ppo-cl+cm's at
+    // each of 9 θ; 3 rules once; greedy-dual+cm once per θ).
+    assert_eq!(grid.tuning_cells(), 6 * (2 * 15 + 9 * 15 + 3 + 9));
     let all_variants = Grid::from_scenario(
         &paper,
         Some("7b1p,12b1p"),
@@ -102,7 +104,7 @@ fn grid_expansion_counts_every_group_and_tuning_cell() {
         Some("greedy-high,ppo-cl+cm"),
     )
     .unwrap();
-    assert_eq!(all_variants.tuning_cells(), 2 * 3 * (1 + 9) * 15);
+    assert_eq!(all_variants.tuning_cells(), 2 * 3 * (1 + 9 * 15));
     let ids: BTreeSet<String> = grid
         .groups()
         .iter()
@@ -141,14 +143,55 @@ fn a_prepared_study_resumes_merges_rebuilds_and_flags_stale_policies() {
         dir,
         &["sweep", "small.toml", "--out", "full", "--train-missing"],
     ));
-    assert!(log.contains("tuning: 16 cells"), "{log}");
-    tuning_and_evaluation_shifts_are_disjoint(dir);
+    // greedy-high once per layout, ppo-cl per seed, ppo-cl+cm per θ and seed.
+    assert!(log.contains("tuning: 14 cells"), "{log}");
+    tuning_shifts_are_common_and_disjoint_from_evaluation(dir);
+    the_report_shows_what_the_override_does_on_every_layout(dir);
     the_store_and_report_say_how_training_ended(dir);
     a_crashed_sweep_resumes_to_the_same_store(dir);
     shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir);
     the_report_is_rebuilt_byte_for_byte_from_the_store(dir);
     damaged_or_busy_stores_are_refused(dir);
     policies_from_other_training_settings_are_flagged(dir);
+}
+
+/// Per layout, the deployed PPO-CL+CM policy and every trained seed with
+/// and without the override, paired, with intervals around the differences.
+fn the_report_shows_what_the_override_does_on_every_layout(dir: &Path) {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("full/summary.json")).unwrap())
+            .unwrap();
+    let effects = summary["override_effects"].as_array().unwrap();
+    let mut seen = BTreeSet::new();
+    for effect in effects {
+        assert_eq!(effect["agent"], "ppo-cl+cm");
+        assert!(effect["paired_shifts"].as_u64().unwrap() >= 20, "{effect}");
+        seen.insert((
+            effect["layout"].as_str().unwrap().to_string(),
+            effect["policies"].as_str().unwrap().to_string(),
+        ));
+        let collisions = &effect["figures"]["collisions"];
+        let (lo, d, hi) = (
+            collisions["ci_lo"].as_f64().unwrap(),
+            collisions["difference"].as_f64().unwrap(),
+            collisions["ci_hi"].as_f64().unwrap(),
+        );
+        assert!(lo <= d && d <= hi, "{collisions}");
+        let with_minus_without =
+            collisions["with"].as_f64().unwrap() - collisions["without"].as_f64().unwrap();
+        assert!((with_minus_without - d).abs() < 1e-9, "{collisions}");
+    }
+    for layout in ["2b1p", "3b1p"] {
+        for policies in ["deployed", "every_seed"] {
+            assert!(
+                seen.contains(&(layout.to_string(), policies.to_string())),
+                "{layout} {policies}: {seen:?}"
+            );
+        }
+    }
+    let report = std::fs::read_to_string(dir.join("full/report.md")).unwrap();
+    assert!(report.contains("### What the override does"), "{report}");
+    assert!(dir.join("full/override.svg").exists());
 }
 
 /// The sweep records each learned agent's convergence on each layout from
@@ -195,40 +238,90 @@ fn the_store_and_report_say_how_training_ended(dir: &Path) {
     assert_eq!(summary["scenario"]["volume_unit"], "volume units");
 }
 
-/// θ\* and the deployed seeds are chosen on tuning shifts; no evaluation
-/// shift repeats one of them, and every agent meets the same evaluation
-/// shift at the same index (common random numbers).
-fn tuning_and_evaluation_shifts_are_disjoint(dir: &Path) {
+/// θ\* and the deployed seeds are chosen on tuning shifts that every
+/// tuning cell of a group shares (the same shift seeds, shift by shift),
+/// as do the race's cells of a round; no evaluation shift repeats one of
+/// them, every agent meets the same evaluation shift at the same index
+/// (common random numbers), and the runs without the override hold the
+/// deployed shifts exactly.
+fn tuning_shifts_are_common_and_disjoint_from_evaluation(dir: &Path) {
     let results = Store::open(&store_path(&dir.join("full")))
         .unwrap()
         .contents()
         .unwrap();
-    let mut tuning = BTreeSet::new();
+    let mut tuning = std::collections::BTreeMap::new();
     let mut evaluation = std::collections::BTreeMap::new();
+    let mut shifts_of = std::collections::BTreeMap::<String, Vec<(u64, u64)>>::new();
     for record in &results.episodes {
-        if record.cell.stage == Stage::Tuning {
-            tuning.insert(record.shift_seed);
+        let stream = if matches!(record.cell.stage, Stage::Tuning | Stage::Race(_)) {
+            &mut tuning
         } else {
-            let seed = *evaluation
-                .entry((record.cell.variant.clone(), record.episode))
-                .or_insert(record.shift_seed);
-            assert_eq!(
-                seed, record.shift_seed,
-                "shift {} differs between cells",
-                record.episode
-            );
+            &mut evaluation
+        };
+        let seed = *stream
+            .entry((record.cell.variant.clone(), record.episode))
+            .or_insert(record.shift_seed);
+        assert_eq!(
+            seed, record.shift_seed,
+            "shift {} differs between cells",
+            record.episode
+        );
+        shifts_of
+            .entry(record.cell.id())
+            .or_default()
+            .push((record.episode, record.shift_seed));
+    }
+    let tuning_cells: Vec<&CellKey> = results
+        .episodes
+        .iter()
+        .map(|r| &r.cell)
+        .filter(|c| c.stage == Stage::Tuning)
+        .collect();
+    for cell in &tuning_cells {
+        assert_eq!(
+            shifts_of[&cell.id()],
+            shifts_of[&tuning_cells[0].id()],
+            "{} runs other tuning shifts than {}",
+            cell.id(),
+            tuning_cells[0].id()
+        );
+    }
+    assert_eq!(shifts_of[&tuning_cells[0].id()].len(), 2, "rollouts = 2");
+    let shared: Vec<_> = evaluation
+        .values()
+        .filter(|s| tuning.values().any(|t| t == *s))
+        .collect();
+    assert!(evaluation.len() >= 20, "at least one look");
+    assert!(shared.is_empty(), "shared shift seeds {shared:?}");
+    let mut without = 0;
+    for record in &results.episodes {
+        if let Stage::WithoutOverride(k) = record.cell.stage {
+            without += 1;
+            let deployed = CellKey {
+                stage: Stage::Deployed(k),
+                theta: results
+                    .episodes
+                    .iter()
+                    .find(|r| {
+                        r.cell.stage == Stage::Deployed(k) && r.cell.group() == record.cell.group()
+                    })
+                    .expect("a run without the override has its deployed twin")
+                    .cell
+                    .theta,
+                ..record.cell.clone()
+            };
+            assert_eq!(shifts_of[&deployed.id()], shifts_of[&record.cell.id()]);
         }
     }
-    assert!(tuning.len() >= 2 * 2, "{tuning:?}");
-    assert!(evaluation.len() >= 20, "at least one look");
-    let shared: Vec<_> = evaluation.values().filter(|s| tuning.contains(s)).collect();
-    assert!(shared.is_empty(), "shared shift seeds {shared:?}");
+    assert!(without >= 20, "ppo-cl+cm ran without its override");
     let stages: BTreeSet<&str> = results
         .episodes
         .iter()
         .map(|r| r.cell.stage.name())
         .collect();
-    assert_eq!(stages, ["deployed", "population", "tuning"].into());
+    for stage in ["deployed", "population", "tuning", "without_override"] {
+        assert!(stages.contains(stage), "{stages:?}");
+    }
 }
 
 fn a_crashed_sweep_resumes_to_the_same_store(dir: &Path) {
@@ -419,7 +512,7 @@ fn the_report_is_rebuilt_byte_for_byte_from_the_store(dir: &Path) {
     assert!(cells.starts_with("variant,stage,"), "{cells}");
     assert_eq!(
         cells.lines().filter(|l| l.contains(",tuning,")).count(),
-        16,
+        14,
         "one row per tuning cell"
     );
     assert!(cells.lines().any(|l| l.contains(",deployed,")));
@@ -490,7 +583,7 @@ fn damaged_or_busy_stores_are_refused(dir: &Path) {
     );
     refused(
         bunkerlab(dir, &["report", "emptied"]),
-        "incomplete: 0 of 16 tuning cells",
+        "incomplete: 0 of 14 tuning cells",
     );
 
     // An edited shard is refused by its digest; a sound store that disagrees
