@@ -23,4 +23,5 @@ mod report;
 mod scenario_errors;
 mod simulator;
 mod sizing;
+mod slurm;
 mod sweep;

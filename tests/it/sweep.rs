@@ -9,84 +9,9 @@ use bunkerlab::ppo::convergence::ConvergenceVerdict;
 use bunkerlab::scenario::Scenario;
 use bunkerlab::sweep::plan::tuning_cells;
 use bunkerlab::sweep::{store_path, Grid, GroupKey, Shard, Stage, Store};
-use tempfile::TempDir;
 
 use crate::common::bunkerlab_in as bunkerlab;
-
-fn ok(out: Output) -> String {
-    assert!(
-        out.status.success(),
-        "failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout)
-}
-
-/// A small study: 2 layouts, 3 agents (one with the override at 2 θ),
-/// 2 seeds × 2 rollouts, tiny training budgets.
-fn small_scenario(seed: u64) -> String {
-    let paper =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/paper.toml"))
-            .unwrap();
-    let replace = |text: String, from: &str, to: &str| {
-        assert!(text.contains(from), "fixture: `{from}` not in paper.toml");
-        text.replacen(from, to, 1)
-    };
-    let mut s = paper;
-    s = replace(s, "seed = 20240917", &format!("seed = {seed}"));
-    s = replace(
-        s,
-        "layouts = [\"7b1p\", \"8b1p\", \"9b1p\", \"10b1p\", \"11b1p\", \"12b1p\"]",
-        "layouts = [\"2b1p\", \"3b1p\"]",
-    );
-    s = replace(
-        s,
-        "theta_grid = [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 0.9]",
-        "theta_grid = [0.1, 0.5]",
-    );
-    s = replace(s, "repetitions = 2_000_000", "repetitions = 20_000");
-    s = replace(s, "policy_seeds = 15", "policy_seeds = 2");
-    s = replace(s, "rollouts = 5 ", "rollouts = 2 ");
-    s = replace(s, "first_look = 75 ", "first_look = 20 ");
-    s = replace(s, "max_episodes = 2000 ", "max_episodes = 80 ");
-    s = replace(
-        s,
-        "agents = [\"greedy-high\", \"greedy-dual\", \"naive-ppo\", \"ppo-cl\", \"ppo-cl+cm\", \"greedy-dual+cm\", \"mc-planner\"]",
-        "agents = [\"greedy-high\", \"ppo-cl\", \"ppo-cl+cm\"]",
-    );
-    s = replace(s, "num_envs = 16", "num_envs = 4");
-    s = replace(s, "num_steps = 128", "num_steps = 64");
-    s = replace(s, "num_minibatches = 32", "num_minibatches = 4");
-    s = replace(s, "eval_episodes = 50", "eval_episodes = 2");
-    s = replace(s, "checkpoint_episodes = 16", "checkpoint_episodes = 2");
-    s = s
-        .replace("budget = 3_000_000", "budget = 1024")
-        .replace("budget = 6_000_000", "budget = 2048")
-        .replace("budget = 12_000_000", "budget = 4096");
-    assert!(
-        !s.lines()
-            .any(|l| l.starts_with("budget = ") && l.contains("_000")),
-        "fixture: paper.toml budgets changed"
-    );
-    s
-}
-
-/// A temporary folder with the small study of root seed `seed` (and the
-/// roster it names).
-fn study_dir(seed: u64) -> TempDir {
-    let study = tempfile::tempdir().unwrap();
-    std::fs::copy(
-        concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/roster.toml"),
-        study.path().join("roster.toml"),
-    )
-    .unwrap();
-    std::fs::write(study.path().join("small.toml"), small_scenario(seed)).unwrap();
-    study
-}
-
-fn dump(dir: &Path) -> Vec<String> {
-    Store::open(&store_path(dir)).unwrap().dump().unwrap()
-}
+use crate::common::{dump, ok, small_scenario, study_dir};
 
 #[test]
 fn grid_expansion_counts_every_group_and_tuning_cell() {
