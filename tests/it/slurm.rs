@@ -25,13 +25,15 @@ use bunkerlab::sweep::store_path;
 use crate::common::{bunkerlab_in, dump, ok, repo, study_dir};
 
 /// The daemons and client commands the cluster needs.
-const PROGRAMS: [&str; 6] = [
+const PROGRAMS: [&str; 8] = [
     "munged",
     "slurmctld",
     "slurmd",
     "sbatch",
     "scontrol",
     "scancel",
+    "sinfo",
+    "squeue",
 ];
 
 /// `name` on PATH or in the system folders a non-login root shell may
@@ -425,11 +427,19 @@ fn report_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 
 /// The store and every report file in `dir` are the one-process run's.
 fn same_study(here: &Path, dir: &str) {
-    assert_eq!(
-        dump(&here.join(dir)),
-        dump(&here.join("full")),
-        "{dir}: the store"
-    );
+    let (rows, want_rows) = (dump(&here.join(dir)), dump(&here.join("full")));
+    if rows != want_rows {
+        // The first row that differs: whole stores are megabytes of text.
+        let at = rows.iter().zip(&want_rows).position(|(a, b)| a != b);
+        let row = |rows: &[String]| at.map(|i| rows[i].chars().take(300).collect::<String>());
+        panic!(
+            "{dir}: the store differs from full's: {} rows against {}; first difference at row {at:?}:\n{:?}\n{:?}",
+            rows.len(),
+            want_rows.len(),
+            row(&rows),
+            row(&want_rows)
+        );
+    }
     let (got, want) = (
         report_files(&here.join(dir)),
         report_files(&here.join("full")),
