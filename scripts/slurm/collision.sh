@@ -32,7 +32,8 @@ read -r -a layout_list <<<"$layouts"
 mkdir -p "$data/logs"
 after=()
 if [ -n "${AFTER:-}" ]; then
-  after=(--dependency="afterok:$AFTER")
+  # A failed job among them cancels these instead of leaving them pending.
+  after=(--dependency="afterok:$AFTER" --kill-on-invalid-dep=yes)
 fi
 array=$(sbatch --parsable --array="0-$((${#layout_list[@]} - 1))" --cpus-per-task="${CPUS:-2}" \
   --output="$data/logs/%x-%A_%a.out" "${after[@]}" \

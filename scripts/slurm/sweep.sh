@@ -28,7 +28,8 @@ here=$(cd "$(dirname "$0")" && pwd)
 mkdir -p "$out/logs"
 after=()
 if [ -n "${AFTER:-}" ]; then
-  after=(--dependency="afterok:$AFTER")
+  # A failed job among them cancels these instead of leaving them pending.
+  after=(--dependency="afterok:$AFTER" --kill-on-invalid-dep=yes)
 fi
 array=$(sbatch --parsable --array="${TASKS:-0-$((shards - 1))}" --cpus-per-task="${CPUS:-2}" \
   --output="$out/logs/%x-%A_%a.out" "${after[@]}" \

@@ -43,7 +43,8 @@ cpus=${CPUS:-$((per_task < 8 ? per_task : 8))}
 mkdir -p "$work/logs"
 after=()
 if [ -n "${AFTER:-}" ]; then
-  after=(--dependency="afterok:$AFTER")
+  # A failed job among them cancels these instead of leaving them pending.
+  after=(--dependency="afterok:$AFTER" --kill-on-invalid-dep=yes)
 fi
 array=$(sbatch --parsable --array="0-$((tasks - 1))" --cpus-per-task="$cpus" \
   --output="$work/logs/%x-%A_%a.out" "${after[@]}" \

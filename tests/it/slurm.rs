@@ -61,8 +61,7 @@ fn slurm_unavailable() -> Option<String> {
             "not root: the cluster runs munged as user munge and slurmd as root".to_string(),
         );
     }
-    let missing = || PROGRAMS.iter().any(|p| program(p).is_none());
-    if missing() {
+    if PROGRAMS.iter().any(|p| program(p).is_none()) {
         if program("apt-get").is_none() {
             return Some("Slurm is not installed and there is no apt-get to install it".into());
         }
@@ -117,7 +116,7 @@ impl Cluster {
         };
         let socket = cluster.start_munged();
         let node = node_facts();
-        let ports: Vec<String> = (0..2).map(|_| free_port().to_string()).collect();
+        let ports = free_ports();
         let memory: u64 = node["RealMemory"].parse().unwrap();
         let template =
             std::fs::read_to_string(repo("scripts/slurm/test-cluster/slurm.conf.in")).unwrap();
@@ -198,10 +197,9 @@ impl Cluster {
         let log = |suffix: &str| {
             std::fs::File::create(self.dir.path().join(format!("log/{name}.{suffix}"))).unwrap()
         };
-        let mut command = Command::new(program(name).unwrap());
+        let mut command = self.command(program(name).unwrap());
         command
             .args(args)
-            .env("SLURM_CONF", &self.conf)
             .stdin(Stdio::null())
             .stdout(log("out"))
             .stderr(log("err"));
@@ -212,9 +210,17 @@ impl Cluster {
         self.daemons.push((name, child));
     }
 
-    /// A Slurm client command (or script) aimed at this cluster.
+    /// A Slurm client command (or script) aimed at this cluster, without
+    /// the Slurm settings of the test's own environment (run inside a job,
+    /// or with a default partition that this cluster lacks).
     fn command(&self, program: impl AsRef<std::ffi::OsStr>) -> Command {
         let mut command = Command::new(program);
+        for (name, _) in std::env::vars_os() {
+            let text = name.to_string_lossy();
+            if text.starts_with("SLURM_") || text.starts_with("SBATCH_") {
+                command.env_remove(&name);
+            }
+        }
         command.env("SLURM_CONF", &self.conf);
         command
     }
@@ -349,13 +355,12 @@ fn node_facts() -> BTreeMap<String, String> {
         .collect()
 }
 
-/// A TCP port no one listens on now.
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+/// Two TCP ports no one listens on now (both held while they are chosen,
+/// so that they differ).
+fn free_ports() -> [String; 2] {
+    let bind = || std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let listeners = [bind(), bind()];
+    listeners.map(|l| l.local_addr().unwrap().port().to_string())
 }
 
 /// Runs `scripts/slurm/<script>` in `dir` against the cluster with
@@ -498,9 +503,22 @@ fn slurm_arrays_give_the_one_process_study_and_recover_a_cancelled_shard() {
     );
 }
 
-/// collision.sh, train.sh (2 layouts × 2 seeds, one seed a task) and
-/// sweep.sh (3 shards, waiting for both) submitted at once.
+/// collision.sh, train.sh (2 layouts × 2 seeds, one seed a task, one seed
+/// there already) and sweep.sh (3 shards, waiting for both) submitted at
+/// once.
 fn the_chain_of_arrays_gives_the_one_process_study(cluster: &mut Cluster, here: &Path) {
+    // A seed the models folder holds already: its task trains nothing, and
+    // the gather checks it with the others.
+    let present = here.join("models/2b1p/ppo-cl");
+    std::fs::create_dir_all(&present).unwrap();
+    for suffix in [".safetensors", ".json", ".log.csv.gz", ".curve.svg"] {
+        let name = format!("seed1{suffix}");
+        std::fs::copy(
+            here.join("one-process/2b1p/ppo-cl").join(&name),
+            present.join(&name),
+        )
+        .unwrap();
+    }
     let models = submit(
         cluster,
         here,
@@ -540,7 +558,8 @@ fn the_chain_of_arrays_gives_the_one_process_study(cluster: &mut Cluster, here: 
     // 2 collision tasks, 4 training tasks and the gather, 3 shards and the merge.
     assert_eq!(jobs.len(), 2 + 4 + 1 + 3 + 1, "{jobs:?}");
 
-    // Each training task trained its one seed into its own folder.
+    // Each training task trained its one seed into its own folder, but
+    // the one whose seed was there.
     let mut trained = Vec::new();
     for task in 0..4 {
         for layout in ["2b1p", "3b1p"] {
@@ -554,7 +573,7 @@ fn the_chain_of_arrays_gives_the_one_process_study(cluster: &mut Cluster, here: 
     }
     assert_eq!(
         trained,
-        [0, 1, 2, 3].map(|task| format!(
+        [0, 2, 3].map(|task| format!(
             "models-tasks/task-{task}/{}/ppo-cl/seed{}.json",
             ["2b1p", "3b1p"][task / 2],
             task % 2
