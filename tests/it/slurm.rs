@@ -633,15 +633,12 @@ fn a_cancelled_shard_leaves_an_incomplete_store_until_it_is_rerun(
         &["small.toml", "faulty", "3"],
     );
     let array = cluster.dependency(&merge);
-    let running = |c: &Cluster, task: &str| {
+    cluster.wait_until("shard 1 alone runs", Duration::from_secs(120), |c| {
         run_text(
             c.command("squeue")
                 .args(["-h", "-o", "%i %T", "-j", &array]),
         )
-        .is_some_and(|text| text == format!("{array}_{task} RUNNING"))
-    };
-    cluster.wait_until("shard 1 alone runs", Duration::from_secs(120), |c| {
-        running(c, "1")
+        .is_some_and(|text| text == format!("{array}_1 RUNNING"))
     });
     ok(cluster
         .command("scancel")
@@ -662,10 +659,14 @@ fn a_cancelled_shard_leaves_an_incomplete_store_until_it_is_rerun(
     );
     assert!(!store_path(&here.join("faulty")).exists());
 
-    let left: Vec<String> = ["faulty/shards/shard-0", "faulty/shards/shard-2"]
-        .map(String::from)
-        .to_vec();
-    assert!(!here.join("faulty/shards/shard-1").exists());
+    // The cancelled shard wrote nothing; the others merge into a store
+    // that says it is incomplete.
+    let mut left: Vec<String> = std::fs::read_dir(here.join("faulty/shards"))
+        .unwrap()
+        .map(|e| format!("faulty/shards/{}", e.unwrap().file_name().to_string_lossy()))
+        .collect();
+    left.sort();
+    assert_eq!(left, ["faulty/shards/shard-0", "faulty/shards/shard-2"]);
     let mut args = vec!["merge", "faulty"];
     args.extend(left.iter().map(String::as_str));
     let log = ok(bunkerlab_in(here, &args));
