@@ -72,6 +72,11 @@ pub const MAX_JOBS: usize = 256;
 pub const MAX_MODEL_BYTES: u64 = 256 << 20;
 /// Bytes of a plant log (`fit-roster --fill`, `--press`) read into memory.
 pub const MAX_LOG_BYTES: u64 = 1 << 30;
+/// Seconds of a plant log's numeric timestamp from its origin, either way
+/// (about 3,170 years): a day from the start or from 1970 is far inside, a
+/// count of milliseconds since 1970 (1.7e12) is outside, and so are values
+/// so large that adding a minute no longer changes them (docs/fit.md).
+pub const MAX_TIMESTAMP_S: f64 = 1e11;
 /// Characters of a name that becomes part of a path.
 pub const MAX_NAME_CHARS: usize = 64;
 

@@ -81,6 +81,9 @@ pub fn fit(args: FitArgs) -> anyhow::Result<()> {
         },
     })?;
     let written = fit.write(&args.out, &report)?;
+    for warning in &fit.warnings {
+        eprintln!("warning: {warning}");
+    }
     print!("{}", fit.comment());
     for path in written {
         eprintln!("wrote {}", path.display());

@@ -52,15 +52,31 @@ pub struct FillFit {
     /// standard normal if the model holds (the fit report's histogram).
     #[serde(skip)]
     pub standardized: Vec<f64>,
+    /// The used increment farthest from the fit, for the check that no
+    /// reading jumps where noise cannot (`fit::checks`).
+    #[serde(skip)]
+    pub largest: Jump,
 }
 
-/// An increment: seconds elapsed, volume change, and the volume it
-/// started from.
+/// A used increment standardised by the fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Jump {
+    /// The index of the sample it ends at.
+    pub end: usize,
+    pub dt: f64,
+    pub dv: f64,
+    /// `(Δv - μΔt) / (σ√Δt)`.
+    pub z: f64,
+}
+
+/// An increment: seconds elapsed, volume change, the volume it started
+/// from, and the index of the sample it ends at.
 #[derive(Debug, Clone, Copy)]
 struct Increment {
     dt: f64,
     dv: f64,
     from: f64,
+    end: usize,
 }
 
 /// Fits `N(μΔt, σ²Δt)` to the increments between consecutive samples
@@ -71,7 +87,7 @@ struct Increment {
 pub fn fit_fill(samples: &[(f64, f64)], rules: &IncrementRules) -> Result<FillFit, String> {
     let mut emptyings = 0;
     let mut all = Vec::with_capacity(samples.len());
-    for pair in samples.windows(2) {
+    for (end, pair) in samples.windows(2).enumerate() {
         let ((t0, v0), (t1, v1)) = (pair[0], pair[1]);
         let dv = v1 - v0;
         if dv < -rules.drop_threshold {
@@ -81,10 +97,11 @@ pub fn fit_fill(samples: &[(f64, f64)], rules: &IncrementRules) -> Result<FillFi
                 dt: t1 - t0,
                 dv,
                 from: v0,
+                end: end + 1,
             });
         }
     }
-    let (_, rough_sigma) = walk(&all).ok_or_else(|| too_few(all.len(), rules))?;
+    let (_, rough_sigma) = walk(&all, rules)?;
     let used: Vec<Increment> = all
         .iter()
         .copied()
@@ -93,13 +110,22 @@ pub fn fit_fill(samples: &[(f64, f64)], rules: &IncrementRules) -> Result<FillFi
     if used.len() < rules.min_increments {
         return Err(too_few(used.len(), rules));
     }
-    let (mu, sigma) = walk(&used).ok_or_else(|| too_few(used.len(), rules))?;
+    let (mu, sigma) = walk(&used, rules)?;
     let n = used.len() as f64;
     let total_time: f64 = used.iter().map(|i| i.dt).sum();
-    let standardized = used
+    let jumps: Vec<Jump> = used
         .iter()
-        .map(|i| (i.dv - mu * i.dt) / (sigma * i.dt.sqrt()))
+        .map(|i| Jump {
+            end: i.end,
+            dt: i.dt,
+            dv: i.dv,
+            z: (i.dv - mu * i.dt) / (sigma * i.dt.sqrt()),
+        })
         .collect();
+    let largest = *jumps
+        .iter()
+        .max_by(|a, b| a.z.abs().total_cmp(&b.z.abs()))
+        .expect("at least min_increments >= 2 increments");
     Ok(FillFit {
         mu: Estimate {
             value: mu,
@@ -112,15 +138,16 @@ pub fn fit_fill(samples: &[(f64, f64)], rules: &IncrementRules) -> Result<FillFi
         increments: used.len(),
         emptyings,
         near_empty: all.len() - used.len(),
-        standardized,
+        standardized: jumps.iter().map(|j| j.z).collect(),
+        largest,
     })
 }
 
-/// The drift and noise of a set of increments; `None` for fewer than two
-/// or for no noise at all.
-fn walk(increments: &[Increment]) -> Option<(f64, f64)> {
+/// The drift and noise of a set of increments: too few of them, or no
+/// noise at all, is an error saying which.
+fn walk(increments: &[Increment], rules: &IncrementRules) -> Result<(f64, f64), String> {
     if increments.len() < 2 {
-        return None;
+        return Err(too_few(increments.len(), rules));
     }
     let total_time: f64 = increments.iter().map(|i| i.dt).sum();
     let mu = increments.iter().map(|i| i.dv).sum::<f64>() / total_time;
@@ -129,7 +156,19 @@ fn walk(increments: &[Increment]) -> Option<(f64, f64)> {
         .map(|i| (i.dv - mu * i.dt).powi(2) / i.dt)
         .sum();
     let sigma = (squares / (increments.len() - 1) as f64).sqrt();
-    (sigma > 0.0 && sigma.is_finite()).then_some((mu, sigma))
+    if !sigma.is_finite() {
+        Err(format!(
+            "the spread of its {} increments is not finite: two of its readings are too close in time for their change",
+            increments.len()
+        ))
+    } else if sigma > 0.0 {
+        Ok((mu, sigma))
+    } else {
+        Err(format!(
+            "its {} increments all rise at exactly one rate, so the fit finds no noise: real readings vary; the log is likely computed, not measured",
+            increments.len()
+        ))
+    }
 }
 
 fn too_few(found: usize, rules: &IncrementRules) -> String {
@@ -231,7 +270,11 @@ mod tests {
     #[test]
     fn too_few_increments_or_no_spread_are_errors() {
         let flat: Vec<(f64, f64)> = (0..100).map(|i| (i as f64, 10.0)).collect();
-        assert!(fit_fill(&flat, &IncrementRules::default()).is_err());
+        let error = fit_fill(&flat, &IncrementRules::default()).unwrap_err();
+        assert!(
+            error.contains("its 99 increments all rise at exactly one rate"),
+            "{error}"
+        );
         let short: Vec<(f64, f64)> = (0..10).map(|i| (i as f64, 10.0 + (i % 2) as f64)).collect();
         let error = fit_fill(&short, &IncrementRules::default()).unwrap_err();
         assert!(

@@ -46,22 +46,56 @@ pub struct PressRow {
     pub duration_s: f64,
 }
 
+/// How a log writes its timestamps: every row one way, since a number of
+/// seconds counts from the log's own origin and a date from 1970.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TimeForm {
+    Seconds,
+    Dated,
+}
+
+impl TimeForm {
+    pub fn text(self) -> &'static str {
+        match self {
+            TimeForm::Seconds => "numbers of seconds",
+            TimeForm::Dated => "dates",
+        }
+    }
+}
+
+/// A fill-level log as read: its rows in file order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FillLog {
+    pub file: String,
+    pub rows: Vec<FillRow>,
+    pub form: TimeForm,
+}
+
+/// A press log as read: its emptyings in file order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PressLog {
+    pub file: String,
+    pub rows: Vec<PressRow>,
+    pub form: TimeForm,
+    /// Whether it gives bales (else volumes).
+    pub in_bales: bool,
+}
+
 /// The column headers of a fill-level log, in any order.
 pub const FILL_COLUMNS: [&str; 3] = ["timestamp", "container", "volume"];
 
 /// Reads a fill-level log of the containers `names`.
-pub fn read_fill_log(path: &Path, names: &[String]) -> Result<Vec<FillRow>, LogError> {
+pub fn read_fill_log(path: &Path, names: &[String]) -> Result<FillLog, LogError> {
     let table = Table::read(path, &[&FILL_COLUMNS])?;
     let mut rows = Vec::with_capacity(table.rows.len());
     let mut order = Order::default();
     for (line, cells) in &table.rows {
         let at = |problem: String| table.error(Some(*line), problem);
-        let (time_s, container) = table.time_and_container(*line, cells, names)?;
+        let (time_s, container) = order.time_and_container(&table, *line, cells, names)?;
         let volume = table.number(*line, "volume", &cells[2])?;
         if volume < 0.0 {
             return Err(at(format!("volume {volume} is negative")));
         }
-        order.check(&table, *line, time_s, container, names)?;
         rows.push(FillRow {
             line: *line,
             time_s,
@@ -69,7 +103,11 @@ pub fn read_fill_log(path: &Path, names: &[String]) -> Result<Vec<FillRow>, LogE
             volume,
         });
     }
-    Ok(rows)
+    Ok(FillLog {
+        file: table.file,
+        rows,
+        form: order.form(),
+    })
 }
 
 /// Reads a press log of the containers `names` with their `bale_sizes`.
@@ -77,7 +115,7 @@ pub fn read_press_log(
     path: &Path,
     names: &[String],
     bale_sizes: &[f64],
-) -> Result<Vec<PressRow>, LogError> {
+) -> Result<PressLog, LogError> {
     let table = Table::read(
         path,
         &[
@@ -90,7 +128,7 @@ pub fn read_press_log(
     let mut order = Order::default();
     for (line, cells) in &table.rows {
         let at = |problem: String| table.error(Some(*line), problem);
-        let (time_s, container) = table.time_and_container(*line, cells, names)?;
+        let (time_s, container) = order.time_and_container(&table, *line, cells, names)?;
         let amount = table.number(*line, &table.columns[2], &cells[2])?;
         if amount <= 0.0 {
             return Err(at(format!(
@@ -102,7 +140,6 @@ pub fn read_press_log(
         if duration_s <= 0.0 {
             return Err(at(format!("duration_s {duration_s} is not positive")));
         }
-        order.check(&table, *line, time_s, container, names)?;
         let bales = if in_bales {
             amount
         } else {
@@ -117,7 +154,12 @@ pub fn read_press_log(
             duration_s,
         });
     }
-    Ok(rows)
+    Ok(PressLog {
+        file: table.file,
+        rows,
+        form: order.form(),
+        in_bales,
+    })
 }
 
 /// A CSV file's rows with its cells in the order of the accepted header
@@ -218,19 +260,6 @@ impl Table {
         }
     }
 
-    /// The seconds and the container index of a row, from its first two
-    /// cells (every log starts with `timestamp,container`).
-    fn time_and_container(
-        &self,
-        line: u64,
-        cells: &[String],
-        names: &[String],
-    ) -> Result<(f64, usize), LogError> {
-        let time_s =
-            parse_timestamp(&cells[0]).map_err(|problem| self.error(Some(line), problem))?;
-        Ok((time_s, self.container(line, &cells[1], names)?))
-    }
-
     fn container(&self, line: u64, cell: &str, names: &[String]) -> Result<usize, LogError> {
         names.iter().position(|n| n == cell).ok_or_else(|| {
             self.error(
@@ -265,57 +294,87 @@ fn csv_problem(error: &csv::Error) -> String {
     }
 }
 
-/// The rule that a log is sorted by time and names each container at most
-/// once per timestamp.
+/// The rules of a log's timestamps: one form for every row, sorted by
+/// time, each container at most once per timestamp.
 #[derive(Default)]
 struct Order {
+    /// The form of the first row, and its line.
+    form: Option<(TimeForm, u64)>,
     previous: Option<(u64, f64)>,
     /// Per container, its last row's line and time.
     last: HashMap<usize, (u64, f64)>,
 }
 
 impl Order {
-    fn check(
+    /// The seconds and the container index of a row, from its first two
+    /// cells (every log starts with `timestamp,container`), checked
+    /// against the rows before it.
+    fn time_and_container(
         &mut self,
         table: &Table,
         line: u64,
-        time_s: f64,
-        container: usize,
+        cells: &[String],
         names: &[String],
-    ) -> Result<(), LogError> {
+    ) -> Result<(f64, usize), LogError> {
+        let at = |problem: String| table.error(Some(line), problem);
+        let (time_s, form) = parse_timestamp(&cells[0]).map_err(at)?;
+        let container = table.container(line, &cells[1], names)?;
+        match self.form {
+            Some((first, first_line)) if first != form => {
+                return Err(at(format!(
+                    "timestamp `{}` is one of {} where line {first_line} gives {}: a log gives every timestamp one way (a number counts seconds from the log's own origin, a date from 1970)",
+                    cells[0],
+                    form.text(),
+                    first.text()
+                )))
+            }
+            Some(_) => {}
+            None => self.form = Some((form, line)),
+        }
         if let Some((previous_line, previous)) = self.previous {
             if time_s < previous {
-                return Err(table.error(
-                    Some(line),
-                    format!("its timestamp is earlier than line {previous_line}'s: a log must be sorted by time"),
-                ));
+                return Err(at(format!(
+                    "its timestamp is earlier than line {previous_line}'s: a log must be sorted by time"
+                )));
             }
         }
         if let Some(&(other, t)) = self.last.get(&container) {
             if t == time_s {
-                return Err(table.error(
-                    Some(line),
-                    format!(
-                        "container {} has a second row at the timestamp of line {other}",
-                        names[container]
-                    ),
-                ));
+                return Err(at(format!(
+                    "container {} has a second row at the timestamp of line {other}",
+                    names[container]
+                )));
             }
         }
         self.previous = Some((line, time_s));
         self.last.insert(container, (line, time_s));
-        Ok(())
+        Ok((time_s, container))
+    }
+
+    /// The log's form (a log has at least one row).
+    fn form(&self) -> TimeForm {
+        self.form.map_or(TimeForm::Seconds, |(form, _)| form)
     }
 }
 
-/// Seconds: a number of seconds, an RFC 3339 time
-/// (`2026-03-02T06:00:00Z`, `…+01:00`) or `YYYY-MM-DD HH:MM:SS[.f]` read
-/// as UTC.
-pub fn parse_timestamp(text: &str) -> Result<f64, String> {
+/// Seconds and the form they were given in: a number of seconds within
+/// [`crate::limits::MAX_TIMESTAMP_S`] of its origin, an RFC 3339 time
+/// (`2026-03-02T06:00:00Z`, `…+01:00`) or `YYYY-MM-DD HH:MM:SS[.f]` read as
+/// UTC.
+pub fn parse_timestamp(text: &str) -> Result<(f64, TimeForm), String> {
     if let Ok(seconds) = text.parse::<f64>() {
-        if seconds.is_finite() {
-            return Ok(seconds);
+        let bound = crate::limits::MAX_TIMESTAMP_S;
+        if seconds.abs() <= bound {
+            return Ok((seconds, TimeForm::Seconds));
         }
+        if !seconds.is_finite() {
+            return Err(format!(
+                "timestamp `{text}` is not a finite number of seconds"
+            ));
+        }
+        return Err(format!(
+            "timestamp `{text}` is beyond ±{bound:e} seconds (about 3,000 years) from its origin: a log counts seconds (if it counts milliseconds, divide them by 1000)"
+        ));
     }
     let dated = OffsetDateTime::parse(text, &Rfc3339).ok().or_else(|| {
         [
@@ -331,26 +390,68 @@ pub fn parse_timestamp(text: &str) -> Result<f64, String> {
         .map(PrimitiveDateTime::assume_utc)
     });
     dated
-        .map(|t| t.unix_timestamp_nanos() as f64 / 1e9)
+        .map(|t| (t.unix_timestamp_nanos() as f64 / 1e9, TimeForm::Dated))
         .ok_or_else(|| {
             format!("timestamp `{text}` is neither seconds, nor RFC 3339 (2026-03-02T06:00:00Z), nor YYYY-MM-DD HH:MM:SS")
         })
 }
 
+/// Seconds since 1970 as an RFC 3339 time in UTC, to the millisecond
+/// when they have a fraction (`None` beyond the years 0 to 9999).
+pub fn rfc3339(seconds: f64) -> Option<String> {
+    let whole = seconds.floor();
+    let t = OffsetDateTime::from_unix_timestamp(whole as i64).ok()?;
+    let millis = ((seconds - whole) * 1000.0).round() as u32;
+    let fraction = if millis == 0 {
+        String::new()
+    } else {
+        format!(".{millis:03}")
+    };
+    Some(format!(
+        "{:04}-{:02}-{:02}T{:02}:{:02}:{:02}{fraction}Z",
+        t.year(),
+        t.month() as u8,
+        t.day(),
+        t.hour(),
+        t.minute(),
+        t.second()
+    ))
+}
+
 #[cfg(test)]
 mod tests {
-    use super::parse_timestamp;
+    use super::{parse_timestamp, rfc3339, TimeForm};
 
     #[test]
     fn timestamps_are_seconds_or_dates() {
-        assert_eq!(parse_timestamp("90.5"), Ok(90.5));
-        assert_eq!(parse_timestamp("1970-01-01T00:01:00Z"), Ok(60.0));
-        assert_eq!(parse_timestamp("1970-01-01T01:01:00+01:00"), Ok(60.0));
-        assert_eq!(parse_timestamp("1970-01-01 00:02:00"), Ok(120.0));
-        assert_eq!(parse_timestamp("1970-01-01 00:02:00.25"), Ok(120.25));
+        let seconds = |t| Ok((t, TimeForm::Seconds));
+        let dated = |t| Ok((t, TimeForm::Dated));
+        assert_eq!(parse_timestamp("90.5"), seconds(90.5));
+        assert_eq!(parse_timestamp("-1e11"), seconds(-1e11));
+        assert_eq!(parse_timestamp("1970-01-01T00:01:00Z"), dated(60.0));
+        assert_eq!(parse_timestamp("1970-01-01T01:01:00+01:00"), dated(60.0));
+        assert_eq!(parse_timestamp("1970-01-01 00:02:00"), dated(120.0));
+        assert_eq!(parse_timestamp("1970-01-01 00:02:00.25"), dated(120.25));
         assert!(parse_timestamp("yesterday")
             .unwrap_err()
             .contains("yesterday"));
-        assert!(parse_timestamp("inf").is_err());
+        for seconds in [0.0, 1_772_431_200.0, 1_772_431_260.25, -86_400.5] {
+            let text = rfc3339(seconds).unwrap();
+            assert_eq!(parse_timestamp(&text), dated(seconds), "{text}");
+        }
+        assert_eq!(rfc3339(60.0).as_deref(), Some("1970-01-01T00:01:00Z"));
+        for infinite in ["inf", "NaN"] {
+            assert!(parse_timestamp(infinite)
+                .unwrap_err()
+                .contains("is not a finite number of seconds"));
+        }
+        for beyond in ["1e300", "-1e308", "1772431200000"] {
+            let error = parse_timestamp(beyond).unwrap_err();
+            assert!(
+                error.contains(&format!("`{beyond}` is beyond ±1e11 seconds"))
+                    && error.contains("divide them by 1000"),
+                "{error}"
+            );
+        }
     }
 }

@@ -6,6 +6,7 @@
 //! and a fit report (JSON and SVG).
 
 mod chart;
+pub mod checks;
 pub mod estimate;
 pub mod logs;
 pub mod synthetic;
@@ -72,6 +73,11 @@ impl PlantFacts {
         self.containers.iter().map(|k| k.name.clone()).collect()
     }
 
+    /// The capacity of container `i`: its own, or the plant's.
+    pub fn capacity_of(&self, i: usize) -> f64 {
+        self.containers[i].capacity.unwrap_or(self.capacity)
+    }
+
     /// The roster of these facts with the fitted figures of `fitted`, the
     /// containers in the facts' order (zeros where a container has none).
     fn roster(&self, fitted: &[ContainerFit]) -> RosterFile {
@@ -115,6 +121,10 @@ pub struct RosterFit {
     pub sources: Sources,
     pub drop_threshold: f64,
     pub floor_sds: f64,
+    /// What the checks of the logs let through but the reader should know
+    /// (docs/fit.md, "What is checked").
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -131,32 +141,60 @@ pub struct ContainerFit {
     pub press: PressFit,
 }
 
-/// Reads the logs and the facts and fits every container; any problem
-/// (in a log: with its line) is an error and nothing is fitted.
+/// Reads the logs and the facts, checks them against each other
+/// ([`checks`]) and fits every container; any problem (in a log: with its
+/// line) is an error and nothing is fitted.
 pub fn fit_roster(inputs: &FitInputs) -> anyhow::Result<RosterFit> {
     let facts = PlantFacts::load(&inputs.facts)?;
     let names = facts.names();
     let bale_sizes: Vec<f64> = facts.containers.iter().map(|k| k.bale_size).collect();
     let fill = logs::read_fill_log(&inputs.fill_log, &names)?;
     let press = logs::read_press_log(&inputs.press_log, &names, &bale_sizes)?;
+    let checked = checks::Logs {
+        fill: &fill,
+        press: &press,
+        facts: &facts,
+        facts_file: &inputs.facts.display().to_string(),
+        rules: &inputs.rules,
+    }
+    .check()?;
     let mut containers = Vec::with_capacity(names.len());
     for (i, name) in names.iter().enumerate() {
-        let samples = fill_walk(
-            fill.iter().filter(|r| r.container == i),
-            press.iter().filter(|r| r.container == i),
-        );
+        let walk = fill_walk(&fill, &press, &checked.lined_up, i);
+        let samples: Vec<(f64, f64)> = walk.iter().map(|r| (r.time_s, r.volume)).collect();
         let fill_fit = estimate::fit_fill(&samples, &inputs.rules).map_err(|why| LogError {
-            file: inputs.fill_log.display().to_string(),
+            file: fill.file.clone(),
             line: None,
-            problem: format!("container {name}: {why}"),
+            problem: format!(
+                "container {name}, with {} readings here and {} emptyings of {} at their falls: {why}",
+                walk.iter().filter(|r| !r.in_press).count(),
+                walk.iter().filter(|r| r.in_press).count(),
+                press.file
+            ),
         })?;
+        let end = walk[fill_fit.largest.end];
+        let file = if end.in_press {
+            &press.file
+        } else {
+            &fill.file
+        };
+        if let Some(error) = checks::jump_error(
+            &fill_fit.largest,
+            (file, end.line),
+            name,
+            &facts.volume_unit,
+            inputs.rules.drop_threshold,
+        ) {
+            return Err(error.into());
+        }
         let points: Vec<(f64, f64)> = press
+            .rows
             .iter()
             .filter(|r| r.container == i)
             .map(|r| (r.bales, r.duration_s))
             .collect();
         let press_fit = estimate::fit_press(&points).map_err(|why| LogError {
-            file: inputs.press_log.display().to_string(),
+            file: press.file.clone(),
             line: None,
             problem: format!("container {name}: {why}"),
         })?;
@@ -169,15 +207,16 @@ pub fn fit_roster(inputs: &FitInputs) -> anyhow::Result<RosterFit> {
     let fit = RosterFit {
         facts,
         containers,
-        fill_rows: fill.len(),
-        press_rows: press.len(),
+        fill_rows: fill.rows.len(),
+        press_rows: press.rows.len(),
         sources: Sources {
-            fill_log: inputs.fill_log.display().to_string(),
-            press_log: inputs.press_log.display().to_string(),
+            fill_log: fill.file,
+            press_log: press.file,
             facts: inputs.facts.display().to_string(),
         },
         drop_threshold: inputs.rules.drop_threshold,
         floor_sds: inputs.rules.floor_sds,
+        warnings: checked.warnings,
     };
     let violations = check_roster("the fitted roster", &fit.roster());
     anyhow::ensure!(
@@ -192,25 +231,61 @@ pub fn fit_roster(inputs: &FitInputs) -> anyhow::Result<RosterFit> {
     Ok(fit)
 }
 
-/// A container's readings of its fill walk in time order: the fill log's,
-/// and the volume just before each emptying the press log gives (a reading
-/// at the same time as a fill-log row is that row). Without the emptyings
-/// the increments that end in one would be left out, and those are the
-/// ones that rose fastest, since a plant empties a container when it is
-/// full: the drift would come out low.
-fn fill_walk<'a>(
-    fill: impl Iterator<Item = &'a logs::FillRow>,
-    press: impl Iterator<Item = &'a logs::PressRow>,
-) -> Vec<(f64, f64)> {
-    let mut samples: Vec<(f64, f64)> = fill.map(|r| (r.time_s, r.volume)).collect();
-    let read: std::collections::HashSet<u64> = samples.iter().map(|s| s.0.to_bits()).collect();
-    samples.extend(
+/// A reading of a container's fill walk and the line that gives it.
+#[derive(Debug, Clone, Copy)]
+struct Reading {
+    time_s: f64,
+    volume: f64,
+    line: u64,
+    /// Whether `line` is the press log's (else the fill log's).
+    in_press: bool,
+}
+
+/// Container `i`'s readings of its fill walk in time order: the fill
+/// log's, and the volume just before each emptying the press log gives
+/// that lies at a fall of the fill log (`lined_up`; a reading at the same
+/// time as a fill-log row is that row). Without the emptyings the
+/// increments that end in one would be left out, and those are the ones
+/// that rose fastest, since a plant empties a container when it is full:
+/// the drift would come out low. An emptying at no fall would be a reading
+/// at the wrong time.
+fn fill_walk(
+    fill: &logs::FillLog,
+    press: &logs::PressLog,
+    lined_up: &[bool],
+    i: usize,
+) -> Vec<Reading> {
+    let mut readings: Vec<Reading> = fill
+        .rows
+        .iter()
+        .filter(|r| r.container == i)
+        .map(|r| Reading {
+            time_s: r.time_s,
+            volume: r.volume,
+            line: r.line,
+            in_press: false,
+        })
+        .collect();
+    let read: std::collections::HashSet<u64> =
+        readings.iter().map(|r| r.time_s.to_bits()).collect();
+    readings.extend(
         press
-            .filter(|r| !read.contains(&r.time_s.to_bits()))
-            .filter_map(|r| Some((r.time_s, r.volume?))),
+            .rows
+            .iter()
+            .zip(lined_up)
+            .filter(|(r, &lined)| lined && r.container == i)
+            .filter(|(r, _)| !read.contains(&r.time_s.to_bits()))
+            .filter_map(|(r, _)| {
+                Some(Reading {
+                    time_s: r.time_s,
+                    volume: r.volume?,
+                    line: r.line,
+                    in_press: true,
+                })
+            }),
     );
-    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
-    samples
+    readings.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+    readings
 }
 
 impl RosterFit {
@@ -250,6 +325,9 @@ impl RosterFit {
                 "below {} noise SDs above empty are left out. Figures are estimate ± standard error.",
                 self.floor_sds
             ),
+        ];
+        head.extend(self.warnings.iter().map(|w| format!("warning: {w}")));
+        head.extend([
             String::new(),
             format!(
                 "{:<12} {:>24} {:>24} {:>6} {:>5} | {:>16} {:>16} {:>7} {:>5}",
@@ -263,7 +341,7 @@ impl RosterFit {
                 "R²",
                 "rows"
             ),
-        ];
+        ]);
         for c in &self.containers {
             head.push(format!(
                 "{:<12} {:>24} {:>24} {:>6} {:>5} | {:>16} {:>16} {:>7.4} {:>5}",

@@ -86,3 +86,20 @@ pub fn scenario_dir(replacements: &[(&str, &str)]) -> tempfile::TempDir {
     .unwrap();
     dir
 }
+
+/// The same cases on every run, so a CI failure reproduces from its log; a
+/// wider search by hand sets `PROPTEST_RNG_SEED` (one such search, 1500 cases
+/// of each corruption test, found the unlabelled SQLite error fixed in 2026-12).
+pub fn fixed_cases(cases: u32) -> proptest::test_runner::Config {
+    let default = proptest::test_runner::Config::default();
+    let rng_seed = match default.rng_seed {
+        proptest::test_runner::RngSeed::Random => proptest::test_runner::RngSeed::Fixed(13),
+        chosen => chosen,
+    };
+    proptest::test_runner::Config {
+        cases,
+        failure_persistence: None,
+        rng_seed,
+        ..default
+    }
+}

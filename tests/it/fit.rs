@@ -11,7 +11,7 @@ use bunkerlab::fit::synthetic::{plant_logs, Sampling};
 use bunkerlab::fit::{fit_roster, FitInputs, IncrementRules};
 use bunkerlab::scenario::Scenario;
 
-const LAYOUT: &str = "4b1p";
+pub const LAYOUT: &str = "4b1p";
 
 /// Plant facts of the roster's first containers (bale sizes and peaks as
 /// the shipped roster's).
@@ -26,8 +26,24 @@ fn facts(scenario: &Scenario, containers: usize) -> String {
     text
 }
 
-/// Simulated logs and their facts in a folder.
-fn plant(steps: usize) -> tempfile::TempDir {
+/// The fill log, press log and facts of a simulated plant.
+pub struct PlantFiles {
+    pub fill: String,
+    pub press: String,
+    pub facts: String,
+}
+
+impl PlantFiles {
+    /// The three files in `dir`, as [`inputs`] names them.
+    pub fn write(&self, dir: &Path) {
+        std::fs::write(dir.join("fill.csv"), &self.fill).unwrap();
+        std::fs::write(dir.join("press.csv"), &self.press).unwrap();
+        std::fs::write(dir.join("plant.toml"), &self.facts).unwrap();
+    }
+}
+
+/// The logs of `steps` steps of 4b1p under greedy-dual, and its facts.
+pub fn plant_files(steps: usize) -> PlantFiles {
     let scenario = Scenario::embedded();
     let layout = scenario.layout(LAYOUT).unwrap();
     let config = scenario.env_config(&scenario.variant(None).unwrap());
@@ -46,18 +62,21 @@ fn plant(steps: usize) -> tempfile::TempDir {
         logs.steps, steps,
         "the greedy plant ran without an overflow"
     );
+    PlantFiles {
+        fill: logs.fill_csv,
+        press: logs.press_csv,
+        facts: facts(&scenario, layout.len()),
+    }
+}
+
+/// Simulated logs and their facts in a folder.
+pub fn plant(steps: usize) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("fill.csv"), &logs.fill_csv).unwrap();
-    std::fs::write(dir.path().join("press.csv"), &logs.press_csv).unwrap();
-    std::fs::write(
-        dir.path().join("plant.toml"),
-        facts(&scenario, layout.len()),
-    )
-    .unwrap();
+    plant_files(steps).write(dir.path());
     dir
 }
 
-fn inputs(dir: &Path) -> FitInputs {
+pub fn inputs(dir: &Path) -> FitInputs {
     FitInputs {
         fill_log: dir.join("fill.csv"),
         press_log: dir.join("press.csv"),
@@ -213,7 +232,7 @@ fn bad_logs_are_refused_naming_the_file_line_and_problem() {
                     .map(|l| format!("{l}\n"))
                     .collect()
             }),
-            "fill.csv: container C1-60: | usable increments (rises or falls by at most 5 between two samples, not starting near empty), and the fit needs at least 30",
+            "fill.csv: container C1-60, with 0 readings here | usable increments (rises or falls by at most 5 between two samples, not starting near empty), and the fit needs at least 30",
         ),
         ("fill.csv", Box::new(|_| String::new()), "fill.csv: the file is empty"),
         (

@@ -7,7 +7,7 @@ use std::sync::{Arc, OnceLock};
 
 use proptest::prelude::*;
 
-use crate::common::{bunkerlab_in as bunkerlab, refused, repo, scenario_dir};
+use crate::common::{bunkerlab_in as bunkerlab, fixed_cases, refused, repo, scenario_dir};
 
 use bunkerlab::agent::Baseline;
 use bunkerlab::agent_kind::BaselineKind;
@@ -535,23 +535,6 @@ fn a_store_value_of_the_wrong_type_is_refused_naming_the_store() {
             format!("{error:#}").contains("results.sqlite"),
             "{edit}: {error:#}"
         );
-    }
-}
-
-/// The same cases on every run, so a CI failure reproduces from its log; a
-/// wider search by hand sets `PROPTEST_RNG_SEED` (one such search, 1500 cases
-/// of each corruption test, found the unlabelled SQLite error fixed in 2026-12).
-fn fixed_cases(cases: u32) -> ProptestConfig {
-    let default = ProptestConfig::default();
-    let rng_seed = match default.rng_seed {
-        proptest::test_runner::RngSeed::Random => proptest::test_runner::RngSeed::Fixed(13),
-        chosen => chosen,
-    };
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        rng_seed,
-        ..default
     }
 }
 

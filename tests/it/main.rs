@@ -12,6 +12,7 @@ mod docs_commands;
 mod facility;
 mod fill_statistics;
 mod fit;
+mod fit_checks;
 mod hardening;
 mod intervals;
 mod layers;
