@@ -87,6 +87,34 @@ pub fn resolved(path: &Path) -> std::path::PathBuf {
     }
 }
 
+/// Whether `a` and `b` are one place: one path once resolved
+/// ([`resolved`]), or one existing file under two names (a hard link, a
+/// second mount), which no spelling shows.
+pub fn same_place(a: &Path, b: &Path) -> bool {
+    if resolved(a) == resolved(b) {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(a), Ok(b)) = (fs::metadata(a), fs::metadata(b)) {
+            return a.dev() == b.dev() && a.ino() == b.ino();
+        }
+    }
+    false
+}
+
+/// Refuses a file where `flag` names a folder (`what` it holds): reading
+/// or writing inside it would fail later with an error about a path below.
+pub fn refuse_file_as_folder(flag: &str, path: &Path, what: &str) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        !path.is_file(),
+        "{flag} {} is a file: it names a folder ({what})",
+        path.display()
+    );
+    Ok(())
+}
+
 /// Refuses an output that is one of the inputs, however either is spelled,
 /// with or without `--force`: a command never writes over what it reads.
 /// Each is a flag (or argument name) and its path.
@@ -94,10 +122,9 @@ pub fn refuse_output_among_inputs(
     output: (&str, &Path),
     inputs: &[(&str, &Path)],
 ) -> anyhow::Result<()> {
-    let written = resolved(output.1);
     for (flag, input) in inputs {
         anyhow::ensure!(
-            resolved(input) != written,
+            !same_place(output.1, input),
             "{} {} is the same place as {flag} {}: a command never writes over its inputs; choose another {}",
             output.0,
             output.1.display(),
@@ -176,5 +203,10 @@ mod tests {
             &[("--fill", &study)]
         )
         .is_ok());
+        let (file, hard_link) = (study.join("a.csv"), dir.path().join("b.csv"));
+        fs::write(&file, "x").unwrap();
+        fs::hard_link(&file, &hard_link).unwrap();
+        assert!(same_place(&file, &hard_link) && !same_place(&file, &study));
+        assert!(refuse_output_among_inputs(("--out", &hard_link), &[("--fill", &file)]).is_err());
     }
 }

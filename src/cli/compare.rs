@@ -28,6 +28,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .map(|s| ("study", s.as_path()))
         .collect();
     io::refuse_output_among_inputs(("--out", &args.out), &inputs)?;
+    io::refuse_file_as_folder("--out", &args.out, "the comparison's report")?;
     let labels = labels(&args.studies);
     let studies = args
         .studies
@@ -41,8 +42,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             })
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("{}: cannot create the folder", args.out.display()))?;
+    // Every refusal comes before the first file, which makes the folder:
+    // a refused comparison leaves nothing.
     let summary = write_comparison(&studies, &args.out)
         .with_context(|| format!("{}: no comparison written", args.out.display()))?;
     println!(
@@ -64,12 +65,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// One store named twice (`st`, `./st/`, `st/../st`, a link to it) would
-/// be compared with itself, every difference 0: refused by resolved path.
+/// One store named twice (`st`, `./st/`, `st/../st`, a link to it, a
+/// hard link to its file) would be compared with itself, every difference
+/// 0: refused by its store's place, whatever the spelling.
 fn refuse_a_study_twice(dirs: &[PathBuf]) -> anyhow::Result<()> {
-    let places: Vec<PathBuf> = dirs.iter().map(|d| io::resolved(d)).collect();
+    let stores: Vec<PathBuf> = dirs.iter().map(|d| store_path(d)).collect();
     for (i, dir) in dirs.iter().enumerate() {
-        if let Some(earlier) = places[..i].iter().position(|p| *p == places[i]) {
+        if let Some(earlier) = stores[..i]
+            .iter()
+            .position(|s| io::same_place(s, &stores[i]))
+        {
             let first = &dirs[earlier];
             anyhow::bail!(
                 "{} and {} are the same study: compare needs two different stores",

@@ -65,6 +65,7 @@ pub fn fit(args: FitArgs) -> anyhow::Result<()> {
     ];
     io::refuse_output_among_inputs(("--out", &args.out), &inputs)?;
     io::refuse_output_among_inputs(("--report", &report), &inputs)?;
+    io::refuse_file_as_folder("--report", &report, "fit.json and the fit's charts")?;
     anyhow::ensure!(
         args.force || !args.out.exists(),
         "{} exists: add --force to replace it",
@@ -148,6 +149,7 @@ pub fn logs(args: LogsArgs) -> anyhow::Result<()> {
     };
     let config = scenario.env_config(&scenario.variant(None)?);
     let logs = plant_logs(&layout, &config, &mut Baseline::new(kind), &sampling);
+    io::refuse_file_as_folder("--out", &args.out, "fill.csv and press.csv")?;
     let fill = args.out.join("fill.csv");
     let press = args.out.join("press.csv");
     crate::io::check_writable(&fill)?;

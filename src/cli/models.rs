@@ -46,6 +46,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .models
         .clone()
         .unwrap_or_else(|| scenario.default_models_dir());
+    crate::io::refuse_file_as_folder("--models", &models, "<layout>/<agent>/seedK.json, …")?;
     if args.record_digests {
         let recorded = for_each_seed(&scenario, &models, |files, _| files.record_digest())?;
         eprintln!("recorded the weights digest of {recorded} seeds");
@@ -70,12 +71,34 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         eprintln!("recorded the facility of {seeds} seeds and {collision_models} collision models");
     }
+    let comparisons = scenario
+        .layouts
+        .iter()
+        .map(|layout| LayoutComparison::compute(&scenario, config.clone(), layout, &models))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let found_none = comparisons
+        .iter()
+        .all(|c| c.without_seeds.len() == LearnedAgent::ALL.len());
+    if found_none {
+        eprintln!(
+            "warning: {}: found no trained seeds of any learned agent for the layouts of {} (they would be <layout>/<agent>/seed0.json, … there): the tables show the rule-based agents only; train them with `bunkerlab train`, or name their folder with --models",
+            models.display(),
+            scenario.source
+        );
+    }
     let mut out = String::new();
-    for layout in &scenario.layouts {
-        let comparison = LayoutComparison::compute(&scenario, config.clone(), layout, &models)?;
+    for (layout, comparison) in scenario.layouts.iter().zip(&comparisons) {
         out.push_str(&comparison.markdown()?);
         for note in &comparison.notes {
             eprintln!("warning: {}: {note}", layout.name);
+        }
+        for (agent, dir) in comparison.without_seeds.iter().filter(|_| !found_none) {
+            eprintln!(
+                "warning: {}: no finished seed of {} in {}: it is not in the table",
+                layout.name,
+                agent.name(),
+                dir.display()
+            );
         }
         if let Some(svg) = comparison.convergence_svg()? {
             let path = models.join(&layout.name).join("convergence.svg");

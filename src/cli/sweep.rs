@@ -7,10 +7,12 @@ use super::collision::ModelBar;
 use super::train::TrainingBars;
 use crate::decision::Looks;
 use crate::io;
-use crate::report::{write_report, BesideStudy, IncompleteStore, ReportOptions};
+use crate::report::{check_trace_steps, write_report, BesideStudy, IncompleteStore, ReportOptions};
 use crate::sweep::make::{how_to_make, make_missing_inputs, train_command};
 use crate::sweep::run::{missing_inputs, stale_policies};
-use crate::sweep::{plan, run_sweep, store_path, Grid, Shard, Store, SweepOptions, SweepResults};
+use crate::sweep::{
+    lock_merge_target, plan, run_sweep, store_path, Grid, Shard, Store, SweepOptions, SweepResults,
+};
 
 #[derive(clap::Args)]
 pub struct SweepArgs {
@@ -70,30 +72,21 @@ pub struct SweepArgs {
 pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     let start = Instant::now();
     let scenario = super::load_scenario(args.scenario.as_ref())?;
-    let beside = args.report.beside_study()?;
+    if let Some(steps) = args.report.trace_steps {
+        check_trace_steps(steps, scenario.file.episode.steps).context("in --trace-steps")?;
+    }
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("reports").join(&scenario.file.name));
-    let mut grid = Grid::from_scenario(
-        &scenario,
-        args.layouts.as_deref(),
-        args.variants.as_deref(),
-        args.agents.as_deref(),
-    )?;
-    if let Some(seeds) = args.train_seeds {
-        crate::limits::check_flag(
-            "--train-seeds",
-            seeds,
-            1,
-            crate::limits::MAX_POLICY_SEEDS as u64,
-        )?;
-        grid.seeds = seeds;
-    }
-    if let Some(budget) = args.train_budget {
-        grid.set_training_budget(budget, &scenario)
-            .map_err(|why| anyhow::anyhow!("--train-budget {budget}: {why}"))?;
-    }
+    io::refuse_file_as_folder("--out", &out, "the study's store and report")?;
+    let beside = args.report.beside_study(&out)?;
+    let models = args
+        .models
+        .clone()
+        .unwrap_or_else(|| scenario.default_models_dir());
+    io::refuse_file_as_folder("--models", &models, "<layout>/<agent>/seedK.json, …")?;
+    let grid = grid_of(&args, &scenario)?;
     let mut groups = grid.groups();
     let all = groups.len();
     if let Some(shard) = args.shard {
@@ -114,10 +107,6 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         grid.seeds,
         looks.sizes.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", "),
     );
-    let models = args
-        .models
-        .clone()
-        .unwrap_or_else(|| scenario.default_models_dir());
     if args.train_missing {
         make_missing_inputs(
             &scenario,
@@ -180,6 +169,35 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     )
 }
 
+/// The scenario's grid narrowed and set by the flags.
+fn grid_of(args: &SweepArgs, scenario: &crate::scenario::Scenario) -> anyhow::Result<Grid> {
+    let mut grid = Grid::from_scenario(
+        scenario,
+        args.layouts.as_deref(),
+        args.variants.as_deref(),
+        args.agents.as_deref(),
+    )?;
+    if let Some(seeds) = args.train_seeds {
+        crate::limits::check_flag(
+            "--train-seeds",
+            seeds,
+            1,
+            crate::limits::MAX_POLICY_SEEDS as u64,
+        )?;
+        grid.seeds = seeds;
+    }
+    if let Some(budget) = args.train_budget {
+        grid.set_training_budget(budget, scenario)
+            .map_err(|why| anyhow::anyhow!("--train-budget {budget}: {why}"))?;
+        if !args.train_missing {
+            eprintln!(
+                "warning: --train-budget {budget} without --train-missing trains nothing: it only sets the schedule the seeds found are checked against; the report gives the env steps each seed records"
+            );
+        }
+    }
+    Ok(grid)
+}
+
 #[derive(clap::Args)]
 pub struct ReportArgs {
     /// A sweep output folder (holding results.sqlite).
@@ -209,11 +227,18 @@ struct ReportFlags {
 
 impl ReportFlags {
     /// The study `--beside` names, read before any work so that a wrong
-    /// folder is refused at once.
-    fn beside_study(&self) -> anyhow::Result<Option<BesideStudy>> {
+    /// folder is refused at once; the report's own store (`own`, however
+    /// spelled) would set every answer beside itself.
+    fn beside_study(&self, own: &Path) -> anyhow::Result<Option<BesideStudy>> {
         let Some(dir) = &self.beside else {
             return Ok(None);
         };
+        anyhow::ensure!(
+            !io::same_place(&store_path(dir), &store_path(own)),
+            "--beside {} is the report's own study ({}): name another sweep's output folder",
+            dir.display(),
+            own.display()
+        );
         let store = Store::open(&store_path(dir)).context("in --beside")?;
         Ok(Some(BesideStudy {
             label: dir.display().to_string(),
@@ -228,7 +253,7 @@ pub fn report(args: ReportArgs) -> anyhow::Result<()> {
     } else {
         IncompleteStore::Refuse
     };
-    let beside = args.report.beside_study()?;
+    let beside = args.report.beside_study(&args.dir)?;
     report_dir(
         &args.dir,
         &ReportOptions {
@@ -239,12 +264,15 @@ pub fn report(args: ReportArgs) -> anyhow::Result<()> {
     )
 }
 
-/// `FROM-TO`, two step numbers; their range is checked against the
-/// scenario when the report is written.
+/// `FROM-TO`, two step numbers from 1 with FROM ≤ TO; TO is checked
+/// against the scenario's shift before any work.
 fn parse_trace_steps(text: &str) -> Result<(usize, usize), String> {
     let parse = |s: &str| s.trim().parse::<usize>().ok();
     match text.split_once('-').map(|(a, b)| (parse(a), parse(b))) {
-        Some((Some(first), Some(last))) => Ok((first, last)),
+        Some((Some(first), Some(last))) if 1 <= first && first <= last => Ok((first, last)),
+        Some((Some(first), Some(last))) => Err(format!(
+            "`{text}`: the first step ({first}) must be at least 1 and at most the last ({last}), e.g. 1-120"
+        )),
         _ => Err(format!(
             "`{text}`: give the first and last decision step as FROM-TO, e.g. 1-120"
         )),
@@ -289,13 +317,15 @@ pub fn merge(args: MergeArgs) -> anyhow::Result<()> {
         .map(|s| ("shard", s.as_path()))
         .collect();
     io::refuse_output_among_inputs(("OUT", &target), &inputs)?;
+    io::refuse_file_as_folder("OUT", &args.out, "the merged store")?;
+    let new_folder = !args.out.exists();
+    let _held = lock_merge_target(&args.out)?;
     let partial = target.with_extension("sqlite.partial");
     if partial.exists() {
-        // Left by a merge that was killed: nothing else writes this name.
+        // Left by a merge that was killed: the lock keeps out a running one.
         std::fs::remove_file(&partial)
             .with_context(|| format!("removing {}", partial.display()))?;
     }
-    let new_folder = !args.out.exists();
     let result = merge_into(&args, &target, &partial, path_of);
     if result.is_err() {
         let _ = std::fs::remove_file(&partial);

@@ -56,6 +56,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let dir = args
         .out
         .unwrap_or_else(|| policy_dir(&scenario.default_models_dir(), &layout.name, agent));
+    crate::io::refuse_file_as_folder("--out", &dir, "the seeds' files")?;
     crate::io::check_writable(&dir.join("seed.json"))
         .with_context(|| format!("--out {}", dir.display()))?;
     // A finished seed counts only if it was trained on this facility with

@@ -390,7 +390,10 @@ pub fn parse_timestamp(text: &str) -> Result<(f64, TimeForm), String> {
         .map(PrimitiveDateTime::assume_utc)
     });
     dated
-        .map(|t| (t.unix_timestamp_nanos() as f64 / 1e9, TimeForm::Dated))
+        .map(|t| {
+            let seconds = t.unix_timestamp() as f64 + f64::from(t.nanosecond()) / 1e9;
+            (seconds, TimeForm::Dated)
+        })
         .ok_or_else(|| {
             format!("timestamp `{text}` is neither seconds, nor RFC 3339 (2026-03-02T06:00:00Z), nor YYYY-MM-DD HH:MM:SS")
         })

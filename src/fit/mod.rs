@@ -45,6 +45,7 @@ pub struct ContainerFacts {
     pub name: String,
     pub bale_size: f64,
     /// Ideal emptying volumes `[higher, lower]`.
+    #[serde(deserialize_with = "crate::scenario::two_peaks")]
     pub peaks: [f64; 2],
     #[serde(default)]
     pub capacity: Option<f64>,

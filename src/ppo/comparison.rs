@@ -2,7 +2,7 @@
 //! convergence: what `bunkerlab models` prints.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use super::artifacts::{policy_dir, PolicyMeta, TrainingSpec};
@@ -50,6 +50,9 @@ pub struct LayoutComparison {
     /// Learned agents whose seeds were trained with other settings than the
     /// scenario's, one sentence each.
     pub notes: Vec<String>,
+    /// The learned agents with no finished seed, and where they were
+    /// looked for: they are not in the table.
+    pub without_seeds: Vec<(LearnedAgent, PathBuf)>,
     curves: Vec<Convergence>,
     /// The rule-based agents' task return on the checkpoint episodes.
     references: Vec<(String, f64)>,
@@ -76,10 +79,11 @@ impl LayoutComparison {
             .collect();
         let mut curves = Vec::new();
         let mut notes = Vec::new();
+        let mut without_seeds = Vec::new();
         for agent in LearnedAgent::ALL {
             let spec = TrainingSpec::new(scenario, layout, &agent.schedule(scenario))?;
-            let statuses =
-                SeedStatuses::read_finished(&policy_dir(models, &layout.name, agent), &spec);
+            let dir = policy_dir(models, &layout.name, agent);
+            let statuses = SeedStatuses::read_finished(&dir, &spec);
             let stale = statuses.stale();
             for (seed, why) in statuses.damaged() {
                 notes.push(format!(
@@ -95,6 +99,7 @@ impl LayoutComparison {
             }
             let metas = statuses.into_finished();
             let Some(range) = rank_by_operation(&metas) else {
+                without_seeds.push((agent, dir));
                 continue;
             };
             if !stale.is_empty() {
@@ -136,6 +141,7 @@ impl LayoutComparison {
             episodes,
             rows,
             notes,
+            without_seeds,
             curves,
             references,
         })

@@ -135,8 +135,11 @@ pub struct TrainingConvergence {
     pub layout: String,
     pub agent: LearnedAgent,
     pub seeds: usize,
-    /// Env steps per seed (the most of any seed).
+    /// Env steps per seed (the most of any seed), as the seeds record them.
     pub env_steps: u64,
+    /// The fewest of any seed (absent in stores recorded before it was).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fewest_env_steps: Option<u64>,
     /// `None` with [`ConvergenceVerdict::NoCurve`].
     pub figures: Option<GainFigures>,
     pub verdict: ConvergenceVerdict,
@@ -162,8 +165,24 @@ impl TrainingConvergence {
             agent,
             seeds: metas.len(),
             env_steps: metas.iter().map(|m| m.env_steps).max().unwrap_or(0),
+            fewest_env_steps: metas.iter().map(|m| m.env_steps).min(),
             figures,
             verdict: ConvergenceVerdict::of(figures),
+        }
+    }
+}
+
+impl TrainingConvergence {
+    /// The fewest env steps any of the seeds was trained for.
+    pub fn fewest(&self) -> u64 {
+        self.fewest_env_steps.unwrap_or(self.env_steps)
+    }
+
+    /// The env steps per seed: one number, or the fewest to the most.
+    pub fn steps_text(&self) -> String {
+        match self.fewest() {
+            fewest if fewest == self.env_steps => fewest.to_string(),
+            fewest => format!("{fewest} to {}", self.env_steps),
         }
     }
 }

@@ -212,9 +212,6 @@ pub struct Analysis {
     pub completeness: Completeness,
     /// Policy seeds per learned agent and layout.
     pub policy_seeds: u64,
-    /// Env steps per seed when the policies were trained on a shorter
-    /// schedule than the scenario's (`sweep --train-budget`).
-    pub training_budget: Option<u64>,
     /// How the evaluated policies' training ended, per layout and agent.
     pub training: Vec<TrainingConvergence>,
 }
@@ -255,7 +252,6 @@ impl Analysis {
             episodes: episodes.len(),
             completeness,
             policy_seeds: grid.seeds,
-            training_budget: grid.training_budget,
             training: Vec::new(),
         }
     }

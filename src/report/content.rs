@@ -1,6 +1,8 @@
 //! What the report says, in order, independent of the output format: the
 //! Markdown, HTML and PDF exporters render the same elements.
 
+use std::collections::BTreeMap;
+
 use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::decision::{Looks, Target};
 use crate::ppo::convergence::LEVELLED_OFF_SHARE;
@@ -167,7 +169,26 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
         .into_iter()
         .filter(|&l| agents.iter().any(|a| a.learned() == Some(l)))
         .collect();
-    if let Some(budget) = analysis.training_budget.filter(|_| !learned.is_empty()) {
+    // What the seeds themselves record, not the flags of the sweep: a
+    // budget asked for without --train-missing trains nothing.
+    let shorter: Vec<String> = learned
+        .iter()
+        .flat_map(|&agent| {
+            let total = agent.schedule(scenario).total_budget();
+            let mut layouts: BTreeMap<String, Vec<&str>> = BTreeMap::new();
+            for t in analysis
+                .training
+                .iter()
+                .filter(|t| t.agent == agent && t.fewest() < total)
+            {
+                layouts.entry(t.steps_text()).or_default().push(&t.layout);
+            }
+            layouts.into_iter().map(move |(steps, layouts)| {
+                format!("{} {steps} on {}", agent.name(), layouts.join(", "))
+            })
+        })
+        .collect();
+    if !shorter.is_empty() {
         let scheduled: Vec<String> = learned
             .iter()
             .map(|agent| {
@@ -179,8 +200,9 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
             })
             .collect();
         lines.push(format!(
-            "Policies: trained on a shorter schedule than the scenario's, {budget} env steps per seed (the scenario's: {}); whether their returns had converged is under \"{}\"",
+            "Policies: trained for fewer env steps per seed than the scenario's schedule ({}), as the seeds record: {}; whether their returns had converged is under \"{}\"",
             join(scheduled),
+            shorter.join("; "),
             headings::TRAINING
         ));
     }

@@ -115,6 +115,16 @@ pub struct ReportOptions<'a> {
     pub beside: Option<&'a BesideStudy>,
 }
 
+/// The decision steps FROM-TO the traces show, within a shift of `steps`:
+/// `sweep` checks them before it runs anything, the report again.
+pub fn check_trace_steps((first, last): (usize, usize), steps: usize) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        1 <= first && first <= last && last <= steps,
+        "trace steps {first}-{last}: must lie within 1-{steps} (the scenario's episode.steps), first ≤ last"
+    );
+    Ok(())
+}
+
 /// Writes every report file into `dir` (created if needed): `report.md`,
 /// `report.html`, `cells.csv`, `summary.csv`, `summary.json`, the SVG charts
 /// and `report.pdf`. The same input gives byte-identical files. An incomplete
@@ -130,11 +140,8 @@ pub fn write_report(
 ) -> anyhow::Result<ReportSummary> {
     let scenario = &results.scenario;
     let steps = scenario.file.episode.steps;
-    if let Some((first, last)) = options.trace_steps {
-        anyhow::ensure!(
-            1 <= first && first <= last && last <= steps,
-            "trace steps {first}-{last}: must lie within 1-{steps} (the scenario's episode.steps), first ≤ last"
-        );
+    if let Some(trace_steps) = options.trace_steps {
+        check_trace_steps(trace_steps, steps)?;
     }
     let trace_steps = options.trace_steps.unwrap_or((1, steps));
     let analysis =

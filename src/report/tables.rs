@@ -478,7 +478,7 @@ pub(crate) fn training(training: &[TrainingConvergence]) -> Option<Table> {
                 t.layout.clone(),
                 t.agent.name().to_string(),
                 t.seeds.to_string(),
-                t.env_steps.to_string(),
+                t.steps_text(),
                 final_return,
                 gain,
                 t.verdict.text().to_string(),

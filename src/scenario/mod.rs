@@ -203,6 +203,14 @@ impl Scenario {
                 }),
             }
         }
+        if let Some(planner) = &checked.planner {
+            violations.extend(planner::unreachable_min_fill(
+                &source,
+                planner.min_fill,
+                &layouts,
+                roster_file.volume_unit.trim(),
+            ));
+        }
         let planner = match checked.planner {
             Some(planner) if violations.is_empty() => planner,
             _ => return Err(ScenarioError::Invalid(violations)),

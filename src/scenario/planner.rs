@@ -3,8 +3,9 @@
 //! scenario reads a rule and a reward phase, never the file's text.
 
 use super::schema::PlannerSettings;
-use super::validate::Checker;
+use super::validate::{Checker, Violation};
 use crate::agent_kind::BaselineKind;
+use crate::facility::Layout;
 use crate::limits;
 use crate::reward::RewardPhase;
 
@@ -73,6 +74,38 @@ pub(super) fn check_planner(c: &mut Checker, p: &PlannerSettings) -> Option<Chec
         overflow_penalty: p.overflow_penalty,
         safety_penalty: p.safety_penalty,
         collision_penalty: p.collision_penalty,
+    })
+}
+
+/// A `min_fill` at which some container of the layouts can never become a
+/// candidate (`min_fill` × its lower peak above its capacity): the planner
+/// would never empty it, and it would overflow every shift.
+pub(super) fn unreachable_min_fill(
+    file: &str,
+    min_fill: f64,
+    layouts: &[Layout],
+    unit: &str,
+) -> Option<Violation> {
+    let containers = || layouts.iter().flat_map(|l| &l.containers);
+    let never = containers().find(|k| min_fill * k.lo > k.capacity)?;
+    let most = containers()
+        .map(|k| k.capacity / k.lo)
+        .fold(f64::INFINITY, f64::min);
+    Some(Violation {
+        file: file.to_string(),
+        key: "planner.min_fill".to_string(),
+        // 1e308 in full would be 309 digits.
+        value: if min_fill < 1e6 {
+            min_fill.to_string()
+        } else {
+            format!("{min_fill:e}")
+        },
+        allowed: format!(
+            "the planner takes a container from min_fill × its lower peak on, and for {} (lower peak {} {unit}) that is past its capacity of {} {unit}: it would never be emptied and would overflow every shift; must be at most {most:.4} (the least capacity ÷ lower peak of the layouts' containers)",
+            never.name,
+            never.lo,
+            never.capacity
+        ),
     })
 }
 

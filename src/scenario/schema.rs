@@ -45,10 +45,23 @@ pub struct RosterContainer {
     /// Constant press seconds per emptying (conveyor transport).
     pub press_offset_s: f64,
     /// Ideal emptying volumes `[higher, lower]`.
+    #[serde(deserialize_with = "two_peaks")]
     pub peaks: [f64; 2],
     /// Overrides the roster-wide capacity.
     #[serde(default)]
     pub capacity: Option<f64>,
+}
+
+/// `peaks` as exactly two volumes: a fixed-size array alone would read
+/// the first two of a longer list and drop the rest without a word.
+pub fn two_peaks<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<[f64; 2], D::Error> {
+    let peaks = Vec::<f64>::deserialize(deserializer)?;
+    <[f64; 2]>::try_from(peaks.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "`peaks` holds {} values {peaks:?}: give two, [higher, lower]",
+            peaks.len()
+        ))
+    })
 }
 
 /// A study: which layouts, which dynamics, which rewards, which evaluation.

@@ -76,7 +76,18 @@ impl Grid {
     /// Trains the grid's policies with `budget` env steps per seed, if every
     /// learned agent's schedule can be shortened to it (why not, if not).
     pub fn set_training_budget(&mut self, budget: u64, scenario: &Scenario) -> Result<(), String> {
-        for agent in self.learned_agents() {
+        let learned = self.learned_agents();
+        if learned.is_empty() {
+            return Err(format!(
+                "the grid's agents ({}) include no learned one, so it would train nothing: leave it out",
+                self.agents
+                    .iter()
+                    .map(SweepAgent::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        for agent in learned {
             agent.schedule(scenario).shortened(budget, scenario)?;
         }
         self.training_budget = Some(budget);

@@ -107,11 +107,13 @@ pub fn how_to_make(input: &MissingInput, scenario: &Scenario, grid: &Grid) -> St
 /// `policies` (a sweep uses seeds `0..grid.seeds`) into their folder.
 pub fn train_command(policies: &PolicySeeds, scenario: &Scenario, grid: &Grid) -> String {
     format!(
-        "bunkerlab train{} --layout {} --agent {} --seeds 0..{} --out {}",
+        "bunkerlab train{} --layout {} --agent {} --seeds 0..{}{} --out {}",
         scenario.scenario_flag(),
         policies.layout,
         policies.agent.name(),
         grid.seeds,
+        grid.training_budget
+            .map_or(String::new(), |budget| format!(" --budget {budget}")),
         policies.dir.display()
     )
 }
@@ -146,6 +148,12 @@ mod tests {
         assert_eq!(
             how_to_make(&MissingInput::Policies(seeds(Vec::new())), &scenario, &grid),
             "  models/4b1p/ppo-cl seeds [1, 2]\n    make it with: bunkerlab train --layout 4b1p --agent ppo-cl --seeds 0..3 --out models/4b1p/ppo-cl"
+        );
+        let mut quick = grid.clone();
+        quick.set_training_budget(6144, &scenario).unwrap();
+        assert_eq!(
+            how_to_make(&MissingInput::Policies(seeds(Vec::new())), &scenario, &quick),
+            "  models/4b1p/ppo-cl seeds [1, 2]\n    make it with: bunkerlab train --layout 4b1p --agent ppo-cl --seeds 0..3 --budget 6144 --out models/4b1p/ppo-cl"
         );
         let refused = seeds(vec![(2, "damaged".into())]);
         assert_eq!(

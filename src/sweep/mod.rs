@@ -15,4 +15,4 @@ pub use record::{
     CellKey, EpisodeRecord, GroupKey, Stage, SweepResults, TraceContainer, TraceRecord,
 };
 pub use run::{run_sweep, SweepOptions, SweepOutcome};
-pub use store::{store_path, Store};
+pub use store::{lock_merge_target, store_path, Store};

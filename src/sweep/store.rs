@@ -60,6 +60,40 @@ fn lock(path: &Path, access: Access) -> anyhow::Result<std::fs::File> {
     }
 }
 
+/// Whether the SQLite database at `path` is in write-ahead mode (bytes 18
+/// and 19 of its header are 2) with no `-wal` file beside it, or an empty
+/// one: a run that has ended leaves none, having moved the log into the
+/// store, so a store that then cannot be read lacks what was in the log.
+fn wal_missing(path: &Path) -> bool {
+    use std::io::Read;
+    let mut header = [0u8; 20];
+    let in_wal_mode = std::fs::File::open(path)
+        .and_then(|mut file| file.read_exact(&mut header))
+        .is_ok()
+        && header.starts_with(b"SQLite format 3\0")
+        && header[18..20] == [2, 2];
+    let log = std::fs::metadata(format!("{}-wal", path.display()));
+    in_wal_mode && log.map_or(true, |log| log.len() == 0)
+}
+
+/// Holds a merge's target folder (made if needed) for one merge at a time:
+/// a second merge into it is refused while the first runs, instead of
+/// both writing the one temporary store.
+pub fn lock_merge_target(dir: &Path) -> anyhow::Result<std::fs::File> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let folder = std::fs::File::open(dir).with_context(|| format!("opening {}", dir.display()))?;
+    match folder.try_lock() {
+        Ok(()) => Ok(folder),
+        Err(std::fs::TryLockError::WouldBlock) => bail!(
+            "{} is in use by another run (a merge into it): wait for it to finish",
+            dir.display()
+        ),
+        Err(std::fs::TryLockError::Error(e)) => {
+            Err(e).with_context(|| format!("locking {}", dir.display()))
+        }
+    }
+}
+
 /// The episodes table's metric columns, one per metric named by its
 /// descriptor, in [`Metric::ALL`] order.
 fn metric_columns() -> String {
@@ -184,12 +218,25 @@ impl Store {
     }
 
     fn open_for(path: &Path, access: Access) -> anyhow::Result<Self> {
+        if let Some(folder) = path.parent().filter(|p| p.is_file()) {
+            bail!(
+                "{} is a file, not a sweep's output folder (one holding {STORE_FILE})",
+                folder.display()
+            );
+        }
+        ensure!(
+            !path.is_dir(),
+            "{} is a folder, not a result store: give the sweep's output folder that holds it",
+            path.display()
+        );
         ensure!(
             path.is_file(),
             "{}: no result store there (run `bunkerlab sweep` first)",
             path.display()
         );
         let lock = lock(path, access)?;
+        // Read before SQLite opens the store, which makes an empty log.
+        let log_missing = wal_missing(path);
         // Never created here: a missing store is the error above.
         let connection =
             Connection::open_with_flags(path, rusqlite::OpenFlags::SQLITE_OPEN_READ_WRITE)
@@ -199,9 +246,17 @@ impl Store {
             path: path.to_path_buf(),
             _lock: lock,
         };
-        store
-            .meta("scenario_hash")
-            .with_context(|| format!("{}: not a bunkerlab result store", path.display()))?;
+        if let Err(error) = store.meta("scenario_hash") {
+            if log_missing {
+                bail!(
+                    "{}: the store is incomplete: it was written in write-ahead mode and its log {}-wal, which holds what the run last wrote, is missing (a store copied while its run was going, or without its -wal file); copy the store with its -wal file, or after its run has ended",
+                    path.display(),
+                    path.display()
+                );
+            }
+            return Err(error)
+                .with_context(|| format!("{}: not a bunkerlab result store", path.display()));
+        }
         let format = store.meta("store_format").unwrap_or_else(|_| "1".into());
         ensure!(
             format == STORE_FORMAT,

@@ -203,10 +203,7 @@ fn studies_without_a_common_size_or_a_readable_complete_store_are_refused() {
         bunkerlab(out_dir.path(), &["compare", &study(&small), "--out", "cmp"]),
         "nothing to compare",
     );
-    assert!(
-        !cmp.join("compare.md").exists(),
-        "a refused comparison wrote files"
-    );
+    assert!(!cmp.exists(), "a refused comparison left its --out folder");
 
     let garbage = out_dir.path().join("garbage");
     std::fs::create_dir(&garbage).unwrap();
@@ -258,8 +255,5 @@ fn studies_without_a_common_size_or_a_readable_complete_store_are_refused() {
         ),
         "holds part of its grid",
     );
-    assert!(
-        !cmp.join("compare.md").exists(),
-        "a refused comparison wrote files"
-    );
+    assert!(!cmp.exists(), "a refused comparison left its --out folder");
 }

@@ -722,3 +722,306 @@ fn no_command_writes_over_its_inputs_or_compares_a_study_with_itself() {
         "is the same place as shard",
     );
 }
+
+/// A scenario of one layout (7b1p) and 2 policy seeds whose sweep takes
+/// about a second, in `s.toml` of the folder.
+fn quick_study() -> tempfile::TempDir {
+    scenario_dir(&[
+        ("name = \"paper\"", "name = \"quick\""),
+        (
+            "layouts = [\"7b1p\", \"8b1p\", \"9b1p\", \"10b1p\", \"11b1p\", \"12b1p\"]",
+            "layouts = [\"7b1p\"]",
+        ),
+        ("policy_seeds = 15", "policy_seeds = 2"),
+        ("rollouts = 5 ", "rollouts = 2 "),
+        ("first_look = 75 ", "first_look = 10 "),
+        ("max_episodes = 2000 ", "max_episodes = 20 "),
+    ])
+}
+
+/// What a report says about the policies comes from the seeds' own
+/// records: `--train-budget` without `--train-missing` trains nothing, so
+/// the report of the committed seeds says nothing of a shorter schedule
+/// (and `report` does not either), while seeds trained shorter are named
+/// with the env steps they record. A budget for a grid without a learned
+/// agent is refused.
+#[test]
+fn a_report_says_what_the_seeds_record_not_what_the_flags_asked() {
+    let study = quick_study();
+    let here = study.path();
+    let models = repo("models");
+    let models = models.to_str().unwrap();
+    let sweep = |models: &str, out: &str, extra: &[&str]| {
+        let args = [
+            &[
+                "sweep", "s.toml", "--agents", "ppo-cl", "--models", models, "--out", out,
+            ][..],
+            extra,
+        ]
+        .concat();
+        let run = bunkerlab(here, &args);
+        let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
+        assert!(run.status.success(), "{stderr}");
+        let report = std::fs::read_to_string(here.join(out).join("report.md")).unwrap();
+        (stderr, report)
+    };
+    let (stderr, report) = sweep(models, "asked", &["--train-budget", "6144"]);
+    assert!(
+        stderr.contains("warning: --train-budget 6144 without --train-missing trains nothing"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("--seeds 0..2 --budget 6144 --out"),
+        "{stderr}"
+    );
+    for report in [report, {
+        assert!(bunkerlab(here, &["report", "asked"]).status.success());
+        std::fs::read_to_string(here.join("asked/report.md")).unwrap()
+    }] {
+        assert!(
+            !report.contains("6144") && !report.contains("Policies: trained for fewer"),
+            "{report}"
+        );
+        assert!(
+            report.contains("| 7b1p | ppo-cl | 2 | 12001280 |"),
+            "{report}"
+        );
+    }
+
+    let trained = bunkerlab(
+        here,
+        &[
+            "train",
+            "--scenario",
+            "s.toml",
+            "--layout",
+            "7b1p",
+            "--agent",
+            "ppo-cl",
+            "--seeds",
+            "0..2",
+            "--budget",
+            "6144",
+            "--out",
+            "short/7b1p/ppo-cl",
+        ],
+    );
+    assert!(
+        trained.status.success(),
+        "{}",
+        String::from_utf8_lossy(&trained.stderr)
+    );
+    let (_, report) = sweep("short", "short-run", &[]);
+    assert!(
+        report.contains("Policies: trained for fewer env steps per seed than the scenario's schedule (ppo-cl 12000000), as the seeds record: ppo-cl 8192 on 7b1p;"),
+        "{report}"
+    );
+
+    refused(
+        bunkerlab(
+            here,
+            &[
+                "sweep",
+                "s.toml",
+                "--agents",
+                "greedy-dual",
+                "--train-budget",
+                "0",
+                "--out",
+                "rule",
+            ],
+        ),
+        "--train-budget 0: the grid's agents (greedy-dual) include no learned one",
+    );
+    assert!(!here.join("rule").exists(), "refused before any work");
+}
+
+/// Settings in range that cannot work are refused by the checker, and
+/// `models` says when it found no model at all.
+#[test]
+fn settings_that_cannot_work_are_refused_and_no_models_is_said() {
+    let study = quick_study();
+    let here = study.path();
+    let scenario = std::fs::read_to_string(here.join("s.toml")).unwrap();
+    for (min_fill, refusal) in [
+        ("1e308", Some("m.toml: `planner.min_fill` = 1e308: the planner takes a container from min_fill × its lower peak on, and for C1-20 (lower peak 13.36 volume units) that is past its capacity of 40 volume units")),
+        ("2.3", Some("`planner.min_fill` = 2.3: ")),
+        ("2.2", None),
+    ] {
+        let text = scenario.replacen("min_fill = 0.75", &format!("min_fill = {min_fill}"), 1);
+        std::fs::write(here.join("m.toml"), text).unwrap();
+        let out = bunkerlab(here, &["validate", "m.toml"]);
+        match refusal {
+            Some(expected) => {
+                refused(out, expected);
+                let again = bunkerlab(here, &["validate", "m.toml"]);
+                assert!(
+                    String::from_utf8_lossy(&again.stderr)
+                        .contains("must be at most 2.2624 (the least capacity ÷ lower peak of the layouts' containers)")
+                );
+            }
+            None => assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr)),
+        }
+    }
+
+    let roster = std::fs::read_to_string(here.join("roster.toml")).unwrap();
+    std::fs::write(
+        here.join("roster.toml"),
+        roster.replacen("peaks = [26.71, 13.36]", "peaks = [26.71, 13.36, 5.0]", 1),
+    )
+    .unwrap();
+    refused(
+        bunkerlab(here, &["validate", "s.toml"]),
+        "`peaks` holds 3 values [26.71, 13.36, 5.0]: give two, [higher, lower]",
+    );
+    let error =
+        String::from_utf8_lossy(&bunkerlab(here, &["validate", "s.toml"]).stderr).into_owned();
+    let line = roster
+        .lines()
+        .position(|l| l.starts_with("peaks = [26.71, 13.36]"))
+        .unwrap()
+        + 1;
+    assert!(error.contains(&format!("roster.toml:{line}:")), "{error}");
+    std::fs::write(here.join("roster.toml"), roster).unwrap();
+
+    std::fs::create_dir(here.join("none")).unwrap();
+    let out = bunkerlab(
+        here,
+        &["models", "--scenario", "s.toml", "--models", "none"],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains(
+            "warning: none: found no trained seeds of any learned agent for the layouts of s.toml"
+        ) && stderr.contains("the tables show the rule-based agents only"),
+        "{stderr}"
+    );
+    let models = repo("models");
+    let out = bunkerlab(
+        here,
+        &[
+            "models",
+            "--scenario",
+            "s.toml",
+            "--models",
+            models.to_str().unwrap(),
+        ],
+    );
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("found no trained seeds"));
+}
+
+/// Refusals that name the real problem: a file given as a folder, a
+/// `--beside` that is the report's own study, trace steps out of order or
+/// past the shift (before any work), a store without its write-ahead log,
+/// a merge into a folder another merge holds, and a refused comparison
+/// that leaves no folder behind.
+#[test]
+fn weak_messages_name_the_real_problem() {
+    let study = quick_study();
+    let here = study.path();
+    let sweep = |out: &str, extra: &[&str]| {
+        let args = [
+            &[
+                "sweep",
+                "s.toml",
+                "--agents",
+                "greedy-dual,greedy-high",
+                "--out",
+                out,
+            ][..],
+            extra,
+        ]
+        .concat();
+        bunkerlab(here, &args)
+    };
+    assert!(sweep("st", &[]).status.success());
+    std::fs::write(here.join("a-file"), "x").unwrap();
+    refused(
+        bunkerlab(here, &["report", "a-file"]),
+        "a-file is a file, not a sweep's output folder (one holding results.sqlite)",
+    );
+    refused(
+        sweep("elsewhere", &["--models", "a-file"]),
+        "--models a-file is a file: it names a folder",
+    );
+    refused(
+        sweep("a-file", &[]),
+        "--out a-file is a file: it names a folder",
+    );
+    refused(
+        bunkerlab(here, &["report", "st", "--beside", "./st/"]),
+        "--beside ./st/ is the report's own study (st)",
+    );
+
+    for (steps, expected) in [
+        (
+            "10-5",
+            "the first step (10) must be at least 1 and at most the last (5)",
+        ),
+        ("0-5", "the first step (0) must be at least 1"),
+        (
+            "1-601",
+            "in --trace-steps: trace steps 1-601: must lie within 1-600",
+        ),
+    ] {
+        let out = sweep("traced", &["--trace-steps", steps]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains(expected), "{steps}: {stderr}");
+        assert!(
+            !here.join("traced").exists(),
+            "{steps}: refused before any work"
+        );
+    }
+
+    // A store whose run is still going has its tables in the log only.
+    let scenario = Scenario::load(&here.join("s.toml")).unwrap();
+    let grid = Grid::from_scenario(&scenario, None, None, Some("greedy-dual")).unwrap();
+    let open = Store::create(&store_path(&here.join("running")), &scenario, &grid).unwrap();
+    std::fs::create_dir(here.join("copied")).unwrap();
+    std::fs::copy(
+        store_path(&here.join("running")),
+        store_path(&here.join("copied")),
+    )
+    .unwrap();
+    drop(open);
+    refused(
+        bunkerlab(here, &["report", "copied"]),
+        "copied/results.sqlite: the store is incomplete: it was written in write-ahead mode and its log copied/results.sqlite-wal",
+    );
+
+    for shard in ["0/2", "1/2"] {
+        let out = format!("shard{}", &shard[..1]);
+        assert!(sweep(&out, &["--shard", shard]).status.success());
+    }
+    let held = bunkerlab::sweep::lock_merge_target(&here.join("merged")).unwrap();
+    refused(
+        bunkerlab(here, &["merge", "merged", "shard0", "shard1"]),
+        "merged is in use by another run (a merge into it): wait for it to finish",
+    );
+    drop(held);
+    assert!(bunkerlab(here, &["merge", "merged", "shard0", "shard1"])
+        .status
+        .success());
+
+    refused(
+        bunkerlab(here, &["compare", "st", "shard0", "--out", "cmp"]),
+        "the store holds part of its grid",
+    );
+    assert!(
+        !here.join("cmp").exists(),
+        "a refused compare leaves no folder"
+    );
+    let store = store_path(&here.join("st"));
+    std::fs::create_dir(here.join("linked")).unwrap();
+    std::fs::hard_link(&store, store_path(&here.join("linked"))).unwrap();
+    refused(
+        bunkerlab(here, &["compare", "st", "linked", "--out", "cmp"]),
+        "st and linked are the same study",
+    );
+    assert!(
+        !here.join("cmp").exists(),
+        "a refused compare leaves no folder"
+    );
+}
