@@ -290,4 +290,16 @@ fn broken_plant_facts_are_refused_with_every_rule_they_break() {
             && error.contains("plant.toml: `container[1].peaks`"),
         "{error}"
     );
+    std::fs::write(
+        &facts,
+        text.replacen("peaks = [26.52, 17.68]", "peaks = [26.52, 17.68, 3.0]", 1),
+    )
+    .unwrap();
+    let error = format!("{:#}", fit_roster(&inputs(dir.path())).unwrap_err());
+    assert!(
+        error.contains("plant.toml:")
+            && error
+                .contains("`peaks` holds 3 values [26.52, 17.68, 3.0]: give two, [higher, lower]"),
+        "{error}"
+    );
 }
