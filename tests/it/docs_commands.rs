@@ -360,8 +360,11 @@ fn every_bunkerlab_command_of_the_slurm_scripts_parses() {
 
 /// The README's first command, run twice in a scratch folder that sees the
 /// repository's scenarios and models: the second run resumes the store of
-/// the first and says so.
+/// the first and says so. It is the whole default study (minutes on two
+/// cores), so `cargo test` leaves it out and `.ci/run` runs it after the
+/// suite (README, "Two commands").
 #[test]
+#[ignore = "the whole default study: .ci/run runs it with --ignored"]
 fn the_readme_main_command_succeeds_twice_in_a_row() {
     let main = documented()
         .into_iter()
