@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Makes reports/planner-sensitivity/: does more planning keep helping? The
 # planner on 12b1p at rollouts K x horizon H in {4, 16, 64} x {30, 60, 120},
-# each a sweep of the paper study (its 75 tuning shifts, then evaluation
+# each a sweep of the paper study (its 10 tuning shifts, then evaluation
 # shifts up to 300: the same shifts for every K, H), compared against the
 # default K = 16, H = 30 shift for shift.
 # Usage: scripts/planner-sensitivity.sh [BUNKERLAB_BINARY]

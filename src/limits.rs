@@ -24,7 +24,7 @@ pub const MAX_THETAS: usize = 64;
 pub const MAX_STEPS: usize = 100_000;
 /// Trained seeds per layout and agent, `evaluation.policy_seeds` [15] and `train --seeds`.
 pub const MAX_POLICY_SEEDS: usize = 1_000;
-/// Common tuning shifts, `evaluation.rollouts` [10] and `sweep.race_budget` [320].
+/// Common tuning shifts, `evaluation.rollouts` [10] and `sweep.race_budget` [640].
 pub const MAX_ROLLOUTS: usize = 10_000;
 /// Rollouts per candidate action of the Monte Carlo planner, `planner.rollouts` [16].
 pub const MAX_PLANNER_ROLLOUTS: usize = 4_096;

@@ -770,7 +770,7 @@ fn default_sweep_variants() -> Vec<String> {
     vec!["nominal".to_string()]
 }
 fn default_race_budget() -> usize {
-    320
+    640
 }
 fn default_bootstrap_resamples() -> usize {
     2000

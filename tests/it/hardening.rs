@@ -586,7 +586,7 @@ fn small_store() -> &'static (tempfile::TempDir, Vec<u8>) {
             ),
             ("policy_seeds = 15", "policy_seeds = 2"),
             ("rollouts = 10 ", "rollouts = 2 "),
-            ("race_budget = 320", "race_budget = 8"),
+            ("race_budget = 640", "race_budget = 8"),
             ("first_look = 75 ", "first_look = 10 "),
             ("max_episodes = 2000 ", "max_episodes = 20 "),
         ]);
@@ -735,7 +735,7 @@ fn quick_study() -> tempfile::TempDir {
         ),
         ("policy_seeds = 15", "policy_seeds = 2"),
         ("rollouts = 10 ", "rollouts = 2 "),
-        ("race_budget = 320", "race_budget = 8"),
+        ("race_budget = 640", "race_budget = 8"),
         ("first_look = 75 ", "first_look = 10 "),
         ("max_episodes = 2000 ", "max_episodes = 20 "),
     ])

@@ -71,7 +71,7 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
         ),
         ("rollouts = 10", "rollouts = 0", &["evaluation.rollouts"]),
         (
-            "race_budget = 320",
+            "race_budget = 640",
             "race_budget = 5",
             &["sweep.race_budget"],
         ),
