@@ -143,11 +143,18 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
         format!("Layouts: {}", join(layouts)),
         format!("Agents: {}", join(agents.iter().map(SweepAgent::to_string))),
         format!(
-            "Tuning: {} policy seeds × {} shifts per configuration; θ grid {}; θ* and the deployed seed {}",
+            "Tuning: every θ and policy seed ({} seeds) on the same {} shifts; θ grid {}; {}",
             analysis.policy_seeds,
             file.evaluation.rollouts,
             join(file.collision.theta_grid.iter().map(|t| format::theta(*t))),
-            criterion_text(file.sweep.theta_star),
+            match file.sweep.theta_star {
+                ThetaCriterion::Targets => format!(
+                    "θ* chosen to {}; the deployed seed (a rule's θ under the override) by a race on up to {} common tuning shifts, risk before volume",
+                    criterion_text(ThetaCriterion::Targets),
+                    file.sweep.race_budget
+                ),
+                other => format!("θ* and the deployed seed chosen to {}", criterion_text(other)),
+            },
         ),
         format!(
             "Evaluation: fresh shifts of {} h ({} steps of {} s), looks after {} shifts, {:.2}% intervals at each look; volumes in {}",
