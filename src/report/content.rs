@@ -12,7 +12,7 @@ use crate::report::charts::{Chart, VariantCharts};
 use crate::report::format;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
 use crate::report::wording::describe_target;
-use crate::scenario::{RateInterval, Scenario, ThetaCriterion};
+use crate::scenario::{RateInterval, Scenario, ScenarioFile, ThetaCriterion};
 use crate::sim::hours;
 use crate::stats::CONFIDENCE_LEVEL;
 use crate::sweep::Answer;
@@ -142,20 +142,7 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
         ),
         format!("Layouts: {}", join(layouts)),
         format!("Agents: {}", join(agents.iter().map(SweepAgent::to_string))),
-        format!(
-            "Tuning: every θ and policy seed ({} seeds) on the same {} shifts; θ grid {}; {}",
-            analysis.policy_seeds,
-            file.evaluation.rollouts,
-            join(file.collision.theta_grid.iter().map(|t| format::theta(*t))),
-            match file.sweep.theta_star {
-                ThetaCriterion::Targets => format!(
-                    "θ* chosen to {}; the deployed seed (a rule's θ under the override) by a race on up to {} common tuning shifts, risk before volume",
-                    criterion_text(ThetaCriterion::Targets),
-                    file.sweep.race_budget
-                ),
-                other => format!("θ* and the deployed seed chosen to {}", criterion_text(other)),
-            },
-        ),
+        tuning_line(file, analysis.policy_seeds),
         format!(
             "Evaluation: fresh shifts of {} h ({} steps of {} s), looks after {} shifts, {:.2}% intervals at each look; volumes in {}",
             format::number(hours(file.episode.steps as f64, file.episode.dt), 2),
@@ -228,6 +215,23 @@ fn overview(scenario: &Scenario, analysis: &Analysis) -> Vec<String> {
         ));
     }
     lines
+}
+
+/// How θ\* and the deployed seed were chosen on the common tuning shifts.
+fn tuning_line(file: &ScenarioFile, policy_seeds: u64) -> String {
+    format!(
+        "Tuning: every θ and policy seed ({policy_seeds} seeds) on the same {} shifts; θ grid {}; {}",
+        file.evaluation.rollouts,
+        join(file.collision.theta_grid.iter().map(|t| format::theta(*t))),
+        match file.sweep.theta_star {
+            ThetaCriterion::Targets => format!(
+                "θ* chosen to {}; the deployed seed (a rule's θ under the override) by a race on up to {} common tuning shifts, risk before volume",
+                criterion_text(ThetaCriterion::Targets),
+                file.sweep.race_budget
+            ),
+            other => format!("θ* and the deployed seed chosen to {}", criterion_text(other)),
+        }
+    )
 }
 
 fn rate_text(rate: RateInterval) -> &'static str {
