@@ -38,7 +38,8 @@ pub enum Exit {
     /// Its interval lies beyond the target's limit while another candidate's does not.
     FailsTarget { target: Target },
     /// The leader is lower on `metric` (paired interval of the difference
-    /// above 0) and no lower on any risk figure.
+    /// above 0), no lower on any risk figure, and the candidate does not
+    /// meet `metric`'s target with margin.
     Riskier { than: usize, metric: Metric },
     /// Both meet every target with margin and the other processes more
     /// volume (paired interval below 0).
@@ -198,6 +199,14 @@ impl Judged {
         self.assessment.verdict == Verdict::Pass
     }
 
+    /// Whether the target on `metric` is met by the whole interval.
+    fn meets_with_margin(&self, metric: Metric) -> bool {
+        self.assessment
+            .checks
+            .iter()
+            .any(|c| c.target.metric() == metric && c.verdict == Verdict::Pass)
+    }
+
     /// Lower first: the lower overflow, then safety, then collision estimate.
     fn risk_order(&self, other: &Judged) -> Ordering {
         RISK.iter()
@@ -335,7 +344,12 @@ impl Standing {
             }
             let intervals = RISK.map(|m| (m, compare(m, leader, j.candidate)));
             let lower_somewhere = intervals.iter().any(|(_, ci)| ci.hi < 0.0);
-            let higher = intervals.iter().find(|(_, ci)| ci.lo > 0.0);
+            // More risk counts only where the candidate does not already
+            // meet that figure's target with margin: a few more collision
+            // steps far under their limit is no reason to leave.
+            let higher = intervals
+                .iter()
+                .find(|(m, ci)| ci.lo > 0.0 && !j.meets_with_margin(*m));
             if let (Some(&(metric, _)), false) = (higher, lower_somewhere) {
                 exits.push((
                     j.candidate,
