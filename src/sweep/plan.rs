@@ -344,22 +344,41 @@ impl GroupStatus {
         group: &GroupKey,
         records: &[&EpisodeRecord],
     ) -> GroupStatus {
+        GroupStatus::after(scenario, grid, group, records, None)
+    }
+
+    /// As [`GroupStatus::new`], with the choice an earlier status of the
+    /// same group made, if any: once chosen, only evaluation cells are
+    /// added, so the choice stands and its race need not be replayed (a
+    /// replay bootstraps every round again).
+    pub fn after(
+        scenario: &Scenario,
+        grid: &Grid,
+        group: &GroupKey,
+        records: &[&EpisodeRecord],
+        chosen: Option<&Choice>,
+    ) -> GroupStatus {
         let finished: BTreeSet<String> = records.iter().map(|r| r.cell.id()).collect();
-        let missing: Vec<CellKey> = tuning_cells(grid, group)
-            .into_iter()
-            .filter(|c| !finished.contains(&c.id()))
-            .collect();
-        if !missing.is_empty() {
-            return GroupStatus::Tuning { missing };
-        }
-        let choice = match choose(scenario, group, records) {
-            Choosing::Chosen(choice) => choice,
-            Choosing::Racing(cells) => {
-                let missing = cells
+        let choice = match chosen {
+            Some(choice) => choice.clone(),
+            None => {
+                let missing: Vec<CellKey> = tuning_cells(grid, group)
                     .into_iter()
                     .filter(|c| !finished.contains(&c.id()))
                     .collect();
-                return GroupStatus::Racing { missing };
+                if !missing.is_empty() {
+                    return GroupStatus::Tuning { missing };
+                }
+                match choose(scenario, group, records) {
+                    Choosing::Chosen(choice) => choice,
+                    Choosing::Racing(cells) => {
+                        let missing = cells
+                            .into_iter()
+                            .filter(|c| !finished.contains(&c.id()))
+                            .collect();
+                        return GroupStatus::Racing { missing };
+                    }
+                }
             }
         };
         let looks = Looks::new(&scenario.file.sizing);
@@ -388,6 +407,14 @@ impl GroupStatus {
             choice,
             answers,
             pending,
+        }
+    }
+
+    /// What the tuning shifts chose, once they have.
+    pub fn choice(&self) -> Option<&Choice> {
+        match self {
+            GroupStatus::Evaluating { choice, .. } => Some(choice),
+            GroupStatus::Tuning { .. } | GroupStatus::Racing { .. } => None,
         }
     }
 

@@ -13,7 +13,7 @@ use indicatif::ProgressBar;
 use rayon::prelude::*;
 
 use super::grid::Grid;
-use super::plan::{cell_shifts, stage_root_seed, Answer, GroupStatus};
+use super::plan::{cell_shifts, stage_root_seed, Answer, Choice, GroupStatus};
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage, TraceContainer, TraceRecord};
 use super::store::{store_path, Store};
 use crate::agent::{self, Override, OverrideSettings, Policy, PolicySpec, PpoPolicy};
@@ -266,7 +266,7 @@ pub fn run_sweep(
     };
     let mut ran = 0;
     // A group with nothing left to run stays so: its records do not change.
-    let mut open = groups;
+    let mut open: Vec<OpenGroup> = groups.into_iter().map(|g| (g, None)).collect();
     for round in 0.. {
         let (still_open, pending) = next_round(scenario, grid, open, &records);
         open = still_open;
@@ -332,29 +332,31 @@ fn variant_configs(
         .collect()
 }
 
-/// The groups of `open` that have cells left to run after `records`, and
-/// those cells.
+/// A group with cells still to run, and its choice once made.
+type OpenGroup = (GroupKey, Option<Choice>);
+
+/// The groups of `open` (each with its choice, once made) that have cells
+/// left to run after `records`, and those cells.
 fn next_round(
     scenario: &Scenario,
     grid: &Grid,
-    open: Vec<GroupKey>,
+    open: Vec<OpenGroup>,
     records: &RecordsByGroup,
-) -> (Vec<GroupKey>, Vec<CellKey>) {
-    let next: Vec<(GroupKey, Vec<CellKey>)> = open
+) -> (Vec<OpenGroup>, Vec<CellKey>) {
+    let next: Vec<(OpenGroup, Vec<CellKey>)> = open
         .into_par_iter()
-        .map(|group| {
+        .map(|(group, chosen)| {
             let stored: Vec<&EpisodeRecord> = records
                 .get(&group)
                 .map_or(Vec::new(), |r| r.iter().collect());
-            let cells = GroupStatus::new(scenario, grid, &group, &stored)
-                .next_cells()
-                .to_vec();
-            (group, cells)
+            let status = GroupStatus::after(scenario, grid, &group, &stored, chosen.as_ref());
+            let cells = status.next_cells().to_vec();
+            ((group, status.choice().cloned()), cells)
         })
         .filter(|(_, cells)| !cells.is_empty())
         .collect();
     let pending = next.iter().flat_map(|(_, c)| c.clone()).collect();
-    (next.into_iter().map(|(group, _)| group).collect(), pending)
+    (next.into_iter().map(|(open, _)| open).collect(), pending)
 }
 
 /// The progress label of a round: the tuning round, or the evaluation's
