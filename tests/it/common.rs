@@ -160,6 +160,24 @@ pub fn ok(out: Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout)
 }
 
+/// `report STORE` in `dir`, of a store holding part of its grid, is
+/// refused with the advice to finish it or pass `--incomplete`, and
+/// writes no report.
+pub fn partial_report_is_refused(dir: &Path, store: &str) {
+    let refused = bunkerlab_in(dir, &["report", store]);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success()
+            && err.contains("holds part of its grid")
+            && err.contains("--incomplete"),
+        "{err}"
+    );
+    assert!(
+        !dir.join(store).join("report.md").exists(),
+        "a refused report writes nothing"
+    );
+}
+
 /// Every row of the result store in a sweep folder, as text.
 pub fn dump(dir: &Path) -> Vec<String> {
     bunkerlab::sweep::Store::open(&bunkerlab::sweep::store_path(dir))

@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 
 use bunkerlab::sweep::store_path;
 
-use crate::common::{bunkerlab_in, dump, ok, repo, study_dir};
+use crate::common::{bunkerlab_in, dump, ok, partial_report_is_refused, repo, study_dir};
 
 /// The daemons and client commands the cluster needs.
 const PROGRAMS: [&str; 8] = [
@@ -674,18 +674,7 @@ fn a_cancelled_shard_leaves_an_incomplete_store_until_it_is_rerun(
         log.contains("warning: faulty/results.sqlite: incomplete"),
         "{log}"
     );
-    let refused = bunkerlab_in(here, &["report", "faulty"]);
-    let err = String::from_utf8_lossy(&refused.stderr);
-    assert!(
-        !refused.status.success()
-            && err.contains("holds part of its grid")
-            && err.contains("--incomplete"),
-        "{err}"
-    );
-    assert!(
-        !here.join("faulty/report.md").exists(),
-        "a refused report writes nothing"
-    );
+    partial_report_is_refused(here, "faulty");
 
     let merge = submit(
         cluster,

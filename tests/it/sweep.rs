@@ -11,7 +11,7 @@ use bunkerlab::sweep::plan::tuning_cells;
 use bunkerlab::sweep::{store_path, CellKey, Grid, GroupKey, Shard, Stage, Store};
 
 use crate::common::bunkerlab_in as bunkerlab;
-use crate::common::{dump, ok, small_scenario, study_dir};
+use crate::common::{dump, ok, partial_report_is_refused, small_scenario, study_dir};
 
 #[test]
 fn grid_expansion_counts_every_group_and_tuning_cell() {
@@ -315,18 +315,7 @@ fn shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir: &P
         ));
     }
     // A single shard is refused, and reported only when asked, flagged as incomplete.
-    let refused = bunkerlab(dir, &["report", "shard0"]);
-    let err = String::from_utf8_lossy(&refused.stderr);
-    assert!(
-        !refused.status.success()
-            && err.contains("holds part of its grid")
-            && err.contains("--incomplete"),
-        "{err}"
-    );
-    assert!(
-        !dir.join("shard0/report.md").exists(),
-        "a refused report writes nothing"
-    );
+    partial_report_is_refused(dir, "shard0");
     let shard_report = ok(bunkerlab(dir, &["report", "shard0", "--incomplete"]));
     assert!(
         shard_report.contains("Store incomplete: ") && shard_report.contains("undecided"),
