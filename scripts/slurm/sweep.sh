@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Submits a sharded sweep to Slurm: an array whose task K runs shard K/N
 # into OUT/shards/shard-K (sweep-shard.sbatch), then one job, once every
-# task has succeeded, that merges the shards into OUT and writes the report
-# there (sweep-merge.sbatch). Prints the merge job's id on stdout, so that
-# other jobs can wait for it.
+# task has succeeded, that merges the shards into OUT, grows the studied
+# range there and writes the report (sweep-merge.sbatch). Prints the merge
+# job's id on stdout, so that other jobs can wait for it.
 #
 # Usage: scripts/slurm/sweep.sh SCENARIO OUT SHARDS [SWEEP FLAGS...]
 #   e.g. scripts/slurm/sweep.sh scenarios/paper.toml reports/paper-full 8 --variants all
@@ -38,7 +38,8 @@ array=${array%%;*}
 # A failed or cancelled shard can never satisfy afterok: the merge is then
 # cancelled instead of left pending.
 merge=$(sbatch --parsable --dependency="afterok:$array" --kill-on-invalid-dep=yes \
-  --output="$out/logs/%x-%j.out" "$here/sweep-merge.sbatch" "$out")
+  --cpus-per-task="${CPUS:-2}" --output="$out/logs/%x-%j.out" \
+  "$here/sweep-merge.sbatch" "$scenario" "$out" "$@")
 merge=${merge%%;*}
 echo "$out: shards in job $array, merge and report in job $merge once every shard succeeded" >&2
 echo "$merge"

@@ -8,7 +8,7 @@ use super::train::TrainingBars;
 use crate::decision::Looks;
 use crate::io;
 use crate::report::{check_trace_steps, write_report, BesideStudy, IncompleteStore, ReportOptions};
-use crate::sweep::make::{how_to_make, make_missing_inputs, train_command};
+use crate::sweep::make::{how_to_make, make_missing_inputs, train_command, GrowthInputs};
 use crate::sweep::run::{missing_inputs, stale_policies};
 use crate::sweep::{
     lock_merge_target, plan, run_sweep, store_path, Grid, Shard, Store, SweepOptions, SweepResults,
@@ -147,7 +147,17 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
             list.join("\n")
         );
     }
-    let outcome = pool.install(|| run_sweep(&scenario, &grid, groups, &options))?;
+    let (training_bars, model_bar) = (TrainingBars::default(), ModelBar::default());
+    // A shard's groups are part of the grid: the range grows once the
+    // shards are merged and the merged store is resumed.
+    let growing = args.shard.is_none().then_some(GrowthInputs {
+        train_missing: args.train_missing,
+        force: args.force,
+        training: &training_bars,
+        fitting: &model_bar,
+    });
+    let outcome =
+        pool.install(|| run_sweep(&scenario, &grid, groups, &options, growing.as_ref()))?;
     eprintln!(
         "{}: ran {} cells, kept {} finished ones, in {:.1} s",
         outcome.store.display(),
@@ -156,7 +166,10 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         start.elapsed().as_secs_f64()
     );
     if args.shard.is_some() {
-        eprintln!("a shard's store holds part of the grid: merge the shards with `bunkerlab merge OUT SHARD_DIRS...`, then `bunkerlab report OUT`");
+        eprintln!(
+            "a shard's store holds part of the grid: merge the shards with `bunkerlab merge OUT SHARD_DIRS...`, then resume the merged store with `bunkerlab sweep{} --out OUT` (it grows the range and writes the report)",
+            scenario.scenario_flag().replacen(" --scenario", "", 1)
+        );
         return Ok(());
     }
     report_dir(
@@ -165,6 +178,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
             incomplete: IncompleteStore::Refuse,
             trace_steps: args.report.trace_steps,
             beside: beside.as_ref(),
+            statuses: Some(&outcome.statuses),
         },
     )
 }
@@ -260,6 +274,7 @@ pub fn report(args: ReportArgs) -> anyhow::Result<()> {
             incomplete,
             trace_steps: args.report.trace_steps,
             beside: beside.as_ref(),
+            statuses: None,
         },
     )
 }
@@ -303,6 +318,11 @@ pub struct MergeArgs {
     /// Shard output folders (or their results.sqlite files).
     #[arg(required = true)]
     shards: Vec<PathBuf>,
+    /// Fail (after merging) unless the merged store holds every listed
+    /// layout's results: every shard is in. Growing the range is left to
+    /// the sweep that resumes it.
+    #[arg(long)]
+    every_shard: bool,
 }
 
 /// Merges into a new file beside the target and renames it into place at
@@ -338,6 +358,7 @@ pub fn merge(args: MergeArgs) -> anyhow::Result<()> {
         &results.scenario,
         &results.grid,
         &results.episodes.iter().collect::<Vec<_>>(),
+        &results.growth_missing,
     );
     let completeness = plan::Completeness::of(&results.grid, &statuses);
     if completeness.is_complete() {
@@ -347,13 +368,28 @@ pub fn merge(args: MergeArgs) -> anyhow::Result<()> {
             completeness.text(),
             args.out.display()
         );
-    } else {
+    } else if results
+        .grid
+        .groups()
+        .iter()
+        .all(|g| statuses.get(g).is_some_and(|s| s.next_cells().is_empty()))
+    {
         eprintln!(
-            "warning: {}: {}; merge the remaining shards into it before `bunkerlab report {}` (which refuses an incomplete store without --incomplete)",
+            "{}: every shard is in; {}: the studied range grows past the listed layouts, which shards do not do. Resume the merged store to grow it: `bunkerlab sweep{} --out {}`, which then writes the report",
+            target.display(),
+            completeness.text(),
+            results.scenario.scenario_flag().replacen(" --scenario", "", 1),
+            args.out.display()
+        );
+    } else {
+        let advice = format!(
+            "{}: {}; merge the remaining shards into it before `bunkerlab report {}` (which refuses an incomplete store without --incomplete)",
             target.display(),
             completeness.text(),
             args.out.display()
         );
+        anyhow::ensure!(!args.every_shard, "--every-shard: {advice}");
+        eprintln!("warning: {advice}");
     }
     Ok(())
 }

@@ -27,7 +27,9 @@ pub use choice::{select, select_seeds, Candidate, SeedChoice, SeedScore};
 pub use figure::{difference, figure, Figure, Pairing};
 pub use race::{race, Departure, Exit, Finish, Outcome, Race, RaceSettings, RaceSummary, RISK};
 pub use sequential::{sequential, Looks, Sequential};
-pub use sizing::{recommend_size, Binding, EvaluationState, LayoutEvaluation, SizingVerdict, Stop};
+pub use sizing::{
+    recommend_size, Binding, EvaluationState, LayoutEvaluation, RangeEnd, SizingVerdict, Stop,
+};
 
 /// A sizing target: a limit on one figure of a layout under an agent.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]

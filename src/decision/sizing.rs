@@ -89,6 +89,29 @@ pub struct SizingVerdict {
     pub binding: Option<Binding>,
     /// `None` when every studied layout passes.
     pub stop: Option<Stop>,
+    /// Why the studied layouts end where they do, when every one passes
+    /// (the sweep's growth says; `None` from [`recommend_size`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub range_end: Option<RangeEnd>,
+}
+
+/// Why the studied range of an answer that passes everywhere ends where it
+/// does (docs/sweep.md, "Growing the range").
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "end", rename_all = "snake_case")]
+pub enum RangeEnd {
+    /// The study keeps to its listed layouts (`sizing.grow = false`).
+    Listed,
+    /// The next layout would pass `sizing.max_per_press`.
+    Cap { max_per_press: usize },
+    /// The next layout's inputs are missing.
+    Missing {
+        layout: String,
+        /// E.g. `trained policies`.
+        inputs: String,
+        /// The command that makes them.
+        command: String,
+    },
 }
 
 /// Walks up the studied N (see the module rules).
@@ -104,6 +127,7 @@ pub fn recommend_size(evaluations: &[&LayoutEvaluation]) -> SizingVerdict {
         layouts: Vec::new(),
         binding: None,
         stop: None,
+        range_end: None,
     };
     for group in sorted.chunk_by(|a, b| a.containers == b.containers) {
         let worst = group
@@ -230,6 +254,7 @@ mod tests {
                     check: check(Verdict::Pass),
                 }),
                 stop: None,
+                range_end: None,
             }
         );
         assert_eq!(verdict.binding.as_ref().unwrap().layout, "12b1p");

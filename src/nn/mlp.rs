@@ -315,6 +315,28 @@ impl Mlp {
             self.input_size(),
             "input length must be input_size"
         );
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.forward_one_avx2(input, scratch) };
+        }
+        self.forward_one_portable(input, scratch)
+    }
+
+    /// [`Mlp::forward_one`] compiled for AVX2: the same operations in the
+    /// same order on wider registers, so the same bits, in about half the
+    /// time (`cargo bench --bench ppo_update`, "policy forward_one").
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn forward_one_avx2<'a>(&self, input: &[f32], scratch: &'a mut Vec<f32>) -> &'a [f32] {
+        self.forward_one_portable(input, scratch)
+    }
+
+    #[inline(always)]
+    fn forward_one_portable<'a>(&self, input: &[f32], scratch: &'a mut Vec<f32>) -> &'a [f32] {
         let width = self.sizes[1..].iter().copied().max().unwrap_or(0);
         scratch.resize(2 * width, 0.0);
         let (front, back) = scratch.split_at_mut(width);
@@ -389,6 +411,7 @@ impl MlpCache {
 
 /// Dot product with independent accumulators so the compiler can vectorize it despite
 /// strict float ordering.
+#[inline(always)]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
     const LANES: usize = 8;
     let mut acc = [0.0f32; LANES];

@@ -29,8 +29,12 @@ use crate::report::sizing::{variant_sizing, AgentSizing};
 use crate::rng::derive_seed;
 use crate::scenario::{Scenario, ThetaCriterion};
 use crate::stats::{summarize, ConfidenceInterval, Summary};
+use crate::sweep::growth::range_end;
 use crate::sweep::plan::Completeness;
-use crate::sweep::{Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus, Stage};
+use crate::sweep::{
+    Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus, MissingForGrowth, Stage,
+    SweepResults,
+};
 
 /// A metric over the episodes of one configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -222,8 +226,15 @@ pub struct Analysis {
 impl Analysis {
     /// Summarises `episodes` of a sweep over `grid`; bootstrap streams
     /// derive from the scenario seed and the configuration, so the result
-    /// does not depend on record order.
-    pub fn new(scenario: &Scenario, grid: &Grid, episodes: &[EpisodeRecord]) -> Analysis {
+    /// does not depend on record order. The groups' statuses are `known`
+    /// (from the sweep that just ran) or worked out from the records.
+    pub fn new(
+        scenario: &Scenario,
+        grid: &Grid,
+        episodes: &[EpisodeRecord],
+        growth_missing: &[MissingForGrowth],
+        known: Option<&BTreeMap<GroupKey, GroupStatus>>,
+    ) -> Analysis {
         let order = Order::new(scenario);
         let mut sorted: Vec<&EpisodeRecord> = episodes.iter().collect();
         sorted.sort_by(|a, b| {
@@ -235,7 +246,10 @@ impl Analysis {
         let cells = sorted
             .chunk_by(|a, b| order.cell(&a.cell, &b.cell).is_eq())
             .count();
-        let statuses = crate::sweep::plan::statuses(scenario, grid, &sorted);
+        let statuses = match known {
+            Some(statuses) => statuses.clone(),
+            None => crate::sweep::plan::statuses(scenario, grid, &sorted, growth_missing),
+        };
         let completeness = Completeness::of(grid, &statuses);
         let variants = grid
             .variants
@@ -255,8 +269,9 @@ impl Analysis {
                     .copied()
                     .filter(|r| r.cell.stage == Stage::Tuning || Answer::of(r.cell.stage).is_some())
                     .collect();
-                let mut analysis =
-                    analyse_variant(scenario, grid, variant, &order, &records, &statuses);
+                let mut analysis = analyse_variant(scenario, variant, &order, &records, &statuses);
+                analysis.sizing =
+                    sizing_with_range_ends(grid, &statuses, growth_missing, &analysis);
                 analysis.override_effects = override_effects(scenario, &all);
                 analysis
             })
@@ -271,6 +286,19 @@ impl Analysis {
         }
     }
 
+    /// The statistics of a store's results, with its policies' training;
+    /// the groups' statuses `known`, or worked out.
+    pub fn of(results: &SweepResults, known: Option<&BTreeMap<GroupKey, GroupStatus>>) -> Analysis {
+        Analysis::new(
+            &results.scenario,
+            &results.grid,
+            &results.episodes,
+            &results.growth_missing,
+            known,
+        )
+        .with_training(&results.training)
+    }
+
     /// With how the evaluated policies' training ended (the store's record).
     pub fn with_training(mut self, training: &[TrainingConvergence]) -> Self {
         self.training = training.to_vec();
@@ -280,7 +308,6 @@ impl Analysis {
 
 fn analyse_variant(
     scenario: &Scenario,
-    grid: &Grid,
     name: &str,
     order: &Order,
     records: &[&EpisodeRecord],
@@ -309,35 +336,59 @@ fn analyse_variant(
         config.theta_star = config.theta.is_some() && chosen == Some(config.theta);
     }
 
-    let mut layouts: Vec<LayoutSize> = grid
-        .layouts
-        .iter()
-        .map(|(name, containers)| LayoutSize {
-            name: name.clone(),
-            containers: *containers,
+    // Every layout studied in the variant: listed, or grown.
+    let mut layouts: Vec<LayoutSize> = statuses
+        .keys()
+        .filter(|g| g.variant == name)
+        .map(|g| LayoutSize {
+            name: g.layout.clone(),
+            containers: g.containers,
         })
         .collect();
     layouts.sort_by(|a, b| a.containers.cmp(&b.containers).then(a.name.cmp(&b.name)));
-    let mut agents = grid.agents.clone();
+    layouts.dedup();
+    let mut agents: Vec<SweepAgent> = statuses
+        .keys()
+        .filter(|g| g.variant == name)
+        .map(|g| g.agent)
+        .collect();
     agents.sort();
-
-    let sizing = variant_sizing(statuses, name, &agents, |group, answer| {
-        configs
-            .iter()
-            .find(|c| {
-                c.layout == group.layout && c.agent == group.agent && c.answer == Some(answer)
-            })
-            .map_or(0, |c| c.episodes)
-    });
+    agents.dedup();
     VariantAnalysis {
         name: name.to_string(),
         volume_unit: scenario.volume_unit.clone(),
         layouts,
         agents,
         configs,
-        sizing,
+        sizing: Vec::new(),
         override_effects: Vec::new(),
     }
+}
+
+/// The sizing answers of `variant`'s agents, each saying where its range
+/// ends when it passes everywhere.
+fn sizing_with_range_ends(
+    grid: &Grid,
+    statuses: &BTreeMap<GroupKey, GroupStatus>,
+    growth_missing: &[MissingForGrowth],
+    variant: &VariantAnalysis,
+) -> Vec<AgentSizing> {
+    let mut sizing = variant_sizing(statuses, &variant.name, &variant.agents, |group, answer| {
+        variant
+            .configs
+            .iter()
+            .find(|c| {
+                c.layout == group.layout && c.agent == group.agent && c.answer == Some(answer)
+            })
+            .map_or(0, |c| c.episodes)
+    });
+    for answer in &mut sizing {
+        if answer.verdict.stop.is_none() && answer.verdict.largest.is_some() {
+            answer.verdict.range_end =
+                range_end(grid, statuses, growth_missing, &variant.name, answer.agent);
+        }
+    }
+    sizing
 }
 
 /// Flags the published protocol's θ\* (lowest CV%) within each (layout,

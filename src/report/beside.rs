@@ -125,11 +125,7 @@ pub fn compare(
     analysis: &Analysis,
     other: &BesideStudy,
 ) -> anyhow::Result<Beside> {
-    let other_analysis = Analysis::new(
-        &other.results.scenario,
-        &other.results.grid,
-        &other.results.episodes,
-    );
+    let other_analysis = Analysis::of(&other.results, None);
     anyhow::ensure!(
         other_analysis.completeness.is_complete(),
         "{}: the store holds part of its grid ({}); finish its sweep before showing it beside this one",

@@ -95,7 +95,7 @@ struct Difference {
 pub fn write_comparison(studies: &[Study], dir: &Path) -> anyhow::Result<ComparisonSummary> {
     let analyses: Vec<Analysis> = studies
         .iter()
-        .map(|s| Analysis::new(&s.results.scenario, &s.results.grid, &s.results.episodes))
+        .map(|s| Analysis::of(&s.results, None))
         .collect();
     for (study, analysis) in studies.iter().zip(&analyses) {
         ensure!(

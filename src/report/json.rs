@@ -96,8 +96,8 @@ struct Sizing<'a> {
     #[serde(flatten)]
     verdict: &'a SizingVerdict,
     recommendation: String,
-    /// Exact, or a lower bound (every studied layout passes).
-    kind: &'static str,
+    /// Exact, or a lower bound (the cap, or inputs missing for the next layout).
+    kind: String,
     binding_text: String,
     next_text: String,
     evaluations: Vec<Evaluation<'a>>,

@@ -27,6 +27,7 @@ mod sizing;
 mod tables;
 mod wording;
 
+use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -34,7 +35,7 @@ use crate::agent_kind::SweepAgent;
 use crate::decision::SizingVerdict;
 use crate::io::write_atomic;
 use crate::sweep::plan::Completeness;
-use crate::sweep::Answer;
+use crate::sweep::{Answer, GroupKey, GroupStatus};
 use analysis::Analysis;
 use charts::Chart;
 use content::Element;
@@ -114,6 +115,9 @@ pub struct ReportOptions<'a> {
     pub trace_steps: Option<(usize, usize)>,
     /// A study whose sizing answers the summary shows beside this one's.
     pub beside: Option<&'a BesideStudy>,
+    /// The groups' statuses, when the sweep that just ran knows them
+    /// (else the report works them out from the store, replaying races).
+    pub statuses: Option<&'a BTreeMap<GroupKey, GroupStatus>>,
 }
 
 /// The decision steps FROM-TO the traces show, within a shift of `steps`:
@@ -145,12 +149,12 @@ pub fn write_report(
         check_trace_steps(trace_steps, steps)?;
     }
     let trace_steps = options.trace_steps.unwrap_or((1, steps));
-    let analysis =
-        Analysis::new(scenario, &results.grid, &results.episodes).with_training(&results.training);
+    let analysis = Analysis::of(results, options.statuses);
     anyhow::ensure!(
         analysis.completeness.is_complete() || options.incomplete == IncompleteStore::Mark,
         "the store holds part of its grid ({}); a report from it would answer from that part. \
-Finish the sweep (rerun the same `bunkerlab sweep` command: it resumes), or merge the missing shards; \
+Finish the sweep (rerun the same `bunkerlab sweep` command: it resumes), or merge the missing shards \
+(a merged store whose range grows is finished by resuming it with `bunkerlab sweep SCENARIO --out DIR`); \
 or add --incomplete to write a report marked incomplete",
         analysis.completeness.text()
     );

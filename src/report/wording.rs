@@ -2,7 +2,7 @@
 //! a sizing verdict's answer, binding target and next N, the same in every
 //! table, the JSON and what `report` prints.
 
-use crate::decision::{Side, SizingVerdict, Target, TargetCheck, Verdict};
+use crate::decision::{RangeEnd, Side, SizingVerdict, Target, TargetCheck, Verdict};
 use crate::metrics::Metric;
 use crate::report::format;
 use crate::scenario::Scenario;
@@ -43,13 +43,26 @@ pub trait VerdictWording {
     /// What kind of answer it is: exact where a studied layout past it
     /// fails or stays undecided, a lower bound where every studied layout
     /// passes (docs/sweep.md, "Two answers").
-    fn kind_text(&self) -> &'static str;
+    fn kind_text(&self) -> String;
+}
+
+/// Why the studied range ends, e.g. `no trained policies for 13b1p`.
+fn range_end_text(end: Option<&RangeEnd>) -> String {
+    match end {
+        None | Some(RangeEnd::Listed) => "every studied layout passes".to_string(),
+        Some(RangeEnd::Cap { max_per_press }) => {
+            format!("the cap of {max_per_press} containers per press")
+        }
+        Some(RangeEnd::Missing { layout, inputs, .. }) => format!("no {inputs} for {layout}"),
+    }
 }
 
 impl VerdictWording for SizingVerdict {
     fn largest_text(&self) -> String {
         match (self.largest, &self.stop) {
-            (Some(n), None) => format!("at least {n} (every studied layout passes)"),
+            (Some(n), None) => {
+                format!("at least {n} ({})", range_end_text(self.range_end.as_ref()))
+            }
             (Some(n), Some(_)) => format!("{n} ({})", self.layouts.join(", ")),
             (None, Some(stop)) if stop.verdict == Verdict::Fail => {
                 format!("none (fails at {})", stop.containers)
@@ -59,12 +72,14 @@ impl VerdictWording for SizingVerdict {
         }
     }
 
-    fn kind_text(&self) -> &'static str {
+    fn kind_text(&self) -> String {
         match (self.largest, &self.stop) {
-            (Some(_), None) => "lower bound: every studied layout passes",
-            (_, Some(stop)) if stop.verdict == Verdict::Fail => "exact: the next layout fails",
-            (_, Some(_)) => "exact: the next layout is undecided",
-            (None, None) => "no data",
+            (Some(_), None) => format!("lower bound: {}", range_end_text(self.range_end.as_ref())),
+            (_, Some(stop)) if stop.verdict == Verdict::Fail => {
+                "exact: the next layout fails".to_string()
+            }
+            (_, Some(_)) => "exact: the next layout is undecided".to_string(),
+            (None, None) => "no data".to_string(),
         }
     }
 
@@ -86,7 +101,14 @@ impl VerdictWording for SizingVerdict {
 
     fn stop_text(&self) -> String {
         let Some(stop) = &self.stop else {
-            return "none within the studied layouts".to_string();
+            return match &self.range_end {
+                Some(RangeEnd::Missing {
+                    layout,
+                    inputs,
+                    command,
+                }) => format!("{layout} not studied: no {inputs} (make them: {command}; then run the sweep again)"),
+                _ => "none within the studied layouts".to_string(),
+            };
         };
         let interval = |c: &TargetCheck| {
             let metric = c.target.metric();
@@ -164,6 +186,7 @@ mod tests {
                 shifts: 75,
                 finished: true,
             }),
+            range_end: None,
         };
         assert!(verdict.stop_text().starts_with("undecided at 8 (8b)"));
         assert_eq!(
@@ -184,6 +207,7 @@ mod tests {
                 check: collisions(110.0, Verdict::Pass),
             }),
             stop: None,
+            range_end: None,
         };
         assert_eq!(
             verdict.largest_text(),
@@ -193,6 +217,39 @@ mod tests {
         assert_eq!(
             verdict.margin_text(),
             "collisions 110.0 ≤ 120.0 (margin 8.3%)"
+        );
+        assert_eq!(verdict.stop_text(), "none within the studied layouts");
+    }
+
+    #[test]
+    fn a_lower_bound_says_why_the_range_ends_and_how_to_go_further() {
+        let mut verdict = SizingVerdict {
+            largest: Some(12),
+            layouts: vec!["12b1p".into()],
+            binding: None,
+            stop: None,
+            range_end: Some(RangeEnd::Missing {
+                layout: "13b1p".into(),
+                inputs: "trained policies".into(),
+                command: "bunkerlab train --layout 13b1p".into(),
+            }),
+        };
+        assert_eq!(
+            verdict.largest_text(),
+            "at least 12 (no trained policies for 13b1p)"
+        );
+        assert_eq!(
+            verdict.kind_text(),
+            "lower bound: no trained policies for 13b1p"
+        );
+        assert_eq!(
+            verdict.stop_text(),
+            "13b1p not studied: no trained policies (make them: bunkerlab train --layout 13b1p; then run the sweep again)"
+        );
+        verdict.range_end = Some(RangeEnd::Cap { max_per_press: 30 });
+        assert_eq!(
+            verdict.largest_text(),
+            "at least 12 (the cap of 30 containers per press)"
         );
         assert_eq!(verdict.stop_text(), "none within the studied layouts");
     }

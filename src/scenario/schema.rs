@@ -728,6 +728,14 @@ pub struct SizingSettings {
     /// Evaluation shifts after which a verdict still open is "undecided".
     #[serde(default = "default_max_episodes")]
     pub max_episodes: usize,
+    /// Add layouts past the largest listed one, one container per press
+    /// at a time, until every agent's answer is decided (docs/sweep.md,
+    /// "Growing the range").
+    #[serde(default)]
+    pub grow: bool,
+    /// The cap of the grown layouts, in containers per press.
+    #[serde(default = "default_max_per_press")]
+    pub max_per_press: usize,
 }
 
 impl Default for SizingSettings {
@@ -742,6 +750,8 @@ impl Default for SizingSettings {
             rate_interval: RateInterval::default(),
             first_look: default_first_look(),
             max_episodes: default_max_episodes(),
+            grow: false,
+            max_per_press: default_max_per_press(),
         }
     }
 }
@@ -798,4 +808,7 @@ fn default_first_look() -> usize {
 }
 fn default_max_episodes() -> usize {
     2000
+}
+fn default_max_per_press() -> usize {
+    30
 }

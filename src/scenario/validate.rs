@@ -7,6 +7,7 @@
 use std::fmt;
 
 use super::grid::{tuning_seeds, tuning_thetas};
+use super::parse_prefix_layout;
 use super::planner::{check_planner, CheckedPlanner};
 use super::schema::{
     CollisionModelSettings, CollisionSettings, CurriculumSettings, EpisodeSettings,
@@ -607,6 +608,12 @@ fn check_sizing(c: &mut Checker, sizing: &SizingSettings) {
         sizing.first_look.max(10),
         limits::MAX_SIZING_EPISODES,
     );
+    c.within(
+        "sizing.max_per_press",
+        sizing.max_per_press,
+        1,
+        limits::MAX_CONTAINERS,
+    );
 }
 
 /// The most shifts the scenario's full grid can store: every tuning shift,
@@ -627,7 +634,22 @@ fn sweep_shifts(s: &ScenarioFile) -> u64 {
             tuning.saturating_add(2u64.saturating_mul(s.sizing.max_episodes as u64))
         })
         .fold(0, u64::saturating_add);
-    (s.layouts.len() as u64)
+    // Growth adds at most a layout per container per press up to the cap.
+    let largest_per_press = s
+        .layouts
+        .iter()
+        .map(|entry| match entry {
+            LayoutEntry::Prefix(text) => parse_prefix_layout(text).map_or(0, |(n, m)| n / m.max(1)),
+            LayoutEntry::Explicit(named) => named.containers.len() / named.presses.max(1),
+        })
+        .max()
+        .unwrap_or(0);
+    let grown = if s.sizing.grow {
+        s.sizing.max_per_press.saturating_sub(largest_per_press)
+    } else {
+        0
+    };
+    ((s.layouts.len() + grown) as u64)
         .saturating_mul(variants)
         .saturating_mul(per_layout_variant)
 }

@@ -25,6 +25,44 @@ pub struct Grid {
     /// absent for the scenario's own schedules.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub training_budget: Option<u64>,
+    /// The layouts past the listed ones an undecided answer grows into
+    /// (`sizing.grow`); absent when the study keeps to its list.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub growth: Option<Growth>,
+}
+
+/// The layouts past a grid's listed ones (docs/sweep.md, "Growing the
+/// range"): `NbMp` layouts (the roster's first N containers, cycled) with
+/// the presses of the largest listed layout, one container per press more
+/// each time, up to a cap.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Growth {
+    pub presses: usize,
+    /// Containers of the largest listed layout.
+    pub from: usize,
+    /// The most containers a grown layout has: `sizing.max_per_press` per press.
+    pub cap: usize,
+}
+
+impl Growth {
+    /// The grown layout after one of `containers`, with its containers;
+    /// none past the cap.
+    pub fn after(&self, containers: usize) -> Option<(String, usize)> {
+        let next = containers + self.presses;
+        (next <= self.cap).then(|| (format!("{next}b{}p", self.presses), next))
+    }
+
+    /// Whether `name` of `containers` is one of the grown layouts.
+    pub fn holds(&self, name: &str, containers: usize) -> bool {
+        containers > self.from
+            && containers <= self.cap
+            && (containers - self.from).is_multiple_of(self.presses)
+            && name == format!("{containers}b{}p", self.presses)
+    }
+
+    pub fn max_per_press(&self) -> usize {
+        self.cap / self.presses
+    }
 }
 
 impl Grid {
@@ -36,7 +74,7 @@ impl Grid {
         agents: Option<&str>,
     ) -> anyhow::Result<Self> {
         let f = &scenario.file;
-        let layouts = match layouts {
+        let layouts: Vec<(String, usize)> = match layouts {
             None => scenario
                 .layouts
                 .iter()
@@ -63,6 +101,17 @@ impl Grid {
                 .context("in --agents")?,
             None => f.sweep.agents.clone(),
         };
+        let growth = match layouts.iter().max_by_key(|(_, n)| *n) {
+            Some((largest, containers)) if f.sizing.grow => {
+                let presses = scenario.layout(largest)?.presses;
+                Some(Growth {
+                    presses,
+                    from: *containers,
+                    cap: (f.sizing.max_per_press * presses).min(crate::limits::MAX_CONTAINERS),
+                })
+            }
+            _ => None,
+        };
         Ok(Self {
             layouts,
             variants,
@@ -70,7 +119,19 @@ impl Grid {
             thetas: f.collision.theta_grid.clone(),
             seeds: f.evaluation.policy_seeds as u64,
             training_budget: None,
+            growth,
         })
+    }
+
+    /// Whether the grid studies layout `name` of `containers`: listed, or grown.
+    pub fn holds_layout(&self, name: &str, containers: usize) -> bool {
+        self.layouts
+            .iter()
+            .any(|(listed, n)| listed == name && *n == containers)
+            || self
+                .growth
+                .as_ref()
+                .is_some_and(|g| g.holds(name, containers))
     }
 
     /// Trains the grid's policies with `budget` env steps per seed, if every
@@ -134,12 +195,23 @@ impl Grid {
         groups
     }
 
-    /// Tuning cells of every group.
+    /// Tuning cells of every listed group.
     pub fn tuning_cells(&self) -> usize {
         self.groups()
             .iter()
             .map(|g| super::plan::tuning_cells(self, g).len())
             .sum()
+    }
+
+    /// The grid narrowed to one layout and some of its agents (the inputs
+    /// of grown groups are found and made this way).
+    pub fn narrowed(&self, layout: (String, usize), agents: Vec<SweepAgent>) -> Grid {
+        Grid {
+            layouts: vec![layout],
+            agents,
+            growth: None,
+            ..self.clone()
+        }
     }
 }
 

@@ -85,11 +85,7 @@ pub fn describe(problems: &[String]) -> String {
 }
 
 fn outside_grid(grid: &Grid, looks: &Looks, rounds: &Looks, cell: &CellKey) -> Option<String> {
-    if !grid
-        .layouts
-        .iter()
-        .any(|(name, n)| *name == cell.layout && *n == cell.containers)
-    {
+    if !grid.holds_layout(&cell.layout, cell.containers) {
         return Some(format!(
             "layout {} of {} containers",
             cell.layout, cell.containers

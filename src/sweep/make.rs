@@ -5,8 +5,10 @@
 use std::path::Path;
 
 use super::grid::Grid;
+use super::growth::MissingForGrowth;
 use super::run::{missing_inputs, MissingInput, PolicySeeds};
 use crate::agent::{Baseline, Policy};
+use crate::agent_kind::SweepAgent;
 use crate::collision::make::{make_model, ModelProgress, BACKGROUND_POLICY};
 use crate::ppo::job::{train_seeds, TrainingProgress};
 use crate::scenario::Scenario;
@@ -42,65 +44,185 @@ pub fn make_missing_inputs(
         "--train-missing would replace models that exist but are refused; add --force to replace them, or point --models at another folder:\n{}",
         refused.join("\n")
     );
-    for input in missing {
-        match input {
-            MissingInput::Policies(absent) => train_seeds(
+    for input in &missing {
+        make(input, scenario, grid, training, fitting)?;
+    }
+    Ok(())
+}
+
+/// Trains the seeds of `input`, or fits its collision model.
+fn make(
+    input: &MissingInput,
+    scenario: &Scenario,
+    grid: &Grid,
+    training: &dyn TrainingProgress,
+    fitting: &dyn ModelProgress,
+) -> anyhow::Result<()> {
+    match input {
+        MissingInput::Policies(absent) => train_seeds(
+            scenario,
+            &scenario.layout(&absent.layout)?,
+            absent.agent,
+            &grid.schedule(absent.agent, scenario),
+            &absent.seeds,
+            &absent.dir,
+            training,
+        ),
+        MissingInput::CollisionModel { layout, path, .. } => {
+            let mut rule = Baseline::new(BACKGROUND_POLICY);
+            make_model(
                 scenario,
-                &scenario.layout(&absent.layout)?,
-                absent.agent,
-                &grid.schedule(absent.agent, scenario),
-                &absent.seeds,
-                &absent.dir,
-                training,
-            )?,
-            MissingInput::CollisionModel { layout, path, .. } => {
-                let mut rule = Baseline::new(BACKGROUND_POLICY);
-                make_model(
-                    scenario,
-                    &scenario.layout(&layout)?,
-                    &path,
-                    |env| rule.act(env),
-                    fitting,
-                )?;
+                &scenario.layout(layout)?,
+                path,
+                |env| rule.act(env),
+                fitting,
+            )
+            .map(|_| ())
+        }
+    }
+}
+
+/// How a sweep makes the inputs of a layout its range grows into.
+pub struct GrowthInputs<'a> {
+    /// Train missing policies too (`sweep --train-missing`); missing
+    /// collision models are always fitted (a minute at most).
+    pub train_missing: bool,
+    /// Replace refused models.
+    pub force: bool,
+    pub training: &'a dyn TrainingProgress,
+    pub fitting: &'a dyn ModelProgress,
+}
+
+/// Makes what the groups of `grid` (one grown layout) lack, as `how`
+/// allows: policies first, then the collision model if an override agent
+/// has its policies; what is still missing, per agent, with the command
+/// that makes it.
+pub fn make_growth_inputs(
+    scenario: &Scenario,
+    grid: &Grid,
+    models: &Path,
+    how: &GrowthInputs,
+) -> anyhow::Result<Vec<MissingForGrowth>> {
+    for input in missing_inputs(scenario, grid, models)? {
+        if let MissingInput::Policies(absent) = &input {
+            if how.train_missing && (how.force || absent.refused.is_empty()) {
+                make(&input, scenario, grid, how.training, how.fitting)?;
             }
         }
     }
-    Ok(())
+    let lacking = |missing: &[MissingInput], agent: SweepAgent| -> Vec<usize> {
+        (0..missing.len())
+            .filter(|&i| match &missing[i] {
+                MissingInput::Policies(absent) => agent.learned() == Some(absent.agent),
+                MissingInput::CollisionModel { .. } => agent.uses_override(),
+            })
+            .collect()
+    };
+    let missing = missing_inputs(scenario, grid, models)?;
+    let has_policies = |agent: SweepAgent| {
+        lacking(&missing, agent)
+            .iter()
+            .all(|&i| !matches!(missing[i], MissingInput::Policies(_)))
+    };
+    let model_needed = grid
+        .agents
+        .iter()
+        .any(|&a| a.uses_override() && has_policies(a));
+    for input in &missing {
+        if let MissingInput::CollisionModel { refused, .. } = input {
+            if model_needed && (how.force || refused.is_none()) {
+                make(input, scenario, grid, how.training, how.fitting)?;
+            }
+        }
+    }
+    let missing = missing_inputs(scenario, grid, models)?;
+    let layout = grid.layouts.first().map_or(String::new(), |l| l.0.clone());
+    Ok(grid
+        .agents
+        .iter()
+        .filter_map(|&agent| {
+            let mut needed = lacking(&missing, agent);
+            // Growth fits an absent collision model once the policies exist.
+            if needed
+                .iter()
+                .any(|&i| matches!(missing[i], MissingInput::Policies(_)))
+            {
+                needed.retain(|&i| {
+                    !matches!(
+                        missing[i],
+                        MissingInput::CollisionModel { refused: None, .. }
+                    )
+                });
+            }
+            (!needed.is_empty()).then(|| MissingForGrowth {
+                layout: layout.clone(),
+                agent,
+                inputs: needed
+                    .iter()
+                    .map(|&i| match missing[i] {
+                        MissingInput::Policies(_) => "trained policies",
+                        MissingInput::CollisionModel { .. } => "collision model",
+                    })
+                    .collect::<Vec<_>>()
+                    .join(" or "),
+                command: needed
+                    .iter()
+                    .map(|&i| make_command(&missing[i], scenario, grid))
+                    .collect::<Vec<_>>()
+                    .join(" && "),
+            })
+        })
+        .collect())
 }
 
 /// What is missing or refused and the commands that make it, on indented
 /// lines.
 pub fn how_to_make(input: &MissingInput, scenario: &Scenario, grid: &Grid) -> String {
-    let flag = scenario.scenario_flag();
-    let (what, why, how) = match input {
+    let (what, why) = match input {
+        MissingInput::Policies(absent) => (
+            format!("{} seeds {:?}", absent.dir.display(), absent.seeds),
+            absent
+                .refused
+                .iter()
+                .map(|(seed, why)| format!("seed {seed} is refused: {why}"))
+                .collect(),
+        ),
+        MissingInput::CollisionModel { path, refused, .. } => (
+            path.display().to_string(),
+            refused.iter().cloned().collect::<Vec<_>>(),
+        ),
+    };
+    let why: String = why.iter().map(|line| format!("\n    {line}")).collect();
+    format!(
+        "  {what}{why}\n    make it with: {}",
+        make_command(input, scenario, grid)
+    )
+}
+
+/// The command that makes `input` (replacing refused models).
+fn make_command(input: &MissingInput, scenario: &Scenario, grid: &Grid) -> String {
+    match input {
         MissingInput::Policies(absent) => {
-            let force = if absent.refused.is_empty() { "" } else { " --force" };
-            (
-                format!("{} seeds {:?}", absent.dir.display(), absent.seeds),
-                absent
-                    .refused
-                    .iter()
-                    .map(|(seed, why)| format!("seed {seed} is refused: {why}"))
-                    .collect(),
-                format!("{}{force}", train_command(absent, scenario, grid)),
-            )
+            let force = if absent.refused.is_empty() {
+                ""
+            } else {
+                " --force"
+            };
+            format!("{}{force}", train_command(absent, scenario, grid))
         }
         MissingInput::CollisionModel {
             layout,
             path,
             refused,
-        } => (
-            path.display().to_string(),
-            refused.iter().cloned().collect::<Vec<_>>(),
+        } => {
+            let flag = scenario.scenario_flag();
             format!(
                 "bunkerlab collision generate{flag} --layout {layout} --out data/cm-{layout}.bin && bunkerlab collision fit{flag} --data data/cm-{layout}.bin --out {}{}",
                 path.display(),
                 if refused.is_some() { " --force" } else { "" }
-            ),
-        ),
-    };
-    let why: String = why.iter().map(|line| format!("\n    {line}")).collect();
-    format!("  {what}{why}\n    make it with: {how}")
+            )
+        }
+    }
 }
 
 /// The command that trains all the grid's seeds of the agent of

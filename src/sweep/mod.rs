@@ -2,6 +2,7 @@
 //! and a resumable result store.
 
 pub mod grid;
+pub mod growth;
 pub mod integrity;
 pub mod make;
 pub mod plan;
@@ -9,7 +10,8 @@ pub mod record;
 pub mod run;
 pub mod store;
 
-pub use grid::{Grid, Shard};
+pub use grid::{Grid, Growth, Shard};
+pub use growth::MissingForGrowth;
 pub use plan::{Answer, GroupStatus};
 pub use record::{
     CellKey, EpisodeRecord, GroupKey, Stage, SweepResults, TraceContainer, TraceRecord,

@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::grid::Grid;
+use super::growth::{grown_groups, MissingForGrowth};
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage};
 use crate::decision::{
     race, select, Assessment, Candidate, Looks, Outcome, Race, RaceSettings, Sequential,
@@ -427,11 +428,14 @@ impl GroupStatus {
     }
 }
 
-/// The status of every group of `grid` from a store's records.
+/// The status of every group of `grid` from a store's records: the listed
+/// groups, and those the range grew by ([`grown_groups`]) given the
+/// inputs the last run found `missing`.
 pub fn statuses(
     scenario: &Scenario,
     grid: &Grid,
     records: &[&EpisodeRecord],
+    missing: &[MissingForGrowth],
 ) -> BTreeMap<GroupKey, GroupStatus> {
     let mut by_group: BTreeMap<GroupKey, Vec<&EpisodeRecord>> = BTreeMap::new();
     for &record in records {
@@ -440,14 +444,25 @@ pub fn statuses(
             .or_default()
             .push(record);
     }
-    grid.groups()
-        .into_par_iter()
-        .map(|group| {
-            let records = by_group.get(&group).map_or(&[][..], Vec::as_slice);
-            let status = GroupStatus::new(scenario, grid, &group, records);
-            (group, status)
-        })
-        .collect()
+    let status_of = |groups: Vec<GroupKey>| -> Vec<(GroupKey, GroupStatus)> {
+        groups
+            .into_par_iter()
+            .map(|group| {
+                let records = by_group.get(&group).map_or(&[][..], Vec::as_slice);
+                let status = GroupStatus::new(scenario, grid, &group, records);
+                (group, status)
+            })
+            .collect()
+    };
+    let mut statuses: BTreeMap<GroupKey, GroupStatus> =
+        status_of(grid.groups()).into_iter().collect();
+    loop {
+        let grown = grown_groups(grid, &statuses, missing);
+        if grown.is_empty() {
+            return statuses;
+        }
+        statuses.extend(status_of(grown));
+    }
 }
 
 /// How much of the grid the store holds.
@@ -460,11 +475,11 @@ pub struct Completeness {
 }
 
 impl Completeness {
-    /// What `statuses` (one per group of `grid`) hold.
+    /// What `statuses` (one per group of `grid`, listed or grown) hold.
     pub fn of(grid: &Grid, statuses: &BTreeMap<GroupKey, GroupStatus>) -> Completeness {
         let mut completeness = Completeness {
             tuning_cells: 0,
-            tuning_cells_expected: grid.tuning_cells(),
+            tuning_cells_expected: statuses.keys().map(|g| tuning_cells(grid, g).len()).sum(),
             evaluations_finished: 0,
             evaluations_expected: 0,
         };

@@ -205,4 +205,7 @@ pub struct SweepResults {
     /// How the training of the evaluated policies ended (empty without
     /// learned agents).
     pub training: Vec<crate::ppo::convergence::TrainingConvergence>,
+    /// The inputs the last run lacked to grow the range (docs/sweep.md,
+    /// "Growing the range").
+    pub growth_missing: Vec<super::growth::MissingForGrowth>,
 }

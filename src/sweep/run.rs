@@ -13,11 +13,13 @@ use indicatif::ProgressBar;
 use rayon::prelude::*;
 
 use super::grid::Grid;
+use super::growth::{grown_groups, MissingForGrowth};
+use super::make::{make_growth_inputs, GrowthInputs};
 use super::plan::{cell_shifts, stage_root_seed, Answer, Choice, GroupStatus};
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage, TraceContainer, TraceRecord};
 use super::store::{store_path, Store};
 use crate::agent::{self, Override, OverrideSettings, Policy, PolicySpec, PpoPolicy};
-use crate::agent_kind::LearnedAgent;
+use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
@@ -47,6 +49,9 @@ pub struct SweepOutcome {
     pub skipped: usize,
     pub ran: usize,
     pub store: PathBuf,
+    /// Where every group it ran stands (a report of the store need not
+    /// work them out again).
+    pub statuses: BTreeMap<GroupKey, GroupStatus>,
 }
 
 /// Where the sweep expects the collision model of a layout.
@@ -230,12 +235,15 @@ type RecordsByGroup = BTreeMap<GroupKey, Vec<EpisodeRecord>>;
 
 /// Runs `groups` to completion: their tuning cells, then their sequential
 /// evaluation batch by batch, committing each cell to the store as it
-/// finishes. The inputs must be there: see [`missing_inputs`].
+/// finishes; with `growing`, then the groups the range grows by, making
+/// their inputs as it allows. The inputs of `groups` must be there: see
+/// [`missing_inputs`].
 pub fn run_sweep(
     scenario: &Scenario,
     grid: &Grid,
     groups: Vec<GroupKey>,
     options: &SweepOptions,
+    growing: Option<&GrowthInputs>,
 ) -> anyhow::Result<SweepOutcome> {
     let path = store_path(&options.out_dir);
     let mut store = open_store(&path, scenario, grid, options)?;
@@ -248,9 +256,9 @@ pub fn run_sweep(
         .map(|r| r.cell.id())
         .collect::<BTreeSet<_>>()
         .len();
-    let (inputs, training) = load_inputs(grid, scenario, &options.models_dir)?;
+    let (inputs, mut training) = load_inputs(grid, scenario, &options.models_dir)?;
     store.record_training(&training)?;
-    let cells = Cells {
+    let mut cells = Cells {
         scenario,
         grid,
         options,
@@ -265,11 +273,27 @@ pub fn run_sweep(
         committed: AtomicUsize::new(0),
     };
     let mut ran = 0;
+    let mut statuses = BTreeMap::new();
+    let mut missing = Vec::new();
     // A group with nothing left to run stays so: its records do not change.
     let mut open: Vec<OpenGroup> = groups.into_iter().map(|g| (g, None)).collect();
     for round in 0.. {
-        let (still_open, pending) = next_round(scenario, grid, open, &records);
+        let (still_open, mut pending) = next_round(scenario, grid, open, &records, &mut statuses);
         open = still_open;
+        // An agent grows as soon as its own groups are decided, so that
+        // its new layouts run beside the other agents' last batches.
+        if let Some(growing) = growing {
+            let grown = grown_groups(grid, &statuses, &missing);
+            if !grown.is_empty() {
+                let (ready, lacking) = cells.add_inputs(grown, growing, &mut training)?;
+                missing.extend(lacking);
+                let fresh = ready.into_iter().map(|g| (g, None)).collect();
+                let (new_open, new_pending) =
+                    next_round(scenario, grid, fresh, &records, &mut statuses);
+                open.extend(new_open);
+                pending.extend(new_pending);
+            }
+        }
         if pending.is_empty() {
             break;
         }
@@ -279,10 +303,16 @@ pub fn run_sweep(
         );
         ran += pending.len();
     }
+    drop(cells);
+    if growing.is_some() {
+        store.record_training(&training)?;
+        store.record_growth_missing(&missing)?;
+    }
     Ok(SweepOutcome {
         skipped,
         ran,
         store: path,
+        statuses,
     })
 }
 
@@ -336,27 +366,35 @@ fn variant_configs(
 type OpenGroup = (GroupKey, Option<Choice>);
 
 /// The groups of `open` (each with its choice, once made) that have cells
-/// left to run after `records`, and those cells.
+/// left to run after `records`, and those cells; every status of `open`
+/// is written to `statuses`.
 fn next_round(
     scenario: &Scenario,
     grid: &Grid,
     open: Vec<OpenGroup>,
     records: &RecordsByGroup,
+    statuses: &mut BTreeMap<GroupKey, GroupStatus>,
 ) -> (Vec<OpenGroup>, Vec<CellKey>) {
-    let next: Vec<(OpenGroup, Vec<CellKey>)> = open
+    let next: Vec<(GroupKey, GroupStatus)> = open
         .into_par_iter()
         .map(|(group, chosen)| {
             let stored: Vec<&EpisodeRecord> = records
                 .get(&group)
                 .map_or(Vec::new(), |r| r.iter().collect());
             let status = GroupStatus::after(scenario, grid, &group, &stored, chosen.as_ref());
-            let cells = status.next_cells().to_vec();
-            ((group, status.choice().cloned()), cells)
+            (group, status)
         })
-        .filter(|(_, cells)| !cells.is_empty())
         .collect();
-    let pending = next.iter().flat_map(|(_, c)| c.clone()).collect();
-    (next.into_iter().map(|(open, _)| open).collect(), pending)
+    let mut still_open = Vec::new();
+    let mut pending = Vec::new();
+    for (group, status) in next {
+        if !status.next_cells().is_empty() {
+            pending.extend_from_slice(status.next_cells());
+            still_open.push((group.clone(), status.choice().cloned()));
+        }
+        statuses.insert(group, status);
+    }
+    (still_open, pending)
 }
 
 /// The progress label of a round: the tuning round, or the evaluation's
@@ -388,6 +426,68 @@ struct Cells<'a> {
 }
 
 impl Cells<'_> {
+    /// Makes and loads the inputs of `grown` groups as `growing` allows;
+    /// those ready to run, and what the others lack. The loaded policies'
+    /// training is added to `training`.
+    fn add_inputs(
+        &mut self,
+        grown: Vec<GroupKey>,
+        growing: &GrowthInputs,
+        training: &mut Vec<TrainingConvergence>,
+    ) -> anyhow::Result<(Vec<GroupKey>, Vec<MissingForGrowth>)> {
+        let mut by_layout: BTreeMap<(String, usize), Vec<SweepAgent>> = BTreeMap::new();
+        for group in &grown {
+            let agents = by_layout
+                .entry((group.layout.clone(), group.containers))
+                .or_default();
+            if !agents.contains(&group.agent) {
+                agents.push(group.agent);
+            }
+        }
+        let models = &self.options.models_dir;
+        let mut missing = Vec::new();
+        for (layout, agents) in by_layout {
+            let narrowed = self.grid.narrowed(layout, agents);
+            let lacking = make_growth_inputs(self.scenario, &narrowed, models, growing)?;
+            let ready: Vec<SweepAgent> = narrowed
+                .agents
+                .iter()
+                .copied()
+                .filter(|a| !lacking.iter().any(|m| m.agent == *a))
+                .collect();
+            missing.extend(lacking);
+            let (loaded, convergence) = load_inputs(
+                &Grid {
+                    agents: ready,
+                    ..narrowed
+                },
+                self.scenario,
+                models,
+            )?;
+            training.extend(convergence);
+            for (name, input) in loaded {
+                match self.inputs.get_mut(&name) {
+                    Some(known) => {
+                        known.policies.extend(input.policies);
+                        known.collision = known.collision.take().or(input.collision);
+                    }
+                    None => {
+                        self.inputs.insert(name, input);
+                    }
+                }
+            }
+        }
+        let ready = grown
+            .into_iter()
+            .filter(|g| {
+                !missing
+                    .iter()
+                    .any(|m| m.layout == g.layout && m.agent == g.agent)
+            })
+            .collect();
+        Ok((ready, missing))
+    }
+
     /// Runs `pending` in parallel under a progress bar labelled `label`,
     /// committing each cell as it finishes; the records of them all.
     fn run_round(&self, label: &str, pending: &[CellKey]) -> anyhow::Result<Vec<EpisodeRecord>> {

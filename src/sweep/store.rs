@@ -10,6 +10,7 @@ use anyhow::{bail, ensure, Context};
 use rusqlite::{params, Connection, OptionalExtension};
 
 use super::grid::Grid;
+use super::growth::MissingForGrowth;
 use super::integrity;
 use super::record::{CellKey, EpisodeRecord, Stage, SweepResults, TraceRecord};
 use crate::metrics::Metric;
@@ -293,6 +294,28 @@ impl Store {
         Ok(())
     }
 
+    /// Records the inputs the range lacked to grow, replacing what an
+    /// earlier run recorded.
+    pub fn record_growth_missing(&self, missing: &[MissingForGrowth]) -> anyhow::Result<()> {
+        self.connection
+            .execute(
+                "INSERT OR REPLACE INTO meta (key, value) VALUES ('growth_missing', ?1)",
+                params![serde_json::to_string(missing)?],
+            )
+            .with_context(|| format!("{}: recording the growth", self.path.display()))?;
+        Ok(())
+    }
+
+    /// What [`Store::record_growth_missing`] recorded; empty before.
+    fn growth_missing(&self) -> anyhow::Result<Vec<MissingForGrowth>> {
+        self.optional_meta("growth_missing")?
+            .map_or(Ok(Vec::new()), |text| {
+                serde_json::from_str(&text).with_context(|| {
+                    format!("{}: unreadable `growth_missing`", self.path.display())
+                })
+            })
+    }
+
     /// What [`Store::record_training`] recorded; empty before a run loaded
     /// its policies.
     fn training(&self) -> anyhow::Result<Vec<TrainingConvergence>> {
@@ -430,6 +453,7 @@ impl Store {
             episodes,
             traces,
             training: self.training()?,
+            growth_missing: self.growth_missing()?,
         };
         Ok((results, cells))
     }
@@ -547,6 +571,9 @@ impl Store {
         if self.training()?.is_empty() {
             self.record_training(&theirs.training)?;
         }
+        if self.growth_missing()?.is_empty() {
+            self.record_growth_missing(&theirs.growth_missing)?;
+        }
         Ok(added)
     }
 
@@ -557,6 +584,7 @@ impl Store {
         scenario.source = from.meta("scenario_source")?;
         let store = Self::create(path, &scenario, &contents.grid)?;
         store.record_training(&contents.training)?;
+        store.record_growth_missing(&contents.growth_missing)?;
         Ok(store)
     }
 }

@@ -113,6 +113,7 @@ pub fn small_scenario(seed: u64) -> String {
     s = replace(s, "policy_seeds = 15", "policy_seeds = 2");
     s = replace(s, "rollouts = 10 ", "rollouts = 2 ");
     s = replace(s, "race_budget = 640", "race_budget = 8");
+    s = replace(s, "grow = true", "grow = false");
     s = replace(s, "first_look = 75 ", "first_look = 20 ");
     s = replace(s, "max_episodes = 2000 ", "max_episodes = 80 ");
     s = replace(

@@ -20,6 +20,7 @@ fn small_study(layouts: &str, extra: &[(&str, &str)]) -> tempfile::TempDir {
         ("policy_seeds = 15", "policy_seeds = 2"),
         ("rollouts = 10 ", "rollouts = 2 "),
         ("race_budget = 640", "race_budget = 8"),
+        ("grow = true", "grow = false"),
         (
             r#"agents = ["greedy-high", "greedy-dual", "naive-ppo", "ppo-cl", "ppo-cl+cm", "greedy-dual+cm", "mc-planner"]"#,
             r#"agents = ["greedy-high", "greedy-dual"]"#,

@@ -587,6 +587,7 @@ fn small_store() -> &'static (tempfile::TempDir, Vec<u8>) {
             ("policy_seeds = 15", "policy_seeds = 2"),
             ("rollouts = 10 ", "rollouts = 2 "),
             ("race_budget = 640", "race_budget = 8"),
+            ("grow = true", "grow = false"),
             ("first_look = 75 ", "first_look = 10 "),
             ("max_episodes = 2000 ", "max_episodes = 20 "),
         ]);
@@ -599,7 +600,7 @@ fn small_store() -> &'static (tempfile::TempDir, Vec<u8>) {
             fail_after: None,
             progress: false,
         };
-        run_sweep(&scenario, &grid, grid.groups(), &options).unwrap();
+        run_sweep(&scenario, &grid, grid.groups(), &options, None).unwrap();
         let bytes = std::fs::read(store_path(&study.path().join("out"))).unwrap();
         (study, bytes)
     })
@@ -736,6 +737,7 @@ fn quick_study() -> tempfile::TempDir {
         ("policy_seeds = 15", "policy_seeds = 2"),
         ("rollouts = 10 ", "rollouts = 2 "),
         ("race_budget = 640", "race_budget = 8"),
+        ("grow = true", "grow = false"),
         ("first_look = 75 ", "first_look = 10 "),
         ("max_episodes = 2000 ", "max_episodes = 20 "),
     ])

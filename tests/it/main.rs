@@ -13,6 +13,7 @@ mod facility;
 mod fill_statistics;
 mod fit;
 mod fit_checks;
+mod growth;
 mod hardening;
 mod intervals;
 mod layers;

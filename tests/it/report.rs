@@ -65,6 +65,7 @@ fn grid_on(layouts: &[(&str, usize)], variants: &[&str]) -> Grid {
         thetas: THETAS.to_vec(),
         seeds: SEEDS,
         training_budget: None,
+        growth: None,
     }
 }
 
@@ -237,6 +238,7 @@ fn synthetic_results_on(
         episodes: records.into_values().flatten().collect(),
         traces,
         training: synthetic_training(),
+        growth_missing: Vec::new(),
     }
 }
 
@@ -454,8 +456,9 @@ fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
         thetas: THETAS.to_vec(),
         seeds: SEEDS,
         training_budget: None,
+        growth: None,
     };
-    let analysis = Analysis::new(&scenario(), &grid, &episodes);
+    let analysis = Analysis::new(&scenario(), &grid, &episodes, &[], None);
     let variant = &analysis.variants[0];
     assert_eq!(variant.configs.len(), 2);
     let star = variant
@@ -664,7 +667,7 @@ fn every_output_file_has_its_expected_content() {
     for (layout, _) in LAYOUTS {
         assert!(files.contains_key(&format!("threshold-{layout}.svg")));
     }
-    let analysis = Analysis::new(&results.scenario, &results.grid, &results.episodes);
+    let analysis = Analysis::of(&results, None);
     let deployed = analysis.variants[0]
         .reported("12b1p", SweepAgent::PpoClCm)
         .unwrap();
@@ -838,7 +841,7 @@ fn an_incomplete_store_is_flagged_and_its_gaps_are_undecided() {
     );
     assert!(markdown.contains("tuning incomplete (1 cells missing)"));
     assert!(markdown.contains("evaluation unfinished"));
-    let analysis = Analysis::new(&results.scenario, &results.grid, &results.episodes);
+    let analysis = Analysis::of(&results, None);
     let variant = &analysis.variants[0];
     for answer in [Answer::Deployed, Answer::Population] {
         let sizing = variant.sizing_of(SweepAgent::PpoCl, answer).unwrap();
@@ -876,6 +879,7 @@ fn a_partial_sweep_still_makes_a_report() {
         thetas: THETAS.to_vec(),
         seeds: 1,
         training_budget: None,
+        growth: None,
     };
     let results = SweepResults {
         scenario,
@@ -883,6 +887,7 @@ fn a_partial_sweep_still_makes_a_report() {
         episodes: vec![episode(cell, 0, 0, metrics)],
         traces: Vec::new(),
         training: Vec::new(),
+        growth_missing: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
     let summary = write_report(&results, dir.path(), &marked()).unwrap();
@@ -902,6 +907,7 @@ fn a_partial_sweep_still_makes_a_report() {
         episodes: Vec::new(),
         traces: Vec::new(),
         training: Vec::new(),
+        growth_missing: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
     let summary = write_report(&empty, dir.path(), &marked()).unwrap();
