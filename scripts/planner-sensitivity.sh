@@ -18,10 +18,11 @@ for k in 16 4 64; do
     sed -e "s/^rollouts = 16 /rollouts = $k /" \
         -e "s/^horizon = 30 /horizon = $h /" \
         -e "s/^max_episodes = 2000 /max_episodes = 300 /" \
+        -e "s/^grow = true/grow = false/" \
         -e "s/^name = \"paper\"/name = \"planner-$name\"/" \
         scenarios/paper.toml > "$work/$name.toml"
     grep -q "^rollouts = $k " "$work/$name.toml" && grep -q "^horizon = $h " "$work/$name.toml" &&
-      grep -q "^max_episodes = 300 " "$work/$name.toml" ||
+      grep -q "^max_episodes = 300 " "$work/$name.toml" && grep -q "^grow = false" "$work/$name.toml" ||
       { echo "scenarios/paper.toml changed: cannot set K, H" >&2; exit 1; }
     "$bin" sweep "$work/$name.toml" --agents mc-planner --layouts 12b1p --out "$work/$name"
     studies+=("$work/$name")

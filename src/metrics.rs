@@ -17,6 +17,8 @@ pub struct EpisodeMetrics {
     /// them by `presses` (docs/model.md, "Metrics"), so layouts with
     /// different M compare.
     pub idle_press_steps: usize,
+    /// Seconds pressed within the shift, summed over presses.
+    pub busy_seconds: f64,
     pub presses: usize,
     /// Seconds per step, which turns step counts into hours.
     pub step_seconds: f64,
@@ -51,6 +53,7 @@ impl EpisodeMetrics {
         Self {
             steps: 0,
             idle_press_steps: 0,
+            busy_seconds: 0.0,
             presses,
             step_seconds,
             collisions: 0,
@@ -83,6 +86,7 @@ impl EpisodeMetrics {
         let events = &step.events;
         self.steps += 1;
         self.idle_press_steps += events.idle_presses;
+        self.busy_seconds += events.busy_seconds;
         self.collisions += usize::from(events.collision);
         if let Some((i, e)) = events.emptied {
             let k = &layout.containers[i];
@@ -131,10 +135,21 @@ impl EpisodeMetrics {
         let empties = self.empties as f64;
         let step_hours = |steps: usize| hours(steps as f64, self.step_seconds);
         let press_hours = self.press_seconds / SECONDS_PER_HOUR;
+        let presses = self.presses as f64;
         match metric {
             Metric::Steps => self.steps as f64,
             Metric::Idle => self.idle_press_steps as f64 / self.presses as f64,
-            Metric::IdleHours => step_hours(self.idle_press_steps) / self.presses as f64,
+            Metric::BusyHours => self.busy_seconds / SECONDS_PER_HOUR / presses,
+            Metric::FreeHours => {
+                step_hours(self.steps) - self.busy_seconds / SECONDS_PER_HOUR / presses
+            }
+            Metric::Utilisation => {
+                100.0
+                    * ratio(
+                        self.busy_seconds,
+                        presses * self.steps as f64 * self.step_seconds,
+                    )
+            }
             Metric::Collisions => self.collisions as f64,
             Metric::QueueHours => step_hours(self.collisions),
             Metric::CollisionsPer100 => 100.0 * ratio(self.collisions as f64, self.steps as f64),
@@ -184,7 +199,9 @@ impl<T: ShiftMetrics + ?Sized> ShiftMetrics for &T {
 pub enum Metric {
     Steps,
     Idle,
-    IdleHours,
+    BusyHours,
+    FreeHours,
+    Utilisation,
     Collisions,
     QueueHours,
     CollisionsPer100,
@@ -284,10 +301,12 @@ impl MetricInfo {
 impl Metric {
     /// In declaration order, which is the order of the store's columns and
     /// of the CSV files.
-    pub const ALL: [Metric; 23] = [
+    pub const ALL: [Metric; 25] = [
         Metric::Steps,
         Metric::Idle,
-        Metric::IdleHours,
+        Metric::BusyHours,
+        Metric::FreeHours,
+        Metric::Utilisation,
         Metric::Collisions,
         Metric::QueueHours,
         Metric::CollisionsPer100,
@@ -316,7 +335,9 @@ impl Metric {
         match self {
             Metric::Steps => STEPS,
             Metric::Idle => IDLE,
-            Metric::IdleHours => IDLE_HOURS,
+            Metric::BusyHours => BUSY_HOURS,
+            Metric::FreeHours => FREE_HOURS,
+            Metric::Utilisation => UTILISATION,
             Metric::Collisions => COLLISIONS,
             Metric::QueueHours => QUEUE_HOURS,
             Metric::CollisionsPer100 => COLLISIONS_PER_100,
@@ -391,11 +412,31 @@ const IDLE: MetricInfo = MetricInfo {
     direction: Direction::Neutral,
 };
 
-const IDLE_HOURS: MetricInfo = MetricInfo {
-    name: "idle_hours",
-    label: "press idle",
+// Busy and free add up to the shift (docs/model.md, "Metrics"); `idle`
+// counts the published method's steps that began with the press free.
+const BUSY_HOURS: MetricInfo = MetricInfo {
+    name: "busy_hours",
+    label: "press busy",
     unit: Unit::Fixed("hours per press"),
     decimals: 2,
+    aggregation: Aggregation::Mean,
+    direction: Direction::Neutral,
+};
+
+const FREE_HOURS: MetricInfo = MetricInfo {
+    name: "free_hours",
+    label: "press free",
+    unit: Unit::Fixed("hours per press"),
+    decimals: 2,
+    aggregation: Aggregation::Mean,
+    direction: Direction::Neutral,
+};
+
+const UTILISATION: MetricInfo = MetricInfo {
+    name: "utilisation",
+    label: "press utilisation",
+    unit: Unit::Fixed("%"),
+    decimals: 1,
     aggregation: Aggregation::Mean,
     direction: Direction::Neutral,
 };
@@ -486,7 +527,7 @@ const BALE_THROUGHPUT: MetricInfo = MetricInfo {
 
 const PRESS_HOURS: MetricInfo = MetricInfo {
     name: "press_hours",
-    label: "press hours",
+    label: "press hours of the empties",
     unit: Unit::InWords,
     decimals: 2,
     aggregation: Aggregation::Mean,
@@ -743,7 +784,7 @@ mod tests {
         assert_eq!(decimals(Metric::RewardPerEmpty), 3);
         assert_eq!(decimals(Metric::QueueHours), 3);
         assert_eq!(decimals(Metric::SafetyPct), 2);
-        assert_eq!(decimals(Metric::IdleHours), 2);
+        assert_eq!(decimals(Metric::BusyHours), 2);
         assert_eq!(decimals(Metric::Volume), 1);
         assert_eq!(decimals(Metric::Collisions), 1);
     }
@@ -789,6 +830,6 @@ mod tests {
         for metric in [Metric::Throughput, Metric::HigherPeakPct] {
             assert_eq!(metric.info().direction, Direction::HigherIsBetter);
         }
-        assert_eq!(Metric::IdleHours.info().direction, Direction::Neutral);
+        assert_eq!(Metric::FreeHours.info().direction, Direction::Neutral);
     }
 }

@@ -62,10 +62,10 @@ pub(crate) fn variant_charts(
     let unit = &scenario.volume_unit;
     let bars = [
         (
-            "idle",
-            Metric::IdleHours,
-            "Press idle time",
-            "press idle time (hours per press and shift)".to_string(),
+            "utilisation",
+            Metric::Utilisation,
+            "Press utilisation",
+            "press busy (% of the shift)".to_string(),
         ),
         (
             "volume",

@@ -44,7 +44,7 @@ const SHOWN: [Metric; 11] = [
     Metric::HigherPeakPct,
     Metric::Volume,
     Metric::Bales,
-    Metric::IdleHours,
+    Metric::Utilisation,
     Metric::Empties,
     Metric::InvalidRequests,
 ];

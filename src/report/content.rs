@@ -11,6 +11,7 @@ use crate::report::beside::{self, Beside};
 use crate::report::charts::{Chart, VariantCharts};
 use crate::report::format;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
+use crate::report::verdict::{presses_phrase, study_verdict};
 use crate::report::wording::describe_target;
 use crate::scenario::{RateInterval, Scenario, ScenarioFile, ThetaCriterion};
 use crate::sim::hours;
@@ -269,6 +270,7 @@ fn summary_part<'a>(
         return;
     };
     elements.push(Element::Heading(2, headings::SUMMARY.into()));
+    elements.push(Element::Paragraph(study_verdict(scenario, main).text));
     elements.push(Element::Paragraph(format!(
         "How many containers can {} serve (variant {})? Per agent: the largest N \
          whose fresh evaluation shifts show, at every N up to it, every target met with the \
@@ -286,18 +288,6 @@ fn summary_part<'a>(
             .and_then(|c| c.sizing.as_ref())
             .map(Element::Chart),
     );
-}
-
-/// "one press" or "two presses" when every layout of `variant` has that
-/// many, else "the layouts' presses".
-fn presses_phrase(scenario: &Scenario, variant: &VariantAnalysis) -> String {
-    let names = variant.layouts.iter().map(|l| l.name.as_str());
-    match scenario.shared_presses(names).ok().flatten() {
-        Some(1) => "one press".into(),
-        Some(2) => "two presses".into(),
-        Some(m) => format!("{m} presses"),
-        None => "the layouts' presses".into(),
-    }
 }
 
 /// Another study's sizing answers beside this one's (`--beside`).

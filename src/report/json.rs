@@ -11,6 +11,7 @@ use crate::ppo::convergence::TrainingConvergence;
 use crate::report::analysis::{Analysis, VariantAnalysis};
 use crate::report::beside::Beside;
 use crate::report::override_effect::Pairs;
+use crate::report::verdict::{study_verdict, StudyVerdict};
 use crate::report::wording::VerdictWording;
 use crate::scenario::{Scenario, SizingSettings};
 use crate::stats::CONFIDENCE_LEVEL;
@@ -19,6 +20,9 @@ use crate::sweep::Answer;
 
 #[derive(Serialize)]
 struct SummaryFile<'a> {
+    /// The study's answer in one paragraph, and its recommended controller
+    /// and size (the first variant's deployed answers).
+    verdict: Option<StudyVerdict>,
     scenario: ScenarioInfo<'a>,
     protocol: Protocol<'a>,
     targets: &'a SizingSettings,
@@ -262,6 +266,10 @@ pub(crate) fn summary(
         }));
     }
     let document = SummaryFile {
+        verdict: analysis
+            .variants
+            .first()
+            .map(|main| study_verdict(scenario, main)),
         scenario: ScenarioInfo {
             name: &file.name,
             source: &scenario.source,

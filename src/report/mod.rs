@@ -25,6 +25,7 @@ mod override_effect;
 mod pdf_report;
 mod sizing;
 mod tables;
+mod verdict;
 mod wording;
 
 use std::collections::BTreeMap;
@@ -135,7 +136,7 @@ pub fn check_trace_steps((first, last): (usize, usize), steps: usize) -> anyhow:
 /// and `report.pdf`. The same input gives byte-identical files. An incomplete
 /// store is refused or marked, by `incomplete`.
 ///
-/// Charts of the main (first) variant are named `idle.svg`, `sizing.svg`,
+/// Charts of the main (first) variant are named `utilisation.svg`, `sizing.svg`,
 /// `trace-<agent>.svg`, …; those of another variant carry its name, as in
 /// `idle-mu-x1.2.svg`.
 pub fn write_report(

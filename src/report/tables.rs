@@ -43,9 +43,15 @@ const SAFETY_METRICS: [Metric; 2] = [Metric::Overflow, Metric::SafetyPct];
 /// The sizing targets' figures, split in two tables that fit a PDF page.
 const TARGET_METRICS: [Metric; 3] = [Metric::Overflow, Metric::SafetyPct, Metric::Collisions];
 const QUALITY_METRICS: [Metric; 3] = [Metric::DevPct, Metric::Throughput, Metric::HigherPeakPct];
-/// Where a shift's hours go: the presses idle, pressing, and containers
-/// queueing for a press (collision steps in hours).
-const HOURS_METRICS: [Metric; 3] = [Metric::IdleHours, Metric::PressHours, Metric::QueueHours];
+/// Where a shift's hours go: each press busy or free (the two add up to
+/// the shift), its utilisation, and containers queueing for a press
+/// (collision steps in hours).
+const HOURS_METRICS: [Metric; 4] = [
+    Metric::BusyHours,
+    Metric::FreeHours,
+    Metric::Utilisation,
+    Metric::QueueHours,
+];
 /// Output per shift and per press-hour, in the roster's volume unit and in
 /// bales: layouts with different numbers of presses compare per press-hour.
 const OUTPUT_METRICS: [Metric; 4] = [

@@ -107,6 +107,9 @@ impl VerdictWording for SizingVerdict {
                     inputs,
                     command,
                 }) => format!("{layout} not studied: no {inputs} (make them: {command}; then run the sweep again)"),
+                Some(RangeEnd::Cap { max_per_press }) => format!(
+                    "not studied past the cap of {max_per_press} containers per press (sizing.max_per_press)"
+                ),
                 _ => "none within the studied layouts".to_string(),
             };
         };
@@ -251,6 +254,9 @@ mod tests {
             verdict.largest_text(),
             "at least 12 (the cap of 30 containers per press)"
         );
-        assert_eq!(verdict.stop_text(), "none within the studied layouts");
+        assert_eq!(
+            verdict.stop_text(),
+            "not studied past the cap of 30 containers per press (sizing.max_per_press)"
+        );
     }
 }

@@ -88,6 +88,10 @@ pub struct StepEvents {
     pub invalid_request: bool,
     /// Presses free at the start of the step.
     pub idle_presses: usize,
+    /// Seconds pressed during the step, summed over presses: a job
+    /// started in it counts from the step's start, and no press time runs
+    /// past the step (docs/model.md, "Metrics").
+    pub busy_seconds: f64,
     /// Every press was busy at the start of the step while enough other
     /// containers waited at their higher peak (docs/model.md, "Metrics").
     pub collision: bool,
@@ -138,12 +142,14 @@ impl Press {
         self.pressing = Some(i);
     }
 
-    /// One step of `dt` seconds.
-    pub fn count_down(&mut self, dt: f64) {
+    /// One step of `dt` seconds; the seconds of it the press was busy.
+    pub fn count_down(&mut self, dt: f64) -> f64 {
+        let busy = self.remaining.clamp(0.0, dt);
         self.remaining = (self.remaining - dt).max(0.0);
         if self.remaining == 0.0 {
             self.pressing = None;
         }
+        busy
     }
 }
 
@@ -341,7 +347,7 @@ impl Env {
             |_| StandardNormal.sample(rng),
         );
         for press in &mut self.presses {
-            press.count_down(config.dt);
+            events.busy_seconds += press.count_down(config.dt);
         }
         self.t += 1;
 

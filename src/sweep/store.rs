@@ -19,7 +19,7 @@ use crate::scenario::Scenario;
 
 pub const STORE_FILE: &str = "results.sqlite";
 /// Bumped whenever the tables change; a store of another format is refused.
-const STORE_FORMAT: &str = "6";
+const STORE_FORMAT: &str = "7";
 
 /// The store of `dir`.
 pub fn store_path(dir: &Path) -> PathBuf {

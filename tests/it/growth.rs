@@ -151,6 +151,25 @@ fn the_range_grows_to_the_cap_and_stops_where_policies_are_missing_until_they_ar
     );
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("| 4b1p | greedy-high |"), "{report}");
+    // The verdict recommends the most containers of the summary table.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let verdict = &summary["verdict"];
+    assert_eq!(verdict["agent"], "greedy-high");
+    assert_eq!(verdict["containers"], 4);
+    let text = verdict["text"].as_str().unwrap();
+    assert_eq!(
+        text,
+        "Recommended: the rule-based controller (greedy-high) with one press serves at least 4 \
+         containers of this plant's mix within every target. The trained PPO-CL controller \
+         serves at least 2 (ppo-cl; lower bound: no trained policies for 3b1p). Beyond 4 with \
+         greedy-high: not studied past the cap of 4 containers per press (sizing.max_per_press)."
+    );
+    let summary_at = report.find("## Summary").unwrap();
+    assert!(
+        report[summary_at..].contains(text),
+        "the report opens with it"
+    );
 
     // Resumed with --train-missing, the sweep trains what growth needs and
     // runs only the new cells.

@@ -27,7 +27,11 @@ fn metrics_of_a_hand_built_episode() {
         idle_presses: 1,
         ..Default::default()
     };
-    let busy = StepEvents::default();
+    // A busy step presses for its whole minute.
+    let busy = StepEvents {
+        busy_seconds: 60.0,
+        ..Default::default()
+    };
     let trace = [
         // 1: idle, wait.
         (0, step(idle, false)),
@@ -99,7 +103,10 @@ fn metrics_of_a_hand_built_episode() {
     let expect = [
         (Metric::Steps, 7.0),
         (Metric::Idle, 4.0),
-        (Metric::IdleHours, 4.0 / 60.0),
+        // Three busy minutes of seven: busy and free add up to the shift.
+        (Metric::BusyHours, 180.0 / 3600.0),
+        (Metric::FreeHours, 240.0 / 3600.0),
+        (Metric::Utilisation, 100.0 * 180.0 / 420.0),
         (Metric::Collisions, 2.0),
         (Metric::QueueHours, 2.0 / 60.0),
         (Metric::CollisionsPer100, 200.0 / 7.0),

@@ -142,7 +142,9 @@ fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f
     move |metric| match metric {
         Metric::Steps => STEPS as f64,
         Metric::Idle => idle,
-        Metric::IdleHours => idle * STEP_SECONDS / 3600.0,
+        Metric::BusyHours => (STEPS as f64 - idle) * STEP_SECONDS / 3600.0,
+        Metric::FreeHours => idle * STEP_SECONDS / 3600.0,
+        Metric::Utilisation => 100.0 * (STEPS as f64 - idle) / STEPS as f64,
         Metric::Collisions => collisions,
         Metric::QueueHours => collisions * STEP_SECONDS / 3600.0,
         Metric::CollisionsPer100 => 100.0 * collisions / STEPS as f64,
@@ -483,8 +485,9 @@ fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
 
 /// The pages the synthetic two-variant report takes: 35 checked by eye with
 /// seven agents, 42 once the two planner agents joined, 49 with the
-/// override's paired effect.
-const SYNTHETIC_PDF_PAGES: usize = 49;
+/// override's paired effect, 47 with the press's busy and free hours in one
+/// table (the idle-hours chart gave way to utilisation).
+const SYNTHETIC_PDF_PAGES: usize = 47;
 
 #[test]
 fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
@@ -571,9 +574,9 @@ fn every_output_file_has_its_expected_content() {
 
     let expected_svgs: [(&str, &[&str]); 8] = [
         (
-            "idle.svg",
+            "utilisation.svg",
             &[
-                "press idle time (hours per press and shift)",
+                "press busy (% of the shift)",
                 "layout (NbMp: N containers, M presses)",
                 "greedy-high",
                 "ppo-cl+cm",
@@ -755,13 +758,14 @@ fn every_output_file_has_its_expected_content() {
         "none (fails at 7)",
         "no higher-peak bale fails the bale-quality target"
     );
-    assert!(markdown.contains("![") && markdown.contains("(idle.svg)"));
+    assert!(markdown.contains("![") && markdown.contains("(utilisation.svg)"));
     // Units a plant engineer reads: hours, the volume unit, bales.
     for text in [
         "Evaluation: fresh shifts of 10.00 h (600 steps of 60 s)",
         "volumes in volume units",
         "target: collision steps ≤ 120.0 (2.000 h of queueing)",
-        "| press idle (hours per press) |",
+        "| press busy (hours per press) |",
+        "| press free (hours per press) |",
         "| collision queueing (hours) |",
         "| volume per shift (volume units) |",
         "| throughput (volume units per press-hour) |",

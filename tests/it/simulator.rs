@@ -150,3 +150,38 @@ fn observation_is_normalised_as_specified() {
         assert!((f64::from(*got) - want).abs() < 1e-6, "{obs:?}");
     }
 }
+
+/// A job's press time counts from the step it starts in and stops at the
+/// shift's end: busy seconds of a job of T seconds are T when it ends in
+/// the shift, and only the minutes left when it starts in the last step.
+#[test]
+fn a_press_is_busy_from_the_step_a_job_starts_until_it_ends_or_the_shift_does() {
+    let config = paper_config();
+    let dt = config.dt;
+    let mut env = env_with(vec![container("still", 0.0, 0.0)], config);
+    // Press time 100 + 100 · 25 / 10 = 350 s: five full minutes and 50 s.
+    let press_time = 350.0;
+    for (start, expected) in [(0, press_time), (599, dt), (596, 4.0 * dt)] {
+        env.reset(1);
+        let mut busy = 0.0;
+        for t in 0..600 {
+            if t == start {
+                env.set_state(&[25.0], &[Press::default()]);
+            }
+            let step = env.step(usize::from(t == start));
+            if t == start {
+                assert_eq!(step.events.emptied, Some((0, 25.0)));
+                assert_eq!(
+                    step.events.idle_presses, 1,
+                    "it began free: the published idle count"
+                );
+            }
+            assert!((0.0..=dt).contains(&step.events.busy_seconds));
+            busy += step.events.busy_seconds;
+        }
+        assert!(
+            (busy - expected).abs() < 1e-9,
+            "a job from step {start}: {busy} s vs {expected} s"
+        );
+    }
+}

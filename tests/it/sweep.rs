@@ -70,6 +70,7 @@ fn a_prepared_study_resumes_merges_rebuilds_and_flags_stale_policies() {
     // greedy-high once per layout, ppo-cl per seed, ppo-cl+cm per θ and seed.
     assert!(log.contains("tuning: 14 cells"), "{log}");
     tuning_shifts_are_common_and_disjoint_from_evaluation(dir);
+    press_time_adds_up_to_the_shift_in_every_stored_episode(dir);
     the_report_shows_what_the_override_does_on_every_layout(dir);
     the_store_and_report_say_how_training_ended(dir);
     a_crashed_sweep_resumes_to_the_same_store(dir);
@@ -77,6 +78,37 @@ fn a_prepared_study_resumes_merges_rebuilds_and_flags_stale_policies() {
     the_report_is_rebuilt_byte_for_byte_from_the_store(dir);
     damaged_or_busy_stores_are_refused(dir);
     policies_from_other_training_settings_are_flagged(dir);
+}
+
+/// Every stored shift: the presses' busy and free hours add up to the
+/// shift's hours, busy within it, and a press's jobs may run longer than
+/// its busy time within the shift (the last one past its end) but it is
+/// never busy without a job.
+fn press_time_adds_up_to_the_shift_in_every_stored_episode(dir: &Path) {
+    use bunkerlab::metrics::Metric;
+    let results = Store::open(&store_path(&dir.join("full")))
+        .unwrap()
+        .contents()
+        .unwrap();
+    let dt = results.scenario.file.episode.dt;
+    assert!(!results.episodes.is_empty());
+    for record in &results.episodes {
+        let value = |m: Metric| record.metrics[m.index()];
+        let shift = value(Metric::Steps) * dt / 3600.0;
+        let (busy, free) = (value(Metric::BusyHours), value(Metric::FreeHours));
+        let presses = results
+            .scenario
+            .layout(&record.cell.layout)
+            .unwrap()
+            .presses as f64;
+        assert!(
+            (busy + free - shift).abs() < 1e-9 && busy >= 0.0 && free >= -1e-9,
+            "{}: busy {busy} + free {free} h vs a shift of {shift} h",
+            record.cell.id()
+        );
+        assert!(busy * presses <= value(Metric::PressHours) + 1e-9);
+        assert!((value(Metric::Utilisation) - 100.0 * busy / shift).abs() < 1e-9);
+    }
 }
 
 /// Per layout, the deployed PPO-CL+CM policy and every trained seed with
@@ -402,7 +434,7 @@ fn the_report_is_rebuilt_byte_for_byte_from_the_store(dir: &Path) {
         "cells.csv",
         "summary.csv",
         "summary.json",
-        "idle.svg",
+        "utilisation.svg",
         "volume.svg",
         "sizing.svg",
     ] {
