@@ -65,6 +65,8 @@ pub struct LayoutEvaluation {
 pub struct Binding {
     pub layout: String,
     pub check: TargetCheck,
+    /// The confidence level of its interval.
+    pub level: f64,
 }
 
 /// The first studied N that does not pass.
@@ -157,10 +159,11 @@ pub fn recommend_size(evaluations: &[&LayoutEvaluation]) -> SizingVerdict {
         verdict.binding = group
             .iter()
             .filter_map(|e| {
-                let check = e.state.assessment()?.binding()?;
+                let assessment = e.state.assessment()?;
                 Some(Binding {
                     layout: e.layout.clone(),
-                    check: *check,
+                    check: *assessment.binding()?,
+                    level: assessment.level,
                 })
             })
             .min_by(|a, b| nan_last(a.check.margin(), b.check.margin()));
@@ -252,6 +255,7 @@ mod tests {
                 binding: Some(Binding {
                     layout: "12b1p".into(),
                     check: check(Verdict::Pass),
+                    level: 0.99,
                 }),
                 stop: None,
                 range_end: None,

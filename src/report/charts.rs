@@ -2,11 +2,12 @@
 //! are 95% bootstrap confidence intervals of the mean; override agents are
 //! shown at their θ\* on every layout.
 
-use crate::decision::{Side, Target};
+use crate::decision::{EvaluationState, Side, Target, Verdict};
 use crate::metrics::Metric;
-use crate::render::chart::{self, LineSeries, Panel, Series};
-use crate::report::analysis::{ConfigAnalysis, VariantAnalysis};
+use crate::render::chart::{self, GridCell, GridRow, LineSeries, Mark, Panel, Series};
+use crate::report::analysis::{ConfigAnalysis, LayoutSize, VariantAnalysis};
 use crate::report::override_effect::Pairs;
+use crate::report::verdict::{presses_phrase, study_verdict};
 use crate::report::wording::describe_target;
 use crate::scenario::Scenario;
 use crate::sweep::Answer;
@@ -23,6 +24,8 @@ pub(crate) struct Chart {
 /// The charts of one variant, grouped by the report section showing them.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub(crate) struct VariantCharts {
+    /// Pass, too close to call or fail per agent and layout.
+    pub decision: Option<Chart>,
     pub sizing: Option<Chart>,
     /// Idle time, volume, safety and collisions.
     pub throughput: Vec<Chart>,
@@ -36,8 +39,9 @@ pub(crate) struct VariantCharts {
 
 impl VariantCharts {
     pub fn all(&self) -> impl Iterator<Item = &Chart> {
-        self.sizing
+        self.decision
             .iter()
+            .chain(&self.sizing)
             .chain(&self.throughput)
             .chain(&self.override_effect)
             .chain(&self.threshold)
@@ -86,6 +90,7 @@ pub(crate) fn variant_charts(
     }
     throughput.extend(collisions_by_size(variant, &namer)?);
     Ok(VariantCharts {
+        decision: decision_chart(variant, &namer, scenario),
         sizing: sizing_chart(variant, &namer, scenario)?,
         throughput,
         cv_theta: cv_theta_chart(variant, &namer)?,
@@ -298,6 +303,105 @@ fn cv_theta_chart(variant: &VariantAnalysis, namer: &ChartNamer) -> anyhow::Resu
     Ok(Some(namer.chart("cv_theta", &title, svg)))
 }
 
+/// The decision grid: per agent (its deployed answer) and studied layout,
+/// pass, too close to call or fail, with the binding target (of a pass) or
+/// the deciding ones in small print and on hover; the recommended agent's
+/// size outlined.
+fn decision_chart(
+    variant: &VariantAnalysis,
+    namer: &ChartNamer,
+    scenario: &Scenario,
+) -> Option<Chart> {
+    let deployed: Vec<_> = variant
+        .sizing
+        .iter()
+        .filter(|s| s.answer == Answer::Deployed)
+        .collect();
+    if deployed.is_empty() || variant.layouts.is_empty() {
+        return None;
+    }
+    let verdict = study_verdict(scenario, variant);
+    let names = |checks: &[crate::decision::TargetCheck]| {
+        checks
+            .iter()
+            .map(|c| c.target.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let rows = deployed
+        .iter()
+        .map(|sizing| GridRow {
+            name: sizing.agent.to_string(),
+            cells: variant
+                .layouts
+                .iter()
+                .map(|layout| {
+                    let evaluation = sizing.evaluations.iter().find(|e| e.layout == layout.name);
+                    let (mark, label, detail) = match evaluation.map(|e| &e.state) {
+                        None => (Mark::Absent, "—", "not studied".to_string()),
+                        Some(EvaluationState::Finished { assessment }) => {
+                            let deciding: Vec<_> = assessment
+                                .checks
+                                .iter()
+                                .filter(|c| c.verdict == assessment.verdict)
+                                .copied()
+                                .collect();
+                            match assessment.verdict {
+                                Verdict::Pass => (
+                                    Mark::Good,
+                                    "pass",
+                                    assessment
+                                        .binding()
+                                        .map_or(String::new(), |c| c.target.name().to_string()),
+                                ),
+                                Verdict::Fail => (Mark::Bad, "fail", names(&deciding)),
+                                Verdict::Undecided => (Mark::Unsure, "too close", names(&deciding)),
+                            }
+                        }
+                        Some(_) => (Mark::Unsure, "unfinished", String::new()),
+                    };
+                    let outlined = verdict.agent == Some(sizing.agent.name())
+                        && sizing.verdict.layouts.contains(&layout.name);
+                    GridCell {
+                        mark,
+                        label: label.to_string(),
+                        detail,
+                        outlined,
+                        data: vec![
+                            ("agent", sizing.agent.to_string()),
+                            ("layout", layout.name.clone()),
+                            ("mark", label.to_string()),
+                        ],
+                    }
+                })
+                .collect(),
+        })
+        .collect::<Vec<_>>();
+    let columns: Vec<String> = variant
+        .layouts
+        .iter()
+        .map(|l| l.containers.to_string())
+        .collect();
+    let title = namer.title("Decision grid of the controllers to install");
+    let close = format!(
+        "too close to call after {} shifts",
+        scenario.file.sizing.max_episodes
+    );
+    let svg = chart::status_grid(
+        &title,
+        &format!("containers, with {}", presses_phrase(scenario, variant)),
+        &columns,
+        &rows,
+        [
+            (Mark::Good, "meets every target"),
+            (Mark::Unsure, close.as_str()),
+            (Mark::Bad, "fails a target"),
+            (Mark::Absent, "not studied"),
+        ],
+    );
+    Some(namer.chart("decision", &title, svg))
+}
+
 /// One panel per target: per N, the bound of each agent's deployed policy
 /// that must meet the target (the upper end of its interval at the looks'
 /// level, the lower end for a lower limit), with the limit as a dashed
@@ -438,7 +542,8 @@ fn threshold_charts(
     Ok(charts)
 }
 
-/// One chart per agent: an episode on the largest layout over the decision
+/// One chart per agent: an episode on the largest layout traced (the
+/// largest listed one: grown layouts are not traced) over the decision
 /// steps `first..=last`, every container as its volume minus its higher
 /// peak (peaks differ between containers), with the higher peak at 0 and
 /// the critical limit above it.
@@ -449,7 +554,17 @@ fn trace_charts(
     traces: &[TraceRecord],
     (first, last): (usize, usize),
 ) -> anyhow::Result<Vec<Chart>> {
-    let Some(largest) = variant.layouts.iter().max_by_key(|l| l.containers) else {
+    let traced = |layout: &&LayoutSize| {
+        traces
+            .iter()
+            .any(|t| t.cell.variant == variant.name && t.cell.layout == layout.name)
+    };
+    let Some(largest) = variant
+        .layouts
+        .iter()
+        .filter(traced)
+        .max_by_key(|l| l.containers)
+    else {
         return Ok(Vec::new());
     };
     let margin = scenario.file.evaluation.safety_margin;

@@ -37,6 +37,7 @@ pub(crate) enum Element<'a> {
 /// Headings of the report's parts and sections, also checked by tests.
 pub(crate) mod headings {
     pub const SUMMARY: &str = "Summary: how many containers the presses serve";
+    pub const WORDS: &str = "The words this report uses";
     pub const SIZING: &str = "Sizing recommendation";
     pub const EVALUATIONS: &str = "Sizing evaluations per layout";
     pub const DEPLOYED: &str = "Deployed policies on evaluation shifts";
@@ -282,12 +283,48 @@ fn summary_part<'a>(
         join(Target::ALL.iter().map(|&t| describe_target(t, scenario)))
     )));
     push_table(elements, tables::summary(analysis), "No agent has results.");
+    elements.push(Element::Heading(3, headings::WORDS.into()));
+    elements.push(Element::Bullets(glossary(scenario)));
+    let main_charts = charts.first();
     elements.extend(
-        charts
-            .first()
-            .and_then(|c| c.sizing.as_ref())
+        main_charts
+            .and_then(|c| c.decision.as_ref())
+            .into_iter()
+            .chain(main_charts.and_then(|c| c.sizing.as_ref()))
             .map(Element::Chart),
     );
+}
+
+/// The report's terms in plant words, defined once.
+fn glossary(scenario: &Scenario) -> Vec<String> {
+    let sizing = &scenario.file.sizing;
+    let one_in = |rate: f64| {
+        if rate > 0.0 {
+            format!(", one stopped shift in {:.0}", 1.0 / rate)
+        } else {
+            String::new()
+        }
+    };
+    vec![
+        format!(
+            "Deployed policy: the controller to install, the seed (and override threshold) chosen on tuning shifts; \"{}\": the typical trained controller, every trained seed in turn.",
+            Answer::Population.label()
+        ),
+        format!(
+            "Overflow rate: the share of shifts stopped by a container running over (limit {}{}).",
+            format::number(sizing.max_overflow_rate, 3),
+            one_in(sizing.max_overflow_rate)
+        ),
+        "Collision step: a minute in which every press is busy while a container waits at its higher peak; in hours, the queueing time.".into(),
+        "Higher-peak bale: an empty within tolerance of the container's higher ideal volume, the best bale.".into(),
+        "Undecided (too close to call): the shifts run up to the cap cannot tell pass from fail; it never counts as a pass.".into(),
+        "Override threshold θ: the collision probability above which the collision model overrides \"wait\" with an empty.".into(),
+        format!(
+            "NbMp: a layout of N containers sharing M presses; volumes are in {}.",
+            scenario.volume_unit
+        ),
+        "Press busy and free: hours per press within the shift, adding up to it; utilisation is the busy share.".into(),
+    ]
 }
 
 /// Another study's sizing answers beside this one's (`--beside`).

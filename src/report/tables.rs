@@ -152,7 +152,7 @@ pub(crate) fn summary(analysis: &Analysis) -> Option<Table> {
             Answer::Population.label().into(),
             "θ* at that N".into(),
             "deployed seed".into(),
-            "binding target\n(margin)".into(),
+            "binding target\n(estimate, bound, limit)".into(),
             "kind of answer".into(),
         ],
         rows,
@@ -192,7 +192,7 @@ pub(crate) fn sizing(analysis: &Analysis) -> Option<Table> {
             "answer",
             "recommended N",
             "kind of answer",
-            "binding target\n(margin)",
+            "binding target\n(estimate, bound, limit)",
             "next N",
             "shifts used\n(per layout)",
         ]

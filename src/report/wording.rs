@@ -88,14 +88,32 @@ impl VerdictWording for SizingVerdict {
             return "—".to_string();
         };
         let check = &binding.check;
-        let metric = check.target.metric();
+        let target = check.target;
+        let show = |value: f64| match target {
+            Target::Overflow => format!("{}%", format::number(100.0 * value, 1)),
+            Target::Safety | Target::Deviation | Target::HigherPeak => {
+                format!("{}%", format::metric_value(target.metric(), value))
+            }
+            Target::Collisions | Target::Throughput => format::metric_value(target.metric(), value),
+        };
+        let estimate = show(check.estimate);
+        let figure = match target {
+            Target::Overflow => format!("overflow in {estimate} of shifts"),
+            Target::Safety => format!("{estimate} of empties above the safety limit"),
+            Target::Collisions => format!("{estimate} collision steps per shift"),
+            Target::Deviation => format!("volume deviation {estimate} of volume"),
+            Target::Throughput => format!("throughput {estimate} per press-hour"),
+            Target::HigherPeak => format!("{estimate} of empties at the higher peak"),
+        };
+        let side = match target.side() {
+            Side::AtMost => "at most",
+            Side::AtLeast => "at least",
+        };
         format!(
-            "{} {} {} {} (margin {}%)",
-            check.target.name(),
-            format::metric_value(metric, check.deciding_bound()),
-            check.target.relation(),
-            format::metric_value(metric, check.limit),
-            format::number(100.0 * check.margin(), 1)
+            "{figure} ({side} {} at {}% confidence; limit {})",
+            show(check.deciding_bound()),
+            format::number(100.0 * binding.level, 1),
+            show(check.limit)
         )
     }
 
@@ -208,6 +226,7 @@ mod tests {
             binding: Some(Binding {
                 layout: "12b1p".into(),
                 check: collisions(110.0, Verdict::Pass),
+                level: 0.99,
             }),
             stop: None,
             range_end: None,
@@ -216,10 +235,10 @@ mod tests {
             verdict.largest_text(),
             "at least 12 (every studied layout passes)"
         );
-        // Upper bound 110 against 120: 8% of the limit to spare.
+        // The estimate, then the interval's bound against the limit.
         assert_eq!(
             verdict.margin_text(),
-            "collisions 110.0 ≤ 120.0 (margin 8.3%)"
+            "100.0 collision steps per shift (at most 110.0 at 99.0% confidence; limit 120.0)"
         );
         assert_eq!(verdict.stop_text(), "none within the studied layouts");
     }

@@ -151,6 +151,8 @@ fn the_range_grows_to_the_cap_and_stops_where_policies_are_missing_until_they_ar
     );
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("| 4b1p | greedy-high |"), "{report}");
+    // Traces are of the largest listed layout, which grown ones do not hide.
+    assert!(out.join("trace-greedy-high.svg").is_file());
     // The verdict recommends the most containers of the summary table.
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
@@ -169,6 +171,24 @@ fn the_range_grows_to_the_cap_and_stops_where_policies_are_missing_until_they_ar
     assert!(
         report[summary_at..].contains(text),
         "the report opens with it"
+    );
+    // The decision grid has a cell per agent and studied layout that says
+    // what the sizing table says, the recommendation outlined.
+    let grid = std::fs::read_to_string(out.join("decision.svg")).unwrap();
+    for (agent, layout, mark) in [
+        ("greedy-high", "2b1p", "pass"),
+        ("greedy-high", "4b1p", "pass"),
+        ("ppo-cl", "2b1p", "pass"),
+        ("ppo-cl", "3b1p", "—"),
+    ] {
+        let cell = format!("data-agent=\"{agent}\" data-layout=\"{layout}\" data-mark=\"{mark}\"");
+        assert!(grid.contains(&cell), "{cell} in\n{grid}");
+    }
+    assert_eq!(grid.matches("<g class=\"cell\"").count(), 2 * 3);
+    assert_eq!(
+        grid.matches("stroke-width=\"4\"").count(),
+        1,
+        "one recommendation"
     );
 
     // Resumed with --train-missing, the sweep trains what growth needs and

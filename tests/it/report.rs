@@ -346,10 +346,10 @@ fn sizing_walks_up_until_a_layout_fails_or_stays_undecided_and_says_which() {
         "at least 12 (every studied layout passes)"
     );
     assert_eq!(verdict.stop_text(), "none within the studied layouts");
-    // The binding target at N = 12: overflow, upper bound 0.02 of 0.05.
+    // The binding target at N = 12: overflow, estimate 1%, upper bound 2% of 5%.
     assert_eq!(
         verdict.margin_text(),
-        "overflow 0.020 ≤ 0.050 (margin 60.0%)"
+        "overflow in 1.0% of shifts (at most 2.0% at 99.0% confidence; limit 5.0%)"
     );
 
     let undecided = layout_evaluation("11b1p", 11, &[(Target::Overflow, 0.048, 0.031, 0.068)]);

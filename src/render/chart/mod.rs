@@ -9,6 +9,7 @@
 
 mod axis;
 mod draw;
+mod grid;
 mod legend;
 #[cfg(test)]
 mod tests;
@@ -22,6 +23,8 @@ use draw::{
     draw_reference_line, draw_title, fit_font_px, series_color, text_style, title_height,
 };
 use legend::{draw_legend, legend_row_count, LegendEntry};
+
+pub use grid::{status_grid, GridCell, GridRow, Mark};
 
 /// One bar per category, e.g. one agent's mean throughput for every layout.
 #[derive(Debug, Clone, Default, PartialEq)]
