@@ -283,14 +283,17 @@ fn summary_part<'a>(
         join(Target::ALL.iter().map(|&t| describe_target(t, scenario)))
     )));
     push_table(elements, tables::summary(analysis), "No agent has results.");
-    elements.push(Element::Heading(3, headings::WORDS.into()));
-    elements.push(Element::Bullets(glossary(scenario)));
     let main_charts = charts.first();
     elements.extend(
         main_charts
             .and_then(|c| c.decision.as_ref())
-            .into_iter()
-            .chain(main_charts.and_then(|c| c.sizing.as_ref()))
+            .map(Element::Chart),
+    );
+    elements.push(Element::Heading(3, headings::WORDS.into()));
+    elements.push(Element::Bullets(glossary(scenario)));
+    elements.extend(
+        main_charts
+            .and_then(|c| c.sizing.as_ref())
             .map(Element::Chart),
     );
 }

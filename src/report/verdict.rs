@@ -7,6 +7,7 @@
 use serde::Serialize;
 
 use crate::agent_kind::{Composition, OverrideBase, SweepAgent};
+use crate::decision::Verdict;
 use crate::report::analysis::VariantAnalysis;
 use crate::report::sizing::AgentSizing;
 use crate::report::wording::VerdictWording;
@@ -83,10 +84,16 @@ fn serves(sizing: &AgentSizing) -> String {
             format!("at least {n} ({agent}; {})", verdict.kind_text())
         }
         Some(n) => format!("{n} ({agent})"),
-        None => format!(
-            "none of the studied sizes ({agent}: {})",
-            verdict.largest_text()
-        ),
+        None => match &verdict.stop {
+            Some(stop) if stop.verdict == Verdict::Fail => {
+                format!("no studied size ({agent} fails at {})", stop.containers)
+            }
+            Some(stop) => format!(
+                "no studied size ({agent} is too close to call at {})",
+                stop.containers
+            ),
+            None => format!("no studied size ({agent})"),
+        },
     }
 }
 
