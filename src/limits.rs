@@ -31,7 +31,8 @@ pub const MAX_PLANNER_ROLLOUTS: usize = 4_096;
 /// Steps per planner rollout, `planner.horizon` [30].
 pub const MAX_PLANNER_HORIZON: usize = 10_000;
 /// Shifts a sweep may hold in memory at once: every tuning shift plus
-/// every group's evaluation cap [about 45,000 for the paper's grid].
+/// every group's evaluation cap, grown layouts up to the cap counted
+/// [the paper's grid: about 0.85 million, 3.4 million grown to its cap].
 pub const MAX_SWEEP_SHIFTS: u64 = 4_000_000;
 /// Evaluation shifts per answer, `sizing.max_episodes` [2000].
 pub const MAX_SIZING_EPISODES: usize = 100_000;

@@ -76,6 +76,11 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
             &["sweep.race_budget"],
         ),
         (
+            "max_per_press = 30",
+            "max_per_press = 0",
+            &["sizing.max_per_press", "from 1 to 64"],
+        ),
+        (
             "rollouts = 16 ",
             "rollouts = 0 ",
             &["planner.rollouts", "from 1 to 4096"],
