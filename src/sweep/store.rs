@@ -282,48 +282,46 @@ impl Store {
             .with_context(|| format!("{}: unreadable `{key}`", self.path.display()))
     }
 
-    /// Records how the training of the sweep's policies ended, replacing
-    /// what an earlier run of the sweep recorded.
+    /// Stores `value` as JSON under meta `key`, replacing what an earlier
+    /// run of the sweep stored there.
+    fn record_json(&self, key: &str, value: &impl serde::Serialize) -> anyhow::Result<()> {
+        self.connection
+            .execute(
+                "INSERT OR REPLACE INTO meta (key, value) VALUES (?1, ?2)",
+                params![key, serde_json::to_string(value)?],
+            )
+            .with_context(|| format!("{}: recording `{key}`", self.path.display()))?;
+        Ok(())
+    }
+
+    /// The list [`Store::record_json`] stored under `key`; empty before a
+    /// run stored one.
+    fn json_list<T: serde::de::DeserializeOwned>(&self, key: &str) -> anyhow::Result<Vec<T>> {
+        self.optional_meta(key)?.map_or(Ok(Vec::new()), |text| {
+            serde_json::from_str(&text)
+                .with_context(|| format!("{}: unreadable `{key}`", self.path.display()))
+        })
+    }
+
+    /// Records how the training of the sweep's policies ended.
     pub fn record_training(&self, training: &[TrainingConvergence]) -> anyhow::Result<()> {
-        self.connection
-            .execute(
-                "INSERT OR REPLACE INTO meta (key, value) VALUES ('training', ?1)",
-                params![serde_json::to_string(training)?],
-            )
-            .with_context(|| format!("{}: recording the training", self.path.display()))?;
-        Ok(())
-    }
-
-    /// Records the inputs the range lacked to grow, replacing what an
-    /// earlier run recorded.
-    pub fn record_growth_missing(&self, missing: &[MissingForGrowth]) -> anyhow::Result<()> {
-        self.connection
-            .execute(
-                "INSERT OR REPLACE INTO meta (key, value) VALUES ('growth_missing', ?1)",
-                params![serde_json::to_string(missing)?],
-            )
-            .with_context(|| format!("{}: recording the growth", self.path.display()))?;
-        Ok(())
-    }
-
-    /// What [`Store::record_growth_missing`] recorded; empty before.
-    fn growth_missing(&self) -> anyhow::Result<Vec<MissingForGrowth>> {
-        self.optional_meta("growth_missing")?
-            .map_or(Ok(Vec::new()), |text| {
-                serde_json::from_str(&text).with_context(|| {
-                    format!("{}: unreadable `growth_missing`", self.path.display())
-                })
-            })
+        self.record_json("training", &training)
     }
 
     /// What [`Store::record_training`] recorded; empty before a run loaded
     /// its policies.
     fn training(&self) -> anyhow::Result<Vec<TrainingConvergence>> {
-        self.optional_meta("training")?
-            .map_or(Ok(Vec::new()), |text| {
-                serde_json::from_str(&text)
-                    .with_context(|| format!("{}: unreadable `training`", self.path.display()))
-            })
+        self.json_list("training")
+    }
+
+    /// Records the inputs the range lacked to grow.
+    pub fn record_growth_missing(&self, missing: &[MissingForGrowth]) -> anyhow::Result<()> {
+        self.record_json("growth_missing", &missing)
+    }
+
+    /// What [`Store::record_growth_missing`] recorded.
+    fn growth_missing(&self) -> anyhow::Result<Vec<MissingForGrowth>> {
+        self.json_list("growth_missing")
     }
 
     /// Ids of the cells already committed.

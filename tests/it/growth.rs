@@ -106,14 +106,14 @@ fn the_range_grows_to_the_cap_and_stops_where_policies_are_missing_until_they_ar
     let out = dir.join("out");
     // The rule grows one container at a time up to the cap; PPO-CL has
     // no policies past its listed layout.
+    let rule_to_the_cap = [
+        ("2b1p", "greedy-high"),
+        ("3b1p", "greedy-high"),
+        ("4b1p", "greedy-high"),
+    ];
     assert_eq!(
         studied(&out),
-        pairs(&[
-            ("2b1p", "greedy-high"),
-            ("3b1p", "greedy-high"),
-            ("4b1p", "greedy-high"),
-            ("2b1p", "ppo-cl"),
-        ])
+        pairs(&[&rule_to_the_cap[..], &[("2b1p", "ppo-cl")]].concat())
     );
     let missing = "lower bound: no trained policies for 3b1p";
     let cap = "lower bound: the cap of 4 containers per press";
@@ -199,16 +199,10 @@ fn the_range_grows_to_the_cap_and_stops_where_policies_are_missing_until_they_ar
         dir.join("models/4b1p/ppo-cl").is_dir() && !dir.join("models/5b1p").exists(),
         "policies are trained for the grown layouts up to the cap"
     );
+    let learned_to_the_cap = [("2b1p", "ppo-cl"), ("3b1p", "ppo-cl"), ("4b1p", "ppo-cl")];
     assert_eq!(
         studied(&out),
-        pairs(&[
-            ("2b1p", "greedy-high"),
-            ("3b1p", "greedy-high"),
-            ("4b1p", "greedy-high"),
-            ("2b1p", "ppo-cl"),
-            ("3b1p", "ppo-cl"),
-            ("4b1p", "ppo-cl"),
-        ])
+        pairs(&[&rule_to_the_cap[..], &learned_to_the_cap[..]].concat())
     );
     // Trained for every grown layout, each answer is decided within the
     // range (a tiny PPO-CL may stay undecided on 4b1p) or reaches the cap.
