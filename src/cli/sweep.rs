@@ -168,7 +168,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     if args.shard.is_some() {
         eprintln!(
             "a shard's store holds part of the grid: merge the shards with `bunkerlab merge OUT SHARD_DIRS...`, then resume the merged store with `bunkerlab sweep{} --out OUT` (it grows the range and writes the report)",
-            scenario.scenario_flag().replacen(" --scenario", "", 1)
+            sweep_argument(&scenario)
         );
         return Ok(());
     }
@@ -181,6 +181,12 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
             statuses: Some(&outcome.statuses),
         },
     )
+}
+
+/// The scenario as `bunkerlab sweep` takes it, e.g. ` scenarios/paper.toml`
+/// (nothing for the embedded one).
+fn sweep_argument(scenario: &crate::scenario::Scenario) -> String {
+    scenario.scenario_flag().replacen(" --scenario", "", 1)
 }
 
 /// The scenario's grid narrowed and set by the flags.
@@ -378,7 +384,7 @@ pub fn merge(args: MergeArgs) -> anyhow::Result<()> {
             "{}: every shard is in; {}: the studied range grows past the listed layouts, which shards do not do. Resume the merged store to grow it: `bunkerlab sweep{} --out {}`, which then writes the report",
             target.display(),
             completeness.text(),
-            results.scenario.scenario_flag().replacen(" --scenario", "", 1),
+            sweep_argument(&results.scenario),
             args.out.display()
         );
     } else {

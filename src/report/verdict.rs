@@ -6,7 +6,7 @@
 
 use serde::Serialize;
 
-use crate::agent_kind::{Composition, OverrideBase, SweepAgent};
+use crate::agent_kind::{Composition, LearnedAgent, OverrideBase, SweepAgent};
 use crate::decision::Verdict;
 use crate::report::analysis::VariantAnalysis;
 use crate::report::sizing::AgentSizing;
@@ -35,8 +35,8 @@ impl Family {
             }
             Composition::Overridden(OverrideBase::PpoCl) => Family::TrainedPpoCl,
             Composition::Learned(learned) => match learned {
-                crate::agent_kind::LearnedAgent::PpoCl => Family::TrainedPpoCl,
-                crate::agent_kind::LearnedAgent::NaivePpo => Family::NaivePpo,
+                LearnedAgent::PpoCl => Family::TrainedPpoCl,
+                LearnedAgent::NaivePpo => Family::NaivePpo,
             },
         }
     }

@@ -103,63 +103,61 @@ pub fn make_growth_inputs(
     models: &Path,
     how: &GrowthInputs,
 ) -> anyhow::Result<Vec<MissingForGrowth>> {
-    for input in missing_inputs(scenario, grid, models)? {
-        if let MissingInput::Policies(absent) = &input {
-            if how.train_missing && (how.force || absent.refused.is_empty()) {
-                make(&input, scenario, grid, how.training, how.fitting)?;
-            }
+    let mut missing = missing_inputs(scenario, grid, models)?;
+    let trainable = |input: &MissingInput| match input {
+        MissingInput::Policies(absent) => {
+            how.train_missing && (how.force || absent.refused.is_empty())
         }
-    }
-    let lacking = |missing: &[MissingInput], agent: SweepAgent| -> Vec<usize> {
-        (0..missing.len())
-            .filter(|&i| match &missing[i] {
-                MissingInput::Policies(absent) => agent.learned() == Some(absent.agent),
-                MissingInput::CollisionModel { .. } => agent.uses_override(),
-            })
-            .collect()
+        MissingInput::CollisionModel { .. } => false,
     };
-    let missing = missing_inputs(scenario, grid, models)?;
-    let has_policies = |agent: SweepAgent| {
-        lacking(&missing, agent)
+    if missing.iter().any(trainable) {
+        for input in missing.iter().filter(|i| trainable(i)) {
+            make(input, scenario, grid, how.training, how.fitting)?;
+        }
+        missing = missing_inputs(scenario, grid, models)?;
+    }
+    let lacks_policies = |missing: &[MissingInput], agent: SweepAgent| {
+        missing
             .iter()
-            .all(|&i| !matches!(missing[i], MissingInput::Policies(_)))
+            .any(|i| matches!(i, MissingInput::Policies(_)) && needs(agent, i))
     };
     let model_needed = grid
         .agents
         .iter()
-        .any(|&a| a.uses_override() && has_policies(a));
-    for input in &missing {
-        if let MissingInput::CollisionModel { refused, .. } = input {
-            if model_needed && (how.force || refused.is_none()) {
-                make(input, scenario, grid, how.training, how.fitting)?;
-            }
+        .any(|&a| a.uses_override() && !lacks_policies(&missing, a));
+    let fittable = |input: &MissingInput| match input {
+        MissingInput::CollisionModel { refused, .. } => {
+            model_needed && (how.force || refused.is_none())
         }
+        MissingInput::Policies(_) => false,
+    };
+    if missing.iter().any(fittable) {
+        for input in missing.iter().filter(|i| fittable(i)) {
+            make(input, scenario, grid, how.training, how.fitting)?;
+        }
+        missing = missing_inputs(scenario, grid, models)?;
     }
-    let missing = missing_inputs(scenario, grid, models)?;
     let layout = grid.layouts.first().map_or(String::new(), |l| l.0.clone());
     Ok(grid
         .agents
         .iter()
         .filter_map(|&agent| {
-            let mut needed = lacking(&missing, agent);
             // Growth fits an absent collision model once the policies exist.
-            if needed
+            let waits_for_policies = lacks_policies(&missing, agent);
+            let needed: Vec<&MissingInput> = missing
                 .iter()
-                .any(|&i| matches!(missing[i], MissingInput::Policies(_)))
-            {
-                needed.retain(|&i| {
-                    !matches!(
-                        missing[i],
-                        MissingInput::CollisionModel { refused: None, .. }
-                    )
-                });
-            }
+                .filter(|i| needs(agent, i))
+                .filter(|i| {
+                    !(waits_for_policies
+                        && matches!(i, MissingInput::CollisionModel { refused: None, .. }))
+                })
+                .collect();
             (!needed.is_empty()).then(|| MissingForGrowth {
                 layout: layout.clone(),
                 agent,
                 inputs: needed
                     .iter()
-                    .map(|&i| match missing[i] {
+                    .map(|i| match i {
                         MissingInput::Policies(_) => "trained policies",
                         MissingInput::CollisionModel { .. } => "collision model",
                     })
@@ -167,12 +165,21 @@ pub fn make_growth_inputs(
                     .join(" or "),
                 command: needed
                     .iter()
-                    .map(|&i| make_command(&missing[i], scenario, grid))
+                    .map(|i| make_command(i, scenario, grid))
                     .collect::<Vec<_>>()
                     .join(" && "),
             })
         })
         .collect())
+}
+
+/// Whether `agent` runs on `input`: its own policies, or any collision
+/// model when it uses the override.
+fn needs(agent: SweepAgent, input: &MissingInput) -> bool {
+    match input {
+        MissingInput::Policies(absent) => agent.learned() == Some(absent.agent),
+        MissingInput::CollisionModel { .. } => agent.uses_override(),
+    }
 }
 
 /// What is missing or refused and the commands that make it, on indented

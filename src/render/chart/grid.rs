@@ -8,6 +8,7 @@
 use std::fmt::Write;
 
 use super::{AVG_CHAR_EM, FONT, TEXT_COLOR};
+use crate::render::xml_escape;
 
 /// What a cell says.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,13 +70,6 @@ fn legend_advance(words: &str) -> usize {
     28 + (words.chars().count() as f64 * LEGEND_PX * AVG_CHAR_EM) as usize
 }
 
-fn escape(text: &str) -> String {
-    text.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
 /// `text` cut to what fits `width` pixels at `px`, with an ellipsis.
 fn fitted(text: &str, width: usize, px: f64) -> String {
     let fits = (width as f64 / (px * AVG_CHAR_EM)).floor() as usize;
@@ -93,7 +87,7 @@ fn text(x: usize, y: usize, px: f64, anchor: &str, body: &str) -> String {
         TEXT_COLOR.0,
         TEXT_COLOR.1,
         TEXT_COLOR.2,
-        escape(body)
+        xml_escape(body)
     )
 }
 
@@ -110,17 +104,17 @@ fn cell_svg(row: &str, cell: &GridCell, x: usize, y: usize) -> String {
     let data: String = cell
         .data
         .iter()
-        .map(|(key, value)| format!(" data-{key}=\"{}\"", escape(value)))
+        .map(|(key, value)| format!(" data-{key}=\"{}\"", xml_escape(value)))
         .collect();
     let detail = if cell.detail.is_empty() {
         String::new()
     } else {
-        format!(" ({})", escape(&cell.detail))
+        format!(" ({})", xml_escape(&cell.detail))
     };
     let mut svg = format!(
         "<g class=\"cell\"{data}><title>{}: {}{detail}</title>\n<rect x=\"{x}\" y=\"{y}\" width=\"{CELL_WIDTH}\" height=\"{CELL_HEIGHT}\" fill=\"{}\" stroke=\"#FFFFFF\" stroke-width=\"2\"/>\n",
-        escape(row),
-        escape(&cell.label),
+        xml_escape(row),
+        xml_escape(&cell.label),
         cell.mark.fill()
     );
     let middle = x + CELL_WIDTH / 2;
