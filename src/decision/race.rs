@@ -12,7 +12,7 @@ use serde::Serialize;
 use crate::metrics::{Metric, ShiftMetrics};
 use crate::rng::derive_seed;
 use crate::scenario::SizingSettings;
-use crate::stats::{nan_last, CONFIDENCE_LEVEL};
+use crate::stats::{nan_last, ConfidenceInterval, CONFIDENCE_LEVEL};
 
 use super::{difference, Assessment, Figure, Looks, Pairing, Target, Verdict};
 
@@ -139,7 +139,13 @@ pub fn race<S: ShiftMetrics>(candidates: &[&[S]], settings: &RaceSettings) -> Ra
         }
         let prefix: Vec<&[S]> = candidates.iter().map(|c| &c[..size.min(c.len())]).collect();
         let mut standing = Standing::new(&prefix, &left, settings, level, round);
-        for departure in standing.departures(&prefix, settings, level, round) {
+        let pairs = Pairs {
+            prefix: &prefix,
+            settings,
+            level,
+            round,
+        };
+        for departure in standing.departures(&pairs) {
             left.retain(|&i| i != departure.candidate);
             departures.push(departure);
         }
@@ -155,7 +161,7 @@ pub fn race<S: ShiftMetrics>(candidates: &[&[S]], settings: &RaceSettings) -> Ra
         };
         if let Some(finish) = finish {
             return Race::Done(Outcome {
-                winner: standing.best(),
+                winner: standing.best(&pairs),
                 finish,
                 rounds: round + 1,
                 shifts: size,
@@ -269,55 +275,40 @@ impl Standing {
     }
 
     /// The race's choice among those left: one meeting every target with
-    /// margin (the most volume among them), else the fewest estimates
-    /// missing their limits, then the lowest risk estimates.
-    fn best(&self) -> usize {
-        self.first_by(|a, b| {
-            b.passes().cmp(&a.passes()).then_with(|| {
-                if a.passes() {
-                    nan_last(-a.volume, -b.volume)
-                } else {
-                    a.misses().cmp(&b.misses()).then_with(|| a.risk_order(b))
-                }
-            })
-        })
+    /// margin (the most volume among them), else, among those with the
+    /// fewest estimates missing their limits, the one the paired risk
+    /// ranking puts first.
+    fn best<S: ShiftMetrics>(&self, pairs: &Pairs<S>) -> usize {
+        if self.judged.iter().any(Judged::passes) {
+            return self.first_by(|a, b| {
+                b.passes()
+                    .cmp(&a.passes())
+                    .then_with(|| nan_last(-a.volume, -b.volume))
+            });
+        }
+        let fewest = self.judged.iter().map(Judged::misses).min();
+        let mut kept: Vec<&Judged> = self
+            .judged
+            .iter()
+            .filter(|j| Some(j.misses()) == fewest)
+            .collect();
+        kept = paired_risk_ranking(kept, pairs);
+        first_of(&kept, |a, b| a.risk_order(b))
     }
 
     /// The first candidate by `order`; ties to the lower index.
     fn first_by(&self, order: impl Fn(&Judged, &Judged) -> Ordering) -> usize {
-        self.judged
-            .iter()
-            .min_by(|a, b| order(a, b).then(a.candidate.cmp(&b.candidate)))
-            .map(|j| j.candidate)
-            .expect("a race has a candidate left")
+        let all: Vec<&Judged> = self.judged.iter().collect();
+        first_of(&all, order)
     }
 
     /// Who leaves at this round: those shown to fail a target (unless every
     /// one does), those riskier than the leader, and, among those meeting
     /// every target with margin, those with less volume than the one with
     /// the most.
-    fn departures<S: ShiftMetrics>(
-        &self,
-        prefix: &[&[S]],
-        settings: &RaceSettings,
-        level: f64,
-        round: usize,
-    ) -> Vec<Departure> {
-        let compare = |metric: Metric, base: usize, other: usize| {
-            let stream = format!("race/{}/{base}/{other}", metric.info().name);
-            let seed = derive_seed(settings.seed, &stream, round as u64);
-            let (a, b) = (prefix[base], prefix[other]);
-            difference(
-                metric,
-                a,
-                b,
-                Pairing::Paired,
-                level,
-                settings.resamples,
-                seed,
-            )
-            .1
-        };
+    fn departures<S: ShiftMetrics>(&self, pairs: &Pairs<S>) -> Vec<Departure> {
+        let compare = |metric, base, other| pairs.interval(metric, base, other);
+        let round = pairs.round;
         let mut exits: Vec<(usize, Exit)> = Vec::new();
         if !self.every_one_fails() {
             for j in &self.judged {
@@ -391,6 +382,67 @@ impl Standing {
             })
             .collect()
     }
+}
+
+/// The paired comparisons of one round: every candidate's first `size`
+/// common shifts.
+struct Pairs<'a, S> {
+    prefix: &'a [&'a [S]],
+    settings: &'a RaceSettings<'a>,
+    level: f64,
+    round: usize,
+}
+
+impl<S: ShiftMetrics> Pairs<'_, S> {
+    /// The interval of `other`'s `metric` minus `base`'s, shift by shift.
+    fn interval(&self, metric: Metric, base: usize, other: usize) -> ConfidenceInterval {
+        let stream = format!("race/{}/{base}/{other}", metric.info().name);
+        let seed = derive_seed(self.settings.seed, &stream, self.round as u64);
+        difference(
+            metric,
+            self.prefix[base],
+            self.prefix[other],
+            Pairing::Paired,
+            self.level,
+            self.settings.resamples,
+            seed,
+        )
+        .1
+    }
+}
+
+/// Risk figure by risk figure, keeps the candidates the paired interval
+/// does not show above the lowest estimate's: a lower overflow estimate
+/// that the shifts cannot tell from the others' leaves the choice to the
+/// next figure instead of to chance.
+fn paired_risk_ranking<'a, S: ShiftMetrics>(
+    mut kept: Vec<&'a Judged>,
+    pairs: &Pairs<S>,
+) -> Vec<&'a Judged> {
+    for metric in RISK {
+        let lowest = first_of(&kept, |a, b| {
+            nan_last(a.estimate(metric), b.estimate(metric))
+        });
+        kept.retain(|j| {
+            j.candidate == lowest || !shown_above(&pairs.interval(metric, lowest, j.candidate))
+        });
+    }
+    kept
+}
+
+/// Whether a difference's interval lies above 0 (a figure it cannot
+/// compute, NaN, shows nothing).
+fn shown_above(ci: &ConfidenceInterval) -> bool {
+    ci.lo > 0.0
+}
+
+/// The first of `judged` by `order`; ties to the lower index.
+fn first_of(judged: &[&Judged], order: impl Fn(&Judged, &Judged) -> Ordering) -> usize {
+    judged
+        .iter()
+        .min_by(|a, b| order(a, b).then(a.candidate.cmp(&b.candidate)))
+        .map(|j| j.candidate)
+        .expect("a race has a candidate left")
 }
 
 #[cfg(test)]
@@ -529,5 +581,41 @@ mod tests {
         });
         eprintln!("2% more volume at equal risk: race {race:.3}, old rule {old:.3}");
         assert!(race >= 0.9, "the race picked the most productive in {race}");
+    }
+
+    #[test]
+    fn at_the_budget_an_overflow_estimate_the_shifts_cannot_confirm_yields_to_fewer_collisions() {
+        // Neither meets the 5% overflow target with margin nor is shown to
+        // fail it; candidate 1's lower overflow (3.8% against 4.1%) is
+        // chance, its 20 more collision steps per shift are not.
+        let shifts = |every: usize, offset: usize, collisions: f64| -> Vec<Shift> {
+            (0..640)
+                .map(|i| Shift {
+                    overflow: f64::from(u8::from(i % every == offset)),
+                    volume: 1000.0 + (i % 7) as f64,
+                    collisions: collisions + (i % 5) as f64,
+                })
+                .collect()
+        };
+        let calm = shifts(25, 0, 90.0);
+        let busy = shifts(27, 3, 110.0);
+        let targets = SizingSettings::default();
+        let settings = RaceSettings {
+            rounds: Looks::doubling(20, 640),
+            targets: &targets,
+            resamples: 200,
+            seed: 11,
+        };
+        let Race::Done(outcome) = race(&[&calm, &busy], &settings) else {
+            panic!("every shift is there")
+        };
+        assert_eq!(outcome.finish, Finish::Budget);
+        assert_eq!(outcome.left, vec![0, 1]);
+        assert_eq!(outcome.winner, 0, "{outcome:?}");
+        // With the candidates swapped the choice follows the shifts, not the index.
+        let Race::Done(swapped) = race(&[&busy, &calm], &settings) else {
+            panic!("every shift is there")
+        };
+        assert_eq!(swapped.winner, 1, "{swapped:?}");
     }
 }
