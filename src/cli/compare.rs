@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 
 use crate::io;
-use crate::report::{write_comparison, Study};
+use crate::report::{write_comparison, Matching, Study};
 use crate::sweep::{store_path, Store};
 
 #[derive(clap::Args)]
@@ -18,6 +18,11 @@ pub struct Args {
     /// Folder of the comparison report (created if needed).
     #[arg(long)]
     out: PathBuf,
+    /// How layouts are matched: `per-press` (7b1p with 14b2p: how far one
+    /// press goes) or `containers` (12b1p with 12b2p: what a second press
+    /// buys the same plant)
+    #[arg(long = "match", value_enum, default_value = "per-press")]
+    matching: Matching,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -44,7 +49,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .collect::<anyhow::Result<Vec<_>>>()?;
     // Every refusal comes before the first file, which makes the folder:
     // a refused comparison leaves nothing.
-    let summary = write_comparison(&studies, &args.out)
+    let summary = write_comparison(&studies, &args.out, args.matching)
         .with_context(|| format!("{}: no comparison written", args.out.display()))?;
     println!(
         "Compared {} against {}:",

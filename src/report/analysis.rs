@@ -26,6 +26,7 @@ use crate::ppo::convergence::TrainingConvergence;
 use crate::report::order::Order;
 use crate::report::override_effect::{override_effects, OverrideEffect};
 use crate::report::sizing::{variant_sizing, AgentSizing};
+use crate::report::theta_range::{theta_ranges, ThetaRange};
 use crate::rng::derive_seed;
 use crate::scenario::{Scenario, ThetaCriterion};
 use crate::stats::{summarize, ConfidenceInterval, Summary};
@@ -149,6 +150,8 @@ pub struct VariantAnalysis {
     pub sizing: Vec<AgentSizing>,
     /// What the override does to one policy, per layout and override agent.
     pub override_effects: Vec<OverrideEffect>,
+    /// The thresholds alike θ\*, per layout and override agent.
+    pub theta_ranges: Vec<ThetaRange>,
 }
 
 impl VariantAnalysis {
@@ -200,6 +203,13 @@ impl VariantAnalysis {
             .copied()
             .filter(|agent| agent.uses_override())
             .collect()
+    }
+
+    /// The thresholds alike θ\* of `agent` on `layout`.
+    pub fn theta_range(&self, layout: &str, agent: SweepAgent) -> Option<&ThetaRange> {
+        self.theta_ranges
+            .iter()
+            .find(|r| r.layout == layout && r.agent == agent)
     }
 
     pub fn sizing_of(&self, agent: SweepAgent, answer: Answer) -> Option<&AgentSizing> {
@@ -273,6 +283,7 @@ impl Analysis {
                 analysis.sizing =
                     sizing_with_range_ends(grid, &statuses, growth_missing, &analysis);
                 analysis.override_effects = override_effects(scenario, &all);
+                analysis.theta_ranges = theta_ranges(scenario, &all, &analysis.sizing);
                 analysis
             })
             .collect();
@@ -362,6 +373,7 @@ fn analyse_variant(
         configs,
         sizing: Vec::new(),
         override_effects: Vec::new(),
+        theta_ranges: Vec::new(),
     }
 }
 

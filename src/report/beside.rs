@@ -1,14 +1,16 @@
 //! Another study's sizing answers beside this one's (`--beside DIR`): how
 //! many containers two presses serve next to how many one press serves, per
-//! agent and answer, and the ratio of containers per press. Each answer is
-//! its own study's, by its own targets and sequential evaluation; nothing is
-//! recomputed.
+//! agent and answer, and the ratio of containers per press; and, for the
+//! same containers studied with other presses there (12b2p here, 12b1p
+//! there), each controller's verdict on both: what a second press buys the
+//! same plant. Each answer is its own study's, by its own targets and
+//! sequential evaluation; nothing is recomputed.
 
 use serde::Serialize;
 
 use crate::agent_kind::SweepAgent;
-use crate::decision::SizingVerdict;
-use crate::report::analysis::Analysis;
+use crate::decision::{SizingVerdict, Verdict};
+use crate::report::analysis::{Analysis, VariantAnalysis};
 use crate::report::format;
 use crate::report::wording::VerdictWording;
 use crate::scenario::Scenario;
@@ -31,6 +33,19 @@ pub struct Beside {
     /// Both studies' main variants.
     pub variants: [String; 2],
     pub rows: Vec<BesideRow>,
+    /// Layouts of the same containers with other presses in the two
+    /// studies, per deployed agent both ran.
+    pub same_containers: Vec<SameContainers>,
+}
+
+/// One deployed controller on the same containers here and there.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SameContainers {
+    pub containers: usize,
+    pub agent: SweepAgent,
+    /// Layout and verdict here, then there.
+    pub here: (String, Verdict),
+    pub there: (String, Verdict),
 }
 
 /// One agent's answer in both studies.
@@ -156,7 +171,49 @@ pub fn compare(
         scenario: other.results.scenario.file.name.clone(),
         variants: [here.name.clone(), there.name.clone()],
         rows,
+        same_containers: same_containers((scenario, here), (&other.results.scenario, there))?,
     })
+}
+
+/// Every deployed agent's verdicts on the layouts that hold the same
+/// containers here and there with different presses.
+fn same_containers(
+    (scenario, here): (&Scenario, &VariantAnalysis),
+    (other_scenario, there): (&Scenario, &VariantAnalysis),
+) -> anyhow::Result<Vec<SameContainers>> {
+    let mut pairs = Vec::new();
+    for mine in &here.layouts {
+        let a = scenario.layout(&mine.name)?;
+        for theirs in &there.layouts {
+            let b = other_scenario.layout(&theirs.name)?;
+            if a.containers == b.containers && a.presses != b.presses {
+                pairs.push((mine.name.as_str(), theirs.name.as_str(), mine.containers));
+            }
+        }
+    }
+    let verdict = |variant: &VariantAnalysis, agent, layout: &str| {
+        let sizing = variant.sizing_of(agent, Answer::Deployed)?;
+        let evaluation = sizing.evaluations.iter().find(|e| e.layout == layout)?;
+        Some(evaluation.state.verdict())
+    };
+    let mut rows = Vec::new();
+    for (mine, theirs, containers) in pairs {
+        for sizing in here.sizing.iter().filter(|s| s.answer == Answer::Deployed) {
+            let (Some(v_here), Some(v_there)) = (
+                verdict(here, sizing.agent, mine),
+                verdict(there, sizing.agent, theirs),
+            ) else {
+                continue;
+            };
+            rows.push(SameContainers {
+                containers,
+                agent: sizing.agent,
+                here: (mine.to_string(), v_here),
+                there: (theirs.to_string(), v_there),
+            });
+        }
+    }
+    Ok(rows)
 }
 
 /// `12 (24b2p), 12.0 per press`, or the answer alone when it has no

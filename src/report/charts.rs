@@ -224,7 +224,7 @@ fn override_effect_chart(
     let mut series: Vec<LineSeries> = Vec::new();
     for effect in &variant.override_effects {
         let name = match effect.pairs {
-            Pairs::Deployed { .. } => format!("{}, deployed policy", effect.agent),
+            Pairs::Deployed { .. } => format!("{}, controller to install", effect.agent),
             Pairs::EverySeed { .. } => format!("{}, every trained seed", effect.agent),
         };
         let figure = &effect.figures[0];
@@ -613,7 +613,7 @@ fn trace_charts(
             .deployed_seed()
             .map_or(String::new(), |s| format!(", seed {s}"));
         let title = namer.title(&format!(
-            "Volume trace: {agent}'s deployed policy on {}{theta}{seed}, first evaluation shift{}",
+            "Volume trace: {agent}'s controller to install on {}{theta}{seed}, first evaluation shift{}",
             largest.name,
             if (first, last) == (1, scenario.file.episode.steps) {
                 String::new()

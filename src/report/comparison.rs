@@ -2,8 +2,10 @@
 //!
 //! A *column* is one variant of one study's store; the first column is the
 //! baseline and every other column is compared with it. Layouts are matched
-//! by containers per press, so one press serving 12 containers meets two
-//! presses serving 24. Each difference is "column − baseline" of a metric's
+//! by containers per press (one press serving 12 containers meets two
+//! presses serving 24: how far one press goes), or by their containers (12
+//! containers with one press meets the same 12 with two: what a second
+//! press buys). Each difference is "column − baseline" of a metric's
 //! figure on the deployed policies' evaluation shifts, with the interval of
 //! [`crate::decision::difference`]: paired when both ran the same layout on
 //! the same facility seeds, unpaired otherwise.
@@ -14,6 +16,7 @@ use anyhow::{bail, ensure};
 
 use crate::agent_kind::SweepAgent;
 use crate::decision::{difference, Pairing, Target};
+use crate::facility::ContainerSpec;
 use crate::metrics::Metric;
 use crate::render::chart::{self, LineSeries, Panel};
 use crate::report::analysis::{Analysis, ConfigAnalysis, VariantAnalysis};
@@ -61,15 +64,90 @@ pub struct ComparisonSummary {
     pub files: Vec<PathBuf>,
 }
 
-/// A layout of a column: name, containers, presses.
-type LayoutShape = (String, usize, usize);
+/// How layouts of two studies are matched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Matching {
+    /// Equal containers per press: 7b1p meets 14b2p.
+    PerPress,
+    /// The same containers, whatever the presses: 12b1p meets 12b2p.
+    Containers,
+}
+
+impl Matching {
+    fn size(self, shape: &LayoutShape) -> f64 {
+        match self {
+            Matching::PerPress => shape.containers.len() as f64 / shape.presses as f64,
+            Matching::Containers => shape.containers.len() as f64,
+        }
+    }
+
+    fn matches(self, a: &LayoutShape, b: &LayoutShape) -> bool {
+        match self {
+            Matching::PerPress => a.containers.len() * b.presses == b.containers.len() * a.presses,
+            Matching::Containers => a.containers == b.containers,
+        }
+    }
+
+    /// The other matching, which a refusal suggests.
+    fn other(self) -> Matching {
+        match self {
+            Matching::PerPress => Matching::Containers,
+            Matching::Containers => Matching::PerPress,
+        }
+    }
+
+    /// The value of `compare --match`.
+    fn flag(self) -> &'static str {
+        match self {
+            Matching::PerPress => "per-press",
+            Matching::Containers => "containers",
+        }
+    }
+
+    /// The size axis, as tables and charts name it.
+    fn axis(self) -> &'static str {
+        match self {
+            Matching::PerPress => "containers per press",
+            Matching::Containers => "containers",
+        }
+    }
+
+    fn column_header(self) -> &'static str {
+        match self {
+            Matching::PerPress => "per press",
+            Matching::Containers => "containers",
+        }
+    }
+
+    fn csv_name(self) -> &'static str {
+        match self {
+            Matching::PerPress => "containers_per_press",
+            Matching::Containers => "containers",
+        }
+    }
+
+    /// What two matched layouts share, for the notes.
+    fn shared(self) -> &'static str {
+        match self {
+            Matching::PerPress => "at the same number of containers per press",
+            Matching::Containers => "with the same containers (the presses may differ)",
+        }
+    }
+}
+
+/// A layout of a column.
+struct LayoutShape {
+    name: String,
+    containers: Vec<ContainerSpec>,
+    presses: usize,
+}
 
 /// One variant of one study.
 struct Column<'a> {
     label: String,
     study: &'a Study,
     variant: &'a VariantAnalysis,
-    /// By containers per press.
+    /// By the matching's size.
     layouts: Vec<LayoutShape>,
 }
 
@@ -77,7 +155,8 @@ struct Column<'a> {
 #[derive(Debug, Clone)]
 struct Difference {
     column: usize,
-    per_press: f64,
+    /// The matched layouts' size: containers per press, or containers.
+    size: f64,
     agent: SweepAgent,
     layouts: (String, String),
     metric: Metric,
@@ -89,10 +168,14 @@ struct Difference {
 }
 
 /// Writes `compare.md`, `compare.html`, `compare.pdf`, `compare.csv` and
-/// `differences.svg` into `dir`. Refuses an incomplete store, fewer than
-/// two columns, and a column that shares no containers-per-press size or
-/// no agent with the baseline; it then writes nothing.
-pub fn write_comparison(studies: &[Study], dir: &Path) -> anyhow::Result<ComparisonSummary> {
+/// `differences.svg` into `dir`, layouts matched by `matching`. Refuses an
+/// incomplete store, fewer than two columns, and a column that shares no
+/// matched layout or no agent with the baseline; it then writes nothing.
+pub fn write_comparison(
+    studies: &[Study],
+    dir: &Path,
+    matching: Matching,
+) -> anyhow::Result<ComparisonSummary> {
     let analyses: Vec<Analysis> = studies
         .iter()
         .map(|s| Analysis::of(&s.results, None))
@@ -105,7 +188,7 @@ pub fn write_comparison(studies: &[Study], dir: &Path) -> anyhow::Result<Compari
             analysis.completeness.text()
         );
     }
-    let columns = columns(studies, &analyses)?;
+    let columns = columns(studies, &analyses, matching)?;
     ensure!(
         columns.len() >= 2,
         "nothing to compare: {} holds a single variant; name two or more stores, or one swept with several variants",
@@ -113,10 +196,10 @@ pub fn write_comparison(studies: &[Study], dir: &Path) -> anyhow::Result<Compari
     );
     let mut differences = Vec::new();
     for (index, column) in columns.iter().enumerate().skip(1) {
-        differences.extend(compare_columns(&columns[0], column, index)?);
+        differences.extend(compare_columns(&columns[0], column, index, matching)?);
     }
-    let chart = differences_chart(&columns, &differences)?;
-    let elements = document(&columns, &differences, &chart);
+    let chart = differences_chart(&columns, &differences, matching)?;
+    let elements = document(&columns, &differences, &chart, matching);
 
     let files = write_exports(
         dir,
@@ -125,7 +208,7 @@ pub fn write_comparison(studies: &[Study], dir: &Path) -> anyhow::Result<Compari
             "compare",
             [
                 Export::new("compare.csv", |_| {
-                    Ok(csv(&columns, &differences).into_bytes())
+                    Ok(csv(&columns, &differences, matching).into_bytes())
                 }),
                 Export::chart(&chart),
             ],
@@ -154,7 +237,11 @@ pub fn write_comparison(studies: &[Study], dir: &Path) -> anyhow::Result<Compari
     })
 }
 
-fn columns<'a>(studies: &'a [Study], analyses: &'a [Analysis]) -> anyhow::Result<Vec<Column<'a>>> {
+fn columns<'a>(
+    studies: &'a [Study],
+    analyses: &'a [Analysis],
+    matching: Matching,
+) -> anyhow::Result<Vec<Column<'a>>> {
     let mut columns: Vec<Column> = Vec::new();
     for (study, analysis) in studies.iter().zip(analyses) {
         for variant in &analysis.variants {
@@ -179,10 +266,14 @@ fn columns<'a>(studies: &'a [Study], analyses: &'a [Analysis]) -> anyhow::Result
             }
             let mut layouts = Vec::new();
             for layout in &variant.layouts {
-                let presses = study.results.scenario.layout(&layout.name)?.presses;
-                layouts.push((layout.name.clone(), layout.containers, presses));
+                let facility = study.results.scenario.layout(&layout.name)?;
+                layouts.push(LayoutShape {
+                    name: layout.name.clone(),
+                    containers: facility.containers,
+                    presses: facility.presses,
+                });
             }
-            layouts.sort_by(|a, b| per_press(a).total_cmp(&per_press(b)));
+            layouts.sort_by(|a, b| matching.size(a).total_cmp(&matching.size(b)));
             columns.push(Column {
                 label,
                 study,
@@ -194,15 +285,11 @@ fn columns<'a>(studies: &'a [Study], analyses: &'a [Analysis]) -> anyhow::Result
     Ok(columns)
 }
 
-fn per_press((_, containers, presses): &LayoutShape) -> f64 {
-    *containers as f64 / *presses as f64
-}
-
 fn layouts_text(column: &Column) -> String {
     column
         .layouts
         .iter()
-        .map(|(name, ..)| name.as_str())
+        .map(|shape| shape.name.as_str())
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -230,7 +317,12 @@ fn evaluation_shifts<'a>(
     shifts
 }
 
-fn compare_columns(base: &Column, other: &Column, index: usize) -> anyhow::Result<Vec<Difference>> {
+fn compare_columns(
+    base: &Column,
+    other: &Column,
+    index: usize,
+    matching: Matching,
+) -> anyhow::Result<Vec<Difference>> {
     let matches: Vec<(&LayoutShape, &LayoutShape)> = base
         .layouts
         .iter()
@@ -238,17 +330,20 @@ fn compare_columns(base: &Column, other: &Column, index: usize) -> anyhow::Resul
             other
                 .layouts
                 .iter()
-                .filter(move |b| a.1 * b.2 == b.1 * a.2)
+                .filter(move |b| matching.matches(a, b))
                 .map(move |b| (a, b))
         })
         .collect();
     ensure!(
         !matches.is_empty(),
-        "{} ({}) and {} ({}) share no layout size (containers per press): there is nothing to compare",
+        "{} ({}) and {} ({}) share no layout of the same {}: there is nothing to compare (`--match {}` matches {})",
         base.label,
         layouts_text(base),
         other.label,
-        layouts_text(other)
+        layouts_text(other),
+        matching.axis(),
+        matching.other().flag(),
+        matching.other().axis(),
     );
     let agents: Vec<SweepAgent> = base
         .variant
@@ -268,21 +363,21 @@ fn compare_columns(base: &Column, other: &Column, index: usize) -> anyhow::Resul
     for (a, b) in matches {
         for &agent in &agents {
             let (Some(config_a), Some(config_b)) = (
-                base.variant.reported(&a.0, agent),
-                other.variant.reported(&b.0, agent),
+                base.variant.reported(&a.name, agent),
+                other.variant.reported(&b.name, agent),
             ) else {
                 continue;
             };
             let (shifts_a, shifts_b) = (
-                evaluation_shifts(base, &a.0, agent),
-                evaluation_shifts(other, &b.0, agent),
+                evaluation_shifts(base, &a.name, agent),
+                evaluation_shifts(other, &b.name, agent),
             );
             let same_shifts = shifts_a.len() == shifts_b.len()
                 && shifts_a
                     .iter()
                     .zip(&shifts_b)
                     .all(|(x, y)| x.shift_seed == y.shift_seed);
-            let pairing = if a.0 == b.0 && same_shifts {
+            let pairing = if a.name == b.name && same_shifts {
                 Pairing::Paired
             } else {
                 Pairing::Unpaired
@@ -290,7 +385,12 @@ fn compare_columns(base: &Column, other: &Column, index: usize) -> anyhow::Resul
             for metric in Metric::ALL {
                 let seed = derive_seed(
                     scenario.seed,
-                    &format!("compare/{}/{}/{agent}/{}", other.label, b.0, metric.name()),
+                    &format!(
+                        "compare/{}/{}/{agent}/{}",
+                        other.label,
+                        b.name,
+                        metric.name()
+                    ),
                     index as u64,
                 );
                 let (value, ci) = difference(
@@ -308,9 +408,9 @@ fn compare_columns(base: &Column, other: &Column, index: usize) -> anyhow::Resul
                 };
                 differences.push(Difference {
                     column: index,
-                    per_press: per_press(a),
+                    size: matching.size(a),
                     agent,
-                    layouts: (a.0.clone(), b.0.clone()),
+                    layouts: (a.name.clone(), b.name.clone()),
                     metric,
                     figures: [figure(config_a), figure(config_b)],
                     shifts: (shifts_a.len(), shifts_b.len()),
@@ -324,8 +424,8 @@ fn compare_columns(base: &Column, other: &Column, index: usize) -> anyhow::Resul
     Ok(differences)
 }
 
-fn size_text(per_press: f64) -> String {
-    format::number(per_press, if per_press.fract() == 0.0 { 0 } else { 1 })
+fn size_text(size: f64) -> String {
+    format::number(size, if size.fract() == 0.0 { 0 } else { 1 })
 }
 
 /// The comparison's document: the studies, their sizing answers side by
@@ -334,6 +434,7 @@ fn document<'a>(
     columns: &[Column],
     differences: &[Difference],
     chart: &'a Chart,
+    matching: Matching,
 ) -> Vec<Element<'a>> {
     let labels: Vec<&str> = columns.iter().map(|c| c.label.as_str()).collect();
     let mut elements = vec![
@@ -353,16 +454,16 @@ fn document<'a>(
     elements.push(Element::Chart(chart));
     elements.push(Element::Note(format!(
         "Each difference is the study's figure minus the baseline's ({base}) for the same \
-         agent's deployed policy on its evaluation shifts, at the same number of containers \
-         per press, with its {:.0}% interval. Paired: both ran the same layout on the same \
+         agent's deployed policy on its evaluation shifts, {}, with its {:.0}% interval. Paired: both ran the same layout on the same \
          facility seeds, and the interval is of the per-shift differences. Unpaired: \
          independent shifts. Overflow rate: Newcombe's score interval; pooled ratios: a \
          bootstrap over whole shifts; means per shift: Student's t (paired) or Welch \
          (unpaired). An interval that excludes 0 is a difference the data show.",
+        matching.shared(),
         CONFIDENCE_LEVEL * 100.0
     )));
     for metric in SHOWN {
-        if let Some(table) = difference_table(columns, differences, metric) {
+        if let Some(table) = difference_table(columns, differences, metric, matching) {
             elements.push(Element::Heading(
                 3,
                 metric.label(&columns[0].variant.volume_unit),
@@ -431,6 +532,7 @@ fn difference_table(
     columns: &[Column],
     differences: &[Difference],
     metric: Metric,
+    matching: Matching,
 ) -> Option<Table> {
     let several = columns.len() > 2;
     let rows: Vec<Vec<String>> = differences
@@ -438,7 +540,7 @@ fn difference_table(
         .filter(|d| d.metric == metric)
         .map(|d| {
             let mut row = vec![
-                size_text(d.per_press),
+                size_text(d.size),
                 d.agent.to_string(),
                 format!("{} / {}", d.layouts.0, d.layouts.1),
             ];
@@ -458,7 +560,9 @@ fn difference_table(
     if rows.is_empty() {
         return None;
     }
-    let mut header: Vec<String> = ["per press", "agent", "layout"].map(String::from).to_vec();
+    let mut header: Vec<String> = [matching.column_header(), "agent", "layout"]
+        .map(String::from)
+        .to_vec();
     if several {
         header.push("study".into());
     }
@@ -477,8 +581,12 @@ fn difference_table(
 }
 
 /// One panel per sizing target: the difference from the baseline against
-/// containers per press, one line per agent (and study), 0 drawn.
-fn differences_chart(columns: &[Column], differences: &[Difference]) -> anyhow::Result<Chart> {
+/// the matched size, one line per agent (and study), 0 drawn.
+fn differences_chart(
+    columns: &[Column],
+    differences: &[Difference],
+    matching: Matching,
+) -> anyhow::Result<Chart> {
     let mut lines: Vec<(usize, SweepAgent)> = Vec::new();
     for d in differences {
         if !lines.contains(&(d.column, d.agent)) {
@@ -509,7 +617,7 @@ fn differences_chart(columns: &[Column], differences: &[Difference]) -> anyhow::
                             } else {
                                 agent.to_string()
                             },
-                            points: mine.iter().map(|d| (d.per_press, d.difference)).collect(),
+                            points: mine.iter().map(|d| (d.size, d.difference)).collect(),
                             err: Some(mine.iter().map(|d| (d.ci.lo, d.ci.hi)).collect()),
                         }
                     })
@@ -523,7 +631,7 @@ fn differences_chart(columns: &[Column], differences: &[Difference]) -> anyhow::
         columns[0].label,
         CONFIDENCE_LEVEL * 100.0
     );
-    let svg = chart::panel_grid(&title, "containers per press", &panels, 3)?;
+    let svg = chart::panel_grid(&title, matching.axis(), &panels, 3)?;
     Ok(Chart {
         file_name: "differences.svg".into(),
         title,
@@ -532,11 +640,11 @@ fn differences_chart(columns: &[Column], differences: &[Difference]) -> anyhow::
 }
 
 /// Every metric of every compared pair, machine-readable.
-fn csv(columns: &[Column], differences: &[Difference]) -> String {
+fn csv(columns: &[Column], differences: &[Difference], matching: Matching) -> String {
     let header = [
         "baseline",
         "study",
-        "containers_per_press",
+        matching.csv_name(),
         "agent",
         "baseline_layout",
         "study_layout",
@@ -560,7 +668,7 @@ fn csv(columns: &[Column], differences: &[Difference]) -> String {
         let mut row = vec![
             columns[0].label.clone(),
             columns[d.column].label.clone(),
-            csv_float(d.per_press),
+            csv_float(d.size),
             d.agent.to_string(),
             d.layouts.0.clone(),
             d.layouts.1.clone(),

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 
 use crate::agent_kind::{LearnedAgent, SweepAgent};
-use crate::decision::{Looks, Target};
+use crate::decision::{Looks, Target, Verdict};
 use crate::ppo::convergence::LEVELLED_OFF_SHARE;
 use crate::report::analysis::{Analysis, VariantAnalysis};
 use crate::report::beside::{self, Beside};
@@ -12,7 +12,7 @@ use crate::report::charts::{Chart, VariantCharts};
 use crate::report::format;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
 use crate::report::verdict::{presses_phrase, study_verdict};
-use crate::report::wording::describe_target;
+use crate::report::wording::{self, describe_target};
 use crate::scenario::{RateInterval, Scenario, ScenarioFile, ThetaCriterion};
 use crate::sim::hours;
 use crate::stats::CONFIDENCE_LEVEL;
@@ -298,6 +298,14 @@ fn summary_part<'a>(
     );
 }
 
+/// `text` with its first letter upper case.
+fn capitalised(text: &str) -> String {
+    let mut chars = text.chars();
+    chars.next().map_or(String::new(), |first| {
+        first.to_uppercase().chain(chars).collect()
+    })
+}
+
 /// The report's terms in plant words, defined once.
 fn glossary(scenario: &Scenario) -> Vec<String> {
     let sizing = &scenario.file.sizing;
@@ -310,8 +318,9 @@ fn glossary(scenario: &Scenario) -> Vec<String> {
     };
     vec![
         format!(
-            "Deployed policy: the controller to install, the seed (and override threshold) chosen on tuning shifts; \"{}\": the typical trained controller, every trained seed in turn.",
-            Answer::Population.label()
+            "{}: the trained seed (and override threshold) chosen on tuning shifts and judged on fresh ones, what the plant installs; {}: every trained seed in turn, what training gives on average.",
+            capitalised(Answer::Deployed.label()),
+            capitalised(Answer::Population.label())
         ),
         format!(
             "Overflow rate: the share of shifts stopped by a container running over (limit {}{}).",
@@ -320,10 +329,14 @@ fn glossary(scenario: &Scenario) -> Vec<String> {
         ),
         "Collision step: a minute in which every press is busy while a container waits at its higher peak; in hours, the queueing time.".into(),
         "Higher-peak bale: an empty within tolerance of the container's higher ideal volume, the best bale.".into(),
-        "Undecided (too close to call): the shifts run up to the cap cannot tell pass from fail; it never counts as a pass.".into(),
+        format!(
+            "{}: the shifts run up to the cap cannot tell pass from fail (the statistics' \"undecided\"); it never counts as a pass.",
+            capitalised(wording::verdict_word(Verdict::Undecided))
+        ),
         "Override threshold θ: the collision probability above which the collision model overrides \"wait\" with an empty.".into(),
         format!(
-            "NbMp: a layout of N containers sharing M presses; volumes are in {}.",
+            "NbMp (e.g. 12b2p): a layout of N containers sharing M presses ({}); volumes are in {}.",
+            wording::layout_words("12b2p"),
             scenario.volume_unit
         ),
         "Press busy and free: hours per press within the shift, adding up to it; utilisation is the busy share.".into(),
@@ -372,9 +385,55 @@ fn beside_part(elements: &mut Vec<Element>, scenario: &Scenario, beside: &Beside
          ({} is scenario `{}`). The ratio is containers per press here over there; \
          \"or more\" where every layout studied here passes (this study's answer is a lower \
          bound), \"or less\" where every layout studied there passes, — where an answer is \
-         none, undecided, or both are lower bounds.",
+         none, too close to call, or both are lower bounds.",
         beside.label, beside.scenario
     )));
+    same_containers_part(elements, beside);
+}
+
+/// The same containers with the presses of each study: what a second
+/// press buys the same plant, controller by controller.
+fn same_containers_part(elements: &mut Vec<Element>, beside: &Beside) {
+    if beside.same_containers.is_empty() {
+        return;
+    }
+    elements.push(Element::Heading(
+        4,
+        format!("The same containers here and in {}", beside.label),
+    ));
+    let verdict = |(layout, verdict): &(String, Verdict)| {
+        format!(
+            "{} ({})",
+            wording::verdict_word(*verdict),
+            wording::layout_words(layout)
+        )
+    };
+    let rows = beside
+        .same_containers
+        .iter()
+        .map(|row| {
+            vec![
+                row.containers.to_string(),
+                row.agent.to_string(),
+                verdict(&row.here),
+                verdict(&row.there),
+            ]
+        })
+        .collect();
+    elements.push(Element::Table(Table {
+        header: vec![
+            "containers".into(),
+            "controller to install".into(),
+            "this study".into(),
+            beside.label.clone(),
+        ],
+        rows,
+    }));
+    elements.push(Element::Note(
+        "Each study's verdict on its own evaluation shifts for the controller it would \
+         install on that layout: the same containers with one press and with two."
+            .into(),
+    ));
 }
 
 /// Whether the learned agents' returns had stopped changing when their
@@ -510,6 +569,16 @@ fn variant_part<'a>(
             "No override agent in this variant.".into(),
         ));
     }
+    if let Some(table) = tables::theta_ranges(variant) {
+        elements.push(Element::Paragraph(format!(
+            "θ* is one point of a choice that is often flat. The thresholds alike θ* are the \
+             unbroken run of θ around it whose paired difference from θ* on the binding target \
+             of the layout's evaluation (the same seeds on the same tuning and race shifts) has \
+             a {:.0}% interval containing 0: the tuning shifts cannot tell them apart.",
+            CONFIDENCE_LEVEL * 100.0
+        )));
+        elements.push(Element::Table(table));
+    }
     elements.extend(charts.threshold.iter().map(Element::Chart));
 
     section(
@@ -548,7 +617,7 @@ fn appendix_part<'a>(
     section(
         elements,
         headings::EVALUATIONS,
-        "The deciding target is the failing or undecided one, or for a pass the one closest \
+        "The deciding target is the failing or too-close-to-call one, or for a pass the one closest \
          to its limit; its interval is at the looks' level.",
     );
     push_table(elements, tables::evaluations(variant), "No results.");

@@ -90,6 +90,11 @@ struct ThetaStar<'a> {
     layout: &'a str,
     agent: &'a str,
     theta: Option<f64>,
+    /// The lowest and highest θ the tuning shifts cannot tell from θ on
+    /// the binding target (`alike_on`), paired.
+    alike: Option<(f64, f64)>,
+    alike_on: Option<&'static str>,
+    alike_shifts: Option<usize>,
 }
 
 #[derive(Serialize)]
@@ -209,11 +214,15 @@ pub(crate) fn summary(
         override_effects.extend(effect_summaries(variant));
         for config in &variant.configs {
             if config.theta_star {
+                let range = variant.theta_range(&config.layout, config.agent);
                 theta_star.push(ThetaStar {
                     variant: &variant.name,
                     layout: &config.layout,
                     agent: config.agent.name(),
                     theta: config.theta,
+                    alike: range.map(|r| r.alike),
+                    alike_on: range.map(|r| r.target.name()),
+                    alike_shifts: range.map(|r| r.shifts),
                 });
             }
             let metrics = Metric::ALL

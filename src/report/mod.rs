@@ -25,6 +25,7 @@ mod override_effect;
 mod pdf_report;
 mod sizing;
 mod tables;
+mod theta_range;
 mod verdict;
 mod wording;
 
@@ -43,7 +44,7 @@ use content::Element;
 
 pub use crate::sweep::SweepResults;
 pub use beside::{Beside, BesideRow, BesideStudy, Ratio, RatioBound, SizeAnswer};
-pub use comparison::{write_comparison, ComparisonSummary, Study};
+pub use comparison::{write_comparison, ComparisonSummary, Matching, Study};
 pub use sizing::AgentSizing;
 pub use wording::VerdictWording;
 

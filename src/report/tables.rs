@@ -10,7 +10,7 @@ use crate::report::analysis::{
 };
 use crate::report::format;
 use crate::report::override_effect::{Pairs, EFFECT_METRICS};
-use crate::report::wording::VerdictWording;
+use crate::report::wording::{self, VerdictWording};
 use crate::sweep::Answer;
 
 /// A header row and body rows of text cells.
@@ -138,7 +138,15 @@ pub(crate) fn summary(analysis: &Analysis) -> Option<Table> {
                 agent.to_string(),
                 deployed.verdict.largest_text(),
                 population.verdict.largest_text(),
-                chosen.map_or("—".into(), |e| theta_text(e.theta)),
+                chosen.map_or("—".into(), |e| {
+                    let alike = variant
+                        .theta_range(&e.layout, agent)
+                        .filter(|r| r.alike.0 != r.alike.1)
+                        .map_or(String::new(), |r| {
+                            format!("\n(alike: {} on {})", r.text(), r.target.name())
+                        });
+                    format!("{}{alike}", theta_text(e.theta))
+                }),
                 chosen.map_or("—".into(), |e| seed_text(e.seed)),
                 deployed.verdict.margin_text(),
                 deployed.verdict.kind_text().replacen(": ", ":\n", 1),
@@ -150,8 +158,8 @@ pub(crate) fn summary(analysis: &Analysis) -> Option<Table> {
             "agent".into(),
             format!("containers\n({})", Answer::Deployed.label()),
             Answer::Population.label().into(),
-            "θ* at that N".into(),
-            "deployed seed".into(),
+            "override threshold\nθ* at that N".into(),
+            "seed to install".into(),
             "binding target\n(estimate, bound, limit)".into(),
             "kind of answer".into(),
         ],
@@ -212,12 +220,13 @@ pub(crate) fn evaluations(variant: &VariantAnalysis) -> Option<Table> {
         .map(|(sizing, e)| {
             let (verdict, deciding) = match &e.state {
                 EvaluationState::Untuned { missing_cells } => (
-                    "undecided".to_string(),
+                    wording::verdict_word(Verdict::Undecided).to_string(),
                     format!("tuning incomplete ({missing_cells} cells missing)"),
                 ),
-                EvaluationState::Unfinished { .. } => {
-                    ("undecided".to_string(), "evaluation unfinished".to_string())
-                }
+                EvaluationState::Unfinished { .. } => (
+                    wording::verdict_word(Verdict::Undecided).to_string(),
+                    "evaluation unfinished".to_string(),
+                ),
                 EvaluationState::Finished { assessment } => {
                     let deciding = assessment.binding().map_or(String::new(), |c| {
                         let metric = c.target.metric();
@@ -230,7 +239,10 @@ pub(crate) fn evaluations(variant: &VariantAnalysis) -> Option<Table> {
                             format::metric_value(metric, c.limit)
                         )
                     });
-                    (verdict_text(assessment.verdict).to_string(), deciding)
+                    (
+                        wording::verdict_word(assessment.verdict).to_string(),
+                        deciding,
+                    )
                 }
             };
             vec![
@@ -272,12 +284,35 @@ pub(crate) fn evaluations(variant: &VariantAnalysis) -> Option<Table> {
     )
 }
 
-fn verdict_text(verdict: Verdict) -> &'static str {
-    match verdict {
-        Verdict::Pass => "pass",
-        Verdict::Fail => "fail",
-        Verdict::Undecided => "undecided",
-    }
+/// Per layout and override agent: θ\* and the thresholds alike it.
+pub(crate) fn theta_ranges(variant: &VariantAnalysis) -> Option<Table> {
+    let rows = variant
+        .theta_ranges
+        .iter()
+        .map(|r| {
+            vec![
+                r.layout.clone(),
+                r.agent.to_string(),
+                theta_text(Some(r.theta_star)),
+                r.text(),
+                r.target.name().to_string(),
+                r.shifts.to_string(),
+            ]
+        })
+        .collect();
+    Table::new(
+        [
+            "layout",
+            "agent",
+            "θ*",
+            "θ alike θ*",
+            "compared on",
+            "common shifts",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    )
 }
 
 /// Estimate [95% interval] of `metrics` for every agent's `answer` per layout.

@@ -28,17 +28,44 @@ pub(crate) fn describe_target(target: Target, scenario: &Scenario) -> String {
     }
 }
 
+/// A layout's verdict in the report's words: "too close to call" is what a
+/// plant engineer says where the statistics say undecided.
+pub(crate) fn verdict_word(verdict: Verdict) -> &'static str {
+    match verdict {
+        Verdict::Pass => "pass",
+        Verdict::Undecided => "too close to call",
+        Verdict::Fail => "fail",
+    }
+}
+
+/// A layout by its counts, e.g. `12 containers, 2 presses` for `12b2p`;
+/// a name not of that form as it is.
+pub(crate) fn layout_words(layout: &str) -> String {
+    let counts = layout
+        .strip_suffix('p')
+        .and_then(|rest| rest.split_once('b'))
+        .and_then(|(n, m)| Some((n.parse::<usize>().ok()?, m.parse::<usize>().ok()?)));
+    match counts {
+        Some((n, m)) => format!(
+            "{n} container{}, {m} press{}",
+            if n == 1 { "" } else { "s" },
+            if m == 1 { "" } else { "es" }
+        ),
+        None => layout.to_string(),
+    }
+}
+
 /// A sizing verdict in words.
 pub trait VerdictWording {
     /// E.g. `at least 12 (every studied layout passes)`, `10 (10b1p)`,
-    /// `none (fails at 7)` or `undecided at 7`.
+    /// `none (fails at 7)` or `too close to call at 7`.
     fn largest_text(&self) -> String;
     /// The binding target at the recommended N and its margin, e.g.
     /// `safety 3.10 ≤ 5.00 (margin 38.0%)`.
     fn margin_text(&self) -> String;
     /// What happens at the next N, e.g. `fails at 11: safety 5.2–7.3 > 5.00`
-    /// or `undecided at 11 (overflow 0.031–0.068 around 0.050 after 2000
-    /// shifts)`, or `none within the studied layouts`.
+    /// or `too close to call at 11 (overflow 0.031–0.068 around 0.050
+    /// after 2000 shifts)`, or `none within the studied layouts`.
     fn stop_text(&self) -> String;
     /// What kind of answer it is: exact where a studied layout past it
     /// fails or stays undecided, a lower bound where every studied layout
@@ -67,7 +94,7 @@ impl VerdictWording for SizingVerdict {
             (None, Some(stop)) if stop.verdict == Verdict::Fail => {
                 format!("none (fails at {})", stop.containers)
             }
-            (None, Some(stop)) => format!("undecided at {}", stop.containers),
+            (None, Some(stop)) => format!("too close to call at {}", stop.containers),
             (None, None) => "no data".to_string(),
         }
     }
@@ -78,7 +105,7 @@ impl VerdictWording for SizingVerdict {
             (_, Some(stop)) if stop.verdict == Verdict::Fail => {
                 "exact: the next layout fails".to_string()
             }
-            (_, Some(_)) => "exact: the next layout is undecided".to_string(),
+            (_, Some(_)) => "exact: the next layout is too close to call".to_string(),
             (None, None) => "no data".to_string(),
         }
     }
@@ -161,7 +188,7 @@ impl VerdictWording for SizingVerdict {
                 stop.shifts
             ),
             (_, true) => format!(
-                "undecided at {} ({}): {} around {} after {} shifts",
+                "too close to call at {} ({}): {} around {} after {} shifts",
                 stop.containers,
                 stop.layout,
                 listed(&interval),
@@ -169,7 +196,7 @@ impl VerdictWording for SizingVerdict {
                 stop.shifts
             ),
             (_, false) => format!(
-                "undecided at {} ({}): evaluation unfinished after {} shifts",
+                "too close to call at {} ({}): evaluation unfinished after {} shifts",
                 stop.containers, stop.layout, stop.shifts
             ),
         }
@@ -209,10 +236,12 @@ mod tests {
             }),
             range_end: None,
         };
-        assert!(verdict.stop_text().starts_with("undecided at 8 (8b)"));
+        assert!(verdict
+            .stop_text()
+            .starts_with("too close to call at 8 (8b)"));
         assert_eq!(
             verdict.stop_text(),
-            "undecided at 8 (8b): collisions 90.0–130.0 around 120.0 after 75 shifts"
+            "too close to call at 8 (8b): collisions 90.0–130.0 around 120.0 after 75 shifts"
         );
         assert_eq!(verdict.largest_text(), "7 (7b1p)");
         assert_eq!(verdict.margin_text(), "—");
@@ -277,5 +306,13 @@ mod tests {
             verdict.stop_text(),
             "not studied past the cap of 30 containers per press (sizing.max_per_press)"
         );
+    }
+
+    #[test]
+    fn layouts_are_named_by_their_counts() {
+        assert_eq!(layout_words("12b2p"), "12 containers, 2 presses");
+        assert_eq!(layout_words("1b1p"), "1 container, 1 press");
+        assert_eq!(layout_words("plant-a"), "plant-a");
+        assert_eq!(verdict_word(Verdict::Undecided), "too close to call");
     }
 }

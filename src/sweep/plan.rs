@@ -41,8 +41,8 @@ impl Answer {
     /// The answer as a report's summary names it.
     pub fn label(self) -> &'static str {
         match self {
-            Answer::Deployed => "deployed policy",
-            Answer::Population => "any trained seed",
+            Answer::Deployed => "controller to install",
+            Answer::Population => "typical trained controller",
         }
     }
 

@@ -105,7 +105,7 @@ fn the_paper_report_loads_in_a_browser_with_its_tables_charts_and_filters() {
     assert!(loaded.console.is_empty(), "{:?}", loaded.console);
     let dom = &loaded.dom;
     assert!(dom.contains("Summary: how many containers the presses serve"));
-    assert!(dom.contains("containers<br>(deployed policy)"));
+    assert!(dom.contains("containers<br>(controller to install)"));
     let count = |text: &str, tag: &str| text.matches(tag).count();
     assert!(count(&source, "<figure") >= 10);
     assert_eq!(count(dom, "<svg"), count(&source, "<svg"));

@@ -1,5 +1,6 @@
 //! `bunkerlab compare` on small real sweeps: pairing, matching layouts by
-//! containers per press, and the stores and studies it refuses.
+//! containers per press or by their containers, and the stores and studies
+//! it refuses.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -133,36 +134,58 @@ fn studies_on_the_same_shifts_are_paired_and_differ_only_where_they_should() {
     assert!(md.contains("| paired |"), "{md}");
 }
 
-#[test]
-fn layouts_are_matched_by_containers_per_press_and_unpaired_across_press_counts() {
-    let one_press = small_study(r#""7b1p", "8b1p""#, &[]);
-    let two_presses = small_study(r#""14b2p""#, &[]);
+/// `compare BASE OTHER --out cmp [flags]` in a new folder: compare.csv's rows.
+fn compared(
+    base: &tempfile::TempDir,
+    other: &tempfile::TempDir,
+    flags: &[&str],
+) -> Vec<BTreeMap<String, String>> {
     let out_dir = tempfile::tempdir().unwrap();
-    let out = bunkerlab(
-        out_dir.path(),
-        &[
-            "compare",
-            &study(&one_press),
-            &study(&two_presses),
-            "--out",
-            "cmp",
-        ],
-    );
+    let (base, other) = (study(base), study(other));
+    let mut args = vec!["compare", &base, &other, "--out", "cmp"];
+    args.extend_from_slice(flags);
+    let out = bunkerlab(out_dir.path(), &args);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let rows = rows(&out_dir.path().join("cmp"));
+    rows(&out_dir.path().join("cmp"))
+}
+
+#[test]
+fn layouts_are_matched_by_containers_per_press_or_by_containers_and_unpaired_across_press_counts() {
+    let one_press = small_study(r#""7b1p", "8b1p""#, &[]);
+    let two_presses = small_study(r#""14b2p", "8b2p""#, &[]);
+    let per_press = compared(&one_press, &two_presses, &[]);
     assert_eq!(
-        rows.len(),
+        per_press.len(),
         2 * Metric::ALL.len(),
-        "7b1p against 14b2p, two agents"
+        "7b1p against 14b2p, two agents; 8b2p (4 per press) meets nothing"
     );
-    for row in &rows {
+    for row in &per_press {
         assert_eq!(row["baseline_layout"], "7b1p");
         assert_eq!(row["study_layout"], "14b2p");
         assert_eq!(number(row, "containers_per_press"), 7.0);
+    }
+    let same_plant = compared(&one_press, &two_presses, &["--match", "containers"]);
+    assert_eq!(
+        same_plant.len(),
+        2 * Metric::ALL.len(),
+        "8b1p against 8b2p, two agents"
+    );
+    for row in &same_plant {
+        assert_eq!(row["baseline_layout"], "8b1p");
+        assert_eq!(row["study_layout"], "8b2p");
+        assert_eq!(number(row, "containers"), 8.0);
+    }
+    // A second press shortens the queue of the same eight containers.
+    let queue = same_plant
+        .iter()
+        .find(|r| r["metric"] == Metric::Collisions.name() && r["agent"] == "greedy-dual")
+        .expect("collision steps are compared");
+    assert!(number(queue, "difference_hi") < 0.0, "{queue:?}");
+    for row in per_press.iter().chain(&same_plant) {
         assert_eq!(row["pairing"], "unpaired");
         if row["difference"].is_empty() {
             continue; // undefined for this agent, e.g. overrides
@@ -199,7 +222,7 @@ fn studies_without_a_common_size_or_a_readable_complete_store_are_refused() {
                 "cmp",
             ],
         ),
-        "share no layout size (containers per press): there is nothing to compare",
+        "share no layout of the same containers per press: there is nothing to compare (`--match containers` matches containers)",
     );
     refused(
         bunkerlab(out_dir.path(), &["compare", &study(&small), "--out", "cmp"]),

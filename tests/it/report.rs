@@ -359,7 +359,7 @@ fn sizing_walks_up_until_a_layout_fails_or_stays_undecided_and_says_which() {
     assert_eq!(verdict.largest_text(), "7 (7b1p)");
     assert_eq!(
         verdict.stop_text(),
-        "undecided at 11 (11b1p): overflow 0.031–0.068 around 0.050 after 2000 shifts"
+        "too close to call at 11 (11b1p): overflow 0.031–0.068 around 0.050 after 2000 shifts"
     );
 
     let fails = layout_evaluation(
@@ -487,7 +487,7 @@ fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
 /// seven agents, 42 once the two planner agents joined, 49 with the
 /// override's paired effect, 47 with the press's busy and free hours in one
 /// table (the idle-hours chart gave way to utilisation).
-const SYNTHETIC_PDF_PAGES: usize = 47;
+const SYNTHETIC_PDF_PAGES: usize = 48;
 
 #[test]
 fn the_same_results_give_byte_identical_files_whatever_the_record_order() {
@@ -807,6 +807,19 @@ fn every_output_file_has_its_expected_content() {
     let json: serde_json::Value = serde_json::from_str(&text("summary.json")).unwrap();
     assert_eq!(json["summary"].as_array().unwrap().len(), 2 * 75);
     assert_eq!(json["theta_star"].as_array().unwrap().len(), 2 * 3 * 4);
+    let mut ranges = 0;
+    for entry in json["theta_star"].as_array().unwrap() {
+        let Some(alike) = entry["alike"].as_array() else {
+            continue;
+        };
+        ranges += 1;
+        let theta = entry["theta"].as_f64().unwrap();
+        let (lo, hi) = (alike[0].as_f64().unwrap(), alike[1].as_f64().unwrap());
+        assert!(lo <= theta && theta <= hi, "θ* inside its alike run: {entry}");
+        assert!(THETAS.contains(&lo) && THETAS.contains(&hi), "{entry}");
+        assert!(entry["alike_shifts"].as_u64().unwrap() > 0, "{entry}");
+    }
+    assert!(ranges > 0, "no θ* has its alike run");
     assert_eq!(json["sizing"].as_array().unwrap().len(), 2 * 12);
     assert_eq!(json["completeness"]["evaluations_expected"], 2 * 36);
 }
@@ -902,7 +915,10 @@ fn a_partial_sweep_still_makes_a_report() {
     assert!(markdown.contains("No override agent in this variant."));
     assert!(markdown.contains("No trace was stored for this variant."));
     assert_eq!(summary.sizing.len(), 1);
-    assert_eq!(summary.sizing[0].verdict.largest_text(), "undecided at 7");
+    assert_eq!(
+        summary.sizing[0].verdict.largest_text(),
+        "too close to call at 7"
+    );
     assert!(page_count(&files["report.pdf"]) >= 1);
 
     let empty = SweepResults {

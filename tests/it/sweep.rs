@@ -350,7 +350,7 @@ fn shards_merge_into_the_full_store_and_mismatched_scenarios_are_refused(dir: &P
     partial_report_is_refused(dir, "shard0");
     let shard_report = ok(bunkerlab(dir, &["report", "shard0", "--incomplete"]));
     assert!(
-        shard_report.contains("Store incomplete: ") && shard_report.contains("undecided"),
+        shard_report.contains("Store incomplete: ") && shard_report.contains("too close to call"),
         "{shard_report}"
     );
     let markdown = std::fs::read_to_string(dir.join("shard0/report.md")).unwrap();
