@@ -2,6 +2,8 @@
 //! are 95% bootstrap confidence intervals of the mean; override agents are
 //! shown at their θ\* on every layout.
 
+use std::collections::BTreeMap;
+
 use crate::decision::{EvaluationState, Side, Target, Verdict};
 use crate::metrics::Metric;
 use crate::render::chart::{self, GridCell, GridRow, LineSeries, Mark, Panel, Series};
@@ -24,8 +26,9 @@ pub(crate) struct Chart {
 /// The charts of one variant, grouped by the report section showing them.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub(crate) struct VariantCharts {
-    /// Pass, too close to call or fail per agent and layout.
-    pub decision: Option<Chart>,
+    /// Pass, too close to call or fail per agent and layout, one grid per
+    /// press count.
+    pub decision: Vec<Chart>,
     pub sizing: Option<Chart>,
     /// Idle time, volume, safety and collisions.
     pub throughput: Vec<Chart>,
@@ -90,7 +93,7 @@ pub(crate) fn variant_charts(
     }
     throughput.extend(collisions_by_size(variant, &namer)?);
     Ok(VariantCharts {
-        decision: decision_chart(variant, &namer, scenario),
+        decision: decision_charts(variant, &namer, scenario),
         sizing: sizing_chart(variant, &namer, scenario)?,
         throughput,
         cv_theta: cv_theta_chart(variant, &namer)?,
@@ -303,6 +306,36 @@ fn cv_theta_chart(variant: &VariantAnalysis, namer: &ChartNamer) -> anyhow::Resu
     Ok(Some(namer.chart("cv_theta", &title, svg)))
 }
 
+/// The decision grids, one per press count of the studied layouts
+/// (`decision.svg`, or `decision-1p.svg`, `decision-2p.svg`, … when the
+/// study has several).
+fn decision_charts(
+    variant: &VariantAnalysis,
+    namer: &ChartNamer,
+    scenario: &Scenario,
+) -> Vec<Chart> {
+    let mut by_presses: BTreeMap<usize, Vec<&LayoutSize>> = BTreeMap::new();
+    for layout in &variant.layouts {
+        let presses = scenario.layout(&layout.name).map_or(0, |l| l.presses);
+        by_presses.entry(presses).or_default().push(layout);
+    }
+    let several = by_presses.len() > 1;
+    by_presses
+        .into_iter()
+        .filter_map(|(presses, layouts)| {
+            let (file, presses_text) = if several {
+                (
+                    format!("decision-{presses}p"),
+                    format!("{presses} press{}", if presses == 1 { "" } else { "es" }),
+                )
+            } else {
+                ("decision".to_string(), presses_phrase(scenario, variant))
+            };
+            decision_chart(variant, namer, scenario, &layouts, (&file, &presses_text))
+        })
+        .collect()
+}
+
 /// The decision grid: per agent (its deployed answer) and studied layout,
 /// pass, too close to call or fail, with the binding target (of a pass) or
 /// the deciding ones in small print and on hover; the recommended agent's
@@ -311,13 +344,15 @@ fn decision_chart(
     variant: &VariantAnalysis,
     namer: &ChartNamer,
     scenario: &Scenario,
+    layouts: &[&LayoutSize],
+    (file, presses_text): (&str, &str),
 ) -> Option<Chart> {
     let deployed: Vec<_> = variant
         .sizing
         .iter()
         .filter(|s| s.answer == Answer::Deployed)
         .collect();
-    if deployed.is_empty() || variant.layouts.is_empty() {
+    if deployed.is_empty() || layouts.is_empty() {
         return None;
     }
     let verdict = study_verdict(scenario, variant);
@@ -332,8 +367,7 @@ fn decision_chart(
         .iter()
         .map(|sizing| GridRow {
             name: sizing.agent.to_string(),
-            cells: variant
-                .layouts
+            cells: layouts
                 .iter()
                 .map(|layout| {
                     let evaluation = sizing.evaluations.iter().find(|e| e.layout == layout.name);
@@ -377,19 +411,17 @@ fn decision_chart(
                 .collect(),
         })
         .collect::<Vec<_>>();
-    let columns: Vec<String> = variant
-        .layouts
-        .iter()
-        .map(|l| l.containers.to_string())
-        .collect();
-    let title = namer.title("Decision grid of the controllers to install");
+    let columns: Vec<String> = layouts.iter().map(|l| l.containers.to_string()).collect();
+    let title = namer.title(&format!(
+        "Decision grid of the controllers to install, {presses_text}"
+    ));
     let close = format!(
         "too close to call after {} shifts",
         scenario.file.sizing.max_episodes
     );
     let svg = chart::status_grid(
         &title,
-        &format!("containers, with {}", presses_phrase(scenario, variant)),
+        &format!("containers, with {presses_text}"),
         &columns,
         &rows,
         [
@@ -399,7 +431,7 @@ fn decision_chart(
             (Mark::Absent, "not studied"),
         ],
     );
-    Some(namer.chart("decision", &title, svg))
+    Some(namer.chart(file, &title, svg))
 }
 
 /// One panel per target: per N, the bound of each agent's deployed policy

@@ -286,7 +286,8 @@ fn summary_part<'a>(
     let main_charts = charts.first();
     elements.extend(
         main_charts
-            .and_then(|c| c.decision.as_ref())
+            .into_iter()
+            .flat_map(|c| &c.decision)
             .map(Element::Chart),
     );
     elements.push(Element::Heading(3, headings::WORDS.into()));

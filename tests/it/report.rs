@@ -815,7 +815,10 @@ fn every_output_file_has_its_expected_content() {
         ranges += 1;
         let theta = entry["theta"].as_f64().unwrap();
         let (lo, hi) = (alike[0].as_f64().unwrap(), alike[1].as_f64().unwrap());
-        assert!(lo <= theta && theta <= hi, "θ* inside its alike run: {entry}");
+        assert!(
+            lo <= theta && theta <= hi,
+            "θ* inside its alike run: {entry}"
+        );
         assert!(THETAS.contains(&lo) && THETAS.contains(&hi), "{entry}");
         assert!(entry["alike_shifts"].as_u64().unwrap() > 0, "{entry}");
     }
@@ -1119,4 +1122,88 @@ fn an_incomplete_study_is_not_shown_beside_a_report() {
             && text.contains("finish its sweep"),
         "{text}"
     );
+}
+
+/// A study of layouts with one press and with two draws a decision grid
+/// per press count, each cell as the sizing evaluation says; beside a
+/// one-press study, the same containers with two presses stand beside the
+/// same containers with one, each with its own study's verdict.
+#[test]
+fn press_counts_get_their_own_grid_and_the_same_containers_stand_beside_each_other() {
+    let mut lenient = scenario();
+    lenient.file.sizing.max_overflow_rate = 0.3;
+    let one = synthetic_results_on(lenient.clone(), &LAYOUTS, &["nominal"]);
+    let mixed_layouts = [("9b1p", 9), ("12b2p", 12), ("24b2p", 24)];
+    let mixed = synthetic_results_on(lenient, &mixed_layouts, &["nominal"]);
+    let dir = tempfile::tempdir().unwrap();
+    let beside = BesideStudy {
+        label: "reports/paper".into(),
+        results: one.clone(),
+    };
+    let options = ReportOptions {
+        beside: Some(&beside),
+        ..ReportOptions::default()
+    };
+    write_report(&mixed, dir.path(), &options).unwrap();
+    let (mixed_analysis, one_analysis) = (Analysis::of(&mixed, None), Analysis::of(&one, None));
+    let verdict_on = |analysis: &Analysis, agent: &str, layout: &str| {
+        let sizing = analysis.variants[0]
+            .sizing
+            .iter()
+            .find(|s| s.agent.name() == agent && s.answer == Answer::Deployed)
+            .unwrap();
+        let evaluation = sizing.evaluations.iter().find(|e| e.layout == layout);
+        evaluation.unwrap().state.verdict()
+    };
+    assert!(!dir.path().join("decision.svg").exists());
+    for (file, layouts) in [
+        ("decision-1p.svg", &mixed_layouts[..1]),
+        ("decision-2p.svg", &mixed_layouts[1..]),
+    ] {
+        let grid = std::fs::read_to_string(dir.path().join(file)).unwrap();
+        let agents = &mixed.grid.agents;
+        assert_eq!(
+            grid.matches("<g class=\"cell\"").count(),
+            agents.len() * layouts.len(),
+            "{file}"
+        );
+        for agent in agents {
+            for (layout, _) in layouts {
+                let mark = match verdict_on(&mixed_analysis, agent.name(), layout) {
+                    Verdict::Pass => "pass",
+                    Verdict::Fail => "fail",
+                    Verdict::Undecided => "too close",
+                };
+                let cell =
+                    format!("data-agent=\"{agent}\" data-layout=\"{layout}\" data-mark=\"{mark}\"");
+                assert!(grid.contains(&cell), "{cell} in {file}");
+            }
+        }
+    }
+
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).unwrap()).unwrap();
+    let rows = json["beside"]["same_containers"].as_array().unwrap();
+    assert_eq!(
+        rows.len(),
+        one.grid.agents.len(),
+        "12b2p here, 12b1p there: {rows:?}"
+    );
+    let as_json = |verdict: Verdict| serde_json::to_value(verdict).unwrap();
+    for row in rows {
+        let agent = row["agent"].as_str().unwrap();
+        assert_eq!(row["containers"], 12);
+        assert_eq!(row["here"][0], "12b2p");
+        assert_eq!(row["there"][0], "12b1p");
+        assert_eq!(
+            row["here"][1],
+            as_json(verdict_on(&mixed_analysis, agent, "12b2p"))
+        );
+        assert_eq!(
+            row["there"][1],
+            as_json(verdict_on(&one_analysis, agent, "12b1p"))
+        );
+    }
+    let markdown = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(markdown.contains("#### The same containers here and in reports/paper"));
 }
