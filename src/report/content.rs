@@ -280,7 +280,11 @@ fn summary_part<'a>(
         presses_phrase(scenario, main),
         main.name,
         Answer::Population.label(),
-        join(Target::ALL.iter().map(|&t| describe_target(t, scenario)))
+        join(
+            Target::ALL
+                .iter()
+                .map(|&t| wording::target_in_plant_terms(t, scenario))
+        )
     )));
     push_table(elements, tables::summary(analysis), "No agent has results.");
     let main_charts = charts.first();

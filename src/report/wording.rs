@@ -55,6 +55,25 @@ pub(crate) fn layout_words(layout: &str) -> String {
     }
 }
 
+/// A target as a plant says it, where a rate reads better as "one in k":
+/// the overflow limit 0.05 is one stopped shift in 20, the safety limit 5%
+/// one empty in 20 above the critical limit.
+pub(crate) fn target_in_plant_terms(target: Target, scenario: &Scenario) -> String {
+    let limit = target.limit(&scenario.file.sizing);
+    let one_in = |share: f64| (share > 0.0 && share < 1.0).then(|| format::number(1.0 / share, 0));
+    let plain = match target {
+        Target::Overflow => one_in(limit).map(|k| format!("at most one stopped shift in {k}")),
+        Target::Safety => one_in(limit / 100.0)
+            .map(|k| format!("at most one empty in {k} above the critical limit")),
+        _ => None,
+    };
+    let text = describe_target(target, scenario);
+    match plain {
+        Some(plain) => format!("{text} ({plain})"),
+        None => text,
+    }
+}
+
 /// A sizing verdict in words.
 pub trait VerdictWording {
     /// E.g. `at least 12 (every studied layout passes)`, `10 (10b1p)`,
@@ -314,5 +333,20 @@ mod tests {
         assert_eq!(layout_words("1b1p"), "1 container, 1 press");
         assert_eq!(layout_words("plant-a"), "plant-a");
         assert_eq!(verdict_word(Verdict::Undecided), "too close to call");
+    }
+
+    #[test]
+    fn rate_targets_are_also_said_as_one_in_k() {
+        let scenario = Scenario::embedded();
+        assert_eq!(
+            target_in_plant_terms(Target::Overflow, &scenario),
+            "overflow rate ≤ 0.050 (at most one stopped shift in 20)"
+        );
+        assert!(target_in_plant_terms(Target::Safety, &scenario)
+            .ends_with("(at most one empty in 20 above the critical limit)"));
+        assert_eq!(
+            target_in_plant_terms(Target::Throughput, &scenario),
+            describe_target(Target::Throughput, &scenario)
+        );
     }
 }
