@@ -65,6 +65,7 @@ pub fn increments_svg(fit: &RosterFit) -> anyhow::Result<String> {
                     },
                 ],
                 reference: Vec::new(),
+                zoom: None,
             }
         })
         .collect();
@@ -129,6 +130,7 @@ pub fn press_svg(fit: &RosterFit) -> anyhow::Result<String> {
                     },
                 ],
                 reference: Vec::new(),
+                zoom: None,
             }
         })
         .collect();

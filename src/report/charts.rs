@@ -4,14 +4,16 @@
 
 use crate::decision::{EvaluationState, Side, Target, Verdict};
 use crate::metrics::Metric;
-use crate::render::chart::{self, GridCell, GridRow, LineSeries, Mark, Panel, Series};
+use crate::render::chart::{
+    self, Context, GridCell, GridRow, LineSeries, Mark, Panel, Series, Zoom,
+};
 use crate::report::analysis::{ConfigAnalysis, LayoutSize, VariantAnalysis};
 use crate::report::override_effect::Pairs;
 use crate::report::verdict::{presses_phrase, study_verdict};
 use crate::report::wording::describe_target;
 use crate::scenario::Scenario;
 use crate::sweep::Answer;
-use crate::sweep::TraceRecord;
+use crate::sweep::{TraceContainer, TraceRecord};
 
 /// One chart file of the report.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,9 +88,12 @@ pub(crate) fn variant_charts(
     ];
     let mut throughput = Vec::new();
     for (stem, metric, title, y_label) in bars {
-        throughput.extend(layout_bars(variant, &namer, stem, metric, title, &y_label)?);
+        let limits = target_lines(metric, scenario);
+        throughput.extend(layout_bars(
+            variant, &namer, stem, metric, title, &y_label, &limits,
+        )?);
     }
-    throughput.extend(collisions_by_size(variant, &namer)?);
+    throughput.extend(collisions_by_size(variant, &namer, scenario)?);
     Ok(VariantCharts {
         decision: decision_chart(variant, &namer, scenario),
         sizing: sizing_chart(variant, &namer, scenario)?,
@@ -151,6 +156,7 @@ fn layout_bars(
     metric: Metric,
     title: &str,
     y_label: &str,
+    limits: &[(String, f64)],
 ) -> anyhow::Result<Option<Chart>> {
     let series: Vec<Series> = reported_by_layout(variant)
         .into_iter()
@@ -176,13 +182,14 @@ fn layout_bars(
     let title = namer.title(&format!(
         "{title}, deployed policies, estimate and 95% interval"
     ));
-    let svg = chart::grouped_bars(&title, LAYOUT_AXIS, y_label, &categories, &series)?;
+    let svg = chart::grouped_bars(&title, LAYOUT_AXIS, y_label, &categories, &series, limits)?;
     Ok(Some(namer.chart(stem, &title, svg)))
 }
 
 fn collisions_by_size(
     variant: &VariantAnalysis,
     namer: &ChartNamer,
+    scenario: &Scenario,
 ) -> anyhow::Result<Option<Chart>> {
     let series: Vec<LineSeries> = reported_by_layout(variant)
         .into_iter()
@@ -211,7 +218,13 @@ fn collisions_by_size(
     }
     let title =
         namer.title("Collision steps by layout size, deployed policies, mean and 95% interval");
-    let svg = chart::lines(&title, SIZE_AXIS, "collision steps per shift", &series, &[])?;
+    let svg = chart::lines(
+        &title,
+        SIZE_AXIS,
+        "collision steps per shift",
+        &series,
+        &target_lines(Metric::Collisions, scenario),
+    )?;
     Ok(Some(namer.chart("collisions", &title, svg)))
 }
 
@@ -428,8 +441,10 @@ fn sizing_chart(
                 Side::AtLeast => "lower",
             };
             Panel {
+                // A no-break space keeps "(upper bound)" on one line of a
+                // wrapped caption.
                 title: format!(
-                    "{} ({end} bound)",
+                    "{} ({end}\u{a0}bound)",
                     target.metric().label(&scenario.volume_unit)
                 ),
                 series: sized
@@ -447,7 +462,8 @@ fn sizing_chart(
                         err: None,
                     })
                     .collect(),
-                reference: vec![target_line(target, scenario)],
+                reference: vec![panel_target_line(target, scenario)],
+                zoom: Some(target_zoom(target, scenario)),
             }
         })
         .collect();
@@ -456,12 +472,38 @@ fn sizing_chart(
     Ok(Some(namer.chart("sizing", &title, svg)))
 }
 
-/// A target's limit as a labelled reference line.
-fn target_line(target: Target, scenario: &Scenario) -> (String, f64) {
-    (
-        describe_target(target, scenario),
-        target.limit(&scenario.file.sizing),
-    )
+/// The limits of the sizing targets on `metric` as labelled reference
+/// lines of a whole chart.
+fn target_lines(metric: Metric, scenario: &Scenario) -> Vec<(String, f64)> {
+    Target::ALL
+        .iter()
+        .filter(|t| t.metric() == metric)
+        .map(|&t| (describe_target(t, scenario), t.limit(&scenario.file.sizing)))
+        .collect()
+}
+
+/// A target's limit as a panel's reference line: its caption names the
+/// metric, so the label is the relation and the limit, which fit the
+/// panel's narrow margin.
+fn panel_target_line(target: Target, scenario: &Scenario) -> (String, f64) {
+    let limit = target.limit(&scenario.file.sizing);
+    let value = crate::report::format::metric_value(target.metric(), limit);
+    (format!("{} {value}", target.relation()), limit)
+}
+
+/// A target's panel is zoomed to its limit's neighbourhood, where the
+/// verdicts are read: a limit of 0.05 on a 0-1 axis leaves the lines near
+/// it flat on the floor. Shares cannot exceed the whole.
+fn target_zoom(target: Target, scenario: &Scenario) -> Zoom {
+    let ceiling = match target.metric() {
+        Metric::Overflow => 1.0,
+        Metric::SafetyPct | Metric::HigherPeakPct => 100.0,
+        _ => f64::INFINITY,
+    };
+    Zoom {
+        around: target.limit(&scenario.file.sizing),
+        ceiling,
+    }
 }
 
 /// Per layout, the threshold study on tuning shifts: collisions, overflow
@@ -523,9 +565,10 @@ fn threshold_charts(
                 title: metric.label(&scenario.volume_unit),
                 series,
                 reference: target
-                    .map(|t| target_line(t, scenario))
+                    .map(|t| panel_target_line(t, scenario))
                     .into_iter()
                     .collect(),
+                zoom: target.map(|t| target_zoom(t, scenario)),
             });
         }
         let title = namer.title(&format!(
@@ -546,7 +589,8 @@ fn threshold_charts(
 /// largest listed one: grown layouts are not traced) over the decision
 /// steps `first..=last`, every container as its volume minus its higher
 /// peak (peaks differ between containers), with the higher peak at 0 and
-/// the critical limit above it.
+/// the critical limit above it: the containers that came closest to their
+/// capacity in colour, named with how close, the others thin and grey.
 fn trace_charts(
     variant: &VariantAnalysis,
     namer: &ChartNamer,
@@ -586,26 +630,46 @@ fn trace_charts(
         else {
             continue;
         };
-        let series: Vec<LineSeries> = trace
-            .containers
+        let steps: Vec<&[f64]> = trace
+            .volumes
             .iter()
-            .enumerate()
-            .map(|(i, container)| LineSeries {
-                name: container.name.clone(),
-                points: trace
-                    .volumes
-                    .iter()
-                    .enumerate()
-                    .skip(first - 1)
-                    .take(last + 1 - first)
-                    .map(|(t, volumes)| {
-                        let volume = volumes.get(i).copied().unwrap_or(f64::NAN);
-                        ((t + 1) as f64, volume - container.hi)
-                    })
-                    .collect(),
-                err: None,
+            .skip(first - 1)
+            .take(last + 1 - first)
+            .map(Vec::as_slice)
+            .collect();
+        let points = |i: usize, hi: f64| -> Vec<(f64, f64)> {
+            (first..)
+                .zip(&steps)
+                .map(|(step, volumes)| {
+                    let volume = volumes.get(i).copied().unwrap_or(f64::NAN);
+                    (step as f64, volume - hi)
+                })
+                .collect()
+        };
+        let picked = nearest_capacity(&trace.containers, &steps);
+        let series: Vec<LineSeries> = picked
+            .iter()
+            .map(|&(i, room)| {
+                let container = &trace.containers[i];
+                let why = if room <= 0.0 {
+                    "overflowed".to_string()
+                } else {
+                    format!("came within {room:.1} of capacity")
+                };
+                LineSeries {
+                    name: format!("{}: {why}", container.name),
+                    points: points(i, container.hi),
+                    err: None,
+                }
             })
             .collect();
+        let context = Context {
+            name: "other containers, further from capacity".to_string(),
+            lines: (0..trace.containers.len())
+                .filter(|i| !picked.iter().any(|(p, _)| p == i))
+                .map(|i| points(i, trace.containers[i].hi))
+                .collect(),
+        };
         let theta = config.theta.map_or(String::new(), |t| {
             format!(", θ* = {}", crate::report::format::theta(t))
         });
@@ -626,16 +690,46 @@ fn trace_charts(
             ("critical limit".to_string(), margin),
         ];
         let x_label = format!("decision step ({} s each)", scenario.file.episode.dt);
-        let svg = chart::lines(
+        let svg = chart::lines_with_context(
             &title,
             &x_label,
             "volume − higher peak (volume units)",
             &series,
+            &context,
             &reference,
         )?;
         charts.push(namer.chart(&format!("trace-{}", file_safe(agent.name())), &title, svg));
     }
     Ok(charts)
+}
+
+/// How many containers a trace draws in colour: few enough for distinct
+/// colours that the eye can follow through a whole shift.
+pub(crate) const TRACE_PICKED: usize = 4;
+
+/// The containers a trace draws in colour, closest first: the
+/// [`TRACE_PICKED`] that came closest to their capacity over the drawn
+/// `steps` (each step's volumes), with the least room each had (≤ 0: it
+/// overflowed). Those are the ones whose emptying mattered; ties go to
+/// the roster's order.
+fn nearest_capacity(containers: &[TraceContainer], steps: &[&[f64]]) -> Vec<(usize, f64)> {
+    let mut rooms: Vec<(usize, f64)> = containers
+        .iter()
+        .enumerate()
+        .map(|(i, container)| {
+            let least = steps
+                .iter()
+                .filter_map(|volumes| volumes.get(i).copied())
+                .filter(|v| v.is_finite())
+                .map(|v| container.capacity - v)
+                .fold(f64::INFINITY, f64::min);
+            (i, least)
+        })
+        .filter(|(_, room)| room.is_finite())
+        .collect();
+    rooms.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+    rooms.truncate(TRACE_PICKED);
+    rooms
 }
 
 /// Keeps letters, digits and `._+-` (so `greedy-dual+cm` stays as it is)
@@ -655,6 +749,59 @@ pub(crate) fn file_safe(name: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn container(name: &str, capacity: f64) -> TraceContainer {
+        TraceContainer {
+            name: name.into(),
+            hi: 27.0,
+            lo: 13.0,
+            capacity,
+        }
+    }
+
+    #[test]
+    fn traces_pick_the_containers_that_came_closest_to_capacity() {
+        let containers: Vec<TraceContainer> = ["A", "B", "C", "D", "E", "F"]
+            .iter()
+            .map(|n| container(n, 40.0))
+            .collect();
+        // Per step: A peaks at 30, B overflows, C at 39, D and E tie at 35,
+        // F has no finite volume.
+        let steps: Vec<Vec<f64>> = vec![
+            vec![30.0, 38.0, 20.0, 35.0, 10.0, f64::NAN],
+            vec![10.0, 40.5, 39.0, 1.0, 35.0, f64::NAN],
+        ];
+        let steps: Vec<&[f64]> = steps.iter().map(Vec::as_slice).collect();
+        let picked = nearest_capacity(&containers, &steps);
+        assert_eq!(picked, [(1, -0.5), (2, 1.0), (3, 5.0), (4, 5.0)]);
+        // Only the steps drawn count: over the first step alone, C is far.
+        let first = nearest_capacity(&containers, &steps[..1]);
+        assert_eq!(first.iter().map(|p| p.0).collect::<Vec<_>>(), [1, 3, 0, 2]);
+        // Room is to each container's own capacity.
+        let mut small = containers.clone();
+        small[0].capacity = 30.5;
+        assert_eq!(nearest_capacity(&small, &steps)[..2], [(1, -0.5), (0, 0.5)]);
+    }
+
+    #[test]
+    fn target_panels_zoom_with_the_ceiling_of_their_share() {
+        let scenario = Scenario::embedded();
+        let sizing = &scenario.file.sizing;
+        let overflow = target_zoom(Target::Overflow, &scenario);
+        assert_eq!(overflow.around, sizing.max_overflow_rate);
+        assert_eq!(overflow.ceiling, 1.0);
+        assert_eq!(target_zoom(Target::Safety, &scenario).ceiling, 100.0);
+        assert!(target_zoom(Target::Collisions, &scenario)
+            .ceiling
+            .is_infinite());
+        let (label, limit) = panel_target_line(Target::Overflow, &scenario);
+        assert_eq!(limit, sizing.max_overflow_rate);
+        assert!(label.starts_with("≤ ") && label.len() < 12, "{label}");
+        let safety = target_lines(Metric::SafetyPct, &scenario);
+        assert_eq!(safety.len(), 1);
+        assert_eq!(safety[0].1, sizing.max_safety_pct);
+        assert!(target_lines(Metric::Utilisation, &scenario).is_empty());
+    }
 
     #[test]
     fn file_safe_names_are_portable() {

@@ -515,6 +515,7 @@ fn differences_chart(columns: &[Column], differences: &[Difference]) -> anyhow::
                     })
                     .collect(),
                 reference: vec![("no difference".into(), 0.0)],
+                zoom: None,
             }
         })
         .collect();

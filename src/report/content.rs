@@ -8,7 +8,7 @@ use crate::decision::{Looks, Target};
 use crate::ppo::convergence::LEVELLED_OFF_SHARE;
 use crate::report::analysis::{Analysis, VariantAnalysis};
 use crate::report::beside::{self, Beside};
-use crate::report::charts::{Chart, VariantCharts};
+use crate::report::charts::{Chart, VariantCharts, TRACE_PICKED};
 use crate::report::format;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
 use crate::report::verdict::{presses_phrase, study_verdict};
@@ -518,7 +518,8 @@ fn variant_part<'a>(
         &format!(
             "One evaluation shift per agent's deployed policy on the largest layout. Each line \
              is a container's volume minus its higher peak: 0 is the higher peak, +{} the \
-             critical limit.",
+             critical limit. In colour the {TRACE_PICKED} containers that came closest to their \
+             capacity, the legend says how close; the others in grey.",
             scenario.file.evaluation.safety_margin
         ),
     );

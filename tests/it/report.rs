@@ -297,6 +297,23 @@ fn svg_texts(svg: &str) -> Vec<String> {
         .collect()
 }
 
+/// A chart's title: its first text elements, of the title's size, which
+/// a long title takes several of.
+fn svg_title(svg: &str) -> String {
+    let document = roxmltree::Document::parse(svg).expect("an SVG is well-formed XML");
+    let texts: Vec<roxmltree::Node> = document
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .collect();
+    let size = texts[0].attribute("font-size");
+    let lines: Vec<&str> = texts
+        .iter()
+        .take_while(|n| n.attribute("font-size") == size)
+        .map(|n| n.text().unwrap_or("").trim())
+        .collect();
+    lines.join(" ")
+}
+
 fn layout_evaluation(
     layout: &str,
     containers: usize,
@@ -483,6 +500,106 @@ fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
     assert!(variant.reported("8b1p", SweepAgent::PpoClCm).is_none());
 }
 
+/// The reference lines' colour and the charts' average character width
+/// in em (`render::chart`), to find the limit labels and their extent.
+const REFERENCE_STROKE: &str = "#646464";
+const AVG_CHAR_EM: f64 = 0.62;
+
+/// A text element's horizontal extent, from its anchor and an estimate of
+/// its width; `None` for rotated text.
+fn text_extent(node: &roxmltree::Node) -> Option<(f64, f64)> {
+    if node.attribute("transform").is_some() {
+        return None;
+    }
+    let number = |name: &str| node.attribute(name)?.parse::<f64>().ok();
+    let (x, px) = (number("x")?, number("font-size")?);
+    let width = node.text().unwrap_or("").trim().chars().count() as f64 * px * AVG_CHAR_EM;
+    Some(match node.attribute("text-anchor") {
+        Some("middle") => (x - width / 2.0, x + width / 2.0),
+        Some("end") => (x - width, x),
+        _ => (x, x + width),
+    })
+}
+
+#[test]
+fn charts_draw_each_targets_limit_with_its_label_in_the_margin_and_no_text_is_cut() {
+    let results = synthetic_results(&["nominal"]);
+    let dir = tempfile::tempdir().unwrap();
+    write_report(&results, dir.path(), &ReportOptions::default()).unwrap();
+    let limits = [
+        ("safety.svg", "safety-limit violations (%) ≤ 5.00"),
+        (
+            "collisions.svg",
+            "collision steps ≤ 120.0 (2.000 h of queueing)",
+        ),
+        ("sizing.svg", "≤ 0.050 ≤ 5.00 ≤ 120.0"),
+        ("threshold-12b1p.svg", "≤ 120.0 ≤ 0.050 ≤ 5.00"),
+    ];
+    for (name, label) in limits {
+        let svg = std::fs::read_to_string(dir.path().join(name)).unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let dashes: Vec<(f64, f64)> = doc
+            .descendants()
+            .filter(|n| {
+                n.has_tag_name("polyline") && n.attribute("stroke") == Some(REFERENCE_STROKE)
+            })
+            .flat_map(|n| {
+                n.attribute("points")
+                    .unwrap()
+                    .split_whitespace()
+                    .map(|p| {
+                        let (x, y) = p.split_once(',').unwrap();
+                        (x.parse::<f64>().unwrap(), y.parse::<f64>().unwrap())
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        assert!(dashes.len() > 10, "{name} draws no dashed limit line");
+        let labels: Vec<roxmltree::Node> = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("text") && n.attribute("fill") == Some(REFERENCE_STROKE))
+            .collect();
+        let words: Vec<&str> = labels.iter().map(|n| n.text().unwrap().trim()).collect();
+        assert!(words.join(" ").contains(label), "{name}: {words:?}");
+        for node in &labels {
+            let (left, _) = text_extent(node).unwrap();
+            let line_end = dashes
+                .iter()
+                .map(|p| p.0)
+                .filter(|&x| x < left)
+                .fold(f64::MIN, f64::max);
+            assert!(
+                left - line_end <= 12.0,
+                "{name}: a label starts at {left}, not just right of a line's end ({line_end})"
+            );
+        }
+    }
+    for entry in std::fs::read_dir(dir.path()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "svg") {
+            continue;
+        }
+        let svg = std::fs::read_to_string(&path).unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let width: f64 = doc
+            .root_element()
+            .attribute("width")
+            .unwrap()
+            .parse()
+            .unwrap();
+        for node in doc.descendants().filter(|n| n.has_tag_name("text")) {
+            if let Some((left, right)) = text_extent(&node) {
+                assert!(
+                    left >= -1.0 && right <= width + 1.0,
+                    "{}: {:?} spans {left:.0}-{right:.0} of 0-{width}",
+                    path.display(),
+                    node.text()
+                );
+            }
+        }
+    }
+}
+
 /// The pages the synthetic two-variant report takes: 35 checked by eye with
 /// seven agents, 42 once the two planner agents joined, 49 with the
 /// override's paired effect, 47 with the press's busy and free hours in one
@@ -523,11 +640,8 @@ fn traces_cover_the_whole_shift_or_the_steps_asked_for() {
         write_report(&results, dir.path(), options).unwrap();
         let svg = std::fs::read_to_string(dir.path().join("trace-greedy-high.svg")).unwrap();
         let texts = svg_texts(&svg);
-        let title = texts
-            .iter()
-            .find(|t| t.starts_with("Volume trace"))
-            .unwrap()
-            .clone();
+        let title = svg_title(&svg);
+        assert!(title.starts_with("Volume trace"), "{title}");
         // The x axis: the tick labels below the plot are the step numbers.
         let ticks: Vec<f64> = texts.iter().filter_map(|t| t.parse().ok()).collect();
         (title, ticks)
@@ -613,12 +727,12 @@ fn every_output_file_has_its_expected_content() {
         (
             "sizing.svg",
             &[
-                "overflow rate ≤ 0.050",
-                "safety-limit violations (%) ≤ 5.00",
-                "collision steps ≤ 120.0 (2.000 h of queueing)",
-                "volume deviation (%) ≤ 50.00",
-                "throughput (volume units per press-hour) ≥ 140.0",
-                "higher-peak bales (% of empties) ≥ 10.0",
+                "≤ 0.050",
+                "≤ 5.00",
+                "≤ 120.0",
+                "≤ 50.00",
+                "≥ 140.0",
+                "≥ 10.0",
                 "ppo-cl",
             ],
         ),
@@ -627,7 +741,7 @@ fn every_output_file_has_its_expected_content() {
             &[
                 "override threshold θ (collision probability)",
                 "θ* of ppo-cl+cm",
-                "overflow rate ≤ 0.050",
+                "≤ 0.050",
                 "empties",
             ],
         ),
@@ -638,6 +752,7 @@ fn every_output_file_has_its_expected_content() {
                 "critical limit",
                 "volume − higher peak (volume units)",
                 "decision step (60 s each)",
+                "other containers, further from capacity",
             ],
         ),
     ];
@@ -680,11 +795,16 @@ fn every_output_file_has_its_expected_content() {
         deployed.deployed_seed().unwrap()
     );
     assert!(
-        svg_texts(&text("trace-ppo-cl+cm.svg"))
-            .iter()
-            .any(|t| t.ends_with(&trace_title)),
+        svg_title(&text("trace-ppo-cl+cm.svg")).ends_with(&trace_title),
         "the trace of the deployed policy: {trace_title}"
     );
+    // 12 containers: the four that came closest to capacity in colour, each
+    // named with how close.
+    let picked = svg_texts(&text("trace-ppo-cl+cm.svg"))
+        .into_iter()
+        .filter(|t| t.ends_with("of capacity") || t.ends_with(": overflowed"))
+        .count();
+    assert_eq!(picked, 4);
 
     let pdf = &files["report.pdf"];
     assert!(pdf.starts_with(b"%PDF"));

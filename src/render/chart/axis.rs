@@ -99,6 +99,16 @@ impl Axis {
         }
     }
 
+    /// The axis ending at `ceiling` where it went past it: a quantity that
+    /// cannot exceed it gets no room or tick beyond.
+    pub(super) fn capped(mut self, ceiling: f64) -> Axis {
+        if self.hi > ceiling && self.lo < ceiling {
+            self.hi = ceiling;
+            self.ticks.retain(|t| *t <= ceiling * (1.0 + 1e-9));
+        }
+        self
+    }
+
     /// Category `i` is centred on `x = i`, each in a slot one unit wide.
     pub(super) fn categorical(count: usize) -> Axis {
         Axis {

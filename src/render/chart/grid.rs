@@ -7,7 +7,7 @@
 
 use std::fmt::Write;
 
-use super::{AVG_CHAR_EM, FONT, TEXT_COLOR};
+use super::{AVG_CHAR_EM, FONT, TEXT_COLOR, TITLE_PX};
 use crate::render::xml_escape;
 
 /// What a cell says.
@@ -61,7 +61,6 @@ const LEGEND_HEIGHT: usize = 34;
 const PAD: usize = 12;
 const LABEL_PX: f64 = 13.0;
 const DETAIL_PX: f64 = 10.0;
-const TITLE_PX: f64 = 18.0;
 const LEGEND_PX: f64 = 11.0;
 const OUTLINE_WORDS: &str = "recommended";
 

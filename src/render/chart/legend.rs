@@ -8,12 +8,16 @@ use super::draw::{
     draw_marker, draw_series_path, estimated_width_px, series_color, series_marker, text_style,
     Marker,
 };
-use super::{LEGEND_PX, LEGEND_ROW_HEIGHT};
+use super::{CONTEXT_COLOR, LEGEND_PX, LEGEND_ROW_HEIGHT, TEXT_COLOR};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Swatch {
     Bar,
     Line(Option<Marker>),
+    /// The thin grey lines of background series.
+    Context,
+    /// The hollow marker of a point beyond the axis.
+    OffScale,
 }
 
 pub(super) struct LegendEntry<'n> {
@@ -39,6 +43,22 @@ impl<'n> LegendEntry<'n> {
             name,
             index,
             swatch,
+        }
+    }
+
+    pub(super) fn context(name: &'n str) -> Self {
+        LegendEntry {
+            name,
+            index: 0,
+            swatch: Swatch::Context,
+        }
+    }
+
+    pub(super) fn off_scale(name: &'n str) -> Self {
+        LegendEntry {
+            name,
+            index: 0,
+            swatch: Swatch::OffScale,
         }
     }
 }
@@ -71,11 +91,11 @@ fn legend_rows<T>(entries: &[T], name: impl Fn(&T) -> &str, width: u32) -> Vec<&
     rows
 }
 
-pub(super) fn legend_row_count(names: &[&str], width: u32) -> u32 {
-    if names.len() < 2 {
+pub(super) fn legend_row_count(entries: &[LegendEntry], width: u32) -> u32 {
+    if entries.len() < 2 {
         return 0;
     }
-    legend_rows(names, |n| n, width).len() as u32
+    legend_rows(entries, |e| e.name, width).len() as u32
 }
 
 /// Draws a centred legend strip when there are two or more entries and
@@ -105,8 +125,18 @@ pub(super) fn draw_legend<'a>(
                 Swatch::Line(marker) => {
                     draw_series_path(area, vec![(left, y), (left + 24, y)], entry.index)?;
                     if let Some(marker) = marker {
-                        draw_marker(area, (left + 12, y), marker, series_color(entry.index))?;
+                        let color = series_color(entry.index);
+                        draw_marker(area, (left + 12, y), marker, color, false)?;
                     }
+                }
+                Swatch::Context => {
+                    area.draw(&PathElement::new(
+                        vec![(left, y), (left + 24, y)],
+                        CONTEXT_COLOR.stroke_width(1),
+                    ))?;
+                }
+                Swatch::OffScale => {
+                    draw_marker(area, (left + 12, y), Marker::Circle, TEXT_COLOR, true)?;
                 }
             }
             area.draw(&Text::new(

@@ -11,6 +11,7 @@ mod axis;
 mod draw;
 mod grid;
 mod legend;
+mod margin;
 #[cfg(test)]
 mod tests;
 
@@ -19,10 +20,11 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use axis::{category_at, Axis, Zero};
 use draw::{
-    draw_error_bar, draw_line_series, draw_mesh, draw_no_data, draw_reference_label,
-    draw_reference_line, draw_title, fit_font_px, series_color, text_style, title_height,
+    draw_context_line, draw_error_bar, draw_line_series, draw_mesh, draw_no_data,
+    draw_reference_line, draw_title, fit_font_px, series_color, text_style, title_height, wrap,
 };
 use legend::{draw_legend, legend_row_count, LegendEntry};
+use margin::MarginLabels;
 
 pub use grid::{status_grid, GridCell, GridRow, Mark};
 
@@ -55,6 +57,16 @@ pub struct LineSeries {
     pub err: Option<Vec<(f64, f64)>>,
 }
 
+/// Thin grey lines drawn beneath a line chart's series and named once in
+/// its legend, e.g. the containers a trace does not pick out.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Context {
+    /// Legend entry of all the lines.
+    pub name: String,
+    /// `(x, y)` points of each line, in drawing order.
+    pub lines: Vec<Vec<(f64, f64)>>,
+}
+
 /// Font stack for all chart text: DejaVu Sans has θ, ±, ≤ and friends; the
 /// generic fallback keeps the SVG legible in viewers that lack it.
 const FONT: &str = "DejaVu Sans, sans-serif";
@@ -65,7 +77,8 @@ const PLOTTERS_FONT_SCALE: f64 = 1.24;
 /// Conservative average advance of DejaVu Sans in em, used to keep legend
 /// entries and titles from overlapping (plotters cannot measure SVG text).
 const AVG_CHAR_EM: f64 = 0.62;
-const TITLE_PX: f64 = 20.0;
+/// Chart titles, one size in every chart: a long one takes two lines.
+const TITLE_PX: f64 = 16.0;
 const AXIS_DESC_PX: f64 = 15.0;
 const TICK_PX: f64 = 13.0;
 const LEGEND_PX: f64 = 13.0;
@@ -77,40 +90,62 @@ const TEXT_COLOR: RGBColor = RGBColor(33, 33, 33);
 const GRID_COLOR: RGBColor = RGBColor(225, 225, 225);
 const AXIS_COLOR: RGBColor = RGBColor(90, 90, 90);
 const ERROR_BAR_COLOR: RGBColor = RGBColor(40, 40, 40);
-/// Paul Tol's "muted" scheme: colours told apart with the common
-/// colour-vision deficiencies, dark enough for lines on white. Series past
-/// the ninth repeat a colour with another dash pattern ([`draw::series_dash`]),
-/// so 27 series stay distinct.
-const PALETTE: [RGBColor; 9] = [
-    RGBColor(51, 34, 136),
-    RGBColor(136, 204, 238),
-    RGBColor(68, 170, 153),
-    RGBColor(17, 119, 51),
-    RGBColor(153, 153, 51),
-    RGBColor(221, 204, 119),
-    RGBColor(204, 102, 119),
-    RGBColor(136, 34, 85),
-    RGBColor(170, 68, 153),
+/// Okabe and Ito's Color Universal Design palette: eight colours
+/// told apart with protanopia and deuteranopia as well, enough for every
+/// agent. Its yellow, faint on white, comes last, used only by an eighth
+/// series. Series past the eighth repeat a colour with another dash
+/// pattern ([`draw::series_dash`]), so 24 series stay distinct.
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(230, 159, 0),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
+    RGBColor(240, 228, 66),
 ];
-const REFERENCE_LINE_COLORS: [RGBColor; 3] = [
-    RGBColor(90, 90, 90),
-    RGBColor(170, 30, 30),
-    RGBColor(30, 80, 150),
-];
+/// Reference lines are grey and dashed, apart from every series' colour
+/// (and a shade off the axes'); their labels beside them tell them apart.
+const REFERENCE_COLOR: RGBColor = RGBColor(100, 100, 100);
+const CONTEXT_COLOR: RGBColor = RGBColor(200, 200, 200);
+/// Panel captions, one size in every panel: a long one takes two lines.
+const PANEL_TITLE_PX: f64 = 13.0;
+const PANEL_TICK_PX: f64 = 11.0;
+/// Reference labels of a whole chart, and of a panel.
+const CHART_MARGIN_LABELS: MarginLabels = MarginLabels {
+    px: 12.0,
+    max_width_px: 150.0,
+};
+const PANEL_MARGIN_LABELS: MarginLabels = MarginLabels {
+    px: 11.0,
+    max_width_px: 70.0,
+};
+/// A chart's right margin when it has no reference labels.
+const PLAIN_RIGHT_MARGIN: u32 = 24;
+const PANEL_RIGHT_MARGIN: u32 = 16;
+/// A zoomed panel's y axis reaches this many times the value it is zoomed
+/// to, as far as the values near that value need.
+const ZOOM_FACTOR: f64 = 3.0;
 
 type PlotArea<'a> = DrawingArea<SVGBackend<'a>, Cartesian2d<Axis, Axis>>;
 
 /// Grouped bar chart: one group per category, one bar per series, with
-/// optional error bars from `err_lo`/`err_hi`.
+/// optional error bars from `err_lo`/`err_hi` and labelled dashed
+/// horizontal reference lines such as `("limit", 5.0)` over the bars.
 pub fn grouped_bars(
     title: &str,
     x_label: &str,
     y_label: &str,
     categories: &[String],
     series: &[Series],
+    hlines: &[(String, f64)],
 ) -> anyhow::Result<String> {
     let extents = series.iter().flat_map(|s| s.extent(categories.len()));
-    let y_axis = Axis::covering(extents, Zero::Always, 6);
+    let reference_values = hlines.iter().map(|(_, y)| *y);
+    let y_axis = Axis::covering(extents.chain(reference_values), Zero::Always, 6);
+    let right_margin =
+        CHART_MARGIN_LABELS.strip_width(hlines.iter().map(|(l, _)| l.as_str()), PLAIN_RIGHT_MARGIN);
     let category_count = categories.len().max(1);
     let x_axis = Axis::categorical(categories.len());
 
@@ -128,12 +163,12 @@ pub fn grouped_bars(
 
         let mut chart = ChartBuilder::on(&body)
             .margin_top(8)
-            .margin_right(24)
+            .margin_right(right_margin)
             .margin_left(8)
             .margin_bottom(8)
             .x_label_area_size(58)
             .y_label_area_size(78)
-            .build_cartesian_2d(x_axis, y_axis.clone())?;
+            .build_cartesian_2d(x_axis.clone(), y_axis.clone())?;
 
         let plot_width_px = chart.plotting_area().dim_in_pixel().0 as f64;
         let slot_px = plot_width_px / category_count as f64;
@@ -183,12 +218,16 @@ pub fn grouped_bars(
         let cap_px = ((slot_px * bar_width * 0.25) as i32).clamp(2, 8);
         for (series_index, s) in series.iter().enumerate() {
             for category in 0..categories.len() {
-                if let Some((lo, hi)) = s.error_bounds(category) {
+                if let Some(bounds) = s.error_bounds(category) {
                     let x = bar_center(series_index, category);
-                    draw_error_bar(plot, x, lo, hi, cap_px, ERROR_BAR_COLOR)?;
+                    draw_error_bar(plot, x, bounds, &y_axis, cap_px, ERROR_BAR_COLOR)?;
                 }
             }
         }
+        for (_, y) in hlines {
+            draw_reference_line(plot, &x_axis, *y)?;
+        }
+        CHART_MARGIN_LABELS.draw(&root, plot, hlines)?;
         if y_axis.is_empty {
             draw_no_data(plot)?;
         }
@@ -206,34 +245,66 @@ pub fn lines(
     series: &[LineSeries],
     hlines: &[(String, f64)],
 ) -> anyhow::Result<String> {
-    let x_axis = Axis::covering(series.iter().flat_map(LineSeries::x_values), Zero::Never, 8);
+    lines_with_context(title, x_label, y_label, series, &Context::default(), hlines)
+}
+
+/// [`lines`] over the thin grey lines of `context`, which its legend names
+/// once: the series stand out, the context shows what they are among.
+pub fn lines_with_context(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[LineSeries],
+    context: &Context,
+    hlines: &[(String, f64)],
+) -> anyhow::Result<String> {
+    let context_points = || {
+        context
+            .lines
+            .iter()
+            .flatten()
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+    };
+    let x_axis = Axis::covering(
+        series
+            .iter()
+            .flat_map(LineSeries::x_values)
+            .chain(context_points().map(|p| p.0)),
+        Zero::Never,
+        8,
+    );
     let reference_values = hlines.iter().map(|(_, y)| *y);
     let y_axis = Axis::covering(
         series
             .iter()
             .flat_map(LineSeries::y_extent)
+            .chain(context_points().map(|p| p.1))
             .chain(reference_values),
         Zero::IfNonNegative,
         6,
     );
-    let names: Vec<&str> = series.iter().map(|s| s.name.as_str()).collect();
     let marked = series.iter().all(LineSeries::is_marked);
+    let mut legend: Vec<LegendEntry> = series
+        .iter()
+        .enumerate()
+        .map(|(i, s)| LegendEntry::line(&s.name, i, marked))
+        .collect();
+    if !context.lines.is_empty() {
+        legend.push(LegendEntry::context(&context.name));
+    }
+    let right_margin =
+        CHART_MARGIN_LABELS.strip_width(hlines.iter().map(|(l, _)| l.as_str()), PLAIN_RIGHT_MARGIN);
 
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, CHART_SIZE).into_drawing_area();
         root.fill(&WHITE)?;
         let body = draw_title(&root, title)?;
-        let legend: Vec<LegendEntry> = names
-            .iter()
-            .enumerate()
-            .map(|(i, name)| LegendEntry::line(name, i, marked))
-            .collect();
         let body = draw_legend(&body, &legend)?;
 
         let mut chart = ChartBuilder::on(&body)
             .margin_top(8)
-            .margin_right(24)
+            .margin_right(right_margin)
             .margin_left(8)
             .margin_bottom(8)
             .x_label_area_size(58)
@@ -250,15 +321,16 @@ pub fn lines(
         )?;
 
         let plot = chart.plotting_area();
-        for (index, (_, y)) in hlines.iter().enumerate() {
-            draw_reference_line(plot, &x_axis, *y, index)?;
+        for points in &context.lines {
+            draw_context_line(plot, points, &y_axis)?;
+        }
+        for (_, y) in hlines {
+            draw_reference_line(plot, &x_axis, *y)?;
         }
         for (index, line) in series.iter().enumerate() {
-            draw_line_series(plot, line, index, 6)?;
+            draw_line_series(plot, line, index, &y_axis, 6)?;
         }
-        for (index, (label, y)) in hlines.iter().enumerate() {
-            draw_reference_label(plot, &x_axis, label, *y, index)?;
-        }
+        CHART_MARGIN_LABELS.draw(&root, plot, hlines)?;
         if x_axis.is_empty {
             draw_no_data(plot)?;
         }
@@ -274,6 +346,19 @@ pub struct Panel {
     pub title: String,
     pub series: Vec<LineSeries>,
     pub reference: Vec<(String, f64)>,
+    /// Keeps the y axis near a small value that the lines are read against.
+    pub zoom: Option<Zoom>,
+}
+
+/// A panel's y axis kept near `around`, e.g. a limit of 0.05 on a rate:
+/// up to [`ZOOM_FACTOR`] times it, further only as far as the intervals of
+/// the points within that reach, never past `ceiling` (what the quantity
+/// cannot exceed, e.g. 1 for a rate). Points beyond are drawn hollow on
+/// the axis' edge.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Zoom {
+    pub around: f64,
+    pub ceiling: f64,
 }
 
 /// Small multiples on one shared x and y axis, e.g. CV% against θ per
@@ -290,49 +375,104 @@ pub fn small_multiples(
         .map(|(title, series)| Panel {
             title: title.clone(),
             series: series.clone(),
-            reference: Vec::new(),
+            ..Panel::default()
         })
         .collect();
-    draw_panels(title, x_label, Some(y_label), &panels, columns)
+    let values = panels.iter().flat_map(Panel::y_values);
+    let shared = Axis::covering(values, Zero::IfNonNegative, 4);
+    let axes = vec![shared; panels.len()];
+    draw_panels(title, x_label, Some(y_label), &panels, &axes, columns)
 }
 
 /// Panels on one shared x axis, each with its own y axis (its unit in its
-/// caption) and reference lines, `columns` per row, one legend: e.g. one
-/// panel per sizing target against the layout size.
+/// caption, zoomed where the panel asks) and reference lines, `columns` per
+/// row, one legend: e.g. one panel per sizing target against the layout size.
 pub fn panel_grid(
     title: &str,
     x_label: &str,
     panels: &[Panel],
     columns: usize,
 ) -> anyhow::Result<String> {
-    draw_panels(title, x_label, None, panels, columns)
+    let axes: Vec<Axis> = panels.iter().map(Panel::y_axis).collect();
+    draw_panels(title, x_label, None, panels, &axes, columns)
 }
 
-/// With `shared_y_label`, every panel shares one y axis described by it;
-/// without, each panel has its own.
+impl Panel {
+    /// Every value and error bound of its series and its reference values.
+    fn y_values(&self) -> impl Iterator<Item = f64> + '_ {
+        let references = self.reference.iter().map(|(_, y)| *y);
+        self.series
+            .iter()
+            .flat_map(LineSeries::y_extent)
+            .chain(references)
+    }
+
+    /// Its own y axis: over every value, or zoomed ([`Zoom`]).
+    fn y_axis(&self) -> Axis {
+        let Some(zoom) = self
+            .zoom
+            .filter(|z| z.around.is_finite() && z.around > 0.0 && z.ceiling > z.around)
+        else {
+            return Axis::covering(self.y_values(), Zero::IfNonNegative, 4);
+        };
+        let window = (ZOOM_FACTOR * zoom.around).min(zoom.ceiling);
+        let mut values: Vec<f64> = self.reference.iter().map(|(_, y)| *y).collect();
+        let mut beyond = false;
+        for line in &self.series {
+            for (index, (_, y)) in line.drawn_points() {
+                if y <= window {
+                    let (lo, hi) = line.error_bounds(index).unwrap_or((y, y));
+                    values.extend([y, lo, hi]);
+                } else {
+                    beyond = true;
+                }
+            }
+        }
+        if beyond {
+            values.push(window);
+        }
+        Axis::covering(values.into_iter(), Zero::IfNonNegative, 4).capped(zoom.ceiling)
+    }
+
+    /// Whether a marked point of it lies beyond `y_axis`.
+    fn has_points_beyond(&self, y_axis: &Axis) -> bool {
+        self.series.iter().filter(|s| s.is_marked()).any(|s| {
+            s.drawn_points()
+                .any(|(_, (_, y))| y < y_axis.lo || y > y_axis.hi)
+        })
+    }
+}
+
+/// With `shared_y_label`, every panel's axis in `y_axes` is the same one,
+/// described once by it; without, each panel has its own.
 fn draw_panels(
     title: &str,
     x_label: &str,
     shared_y_label: Option<&str>,
     panels: &[Panel],
+    y_axes: &[Axis],
     columns: usize,
 ) -> anyhow::Result<String> {
     let all_series = || panels.iter().flat_map(|p| p.series.iter());
     let x_axis = Axis::covering(all_series().flat_map(LineSeries::x_values), Zero::Never, 5);
-    let y_axis_of = |panels: &mut dyn Iterator<Item = &Panel>| {
-        let mut values = Vec::new();
-        for panel in panels {
-            values.extend(panel.series.iter().flat_map(LineSeries::y_extent));
-            values.extend(panel.reference.iter().map(|(_, y)| *y));
-        }
-        Axis::covering(values.into_iter(), Zero::IfNonNegative, 4)
-    };
-    let shared_y = y_axis_of(&mut panels.iter());
     let mut names: Vec<&str> = Vec::new();
     for s in all_series() {
         if !names.contains(&s.name.as_str()) {
             names.push(&s.name);
         }
+    }
+    let marked = all_series().all(LineSeries::is_marked);
+    let mut legend: Vec<LegendEntry> = names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| LegendEntry::line(name, i, marked))
+        .collect();
+    if panels
+        .iter()
+        .zip(y_axes)
+        .any(|(panel, axis)| panel.has_points_beyond(axis))
+    {
+        legend.push(LegendEntry::off_scale(OFF_SCALE_WORDS));
     }
 
     let columns = columns.clamp(1, panels.len().max(1));
@@ -341,25 +481,32 @@ fn draw_panels(
     const X_DESC_STRIP: u32 = 32;
     let width = CHART_SIZE.0;
     let panel_width = (width - y_desc_strip) as f64 / columns as f64;
-    let panel_height = (panel_width * 0.62).clamp(190.0, 320.0) as u32;
-    let legend_rows = legend_row_count(&names, width);
-    let marked = all_series().all(LineSeries::is_marked);
-    let height = title_height()
+    let caption_line = (PANEL_TITLE_PX * 1.25).round() as u32;
+    let captions: Vec<Vec<String>> = panels
+        .iter()
+        .map(|p| wrap(&p.title, PANEL_TITLE_PX, panel_width - 16.0))
+        .collect();
+    let caption_lines = captions.iter().map(Vec::len).max().unwrap_or(0) as u32;
+    let panel_height = (panel_width * 0.62).clamp(190.0, 320.0) as u32
+        + caption_lines.saturating_sub(1) * caption_line;
+    let legend_rows = legend_row_count(&legend, width);
+    let height = title_height(title, width)
         + legend_rows * LEGEND_ROW_HEIGHT
         + 8
         + rows as u32 * panel_height
         + X_DESC_STRIP;
+    let right_margin = PANEL_MARGIN_LABELS.strip_width(
+        panels
+            .iter()
+            .flat_map(|p| p.reference.iter().map(|(l, _)| l.as_str())),
+        PANEL_RIGHT_MARGIN,
+    );
 
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
         let body = draw_title(&root, title)?;
-        let legend: Vec<LegendEntry> = names
-            .iter()
-            .enumerate()
-            .map(|(i, name)| LegendEntry::line(name, i, marked))
-            .collect();
         let body = draw_legend(&body, &legend)?;
 
         let (y_desc_area, body) = body.split_horizontally(y_desc_strip);
@@ -393,37 +540,41 @@ fn draw_panels(
             ))?;
         }
         let cells = grid.split_evenly((rows, columns));
-        for (panel, cell) in panels.iter().zip(cells.iter()) {
-            let y_axis = match shared_y_label {
-                Some(_) => shared_y.clone(),
-                None => y_axis_of(&mut std::iter::once(panel)),
-            };
-            let caption_px =
-                fit_font_px(panel.title.chars().count(), panel_width - 16.0, 14.0, 8.0);
+        for (((panel, y_axis), caption), cell) in
+            panels.iter().zip(y_axes).zip(&captions).zip(cells.iter())
+        {
+            let caption_style =
+                text_style(PANEL_TITLE_PX).pos(Pos::new(HPos::Center, VPos::Center));
+            let centre = cell.dim_in_pixel().0 as i32 / 2;
+            for (k, line) in caption.iter().enumerate() {
+                let y = 6 + (k as u32 * caption_line + caption_line / 2) as i32;
+                cell.draw(&Text::new(line.clone(), (centre, y), caption_style.clone()))?;
+            }
             let mut chart = ChartBuilder::on(cell)
                 .margin(6)
-                .margin_right(16)
-                .caption(&panel.title, text_style(caption_px))
+                .margin_top(10 + caption_lines * caption_line)
+                .margin_right(right_margin)
                 .x_label_area_size(24)
                 .y_label_area_size(50)
                 .build_cartesian_2d(x_axis.clone(), y_axis.clone())?;
-            draw_mesh(&mut chart, &x_axis, &y_axis, "", "", 11.0, 0.0)?;
+            draw_mesh(&mut chart, &x_axis, y_axis, "", "", PANEL_TICK_PX, 0.0)?;
             let plot = chart.plotting_area();
-            for (index, (_, y)) in panel.reference.iter().enumerate() {
-                draw_reference_line(plot, &x_axis, *y, index)?;
+            for (_, y) in &panel.reference {
+                draw_reference_line(plot, &x_axis, *y)?;
             }
             for line in &panel.series {
                 let style_index = names.iter().position(|n| *n == line.name).unwrap_or(0);
-                draw_line_series(plot, line, style_index, 4)?;
+                draw_line_series(plot, line, style_index, y_axis, 4)?;
             }
-            for (index, (label, y)) in panel.reference.iter().enumerate() {
-                draw_reference_label(plot, &x_axis, label, *y, index)?;
-            }
+            PANEL_MARGIN_LABELS.draw(&root, plot, &panel.reference)?;
         }
         root.present()?;
     }
     Ok(svg)
 }
+
+/// The legend's words for the hollow markers of points beyond an axis.
+const OFF_SCALE_WORDS: &str = "beyond the axis (drawn on its edge)";
 
 impl Series {
     fn error_bounds(&self, category: usize) -> Option<(f64, f64)> {
