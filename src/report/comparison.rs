@@ -623,6 +623,7 @@ fn differences_chart(
                     })
                     .collect(),
                 reference: vec![("no difference".into(), 0.0)],
+                zoom: None,
             }
         })
         .collect();
