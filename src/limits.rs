@@ -34,6 +34,10 @@ pub const MAX_PLANNER_HORIZON: usize = 10_000;
 /// every group's evaluation cap, grown layouts up to the cap counted
 /// [the paper's grid: about 0.85 million, 3.4 million grown to its cap].
 pub const MAX_SWEEP_SHIFTS: u64 = 4_000_000;
+/// Hours of a leap year, which bound `costs.shifts_per_year` by the
+/// shift's length [500 shifts of 10 hours in the example plant]: more would
+/// be a typo, and would shrink every yearly cost per shift.
+pub const HOURS_PER_YEAR: f64 = 8_784.0;
 /// Evaluation shifts per answer, `sizing.max_episodes` [2000].
 pub const MAX_SIZING_EPISODES: usize = 100_000;
 /// Bootstrap resamples, `sweep.bootstrap_resamples` [2000].

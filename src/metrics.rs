@@ -19,6 +19,9 @@ pub struct EpisodeMetrics {
     pub idle_press_steps: usize,
     /// Seconds pressed within the shift, summed over presses.
     pub busy_seconds: f64,
+    /// Seconds each press pressed within the shift, by press index: they
+    /// add up to `busy_seconds`, and show whether one press does the work.
+    pub busy_seconds_per_press: Vec<f64>,
     pub presses: usize,
     /// Seconds per step, which turns step counts into hours.
     pub step_seconds: f64,
@@ -26,6 +29,11 @@ pub struct EpisodeMetrics {
     pub collisions: usize,
     pub empties: usize,
     pub volume: f64,
+    /// The volume of the empties counted in `hits_hi` and in `hits_lo`:
+    /// bales of the two ideal sizes, which a plant may sell at their own
+    /// prices (docs/costs.md).
+    pub volume_hi: f64,
+    pub volume_lo: f64,
     /// Σ e / bale size over empties.
     pub bales: f64,
     /// Σ |e − nearest peak| over empties.
@@ -54,11 +62,14 @@ impl EpisodeMetrics {
             steps: 0,
             idle_press_steps: 0,
             busy_seconds: 0.0,
+            busy_seconds_per_press: vec![0.0; presses],
             presses,
             step_seconds,
             collisions: 0,
             empties: 0,
             volume: 0.0,
+            volume_hi: 0.0,
+            volume_lo: 0.0,
             bales: 0.0,
             deviation: 0.0,
             press_seconds: 0.0,
@@ -86,7 +97,14 @@ impl EpisodeMetrics {
         let events = &step.events;
         self.steps += 1;
         self.idle_press_steps += events.idle_presses;
-        self.busy_seconds += events.busy_seconds;
+        self.busy_seconds += events.busy_seconds();
+        for (total, busy) in self
+            .busy_seconds_per_press
+            .iter_mut()
+            .zip(&events.press_busy_seconds)
+        {
+            *total += busy;
+        }
         self.collisions += usize::from(events.collision);
         if let Some((i, e)) = events.emptied {
             let k = &layout.containers[i];
@@ -98,8 +116,10 @@ impl EpisodeMetrics {
             self.press_seconds += k.press_time(e);
             if (e - k.hi).abs() <= tolerance {
                 self.hits_hi += 1;
+                self.volume_hi += e;
             } else if (e - k.lo).abs() <= tolerance {
                 self.hits_lo += 1;
+                self.volume_lo += e;
             }
             self.safety_violations += usize::from(e > k.hi + safety_margin);
             self.valid_per_container[i] += 1;
@@ -163,6 +183,8 @@ impl EpisodeMetrics {
             Metric::DevPct => 100.0 * ratio(self.deviation, self.volume),
             Metric::HitsHi => self.hits_hi as f64,
             Metric::HitsLo => self.hits_lo as f64,
+            Metric::VolumeHi => self.volume_hi,
+            Metric::VolumeLo => self.volume_lo,
             Metric::HigherPeakPct => 100.0 * ratio(self.hits_hi as f64, empties),
             Metric::SafetyViolations => self.safety_violations as f64,
             Metric::SafetyPct => 100.0 * ratio(self.safety_violations as f64, empties),
@@ -215,6 +237,8 @@ pub enum Metric {
     DevPct,
     HitsHi,
     HitsLo,
+    VolumeHi,
+    VolumeLo,
     HigherPeakPct,
     SafetyViolations,
     SafetyPct,
@@ -301,7 +325,7 @@ impl MetricInfo {
 impl Metric {
     /// In declaration order, which is the order of the store's columns and
     /// of the CSV files.
-    pub const ALL: [Metric; 25] = [
+    pub const ALL: [Metric; 27] = [
         Metric::Steps,
         Metric::Idle,
         Metric::BusyHours,
@@ -320,6 +344,8 @@ impl Metric {
         Metric::DevPct,
         Metric::HitsHi,
         Metric::HitsLo,
+        Metric::VolumeHi,
+        Metric::VolumeLo,
         Metric::HigherPeakPct,
         Metric::SafetyViolations,
         Metric::SafetyPct,
@@ -351,6 +377,8 @@ impl Metric {
             Metric::DevPct => DEV_PCT,
             Metric::HitsHi => HITS_HI,
             Metric::HitsLo => HITS_LO,
+            Metric::VolumeHi => VOLUME_HI,
+            Metric::VolumeLo => VOLUME_LO,
             Metric::HigherPeakPct => HIGHER_PEAK_PCT,
             Metric::SafetyViolations => SAFETY_VIOLATIONS,
             Metric::SafetyPct => SAFETY_PCT,
@@ -570,6 +598,25 @@ const HITS_LO: MetricInfo = MetricInfo {
     name: "hits_lo",
     label: "lower-peak hits",
     unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::Neutral,
+};
+
+const VOLUME_HI: MetricInfo = MetricInfo {
+    name: "volume_hi",
+    label: "higher-peak volume",
+    unit: Unit::Volume(" per shift"),
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::HigherIsBetter,
+};
+
+// Neutral for the reason lower-peak hits are.
+const VOLUME_LO: MetricInfo = MetricInfo {
+    name: "volume_lo",
+    label: "lower-peak volume",
+    unit: Unit::Volume(" per shift"),
     decimals: 1,
     aggregation: Aggregation::Mean,
     direction: Direction::Neutral,

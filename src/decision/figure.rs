@@ -203,16 +203,53 @@ pub fn figure<S: ShiftMetrics>(
 ) -> (f64, ConfidenceInterval) {
     let kind = Figure::of(metric);
     let ci = kind.interval(shifts, CONFIDENCE_LEVEL, rate, resamples, seed);
-    let non_negative = shifts.iter().all(|s| {
-        let value = s.metric(metric);
-        value >= 0.0 || value.is_nan()
-    });
-    let lo = if non_negative && ci.lo < 0.0 {
-        0.0
+    (
+        kind.estimate(shifts),
+        at_least_zero(ci, &values(shifts, metric)),
+    )
+}
+
+/// A mean per shift and its 95% interval.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeanFigure {
+    pub estimate: f64,
+    pub ci: ConfidenceInterval,
+}
+
+impl MeanFigure {
+    /// The figure of `factor` times each shift's value.
+    pub fn times(self, factor: f64) -> MeanFigure {
+        let (lo, hi) = (factor * self.ci.lo, factor * self.ci.hi);
+        MeanFigure {
+            estimate: factor * self.estimate,
+            ci: ConfidenceInterval {
+                lo: lo.min(hi),
+                hi: lo.max(hi),
+            },
+        }
+    }
+}
+
+/// The mean of the finite per-shift `values` of a quantity that is no
+/// metric (a press's hours, a cost) and its 95% Student-t interval, as
+/// [`figure`] gives a metric's mean per shift: no interval below 0 where no
+/// value is.
+pub fn mean_figure(values: &[f64]) -> MeanFigure {
+    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    MeanFigure {
+        estimate: mean(&finite),
+        ci: at_least_zero(t_interval(&finite, CONFIDENCE_LEVEL), values),
+    }
+}
+
+/// `ci` raised to 0 where none of `values` (`NaN` where undefined) is below 0.
+fn at_least_zero(ci: ConfidenceInterval, values: &[f64]) -> ConfidenceInterval {
+    let non_negative = values.iter().all(|&v| v >= 0.0 || v.is_nan());
+    if non_negative && ci.lo < 0.0 {
+        ConfidenceInterval { lo: 0.0, ..ci }
     } else {
-        ci.lo
-    };
-    (kind.estimate(shifts), ConfidenceInterval { lo, ..ci })
+        ci
+    }
 }
 
 /// The figure of `metric` over `b` minus the same figure over `a`, with the

@@ -12,6 +12,7 @@
 //! cannot tell yet).
 
 mod choice;
+mod costs;
 mod figure;
 mod race;
 mod sequential;
@@ -24,7 +25,8 @@ use crate::scenario::{RateInterval, SizingSettings};
 use crate::stats::{nan_last, ConfidenceInterval};
 
 pub use choice::{select, select_seeds, Candidate, SeedChoice, SeedScore};
-pub use figure::{difference, figure, Figure, Pairing};
+pub use costs::{cost_figure, shift_cost, CostFigure};
+pub use figure::{difference, figure, mean_figure, Figure, MeanFigure, Pairing};
 pub use race::{race, Departure, Exit, Finish, Outcome, Race, RaceSettings, RaceSummary, RISK};
 pub use sequential::{sequential, Looks, Sequential};
 pub use sizing::{

@@ -20,11 +20,15 @@ use std::collections::BTreeMap;
 use rayon::prelude::*;
 
 use crate::agent_kind::SweepAgent;
-use crate::decision::{figure, select, select_seeds, Candidate, SeedChoice, SeedScore};
+use crate::decision::{
+    cost_figure, figure, select, select_seeds, Candidate, CostFigure, SeedChoice, SeedScore,
+};
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
+use crate::report::costs::{variant_costs, CostRow};
 use crate::report::order::Order;
 use crate::report::override_effect::{override_effects, OverrideEffect};
+use crate::report::press_time::{press_times, PressTime};
 use crate::report::sizing::{variant_sizing, AgentSizing};
 use crate::rng::derive_seed;
 use crate::scenario::{Scenario, ThetaCriterion};
@@ -68,6 +72,7 @@ impl CellAnalysis {
 pub struct ConfigAnalysis {
     pub layout: String,
     pub containers: usize,
+    pub presses: usize,
     pub agent: SweepAgent,
     pub theta: Option<f64>,
     /// `None` for a tuning configuration.
@@ -91,6 +96,10 @@ pub struct ConfigAnalysis {
     pub invalid_per_container: f64,
     /// The configuration's figures as a tuning choice sees them.
     pub candidate: Candidate,
+    /// Each press's time, for an evaluation of a layout of several presses.
+    pub press_times: Vec<PressTime>,
+    /// The deployed policy's cost, when the scenario has `[costs]`.
+    pub cost: Option<CostFigure>,
 }
 
 impl ConfigAnalysis {
@@ -149,6 +158,8 @@ pub struct VariantAnalysis {
     pub sizing: Vec<AgentSizing>,
     /// What the override does to one policy, per layout and override agent.
     pub override_effects: Vec<OverrideEffect>,
+    /// Every deployed policy's cost, when the scenario has `[costs]`.
+    pub costs: Vec<CostRow>,
 }
 
 impl VariantAnalysis {
@@ -273,6 +284,7 @@ impl Analysis {
                 analysis.sizing =
                     sizing_with_range_ends(grid, &statuses, growth_missing, &analysis);
                 analysis.override_effects = override_effects(scenario, &all);
+                analysis.costs = variant_costs(&analysis);
                 analysis
             })
             .collect();
@@ -362,6 +374,7 @@ fn analyse_variant(
         configs,
         sizing: Vec::new(),
         override_effects: Vec::new(),
+        costs: Vec::new(),
     }
 }
 
@@ -465,6 +478,7 @@ fn analyse_config(scenario: &Scenario, episodes: &[&EpisodeRecord]) -> ConfigAna
     };
     let (hits_hi, hits_lo) = (total(Metric::HitsHi), total(Metric::HitsLo));
     let container_episodes = (episodes.len() * key.containers) as f64;
+    let presses = episodes[0].busy_seconds_per_press.len();
     let per_container_episode = |counts: fn(&EpisodeRecord) -> &[usize]| {
         let sum: usize = episodes.iter().flat_map(|e| counts(e).iter()).sum();
         if container_episodes > 0.0 {
@@ -476,6 +490,7 @@ fn analyse_config(scenario: &Scenario, episodes: &[&EpisodeRecord]) -> ConfigAna
     ConfigAnalysis {
         layout: key.layout.clone(),
         containers: key.containers,
+        presses,
         agent: key.agent,
         theta: key.theta,
         answer,
@@ -493,6 +508,16 @@ fn analyse_config(scenario: &Scenario, episodes: &[&EpisodeRecord]) -> ConfigAna
         empties_per_container: per_container_episode(|e| e.valid_per_container.as_slice()),
         invalid_per_container: per_container_episode(|e| e.invalid_per_container.as_slice()),
         candidate: Candidate::new(key.theta, 0, episodes, &scenario.file.sizing),
+        press_times: match answer {
+            Some(_) => press_times(episodes, scenario.file.episode.dt),
+            None => Vec::new(),
+        },
+        cost: scenario
+            .file
+            .costs
+            .as_ref()
+            .filter(|_| answer == Some(Answer::Deployed))
+            .map(|costs| cost_figure(costs, presses, key.containers, episodes)),
     }
 }
 

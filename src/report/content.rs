@@ -9,7 +9,9 @@ use crate::ppo::convergence::LEVELLED_OFF_SHARE;
 use crate::report::analysis::{Analysis, VariantAnalysis};
 use crate::report::beside::{self, Beside};
 use crate::report::charts::{Chart, VariantCharts};
+use crate::report::costs;
 use crate::report::format;
+use crate::report::press_time;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
 use crate::report::verdict::{presses_phrase, study_verdict};
 use crate::report::wording::describe_target;
@@ -48,6 +50,8 @@ pub(crate) mod headings {
     pub const THETA: &str = "Threshold study on tuning shifts";
     pub const THETA_TABLE: &str = "Threshold study: every θ";
     pub const THROUGHPUT_TABLE: &str = "Throughput and press time: every layout";
+    pub const PRESS_TIME: &str = "Press time per press";
+    pub const COSTS: &str = "Costs";
     pub const TRACES: &str = "Sample volume traces";
     pub const TRAINING: &str = "Training of the policies";
     pub const BESIDE: &str = "Sizing answers";
@@ -283,6 +287,9 @@ fn summary_part<'a>(
         join(Target::ALL.iter().map(|&t| describe_target(t, scenario)))
     )));
     push_table(elements, tables::summary(analysis), "No agent has results.");
+    if let Some(costs) = &scenario.file.costs {
+        elements.push(Element::Paragraph(costs::summary_line(main, costs)));
+    }
     let main_charts = charts.first();
     elements.extend(
         main_charts
@@ -464,6 +471,15 @@ fn variant_part<'a>(
         "No evaluation results.",
     );
 
+    if let Some(settings) = &scenario.file.costs {
+        section(elements, headings::COSTS, &costs::note(settings));
+        push_tables(
+            elements,
+            costs::tables(variant, settings),
+            "No deployed policy was evaluated in this variant.",
+        );
+    }
+
     section(
         elements,
         headings::THROUGHPUT,
@@ -579,6 +595,17 @@ fn appendix_part<'a>(
 
     section(elements, headings::THROUGHPUT_TABLE, &interval_note);
     push_tables(elements, tables::throughput(variant), "No results.");
+    if let Some(table) = press_time::table(variant) {
+        section(
+            elements,
+            headings::PRESS_TIME,
+            "Layouts of several presses: each press's hours within the shift under the \
+             deployed policy (a request goes to the free press of lowest number), busy and free \
+             adding up to the shift, as means per shift with a Student-t interval. The tables \
+             above give the mean press.",
+        );
+        elements.push(Element::Table(table));
+    }
 
     section(
         elements,

@@ -1,10 +1,14 @@
-//! `cells.csv` (one row per cell) and `summary.csv` (one row per variant,
-//! layout, agent and θ). Floats have six decimals; undefined values are
-//! empty fields.
+//! `cells.csv` (one row per cell), `summary.csv` (one row per variant,
+//! layout, agent and θ) and, with `[costs]`, `costs.csv` (one row per
+//! variant, layout and agent). Floats have six decimals; undefined values
+//! are empty fields.
 
+use crate::decision::MeanFigure;
 use crate::metrics::Metric;
 use crate::report::analysis::{Analysis, ConfigAnalysis, VariantAnalysis};
+use crate::report::costs::{cheapest, CostRow};
 use crate::report::format::csv_float;
+use crate::report::tables::verdict_text;
 
 /// Statistics `summary.csv` gives for every metric, as column suffixes.
 /// `estimate` is the figure the interval is of (a rate, pooled ratio or
@@ -86,6 +90,66 @@ pub(crate) fn summary(analysis: &Analysis) -> String {
         fields
     });
     document(header.collect(), rows)
+}
+
+/// Per variant, layout and agent: the deployed policy's cost per shift and
+/// per year with their intervals, whether the layout meets every target,
+/// and whether it is the cheapest doing so for its agent and over all.
+pub(crate) fn costs(analysis: &Analysis) -> String {
+    let header = [
+        "variant",
+        "layout",
+        "containers",
+        "presses",
+        "agent",
+        "shifts",
+        "verdict",
+        "meets_targets",
+        "fixed_per_shift",
+        "cost_per_shift",
+        "cost_per_shift_ci_lo",
+        "cost_per_shift_ci_hi",
+        "cost_per_year",
+        "cost_per_year_ci_lo",
+        "cost_per_year_ci_hi",
+        "cheapest_for_agent",
+        "cheapest_overall",
+    ]
+    .map(String::from)
+    .to_vec();
+    let rows = analysis.variants.iter().flat_map(|variant| {
+        let overall = cheapest(&variant.costs, None);
+        variant.costs.iter().map(move |row| {
+            let figure = &row.figure;
+            let year = |part: fn(&MeanFigure) -> f64| {
+                figure
+                    .per_year
+                    .as_ref()
+                    .map_or_else(String::new, |y| csv_float(part(y)))
+            };
+            let is = |chosen: Option<&CostRow>| chosen.is_some_and(|c| std::ptr::eq(c, row));
+            vec![
+                variant.name.clone(),
+                row.layout.clone(),
+                row.containers.to_string(),
+                row.presses.to_string(),
+                row.agent.to_string(),
+                row.shifts.to_string(),
+                verdict_text(row.verdict).to_string(),
+                row.meets_targets().to_string(),
+                csv_float(figure.fixed_per_shift),
+                csv_float(figure.per_shift.estimate),
+                csv_float(figure.per_shift.ci.lo),
+                csv_float(figure.per_shift.ci.hi),
+                year(|y| y.estimate),
+                year(|y| y.ci.lo),
+                year(|y| y.ci.hi),
+                is(cheapest(&variant.costs, Some(row.agent))).to_string(),
+                is(overall).to_string(),
+            ]
+        })
+    });
+    document(header, rows)
 }
 
 pub(crate) fn document(header: Vec<String>, rows: impl Iterator<Item = Vec<String>>) -> String {

@@ -5,15 +5,19 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use crate::decision::{EvaluationState, LayoutEvaluation, RaceSummary, SizingVerdict};
+use crate::decision::{
+    EvaluationState, LayoutEvaluation, MeanFigure, RaceSummary, SizingVerdict, Verdict,
+};
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
 use crate::report::analysis::{Analysis, VariantAnalysis};
 use crate::report::beside::Beside;
+use crate::report::costs::{cheapest, CostRow};
 use crate::report::override_effect::Pairs;
+use crate::report::press_time::PressTime;
 use crate::report::verdict::{study_verdict, StudyVerdict};
 use crate::report::wording::VerdictWording;
-use crate::scenario::{Scenario, SizingSettings};
+use crate::scenario::{CostSettings, Scenario, SizingSettings};
 use crate::stats::CONFIDENCE_LEVEL;
 use crate::sweep::plan::Completeness;
 use crate::sweep::Answer;
@@ -34,6 +38,10 @@ struct SummaryFile<'a> {
     sizing: Vec<Sizing<'a>>,
     /// What the override does to one policy (with minus without, paired).
     override_effects: Vec<EffectSummary<'a>>,
+    /// What each layout costs under each deployed policy, when the
+    /// scenario has `[costs]`; else absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    costs: Option<CostsSummary<'a>>,
     /// Another study's sizing answers beside these (`--beside`), else absent.
     #[serde(skip_serializing_if = "Option::is_none")]
     beside: Option<&'a Beside>,
@@ -152,6 +160,139 @@ struct ConfigSummary<'a> {
     /// Tuning only: this θ is the published rule's θ\* (lowest CV).
     protocol_theta_star: bool,
     metrics: BTreeMap<&'static str, MetricSummary>,
+    /// Each press's hours, for an evaluation of a layout of several presses.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    press_times: Vec<PressTimeSummary>,
+}
+
+#[derive(Serialize)]
+struct PressTimeSummary {
+    /// From 1; a request goes to the free press of lowest number.
+    press: usize,
+    busy_hours: FigureSummary,
+    free_hours: FigureSummary,
+    utilisation: FigureSummary,
+}
+
+impl PressTimeSummary {
+    fn of(index: usize, time: &PressTime) -> Self {
+        Self {
+            press: index + 1,
+            busy_hours: FigureSummary::of(&time.busy_hours),
+            free_hours: FigureSummary::of(&time.free_hours),
+            utilisation: FigureSummary::of(&time.utilisation),
+        }
+    }
+}
+
+/// A mean per shift and its 95% interval.
+#[derive(Serialize)]
+struct FigureSummary {
+    estimate: f64,
+    ci_lo: f64,
+    ci_hi: f64,
+}
+
+impl FigureSummary {
+    fn of(figure: &MeanFigure) -> Self {
+        Self {
+            estimate: figure.estimate,
+            ci_lo: figure.ci.lo,
+            ci_hi: figure.ci.hi,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct CostsSummary<'a> {
+    currency: &'a str,
+    /// The keys the scenario gives; every other amount counts 0.
+    given: Vec<&'static str>,
+    settings: &'a CostSettings,
+    variants: Vec<VariantCosts<'a>>,
+}
+
+#[derive(Serialize)]
+struct VariantCosts<'a> {
+    variant: &'a str,
+    /// Per layout and agent, the deployed policy's cost.
+    layouts: Vec<CostEntry<'a>>,
+    /// Per agent, its cheapest layout meeting every target (`null`: none meets them).
+    cheapest: Vec<CheapestEntry<'a>>,
+    /// The cheapest over every agent.
+    cheapest_overall: Option<CostEntry<'a>>,
+}
+
+#[derive(Serialize)]
+struct CheapestEntry<'a> {
+    agent: &'static str,
+    cheapest: Option<CostEntry<'a>>,
+}
+
+#[derive(Serialize)]
+struct CostEntry<'a> {
+    layout: &'a str,
+    containers: usize,
+    presses: usize,
+    agent: &'static str,
+    shifts: usize,
+    /// The deployed policy's sizing verdict; the layout meets every target when it passes.
+    verdict: Verdict,
+    meets_targets: bool,
+    /// The presses' and containers' yearly cost per shift.
+    fixed_per_shift: f64,
+    per_shift: FigureSummary,
+    /// `null` without `shifts_per_year`.
+    per_year: Option<FigureSummary>,
+}
+
+impl<'a> CostEntry<'a> {
+    fn of(row: &'a CostRow) -> Self {
+        let figure = &row.figure;
+        Self {
+            layout: &row.layout,
+            containers: row.containers,
+            presses: row.presses,
+            agent: row.agent.name(),
+            shifts: row.shifts,
+            verdict: row.verdict,
+            meets_targets: row.meets_targets(),
+            fixed_per_shift: figure.fixed_per_shift,
+            per_shift: FigureSummary::of(&figure.per_shift),
+            per_year: figure.per_year.as_ref().map(FigureSummary::of),
+        }
+    }
+}
+
+/// The costs of every variant, when the scenario has `[costs]`.
+fn costs_summary<'a>(
+    settings: Option<&'a CostSettings>,
+    analysis: &'a Analysis,
+) -> Option<CostsSummary<'a>> {
+    let settings = settings?;
+    let variants = analysis
+        .variants
+        .iter()
+        .map(|variant| VariantCosts {
+            variant: &variant.name,
+            layouts: variant.costs.iter().map(CostEntry::of).collect(),
+            cheapest: variant
+                .agents
+                .iter()
+                .map(|&agent| CheapestEntry {
+                    agent: agent.name(),
+                    cheapest: cheapest(&variant.costs, Some(agent)).map(CostEntry::of),
+                })
+                .collect(),
+            cheapest_overall: cheapest(&variant.costs, None).map(CostEntry::of),
+        })
+        .collect();
+    Some(CostsSummary {
+        currency: &settings.currency,
+        given: settings.given(),
+        settings,
+        variants,
+    })
 }
 
 #[derive(Serialize)]
@@ -245,6 +386,12 @@ pub(crate) fn summary(
                 theta_star: config.theta_star,
                 protocol_theta_star: config.protocol_theta_star,
                 metrics,
+                press_times: config
+                    .press_times
+                    .iter()
+                    .enumerate()
+                    .map(|(index, time)| PressTimeSummary::of(index, time))
+                    .collect(),
             });
         }
         sizing.extend(variant.sizing.iter().map(|s| {
@@ -291,6 +438,7 @@ pub(crate) fn summary(
         training: &analysis.training,
         sizing,
         override_effects,
+        costs: costs_summary(file.costs.as_ref(), analysis),
         beside,
         summary,
     };

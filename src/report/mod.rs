@@ -3,18 +3,19 @@
 //! the paginated PDF are drawn by [`crate::render`].
 //!
 //! Each output format has its own module: `markdown` (`report.md`), `csv`
-//! (`cells.csv`, `summary.csv`), `json` (`summary.json`), `charts` (the
-//! SVGs), `html` (`report.html`) and `pdf_report` (`report.pdf`). The
-//! Markdown, HTML and PDF render the same `content`. [`write_comparison`]
-//! writes `bunkerlab compare`'s report from several stores with the same
-//! exporters; both list their files as [`Export`]s for one writer,
-//! [`write_exports`]. How a decision is worded is in `wording`.
+//! (`cells.csv`, `summary.csv`, `costs.csv`), `json` (`summary.json`),
+//! `charts` (the SVGs), `html` (`report.html`) and `pdf_report`
+//! (`report.pdf`). The Markdown, HTML and PDF render the same `content`.
+//! [`write_comparison`] writes `bunkerlab compare`'s report from several
+//! stores with the same exporters; both list their files as [`Export`]s for
+//! one writer, [`write_exports`]. How a decision is worded is in `wording`.
 
 pub mod analysis;
 mod beside;
 mod charts;
 mod comparison;
 mod content;
+mod costs;
 mod csv;
 mod format;
 mod html;
@@ -23,6 +24,7 @@ mod markdown;
 mod order;
 mod override_effect;
 mod pdf_report;
+mod press_time;
 mod sizing;
 mod tables;
 mod verdict;
@@ -44,6 +46,8 @@ use content::Element;
 pub use crate::sweep::SweepResults;
 pub use beside::{Beside, BesideRow, BesideStudy, Ratio, RatioBound, SizeAnswer};
 pub use comparison::{write_comparison, ComparisonSummary, Study};
+pub use costs::CostRow;
+pub use press_time::PressTime;
 pub use sizing::AgentSizing;
 pub use wording::VerdictWording;
 
@@ -132,9 +136,10 @@ pub fn check_trace_steps((first, last): (usize, usize), steps: usize) -> anyhow:
 }
 
 /// Writes every report file into `dir` (created if needed): `report.md`,
-/// `report.html`, `cells.csv`, `summary.csv`, `summary.json`, the SVG charts
-/// and `report.pdf`. The same input gives byte-identical files. An incomplete
-/// store is refused or marked, by `incomplete`.
+/// `report.html`, `cells.csv`, `summary.csv`, `summary.json`, `costs.csv`
+/// (with `[costs]`), the SVG charts and `report.pdf`. The same input gives
+/// byte-identical files. An incomplete store is refused or marked, by
+/// `incomplete`.
 ///
 /// Charts of the main (first) variant are named `utilisation.svg`, `sizing.svg`,
 /// `trace-<agent>.svg`, …; those of another variant carry its name, as in
@@ -185,6 +190,11 @@ or add --incomplete to write a report marked incomplete",
             Ok(json::summary(scenario, &analysis, beside.as_ref())?.into_bytes())
         }),
     ];
+    let costs = scenario
+        .file
+        .costs
+        .as_ref()
+        .map(|_| Export::new("costs.csv", |_| Ok(csv::costs(&analysis).into_bytes())));
     let charts = variant_charts
         .iter()
         .flat_map(charts::VariantCharts::all)
@@ -192,7 +202,7 @@ or add --incomplete to write a report marked incomplete",
     let files = write_exports(
         dir,
         &document,
-        exports("report", data.into_iter().chain(charts)),
+        exports("report", data.into_iter().chain(costs).chain(charts)),
     )?;
 
     let sizing = analysis

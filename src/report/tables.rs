@@ -22,7 +22,7 @@ pub(crate) struct Table {
 
 impl Table {
     /// `None` without rows: the report says there is no data instead.
-    fn new(header: Vec<String>, rows: Vec<Vec<String>>) -> Option<Table> {
+    pub(crate) fn new(header: Vec<String>, rows: Vec<Vec<String>>) -> Option<Table> {
         (!rows.is_empty()).then_some(Table { header, rows })
     }
 }
@@ -272,7 +272,7 @@ pub(crate) fn evaluations(variant: &VariantAnalysis) -> Option<Table> {
     )
 }
 
-fn verdict_text(verdict: Verdict) -> &'static str {
+pub(crate) fn verdict_text(verdict: Verdict) -> &'static str {
     match verdict {
         Verdict::Pass => "pass",
         Verdict::Fail => "fail",

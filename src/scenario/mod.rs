@@ -1,5 +1,6 @@
 //! Scenario files: parsing, validation and the resolved study a run uses.
 
+mod costs;
 mod grid;
 mod planner;
 pub mod schema;
@@ -10,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
+pub use costs::{CostSettings, DEFAULT_CURRENCY};
 pub use grid::{tuning_seeds, tuning_thetas};
 pub use planner::CheckedPlanner;
 pub use schema::*;

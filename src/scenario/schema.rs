@@ -5,6 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::costs::CostSettings;
 use crate::agent_kind::SweepAgent;
 use crate::reward::RewardParams;
 use crate::sim::FillVariant;
@@ -96,6 +97,10 @@ pub struct ScenarioFile {
     pub curriculum: CurriculumSettings,
     #[serde(default)]
     pub planner: PlannerSettings,
+    /// What the plant pays and earns (docs/costs.md); without it the
+    /// report has no costs section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub costs: Option<CostSettings>,
     /// Fill-rate variants; the first is the default of `simulate`.
     #[serde(rename = "variant", default = "default_variants")]
     pub variants: Vec<VariantSettings>,

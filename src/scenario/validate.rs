@@ -6,6 +6,7 @@
 
 use std::fmt;
 
+use super::costs::check_costs;
 use super::grid::{tuning_seeds, tuning_thetas};
 use super::parse_prefix_layout;
 use super::planner::{check_planner, CheckedPlanner};
@@ -107,6 +108,21 @@ impl<'a> Checker<'a> {
         }
     }
 
+    /// A unit the reports print after numbers, as `example` is.
+    pub(crate) fn unit_name(&mut self, key: &str, unit: &str, example: &str) {
+        let trimmed = unit.trim();
+        if trimmed.is_empty()
+            || trimmed.chars().count() > 16
+            || trimmed.chars().any(char::is_control)
+        {
+            self.fail(
+                key,
+                format!("{unit:?}"),
+                &format!("must be 1 to 16 printable characters, e.g. {example}"),
+            );
+        }
+    }
+
     /// A list of at most `max` entries.
     pub(crate) fn at_most_entries(&mut self, key: &str, len: usize, max: usize) {
         if len > max {
@@ -121,14 +137,7 @@ impl<'a> Checker<'a> {
 
 pub(crate) fn check_roster(file: &str, roster: &RosterFile) -> Vec<Violation> {
     let mut c = Checker::new(file);
-    let unit = roster.volume_unit.trim();
-    if unit.is_empty() || unit.chars().count() > 16 || unit.chars().any(char::is_control) {
-        c.fail(
-            "volume_unit",
-            format!("{:?}", roster.volume_unit),
-            "must be 1 to 16 printable characters, e.g. \"m³\"",
-        );
-    }
+    c.unit_name("volume_unit", &roster.volume_unit, "\"m³\"");
     c.positive("capacity", roster.capacity);
     if roster.containers.is_empty() {
         c.fail("container", "[]", "must list at least one [[container]]");
@@ -195,6 +204,7 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile) -> ScenarioCheck {
     check_curriculum(&mut c, &s.curriculum);
     check_sweep(&mut c, s);
     check_sizing(&mut c, &s.sizing);
+    check_costs(&mut c, s);
     check_evaluation(&mut c, &s.evaluation);
     let planner = check_planner(&mut c, &s.planner);
     check_layouts(&mut c, &s.layouts);

@@ -14,6 +14,7 @@ use rand::Rng;
 use rand_distr::{Distribution, LogNormal, StandardNormal};
 
 use crate::facility::Layout;
+use crate::limits::MAX_PRESSES;
 use crate::reward::{RewardParams, RewardPhase};
 use crate::rng::{seeded, SimRng};
 
@@ -88,15 +89,23 @@ pub struct StepEvents {
     pub invalid_request: bool,
     /// Presses free at the start of the step.
     pub idle_presses: usize,
-    /// Seconds pressed during the step, summed over presses: a job
-    /// started in it counts from the step's start, and no press time runs
-    /// past the step (docs/model.md, "Metrics").
-    pub busy_seconds: f64,
+    /// Seconds each press (by index; 0 past the layout's presses) pressed
+    /// during the step: a job started in it counts from the step's start,
+    /// and no press time runs past the step (docs/model.md, "Metrics"). A
+    /// fixed array keeps the step free of allocations.
+    pub press_busy_seconds: [f64; MAX_PRESSES],
     /// Every press was busy at the start of the step while enough other
     /// containers waited at their higher peak (docs/model.md, "Metrics").
     pub collision: bool,
     /// The first container found above capacity after the step.
     pub overflow: Option<usize>,
+}
+
+impl StepEvents {
+    /// Seconds pressed during the step, summed over presses in index order.
+    pub fn busy_seconds(&self) -> f64 {
+        self.press_busy_seconds.iter().sum()
+    }
 }
 
 /// The outcome of [`Env::step`].
@@ -346,8 +355,8 @@ impl Env {
             events.emptied.map(|(i, _)| i),
             |_| StandardNormal.sample(rng),
         );
-        for press in &mut self.presses {
-            events.busy_seconds += press.count_down(config.dt);
+        for (busy, press) in events.press_busy_seconds.iter_mut().zip(&mut self.presses) {
+            *busy = press.count_down(config.dt);
         }
         self.t += 1;
 

@@ -38,6 +38,8 @@ pub fn problems(
     for (id, cell) in cells {
         let stored = episodes.get(id).map_or(&[][..], Vec::as_slice);
         let expected = cell_shifts(scenario, grid.seeds, cell);
+        // A layout the scenario cannot resolve is outside the grid, named above.
+        let presses = scenario.layout(&cell.layout).ok().map(|l| l.presses);
         if stored.len() != expected.len() {
             problems.push(format!(
                 "cell {id} holds {} of its {} shifts",
@@ -47,7 +49,7 @@ pub fn problems(
             continue;
         }
         for (rollout, (record, &index)) in stored.iter().zip(&expected).enumerate() {
-            if let Some(why) = unsound_shift(scenario, record, rollout, index) {
+            if let Some(why) = unsound_shift(scenario, record, rollout, index, presses) {
                 problems.push(format!("cell {id}, shift {}: {why}", record.rollout));
             }
         }
@@ -148,6 +150,7 @@ fn unsound_shift(
     record: &EpisodeRecord,
     rollout: usize,
     index: u64,
+    presses: Option<usize>,
 ) -> Option<String> {
     let containers = record.cell.containers;
     if record.rollout != rollout {
@@ -172,6 +175,12 @@ fn unsound_shift(
             "per-container counts of {} and {} entries for {containers} containers",
             record.valid_per_container.len(),
             record.invalid_per_container.len()
+        ));
+    }
+    let stored = record.busy_seconds_per_press.len();
+    if let Some(presses) = presses.filter(|&presses| presses != stored) {
+        return Some(format!(
+            "busy seconds of {stored} presses for a layout of {presses}"
         ));
     }
     None

@@ -147,6 +147,8 @@ pub struct EpisodeRecord {
     pub metrics: Vec<f64>,
     pub valid_per_container: Vec<usize>,
     pub invalid_per_container: Vec<usize>,
+    /// Seconds each press of the layout pressed within the shift, by index.
+    pub busy_seconds_per_press: Vec<f64>,
 }
 
 impl EpisodeRecord {

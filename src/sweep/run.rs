@@ -583,6 +583,7 @@ impl Cells<'_> {
                 metrics: Metric::ALL.iter().map(|&m| metrics.value(m)).collect(),
                 valid_per_container: metrics.valid_per_container,
                 invalid_per_container: metrics.invalid_per_container,
+                busy_seconds_per_press: metrics.busy_seconds_per_press,
             })
             .collect();
         Ok((episodes, trace))

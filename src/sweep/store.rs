@@ -18,8 +18,10 @@ use crate::ppo::convergence::TrainingConvergence;
 use crate::scenario::Scenario;
 
 pub const STORE_FILE: &str = "results.sqlite";
-/// Bumped whenever the tables change; a store of another format is refused.
-const STORE_FORMAT: &str = "7";
+/// Bumped whenever the tables change (8 added each press's busy seconds
+/// and the volume of higher- and lower-peak empties); a store of another
+/// format is refused.
+const STORE_FORMAT: &str = "8";
 
 /// The store of `dir`.
 pub fn store_path(dir: &Path) -> PathBuf {
@@ -137,7 +139,8 @@ impl Store {
                  digest TEXT NOT NULL);
              CREATE TABLE episodes (cell TEXT NOT NULL REFERENCES cells(id), rollout INTEGER NOT NULL,
                  episode INTEGER NOT NULL, shift_seed INTEGER NOT NULL, {}, valid_per_container TEXT NOT NULL,
-                 invalid_per_container TEXT NOT NULL, PRIMARY KEY (cell, rollout));
+                 invalid_per_container TEXT NOT NULL, busy_seconds_per_press TEXT NOT NULL,
+                 PRIMARY KEY (cell, rollout));
              CREATE TABLE traces (cell TEXT PRIMARY KEY REFERENCES cells(id), containers TEXT NOT NULL,
                  volumes TEXT NOT NULL);",
             metric_columns()
@@ -408,8 +411,8 @@ impl Store {
         let cells = self.cells()?;
         let metrics = metric_names();
         let mut statement = self.connection.prepare(&format!(
-            "SELECT cell, rollout, episode, shift_seed, {metrics}, valid_per_container, invalid_per_container
-             FROM episodes ORDER BY cell, rollout"
+            "SELECT cell, rollout, episode, shift_seed, {metrics}, valid_per_container, invalid_per_container,
+             busy_seconds_per_press FROM episodes ORDER BY cell, rollout"
         ))?;
         let n = Metric::ALL.len();
         let mut episodes = Vec::new();
@@ -430,6 +433,7 @@ impl Store {
                 metrics,
                 valid_per_container: serde_json::from_str(&row.get::<_, String>(4 + n)?)?,
                 invalid_per_container: serde_json::from_str(&row.get::<_, String>(5 + n)?)?,
+                busy_seconds_per_press: serde_json::from_str(&row.get::<_, String>(6 + n)?)?,
             });
         }
         let mut statement = self
@@ -620,8 +624,8 @@ fn cell_digest<'a>(
             hasher.update(stored.to_bits().to_le_bytes());
         }
         hasher.update(format!(
-            "{:?}{:?}",
-            e.valid_per_container, e.invalid_per_container
+            "{:?}{:?}{:?}",
+            e.valid_per_container, e.invalid_per_container, e.busy_seconds_per_press
         ));
     }
     if let Some(trace) = trace {
@@ -648,12 +652,12 @@ fn by_cell_ref(episodes: &[EpisodeRecord]) -> BTreeMap<String, Vec<&EpisodeRecor
 fn insert_episode(tx: &rusqlite::Transaction, e: &EpisodeRecord) -> anyhow::Result<()> {
     let n = Metric::ALL.len();
     let names = metric_names();
-    let placeholders = (1..=n + 6)
+    let placeholders = (1..=n + 7)
         .map(|i| format!("?{i}"))
         .collect::<Vec<_>>()
         .join(", ");
     let sql = format!(
-        "INSERT INTO episodes (cell, rollout, episode, shift_seed, {names}, valid_per_container, invalid_per_container) VALUES ({placeholders})"
+        "INSERT INTO episodes (cell, rollout, episode, shift_seed, {names}, valid_per_container, invalid_per_container, busy_seconds_per_press) VALUES ({placeholders})"
     );
     let mut values: Vec<rusqlite::types::Value> = vec![
         e.cell.id().into(),
@@ -670,6 +674,7 @@ fn insert_episode(tx: &rusqlite::Transaction, e: &EpisodeRecord) -> anyhow::Resu
     }));
     values.push(serde_json::to_string(&e.valid_per_container)?.into());
     values.push(serde_json::to_string(&e.invalid_per_container)?.into());
+    values.push(serde_json::to_string(&e.busy_seconds_per_press)?.into());
     tx.prepare_cached(&sql)?
         .execute(rusqlite::params_from_iter(values))?;
     Ok(())

@@ -8,6 +8,7 @@ mod browser;
 mod cli;
 mod collision;
 mod compare;
+mod costs;
 mod docs_commands;
 mod facility;
 mod fill_statistics;

@@ -2,9 +2,17 @@
 
 use crate::common::*;
 use bunkerlab::facility::Layout;
+use bunkerlab::limits::MAX_PRESSES;
 use bunkerlab::metrics::{EpisodeMetrics, Metric};
 use bunkerlab::sim::{Step, StepEvents};
 use bunkerlab::stats::summarize;
+
+/// The step's busy seconds of the first presses, in press order.
+fn pressing(seconds: &[f64]) -> [f64; MAX_PRESSES] {
+    let mut busy = [0.0; MAX_PRESSES];
+    busy[..seconds.len()].copy_from_slice(seconds);
+    busy
+}
 
 fn step(events: StepEvents, terminated: bool) -> Step {
     Step {
@@ -29,7 +37,7 @@ fn metrics_of_a_hand_built_episode() {
     };
     // A busy step presses for its whole minute.
     let busy = StepEvents {
-        busy_seconds: 60.0,
+        press_busy_seconds: pressing(&[60.0]),
         ..Default::default()
     };
     let trace = [
@@ -121,6 +129,9 @@ fn metrics_of_a_hand_built_episode() {
         (Metric::DevPct, 7.3 / 57.3 * 100.0),
         (Metric::HitsHi, 1.0),
         (Metric::HitsLo, 1.0),
+        // The higher hit's 20.5 and the lower hit's 10.8; 26 is neither.
+        (Metric::VolumeHi, 20.5),
+        (Metric::VolumeLo, 10.8),
         (Metric::SafetyPct, 100.0 / 3.0),
         (Metric::Overflow, 1.0),
         // Phase-3 rewards of the requests: 1 (hit) − 0.1 (lost) + 1 (hit) + 0, over 3 empties.
@@ -139,6 +150,33 @@ fn metrics_of_a_hand_built_episode() {
     assert_eq!(m.overflow_step, Some(7));
     assert_eq!(m.valid_per_container, vec![2, 1]);
     assert_eq!(m.invalid_per_container, vec![0, 1]);
+    assert_eq!(m.busy_seconds_per_press, vec![180.0]);
+}
+
+#[test]
+fn each_press_keeps_its_own_busy_time_and_the_metrics_average_the_presses() {
+    let layout = Layout::new("hand".into(), vec![container("a", 0.0, 0.0)]).with_presses(2);
+    let config = paper_config();
+    let mut m = EpisodeMetrics::new(1, 2, 60.0);
+    // Press 1 busy for a minute and a half, press 2 for three minutes.
+    for busy in [[60.0, 60.0], [30.0, 60.0], [0.0, 60.0], [0.0, 0.0]] {
+        let events = StepEvents {
+            press_busy_seconds: pressing(&busy),
+            ..Default::default()
+        };
+        m.record(&layout, &config, 5.0, 0, &step(events, false));
+    }
+    assert_eq!(m.busy_seconds_per_press, vec![90.0, 180.0]);
+    assert_eq!(m.busy_seconds, 270.0);
+    // Hours per press: (90 + 180) / 2 s of a shift of 4 minutes.
+    for (metric, want) in [
+        (Metric::BusyHours, 135.0 / 3600.0),
+        (Metric::FreeHours, 105.0 / 3600.0),
+        (Metric::Utilisation, 100.0 * 270.0 / 480.0),
+    ] {
+        let got = m.value(metric);
+        assert!((got - want).abs() < 1e-12, "{}: {got}", metric.name());
+    }
 }
 
 #[test]

@@ -279,7 +279,9 @@ fn the_order_of_the_presses_does_not_change_the_results() {
         let mut trajectory = Vec::new();
         loop {
             env.observe(&mut observation);
-            let step = env.step(policy.act(&env));
+            let mut step = env.step(policy.act(&env));
+            // Each press's busy time follows its job.
+            step.events.press_busy_seconds.sort_by(f64::total_cmp);
             let mut remaining: Vec<u64> = env
                 .presses()
                 .iter()

@@ -81,7 +81,19 @@ fn tuning_key(layout: (&str, usize), agent: SweepAgent, theta: Option<f64>, seed
     }
 }
 
-/// An episode (shift `index` of its stage) with every metric given by `value`.
+/// M of an `NbMp` layout.
+fn presses_of(layout: &str) -> usize {
+    layout
+        .trim_end_matches('p')
+        .rsplit('b')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+/// An episode (shift `index` of its stage) with every metric given by
+/// `value`; every press as busy as the mean press.
 fn episode(
     cell: CellKey,
     rollout: usize,
@@ -100,6 +112,7 @@ fn episode(
             .map(|i| empties / containers + usize::from(i < empties % containers))
             .collect(),
         invalid_per_container: vec![1; containers],
+        busy_seconds_per_press: vec![value(Metric::BusyHours) * 3600.0; presses_of(&cell.layout)],
         cell,
     }
 }
@@ -109,15 +122,7 @@ fn episode(
 /// collisions, more at θ = 0.3; naive PPO makes no higher-peak bales.
 /// Figures that worsen with the containers per press.
 fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f64 {
-    let presses: f64 = cell
-        .layout
-        .trim_end_matches('p')
-        .rsplit('b')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
-    let n = cell.containers as f64 / presses;
+    let n = cell.containers as f64 / presses_of(&cell.layout) as f64;
     let agent_skill = AGENTS.iter().position(|a| *a == cell.agent).unwrap_or(0) as f64;
     let override_gain = match cell.theta {
         Some(theta) => 10.0 * theta,
@@ -158,6 +163,8 @@ fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f
         Metric::DevPct => dev_pct,
         Metric::HitsHi => hits_hi,
         Metric::HitsLo => hits_lo,
+        Metric::VolumeHi => volume * hits_hi / empties,
+        Metric::VolumeLo => volume * hits_lo / empties,
         Metric::HigherPeakPct => 100.0 * hits_hi / empties,
         Metric::SafetyViolations => violations,
         Metric::SafetyPct => 100.0 * violations / empties,
@@ -805,6 +812,9 @@ fn every_output_file_has_its_expected_content() {
         .contains(",collisions_estimate,collisions_mean,"));
 
     let json: serde_json::Value = serde_json::from_str(&text("summary.json")).unwrap();
+    // No [costs] table: no costs anywhere, and one press has no table of its own.
+    assert!(json.get("costs").is_none() && !files.contains_key("costs.csv"));
+    assert!(!markdown.contains("### Costs") && !markdown.contains("### Press time per press"));
     assert_eq!(json["summary"].as_array().unwrap().len(), 2 * 75);
     assert_eq!(json["theta_star"].as_array().unwrap().len(), 2 * 3 * 4);
     assert_eq!(json["sizing"].as_array().unwrap().len(), 2 * 12);

@@ -311,3 +311,89 @@ fn an_inflow_profile_must_cover_the_shift() {
         }
     }
 }
+
+/// The paper scenario with a `[costs]` table of `lines`.
+fn with_costs(lines: &str) -> String {
+    format!("{EMBEDDED_SCENARIO}\n[costs]\n{lines}\n")
+}
+
+#[test]
+fn a_costs_table_gives_any_subset_and_refuses_bad_amounts() {
+    assert!(Scenario::embedded().file.costs.is_none());
+    // Whole numbers read as amounts; a value may be below 0.
+    let known =
+        "currency = \"EUR\"\nshifts_per_year = 500\npress_per_year = 60000\nvalue_other = -2.5";
+    let scenario = load(&with_costs(known), EMBEDDED_ROSTER).expect("valid costs");
+    let costs = scenario.file.costs.unwrap();
+    assert_eq!(
+        costs.given(),
+        ["press_per_year", "value_other", "shifts_per_year"]
+    );
+    assert_eq!(
+        (costs.press_per_year, costs.value_other),
+        (Some(60_000.0), Some(-2.5))
+    );
+    assert_eq!(costs.container_per_year, None);
+    // 2 presses and 24 containers: only the presses cost, 120,000 / 500.
+    assert_eq!(costs.fixed_per_shift(2, 24), 240.0);
+
+    // The paper's shift is 10 hours: at most 878 of them in 8,784 hours.
+    let cases: &[(&str, &[&str])] = &[
+        (
+            "press_per_year = -1.0\nshifts_per_year = 500",
+            &["bad.toml", "costs.press_per_year", "-1", ">= 0"],
+        ),
+        ("queue_hour = inf", &["costs.queue_hour", "inf", ">= 0"]),
+        (
+            "value_higher_peak = nan",
+            &["costs.value_higher_peak", "finite"],
+        ),
+        (
+            "overflow_stop = 10.0\nshifts_per_year = 0",
+            &["costs.shifts_per_year", "= 0", "from 1 to 878", "10 hours"],
+        ),
+        (
+            "overflow_stop = 10.0\nshifts_per_year = 5000",
+            &["costs.shifts_per_year", "5000", "from 1 to 878"],
+        ),
+        (
+            "container_per_year = 2500.0",
+            &[
+                "costs.shifts_per_year",
+                "not given",
+                "costs.container_per_year",
+            ],
+        ),
+        (
+            "shifts_per_year = 500",
+            &["`costs`", "no amount", "at least one of press_per_year"],
+        ),
+        (
+            "currency = \"\"\nqueue_hour = 1.0",
+            &["costs.currency", "1 to 16 printable characters"],
+        ),
+    ];
+    for (lines, needles) in cases {
+        let text = message(load(&with_costs(lines), EMBEDDED_ROSTER));
+        for needle in *needles {
+            assert!(
+                text.contains(needle),
+                "`{lines}`: message lacks `{needle}`:\n{text}"
+            );
+        }
+    }
+    // Every broken rule of the table at once.
+    let all = message(load(
+        &with_costs("press_per_year = -1.0\nvalue_other = nan\ncurrency = \"\""),
+        EMBEDDED_ROSTER,
+    ));
+    assert!(all.contains("4 invalid setting(s)"), "{all}");
+    // A misspelt key is refused with its line, never ignored.
+    let text = with_costs("press_per_years = 1.0");
+    let msg = message(load(&text, EMBEDDED_ROSTER));
+    let line = text.lines().count();
+    assert!(
+        msg.starts_with(&format!("bad.toml:{line}:")) && msg.contains("press_per_years"),
+        "{msg}"
+    );
+}

@@ -176,8 +176,8 @@ fn a_press_is_busy_from_the_step_a_job_starts_until_it_ends_or_the_shift_does() 
                     "it began free: the published idle count"
                 );
             }
-            assert!((0.0..=dt).contains(&step.events.busy_seconds));
-            busy += step.events.busy_seconds;
+            assert!((0.0..=dt).contains(&step.events.busy_seconds()));
+            busy += step.events.busy_seconds();
         }
         assert!(
             (busy - expected).abs() < 1e-9,

@@ -510,6 +510,17 @@ fn damaged_or_busy_stores_are_refused(dir: &Path) {
         bunkerlab(dir, &["report", "reseeded-shift"]),
         "is not shift",
     );
+    // Each press's busy time must be there for every press of the layout.
+    altered_copy(
+        dir,
+        "full",
+        "pressless",
+        "UPDATE episodes SET busy_seconds_per_press = '[]' WHERE rowid = 2",
+    );
+    refused(
+        bunkerlab(dir, &["report", "pressless"]),
+        "busy seconds of 0 presses for a layout of 1",
+    );
     altered_copy(
         dir,
         "full",
