@@ -20,11 +20,15 @@ use std::collections::BTreeMap;
 use rayon::prelude::*;
 
 use crate::agent_kind::SweepAgent;
-use crate::decision::{figure, select, select_seeds, Candidate, SeedChoice, SeedScore};
+use crate::decision::{
+    cost_figure, figure, select, select_seeds, Candidate, CostFigure, SeedChoice, SeedScore,
+};
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
+use crate::report::costs::{variant_costs, CostRow};
 use crate::report::order::Order;
 use crate::report::override_effect::{override_effects, OverrideEffect};
+use crate::report::press_time::{press_times, PressTime};
 use crate::report::sizing::{variant_sizing, AgentSizing};
 use crate::report::theta_range::{theta_ranges, ThetaRange};
 use crate::rng::derive_seed;
@@ -69,6 +73,7 @@ impl CellAnalysis {
 pub struct ConfigAnalysis {
     pub layout: String,
     pub containers: usize,
+    pub presses: usize,
     pub agent: SweepAgent,
     pub theta: Option<f64>,
     /// `None` for a tuning configuration.
@@ -92,6 +97,10 @@ pub struct ConfigAnalysis {
     pub invalid_per_container: f64,
     /// The configuration's figures as a tuning choice sees them.
     pub candidate: Candidate,
+    /// Each press's time, for an evaluation of a layout of several presses.
+    pub press_times: Vec<PressTime>,
+    /// The deployed policy's cost, when the scenario has `[costs]`.
+    pub cost: Option<CostFigure>,
 }
 
 impl ConfigAnalysis {
@@ -152,6 +161,8 @@ pub struct VariantAnalysis {
     pub override_effects: Vec<OverrideEffect>,
     /// The thresholds alike θ\*, per layout and override agent.
     pub theta_ranges: Vec<ThetaRange>,
+    /// Every deployed policy's cost, when the scenario has `[costs]`.
+    pub costs: Vec<CostRow>,
 }
 
 impl VariantAnalysis {
@@ -284,6 +295,7 @@ impl Analysis {
                     sizing_with_range_ends(grid, &statuses, growth_missing, &analysis);
                 analysis.override_effects = override_effects(scenario, &all);
                 analysis.theta_ranges = theta_ranges(scenario, &all, &analysis.sizing);
+                analysis.costs = variant_costs(&analysis);
                 analysis
             })
             .collect();
@@ -374,6 +386,7 @@ fn analyse_variant(
         sizing: Vec::new(),
         override_effects: Vec::new(),
         theta_ranges: Vec::new(),
+        costs: Vec::new(),
     }
 }
 
@@ -477,6 +490,7 @@ fn analyse_config(scenario: &Scenario, episodes: &[&EpisodeRecord]) -> ConfigAna
     };
     let (hits_hi, hits_lo) = (total(Metric::HitsHi), total(Metric::HitsLo));
     let container_episodes = (episodes.len() * key.containers) as f64;
+    let presses = episodes[0].busy_seconds_per_press.len();
     let per_container_episode = |counts: fn(&EpisodeRecord) -> &[usize]| {
         let sum: usize = episodes.iter().flat_map(|e| counts(e).iter()).sum();
         if container_episodes > 0.0 {
@@ -488,6 +502,7 @@ fn analyse_config(scenario: &Scenario, episodes: &[&EpisodeRecord]) -> ConfigAna
     ConfigAnalysis {
         layout: key.layout.clone(),
         containers: key.containers,
+        presses,
         agent: key.agent,
         theta: key.theta,
         answer,
@@ -505,6 +520,16 @@ fn analyse_config(scenario: &Scenario, episodes: &[&EpisodeRecord]) -> ConfigAna
         empties_per_container: per_container_episode(|e| e.valid_per_container.as_slice()),
         invalid_per_container: per_container_episode(|e| e.invalid_per_container.as_slice()),
         candidate: Candidate::new(key.theta, 0, episodes, &scenario.file.sizing),
+        press_times: match answer {
+            Some(_) => press_times(episodes, scenario.file.episode.dt),
+            None => Vec::new(),
+        },
+        cost: scenario
+            .file
+            .costs
+            .as_ref()
+            .filter(|_| answer == Some(Answer::Deployed))
+            .map(|costs| cost_figure(costs, presses, key.containers, episodes)),
     }
 }
 

@@ -22,7 +22,7 @@ pub(crate) struct Table {
 
 impl Table {
     /// `None` without rows: the report says there is no data instead.
-    fn new(header: Vec<String>, rows: Vec<Vec<String>>) -> Option<Table> {
+    pub(crate) fn new(header: Vec<String>, rows: Vec<Vec<String>>) -> Option<Table> {
         (!rows.is_empty()).then_some(Table { header, rows })
     }
 }

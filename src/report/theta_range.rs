@@ -201,6 +201,7 @@ mod tests {
                             .collect(),
                         valid_per_container: vec![1; 9],
                         invalid_per_container: vec![0; 9],
+                        busy_seconds_per_press: vec![0.0],
                     });
                 }
             }
