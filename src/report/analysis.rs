@@ -189,6 +189,15 @@ impl VariantAnalysis {
         self.evaluated(layout, agent, Answer::Deployed)
     }
 
+    /// Every deployed policy's evaluation, in layout then agent order.
+    pub fn deployed_configs(&self) -> impl Iterator<Item = &ConfigAnalysis> + '_ {
+        self.layouts.iter().flat_map(move |layout| {
+            self.agents
+                .iter()
+                .filter_map(move |&agent| self.reported(&layout.name, agent))
+        })
+    }
+
     /// The published protocol's configuration of `agent` on `layout`.
     pub fn protocol(&self, layout: &str, agent: SweepAgent) -> Option<&ConfigAnalysis> {
         self.configs

@@ -38,14 +38,7 @@ impl CostRow {
 /// `[costs]`.
 pub(crate) fn variant_costs(variant: &VariantAnalysis) -> Vec<CostRow> {
     variant
-        .layouts
-        .iter()
-        .flat_map(|layout| {
-            variant
-                .agents
-                .iter()
-                .filter_map(|&agent| variant.reported(&layout.name, agent))
-        })
+        .deployed_configs()
         .filter_map(|config| {
             let verdict = variant
                 .sizing_of(config.agent, Answer::Deployed)?

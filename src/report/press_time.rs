@@ -56,14 +56,7 @@ pub(crate) fn press_times(episodes: &[&EpisodeRecord], step_seconds: f64) -> Vec
 /// free hours and utilisation with their intervals.
 pub(crate) fn table(variant: &VariantAnalysis) -> Option<Table> {
     let rows: Vec<Vec<String>> = variant
-        .layouts
-        .iter()
-        .flat_map(|layout| {
-            variant
-                .agents
-                .iter()
-                .filter_map(|&agent| variant.reported(&layout.name, agent))
-        })
+        .deployed_configs()
         .flat_map(|config| {
             config.press_times.iter().enumerate().map(|(press, time)| {
                 let cell = |metric: Metric, figure: &MeanFigure| {

@@ -69,6 +69,32 @@ pub fn refused(out: Output, expected: &str) {
     assert!(!err.contains("panicked"), "{err}");
 }
 
+/// The edits of paper.toml to a quick study of the two rules on `layouts`
+/// (a TOML list's items), two seeds of two tuning shifts, no growth, and
+/// one look of `shifts` evaluation shifts.
+pub fn rule_study_edits(layouts: &str, shifts: usize) -> Vec<(&'static str, String)> {
+    vec![
+        (
+            r#"layouts = ["7b1p", "8b1p", "9b1p", "10b1p", "11b1p", "12b1p"]"#,
+            format!("layouts = [{layouts}]"),
+        ),
+        ("policy_seeds = 15", "policy_seeds = 2".into()),
+        ("rollouts = 10 ", "rollouts = 2 ".into()),
+        ("race_budget = 640", "race_budget = 8".into()),
+        ("grow = true", "grow = false".into()),
+        (
+            r#"agents = ["greedy-high", "greedy-dual", "naive-ppo", "ppo-cl", "ppo-cl+cm", "greedy-dual+cm", "mc-planner"]"#,
+            r#"agents = ["greedy-high", "greedy-dual"]"#.into(),
+        ),
+        ("first_look = 75", format!("first_look = {shifts}")),
+        ("max_episodes = 2000", format!("max_episodes = {shifts}")),
+        (
+            "bootstrap_resamples = 2000",
+            "bootstrap_resamples = 200".into(),
+        ),
+    ]
+}
+
 /// A folder with the paper roster and a scenario `s.toml` made from
 /// paper.toml by replacing `from` with `to` (each must occur).
 pub fn scenario_dir(replacements: &[(&str, &str)]) -> tempfile::TempDir {

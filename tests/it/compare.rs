@@ -7,30 +7,14 @@ use std::path::Path;
 
 use bunkerlab::metrics::Metric;
 
-use crate::common::{bunkerlab_in as bunkerlab, refused, scenario_dir};
+use crate::common::{bunkerlab_in as bunkerlab, refused, rule_study_edits, scenario_dir};
 
 /// paper.toml cut down to two rule-based agents, two seeds of two shifts
 /// and evaluations of 20 shifts, with `layouts` and `extra` edits.
 fn small_study(layouts: &str, extra: &[(&str, &str)]) -> tempfile::TempDir {
-    let layouts = format!("layouts = [{layouts}]");
-    let mut edits = vec![
-        (
-            r#"layouts = ["7b1p", "8b1p", "9b1p", "10b1p", "11b1p", "12b1p"]"#,
-            layouts.as_str(),
-        ),
-        ("policy_seeds = 15", "policy_seeds = 2"),
-        ("rollouts = 10 ", "rollouts = 2 "),
-        ("race_budget = 640", "race_budget = 8"),
-        ("grow = true", "grow = false"),
-        (
-            r#"agents = ["greedy-high", "greedy-dual", "naive-ppo", "ppo-cl", "ppo-cl+cm", "greedy-dual+cm", "mc-planner"]"#,
-            r#"agents = ["greedy-high", "greedy-dual"]"#,
-        ),
-        // One look of 20 shifts: both studies of a pair run the same shifts.
-        ("first_look = 75", "first_look = 20"),
-        ("max_episodes = 2000", "max_episodes = 20"),
-        ("bootstrap_resamples = 2000", "bootstrap_resamples = 200"),
-    ];
+    // One look of 20 shifts: both studies of a pair run the same shifts.
+    let owned = rule_study_edits(layouts, 20);
+    let mut edits: Vec<(&str, &str)> = owned.iter().map(|(k, v)| (*k, v.as_str())).collect();
     edits.extend_from_slice(extra);
     let dir = scenario_dir(&edits);
     let out = bunkerlab(dir.path(), &["sweep", "s.toml", "--out", "study"]);

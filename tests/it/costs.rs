@@ -11,7 +11,7 @@ use bunkerlab::metrics::Metric;
 use bunkerlab::sweep::{store_path, Answer, EpisodeRecord, Store, SweepResults};
 use serde_json::Value;
 
-use crate::common::{bunkerlab_in as bunkerlab, ok, refused, scenario_dir};
+use crate::common::{bunkerlab_in as bunkerlab, ok, refused, rule_study_edits, scenario_dir};
 
 /// The amounts of the study, in round numbers a reader can check.
 const SHIFTS_PER_YEAR: f64 = 500.0;
@@ -35,23 +35,9 @@ fn presses_of(layout: &str) -> usize {
 /// evaluation shifts (enough for no overflow to pass the 5% target), and
 /// costs of every key but `overflow_stop`.
 fn study() -> tempfile::TempDir {
-    let dir = scenario_dir(&[
-        (
-            r#"layouts = ["7b1p", "8b1p", "9b1p", "10b1p", "11b1p", "12b1p"]"#,
-            r#"layouts = ["4b2p", "8b1p"]"#,
-        ),
-        ("policy_seeds = 15", "policy_seeds = 2"),
-        ("rollouts = 10 ", "rollouts = 2 "),
-        ("race_budget = 640", "race_budget = 8"),
-        ("grow = true", "grow = false"),
-        (
-            r#"agents = ["greedy-high", "greedy-dual", "naive-ppo", "ppo-cl", "ppo-cl+cm", "greedy-dual+cm", "mc-planner"]"#,
-            r#"agents = ["greedy-high", "greedy-dual"]"#,
-        ),
-        ("first_look = 75", "first_look = 80"),
-        ("max_episodes = 2000", "max_episodes = 80"),
-        ("bootstrap_resamples = 2000", "bootstrap_resamples = 200"),
-    ]);
+    let edits = rule_study_edits(r#""4b2p", "8b1p""#, 80);
+    let edits: Vec<(&str, &str)> = edits.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    let dir = scenario_dir(&edits);
     let mut scenario = std::fs::OpenOptions::new()
         .append(true)
         .open(dir.path().join("s.toml"))
