@@ -42,8 +42,8 @@ pub(crate) mod headings {
     pub const WORDS: &str = "The words this report uses";
     pub const SIZING: &str = "Sizing recommendation";
     pub const EVALUATIONS: &str = "Sizing evaluations per layout";
-    pub const DEPLOYED: &str = "Deployed policies on evaluation shifts";
-    pub const POPULATION: &str = "Any trained seed on evaluation shifts";
+    pub const DEPLOYED: &str = "Controllers to install on evaluation shifts";
+    pub const POPULATION: &str = "Typical trained controller on evaluation shifts";
     pub const PEAKS: &str = "Peak hits and actions per container";
     pub const THROUGHPUT: &str = "Throughput and press time";
     pub const OVERRIDE: &str = "What the override does";
@@ -548,7 +548,7 @@ fn variant_part<'a>(
         elements,
         headings::THROUGHPUT,
         &format!(
-            "Deployed policies on evaluation shifts, with 95% intervals; the table is in the \
+            "The controllers to install on evaluation shifts, with 95% intervals; the table is in the \
              appendix ({}).",
             headings::THROUGHPUT_TABLE
         ),
@@ -662,7 +662,7 @@ fn appendix_part<'a>(
     section(
         elements,
         headings::PEAKS,
-        "Deployed policies on evaluation shifts. Higher/lower peak hits is Σ higher-peak hits \
+        "The controllers to install on evaluation shifts. Higher/lower peak hits is Σ higher-peak hits \
          / Σ lower-peak hits (n/a without a lower-peak hit). Empties and lost requests are per \
          container per shift.",
     );
