@@ -212,7 +212,11 @@ pub(crate) fn summary_line(variant: &VariantAnalysis, costs: &CostSettings) -> S
         Some(row) => {
             let per_shift = &row.figure.per_shift;
             let per_year = row.figure.per_year.map_or(String::new(), |year| {
-                format!(", {} a year", format::number(year.estimate, 0))
+                format!(
+                    ", {} {} a year",
+                    format::number(year.estimate, 0),
+                    costs.currency
+                )
             });
             format!(
                 "Cheapest layout meeting every target (variant {}): {} with {}, {} {} per shift \
