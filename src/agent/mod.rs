@@ -6,12 +6,14 @@ mod collision_override;
 mod factory;
 mod planner;
 mod ppo_policy;
+mod terminal_value;
 
 pub use baseline::Baseline;
 pub use collision_override::{pair_features, CollisionOverride, OverrideSettings};
 pub use factory::{build, Override, PolicySpec};
 pub use planner::{McPlanner, PlannerConfig, PlanningObjective};
 pub use ppo_policy::PpoPolicy;
+pub use terminal_value::{terminal_value, TerminalScratch, TerminalSettings};
 
 use crate::sim::Env;
 

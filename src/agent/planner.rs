@@ -2,6 +2,7 @@
 //! with rollouts of the facility model itself, the upper reference for the
 //! learned agents.
 
+use super::terminal_value::{terminal_value, TerminalScratch, TerminalSettings};
 use super::{Baseline, Policy};
 use crate::agent_kind::BaselineKind;
 use crate::reward::RewardPhase;
@@ -32,6 +33,8 @@ pub struct PlannerConfig {
     /// A container is a candidate from this share of its lower peak on.
     pub min_fill: f64,
     pub objective: PlanningObjective,
+    /// What the state a rollout ends in adds to its score.
+    pub terminal: TerminalSettings,
 }
 
 impl PlannerConfig {
@@ -51,8 +54,18 @@ impl PlannerConfig {
                 safety_margin: scenario.file.evaluation.safety_margin,
                 collision_penalty: p.collision_penalty,
             },
+            terminal: TerminalSettings {
+                kind: p.terminal_value,
+                weight: p.terminal_weight,
+                discount: p.terminal_discount,
+            },
         };
         (settings, p.base)
+    }
+
+    /// The same settings with `terminal` as the terminal value instead.
+    pub fn with_terminal(self, terminal: TerminalSettings) -> Self {
+        Self { terminal, ..self }
     }
 
     /// The same settings with `rollouts` × `horizon` instead (a cost grid).
@@ -83,6 +96,7 @@ pub struct McPlanner {
     twin: Option<Env>,
     candidates: Vec<usize>,
     scores: Vec<f64>,
+    terminal: TerminalScratch,
     /// Decisions planned with rollouts so far (the cost benchmark's count).
     planned: u64,
 }
@@ -106,6 +120,17 @@ impl McPlanner {
             "planner.min_fill = {}: must be a finite number >= 0",
             settings.min_fill
         );
+        let terminal = settings.terminal;
+        anyhow::ensure!(
+            terminal.weight.is_finite() && terminal.weight >= 0.0,
+            "planner.terminal_weight = {}: must be a finite number >= 0",
+            terminal.weight
+        );
+        anyhow::ensure!(
+            terminal.discount > 0.0 && terminal.discount <= 1.0,
+            "planner.terminal_discount = {}: must be a number in (0, 1]",
+            terminal.discount
+        );
         Ok(Self {
             base,
             settings,
@@ -113,6 +138,7 @@ impl McPlanner {
             twin: None,
             candidates: Vec::new(),
             scores: Vec::new(),
+            terminal: TerminalScratch::default(),
             planned: 0,
         })
     }
@@ -128,7 +154,9 @@ impl McPlanner {
         self.planned
     }
 
-    /// The score of one rollout that first takes `action`.
+    /// The score of one rollout that first takes `action`: its steps'
+    /// scores, and the terminal value of the state it stops in at its
+    /// horizon (none after an overflow or the shift's end).
     fn rollout(&mut self, env: &Env, action: usize, seed: u64) -> f64 {
         let objective = self.settings.objective;
         let twin = self.twin.as_mut().expect("made before the rollouts");
@@ -140,10 +168,16 @@ impl McPlanner {
             let step = twin.step(choice);
             score += step_score(twin, &step, &objective);
             if step.done() {
-                break;
+                return score;
             }
         }
         score
+            + terminal_value(
+                twin,
+                &self.settings.terminal,
+                &objective,
+                &mut self.terminal,
+            )
     }
 }
 
@@ -237,6 +271,7 @@ mod tests {
 
     use super::*;
     use crate::facility::{ContainerSpec, Layout};
+    use crate::scenario::TerminalValue;
     use crate::sim::Press;
 
     fn defaults() -> (PlannerConfig, BaselineKind) {
@@ -302,6 +337,63 @@ mod tests {
         // With the press busy there is nothing to plan.
         env.set_state(&[39.5, 12.0], &[Press::busy(120.0, Some(1))]);
         assert_eq!(p.act(&env), 0);
+    }
+
+    #[test]
+    fn with_the_terminal_value_it_waits_for_the_higher_peak() {
+        // A is at its lower peak 10 and reaches its higher peak 20 in 16.7
+        // steps, past a 10-step horizon: today's planner sees 0.5 for
+        // emptying now and nothing for waiting, so it empties at the lower
+        // peak. Valuing where the rollouts end (A at 16, 4 from its higher
+        // peak, against A at 6 after an empty), it waits.
+        let mut env = two_containers(&Scenario::embedded().variant(None).unwrap());
+        env.set_state(&[10.0, 5.0], &[Press::default()]);
+        let (config, base) = defaults();
+        let today = config
+            .with_budget(4, 10)
+            .with_terminal(TerminalSettings::NONE);
+        let mut p = McPlanner::over_rule(base, today).unwrap();
+        p.begin_episode(1);
+        assert_eq!(p.act(&env), 1, "today's planner empties at the lower peak");
+        // Content, undiscounted: 0.8 of a higher-peak empty for waiting
+        // against 0.5 + 0.3 for emptying, a tie at weight 1 (here a lower
+        // peak of half the higher one earns half its reward), so weight
+        // 1.5. Next empty: 0.99^6.7 against 0.5 + 0.99^23.3, weight 4.
+        for (kind, weight, discount) in [
+            (TerminalValue::Content, 1.5, 1.0),
+            (TerminalValue::NextEmpty, 4.0, 0.99),
+        ] {
+            let valued = today.with_terminal(TerminalSettings {
+                kind,
+                weight,
+                discount,
+            });
+            let mut p = McPlanner::over_rule(base, valued).unwrap();
+            p.begin_episode(1);
+            assert_eq!(p.act(&env), 0, "{kind:?}: it waits for the higher peak");
+        }
+    }
+
+    #[test]
+    fn a_terminal_weight_or_discount_out_of_range_is_refused() {
+        let (config, base) = defaults();
+        for (weight, discount, key) in [
+            (-1.0, 0.99, "planner.terminal_weight"),
+            (f64::INFINITY, 0.99, "planner.terminal_weight"),
+            (1.0, 0.0, "planner.terminal_discount"),
+            (1.0, 1.01, "planner.terminal_discount"),
+        ] {
+            let terminal = TerminalSettings {
+                kind: TerminalValue::NextEmpty,
+                weight,
+                discount,
+            };
+            let error = McPlanner::over_rule(base, config.with_terminal(terminal))
+                .err()
+                .expect("refused")
+                .to_string();
+            assert!(error.contains(key), "{error}");
+        }
     }
 
     #[test]

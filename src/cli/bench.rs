@@ -268,9 +268,13 @@ fn bench_planner(scenario: &Scenario, layout: Option<&str>, shifts: u64) -> anyh
     if !budgets.contains(&(defaults.rollouts, defaults.horizon)) {
         budgets.push((defaults.rollouts, defaults.horizon));
     }
+    let terminal = defaults.terminal;
     println!(
-        "mc-planner over {} on one thread, {shifts} shift(s) of {} steps per row (* = the scenario's default)",
+        "mc-planner over {} on one thread, terminal value {} (weight {}, discount {}), {shifts} shift(s) of {} steps per row (* = the scenario's default)",
         base.name(),
+        terminal.kind.name(),
+        terminal.weight,
+        terminal.discount,
         scenario.file.episode.steps
     );
     println!(

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use sha2::{Digest, Sha256};
 
 pub use grid::{tuning_seeds, tuning_thetas};
-pub use planner::CheckedPlanner;
+pub use planner::{CheckedPlanner, TerminalValue};
 pub use schema::*;
 pub use validate::Violation;
 

@@ -9,6 +9,37 @@ use crate::facility::Layout;
 use crate::limits;
 use crate::reward::RewardPhase;
 
+/// What the state a rollout ends in is worth (docs/planner.md, "The state
+/// a rollout ends in"), `planner.terminal_value`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TerminalValue {
+    /// Nothing: a rollout scores only what happens within its steps.
+    None,
+    /// Each container's next empty: its expected reward, less its risks,
+    /// discounted by the steps until it comes.
+    NextEmpty,
+    /// The share of that next empty the container holds now (volume at the
+    /// end ÷ volume at the next empty): what came in after the rollout is
+    /// not credited to it.
+    Content,
+}
+
+impl TerminalValue {
+    pub const ALL: [TerminalValue; 3] = [Self::None, Self::NextEmpty, Self::Content];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::NextEmpty => "next-empty",
+            Self::Content => "content",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|v| v.name() == name)
+    }
+}
+
 /// A scenario's `[planner]` settings once every rule of the table held
 /// (docs/planner.md); a loaded [`Scenario`](super::Scenario) holds the one
 /// its checker made.
@@ -27,6 +58,12 @@ pub struct CheckedPlanner {
     pub overflow_penalty: f64,
     pub safety_penalty: f64,
     pub collision_penalty: f64,
+    /// What the state a rollout ends in adds to its score.
+    pub terminal_value: TerminalValue,
+    /// Its weight.
+    pub terminal_weight: f64,
+    /// Its discount per step, in (0, 1].
+    pub terminal_discount: f64,
 }
 
 /// Fails every rule `[planner]` breaks; its typed form when it breaks none.
@@ -62,6 +99,25 @@ pub(super) fn check_planner(c: &mut Checker, p: &PlannerSettings) -> Option<Chec
     c.non_negative("planner.overflow_penalty", p.overflow_penalty);
     c.non_negative("planner.safety_penalty", p.safety_penalty);
     c.non_negative("planner.collision_penalty", p.collision_penalty);
+    let terminal_value = TerminalValue::from_name(&p.terminal_value);
+    if terminal_value.is_none() {
+        c.fail(
+            "planner.terminal_value",
+            format!("\"{}\"", p.terminal_value),
+            &format!(
+                "must be one of {}",
+                TerminalValue::ALL.map(TerminalValue::name).join(", ")
+            ),
+        );
+    }
+    c.non_negative("planner.terminal_weight", p.terminal_weight);
+    if !(p.terminal_discount > 0.0 && p.terminal_discount <= 1.0) {
+        c.fail(
+            "planner.terminal_discount",
+            p.terminal_discount,
+            "must be a number in (0, 1]",
+        );
+    }
     if c.violations.len() > broken_before {
         return None;
     }
@@ -74,6 +130,9 @@ pub(super) fn check_planner(c: &mut Checker, p: &PlannerSettings) -> Option<Chec
         overflow_penalty: p.overflow_penalty,
         safety_penalty: p.safety_penalty,
         collision_penalty: p.collision_penalty,
+        terminal_value: terminal_value?,
+        terminal_weight: p.terminal_weight,
+        terminal_discount: p.terminal_discount,
     })
 }
 
@@ -137,6 +196,9 @@ mod tests {
                 overflow_penalty: 10.0,
                 safety_penalty: 1.0,
                 collision_penalty: 0.1,
+                terminal_value: TerminalValue::None,
+                terminal_weight: 1.0,
+                terminal_discount: 0.99,
             })
         );
     }
@@ -147,6 +209,9 @@ mod tests {
             rollouts: 0,
             base: "ppo-cl".into(),
             reward_phase: 4,
+            terminal_value: "far-future".into(),
+            terminal_weight: f64::NAN,
+            terminal_discount: 0.0,
             ..PlannerSettings::default()
         };
         let (planner, violations) = checked(&p);
@@ -157,8 +222,17 @@ mod tests {
                 "s.toml: `planner.rollouts` = 0: must be an integer from 1 to 4096",
                 "s.toml: `planner.base` = \"ppo-cl\": must be a rule-based agent: random, noop, greedy-high, greedy-dual",
                 "s.toml: `planner.reward_phase` = 4: must be an integer from 1 to 3",
+                "s.toml: `planner.terminal_value` = \"far-future\": must be one of none, next-empty, content",
+                "s.toml: `planner.terminal_weight` = NaN: must be a finite number >= 0",
+                "s.toml: `planner.terminal_discount` = 0: must be a number in (0, 1]",
             ]
         );
+        // A discount above 1 grows with the wait: refused too.
+        let p = PlannerSettings {
+            terminal_discount: 1.5,
+            ..PlannerSettings::default()
+        };
+        assert_eq!(checked(&p).0, None);
         // A broken number alone also keeps the table untyped.
         let p = PlannerSettings {
             collision_penalty: -0.1,

@@ -597,7 +597,8 @@ pub struct SweepSettings {
 /// a press free, `rollouts` rollouts of `horizon` steps per candidate
 /// action, the first step taking the candidate and the rest the `base`
 /// rule. A rollout scores the reward of `reward_phase` for every empty,
-/// minus the penalties below.
+/// minus the penalties below, plus `terminal_weight` × the terminal value
+/// of the state it stops in at its horizon.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlannerSettings {
@@ -624,6 +625,16 @@ pub struct PlannerSettings {
     /// Subtracted per collision step.
     #[serde(default = "default_planner_collision_penalty")]
     pub collision_penalty: f64,
+    /// The value of the state a rollout ends in: "none", "next-empty" or
+    /// "content" (docs/planner.md, "The state a rollout ends in").
+    #[serde(default = "default_planner_terminal_value")]
+    pub terminal_value: String,
+    /// The terminal value's weight in a rollout's score.
+    #[serde(default = "default_planner_terminal_weight")]
+    pub terminal_weight: f64,
+    /// The terminal value's discount per step until each next empty.
+    #[serde(default = "default_planner_terminal_discount")]
+    pub terminal_discount: f64,
 }
 
 impl Default for PlannerSettings {
@@ -637,6 +648,9 @@ impl Default for PlannerSettings {
             overflow_penalty: default_planner_overflow_penalty(),
             safety_penalty: default_planner_safety_penalty(),
             collision_penalty: default_planner_collision_penalty(),
+            terminal_value: default_planner_terminal_value(),
+            terminal_weight: default_planner_terminal_weight(),
+            terminal_discount: default_planner_terminal_discount(),
         }
     }
 }
@@ -664,6 +678,15 @@ fn default_planner_safety_penalty() -> f64 {
 }
 fn default_planner_collision_penalty() -> f64 {
     0.1
+}
+fn default_planner_terminal_value() -> String {
+    "none".to_string()
+}
+fn default_planner_terminal_weight() -> f64 {
+    1.0
+}
+fn default_planner_terminal_discount() -> f64 {
+    0.99
 }
 
 /// How θ\* is chosen on tuning shifts (docs/sweep.md, "Tuning and

@@ -101,6 +101,30 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
             &["planner.collision_penalty", ">= 0"],
         ),
         (
+            "collision_penalty = 0.1",
+            "collision_penalty = 0.1\nterminal_value = \"far-future\"",
+            &[
+                "planner.terminal_value",
+                "\"far-future\"",
+                "must be one of none, next-empty, content",
+            ],
+        ),
+        (
+            "collision_penalty = 0.1",
+            "collision_penalty = 0.1\nterminal_weight = -1.0",
+            &["planner.terminal_weight", "-1", ">= 0"],
+        ),
+        (
+            "collision_penalty = 0.1",
+            "collision_penalty = 0.1\nterminal_discount = 1.5",
+            &["planner.terminal_discount", "1.5", "(0, 1]"],
+        ),
+        (
+            "collision_penalty = 0.1",
+            "collision_penalty = 0.1\nterminal_discount = 0.0",
+            &["planner.terminal_discount", "= 0", "(0, 1]"],
+        ),
+        (
             "\"12b1p\"]",
             "\"65b1p\"]",
             &["layouts[5]", "65b1p", "1 ..= 64"],
