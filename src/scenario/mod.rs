@@ -13,7 +13,7 @@ use sha2::{Digest, Sha256};
 
 pub use costs::{CostSettings, DEFAULT_CURRENCY};
 pub use grid::{tuning_seeds, tuning_thetas};
-pub use planner::CheckedPlanner;
+pub use planner::{CheckedPlanner, TerminalValue};
 pub use schema::*;
 pub use validate::Violation;
 
