@@ -169,6 +169,15 @@ pub enum Verdict {
 }
 
 impl Verdict {
+    /// As machine-readable files spell it (the serde name).
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Pass => "pass",
+            Verdict::Undecided => "undecided",
+            Verdict::Fail => "fail",
+        }
+    }
+
     /// A layout's verdict from its targets': fail if any fails, pass if
     /// every one passes, else undecided.
     pub fn of_layout(checks: &[TargetCheck]) -> Verdict {
@@ -298,6 +307,13 @@ impl Assessment {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_verdicts_name_is_its_json_spelling() {
+        for verdict in [Verdict::Pass, Verdict::Undecided, Verdict::Fail] {
+            assert_eq!(serde_json::to_value(verdict).unwrap(), verdict.name());
+        }
+    }
 
     #[test]
     fn an_interval_straddling_the_limit_is_undecided_and_nan_never_passes() {

@@ -122,7 +122,7 @@ impl ConvergenceVerdict {
             ConvergenceVerdict::LevelledOff => "levelled off",
             ConvergenceVerdict::StillRising => "still rising",
             ConvergenceVerdict::Falling => "falling",
-            ConvergenceVerdict::Undecided => "undecided",
+            ConvergenceVerdict::Undecided => "not settled",
             ConvergenceVerdict::NoCurve => "no curve",
         }
     }

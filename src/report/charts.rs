@@ -12,7 +12,7 @@ use crate::render::chart::{
 use crate::report::analysis::{ConfigAnalysis, LayoutSize, VariantAnalysis};
 use crate::report::override_effect::Pairs;
 use crate::report::verdict::{presses_phrase, study_verdict};
-use crate::report::wording::describe_target;
+use crate::report::wording::{self, describe_target};
 use crate::scenario::Scenario;
 use crate::sweep::Answer;
 use crate::sweep::{TraceContainer, TraceRecord};
@@ -98,7 +98,7 @@ pub(crate) fn variant_charts(
     }
     throughput.extend(collisions_by_size(variant, &namer, scenario)?);
     Ok(VariantCharts {
-        decision: decision_charts(variant, &namer, scenario),
+        decision: decision_charts(variant, &namer, scenario)?,
         sizing: sizing_chart(variant, &namer, scenario)?,
         throughput,
         cv_theta: cv_theta_chart(variant, &namer)?,
@@ -183,7 +183,7 @@ fn layout_bars(
     }
     let categories: Vec<String> = variant.layouts.iter().map(|l| l.name.clone()).collect();
     let title = namer.title(&format!(
-        "{title}, deployed policies, estimate and 95% interval"
+        "{title}, controllers to install, estimate and 95% interval"
     ));
     let svg = chart::grouped_bars(&title, LAYOUT_AXIS, y_label, &categories, &series, limits)?;
     Ok(Some(namer.chart(stem, &title, svg)))
@@ -219,8 +219,8 @@ fn collisions_by_size(
     if series.is_empty() {
         return Ok(None);
     }
-    let title =
-        namer.title("Collision steps by layout size, deployed policies, mean and 95% interval");
+    let title = namer
+        .title("Collision steps by layout size, controllers to install, mean and 95% interval");
     let svg = chart::lines(
         &title,
         SIZE_AXIS,
@@ -326,27 +326,27 @@ fn decision_charts(
     variant: &VariantAnalysis,
     namer: &ChartNamer,
     scenario: &Scenario,
-) -> Vec<Chart> {
+) -> anyhow::Result<Vec<Chart>> {
     let mut by_presses: BTreeMap<usize, Vec<&LayoutSize>> = BTreeMap::new();
     for layout in &variant.layouts {
-        let presses = scenario.layout(&layout.name).map_or(0, |l| l.presses);
+        let presses = scenario.layout(&layout.name)?.presses;
         by_presses.entry(presses).or_default().push(layout);
     }
     let several = by_presses.len() > 1;
-    by_presses
+    Ok(by_presses
         .into_iter()
         .filter_map(|(presses, layouts)| {
             let (file, presses_text) = if several {
                 (
                     format!("decision-{presses}p"),
-                    format!("{presses} press{}", if presses == 1 { "" } else { "es" }),
+                    wording::counted(presses, "press", "presses"),
                 )
             } else {
                 ("decision".to_string(), presses_phrase(scenario, variant))
             };
             decision_chart(variant, namer, scenario, &layouts, (&file, &presses_text))
         })
-        .collect()
+        .collect())
 }
 
 /// The decision grid: per agent (its deployed answer) and studied layout,
@@ -499,7 +499,8 @@ fn sizing_chart(
             }
         })
         .collect();
-    let title = namer.title("Sizing: interval bounds of the deployed policies against the targets");
+    let title =
+        namer.title("Sizing: interval bounds of the controllers to install against the targets");
     let svg = chart::panel_grid(&title, SIZE_AXIS, &panels, 3)?;
     Ok(Some(namer.chart("sizing", &title, svg)))
 }

@@ -454,7 +454,7 @@ fn document<'a>(
     elements.push(Element::Chart(chart));
     elements.push(Element::Note(format!(
         "Each difference is the study's figure minus the baseline's ({base}) for the same \
-         agent's deployed policy on its evaluation shifts, {}, with its {:.0}% interval. Paired: both ran the same layout on the same \
+         agent's controller to install on its evaluation shifts, {}, with its {:.0}% interval. Paired: both ran the same layout on the same \
          facility seeds, and the interval is of the per-shift differences. Unpaired: \
          independent shifts. Overflow rate: Newcombe's score interval; pooled ratios: a \
          bootstrap over whole shifts; means per shift: Student's t (paired) or Welch \
@@ -514,7 +514,7 @@ fn sizing_answers<'a>(columns: &[Column]) -> Element<'a> {
     let rows = answers
         .iter()
         .map(|&(agent, answer)| {
-            let mut row = vec![agent.to_string(), answer.name().to_string()];
+            let mut row = vec![agent.to_string(), answer.label().to_string()];
             row.extend(columns.iter().map(|c| {
                 c.variant
                     .sizing_of(agent, answer)

@@ -78,7 +78,7 @@ pub(crate) fn document<'a>(
         ));
         elements.push(Element::Paragraph(
             "This store does not hold the whole sweep (a killed run or a single shard): every \
-             layout whose evaluation is missing or unfinished counts as undecided. Resume the \
+             layout whose evaluation is missing or unfinished counts as too close to call. Resume the \
              sweep (rerunning it resumes), or merge the shards, to finish it."
                 .into(),
         ));
@@ -231,11 +231,11 @@ fn tuning_line(file: &ScenarioFile, policy_seeds: u64) -> String {
         join(file.collision.theta_grid.iter().map(|t| format::theta(*t))),
         match file.sweep.theta_star {
             ThetaCriterion::Targets => format!(
-                "θ* chosen to {}; the deployed seed (a rule's θ under the override) by a race on up to {} common tuning shifts, risk before volume",
+                "θ* chosen to {}; the seed to install (a rule's θ under the override) by a race on up to {} common tuning shifts, risk before volume",
                 criterion_text(ThetaCriterion::Targets),
                 file.sweep.race_budget
             ),
-            other => format!("θ* and the deployed seed chosen to {}", criterion_text(other)),
+            other => format!("θ* and the seed to install chosen to {}", criterion_text(other)),
         }
     )
 }
@@ -310,14 +310,6 @@ fn summary_part<'a>(
     );
 }
 
-/// `text` with its first letter upper case.
-fn capitalised(text: &str) -> String {
-    let mut chars = text.chars();
-    chars.next().map_or(String::new(), |first| {
-        first.to_uppercase().chain(chars).collect()
-    })
-}
-
 /// The report's terms in plant words, defined once.
 fn glossary(scenario: &Scenario) -> Vec<String> {
     let sizing = &scenario.file.sizing;
@@ -330,9 +322,9 @@ fn glossary(scenario: &Scenario) -> Vec<String> {
     };
     vec![
         format!(
-            "{}: the trained seed (and override threshold) chosen on tuning shifts and judged on fresh ones, what the plant installs; {}: every trained seed in turn, what training gives on average.",
-            capitalised(Answer::Deployed.label()),
-            capitalised(Answer::Population.label())
+            "{}: the rule, or the trained seed, with its override threshold, chosen on tuning shifts and judged on fresh ones: what the plant installs; {}: every trained seed in turn, what training gives on average.",
+            wording::capitalised(Answer::Deployed.label()),
+            wording::capitalised(Answer::Population.label())
         ),
         format!(
             "Overflow rate: the share of shifts stopped by a container running over (limit {}{}).",
@@ -343,7 +335,7 @@ fn glossary(scenario: &Scenario) -> Vec<String> {
         "Higher-peak bale: an empty within tolerance of the container's higher ideal volume, the best bale.".into(),
         format!(
             "{}: the shifts run up to the cap cannot tell pass from fail (the statistics' \"undecided\"); it never counts as a pass.",
-            capitalised(wording::verdict_word(Verdict::Undecided))
+            wording::capitalised(wording::verdict_word(Verdict::Undecided))
         ),
         "Override threshold θ: the collision probability above which the collision model overrides \"wait\" with an empty.".into(),
         format!(
@@ -443,7 +435,7 @@ fn same_containers_part(elements: &mut Vec<Element>, beside: &Beside) {
     }));
     elements.push(Element::Note(
         "Each study's verdict on its own evaluation shifts for the controller it would \
-         install on that layout: the same containers with one press and with two."
+         install on that layout: the same containers with each study's presses."
             .into(),
     ));
 }
@@ -471,13 +463,13 @@ fn sizing_part(elements: &mut Vec<Element>, scenario: &Scenario, analysis: &Anal
     let looks = Looks::new(&scenario.file.sizing);
     elements.push(Element::Heading(2, headings::SIZING.into()));
     elements.push(Element::Paragraph(format!(
-        "θ* and the deployed seed are chosen on tuning shifts; every figure below comes from \
+        "θ* and the seed to install are chosen on tuning shifts; every figure below comes from \
          evaluation shifts drawn from a separate random stream. Each layout is evaluated in \
          batches: after {} shifts, and after twice as many each time up to {}, every target \
          is judged by its interval; a target passes when the whole interval is on the good \
          side of its limit and fails when it is wholly on the other side. The layout passes \
          when every target passes and fails as soon as one fails; when the cap is reached \
-         first it is undecided, which never counts as a pass. Each look uses a {:.2}% \
+         first it is too close to call, which never counts as a pass. Each look uses a {:.2}% \
          interval so that over all {} looks a wrong verdict stays below {:.0}%. The \
          recommended N is the largest N such that it and every smaller studied N pass; the \
          next N says why it stops.",
@@ -540,7 +532,7 @@ fn variant_part<'a>(
         push_tables(
             elements,
             costs::tables(variant, settings),
-            "No deployed policy was evaluated in this variant.",
+            "No controller to install was evaluated in this variant.",
         );
     }
 
@@ -562,7 +554,7 @@ fn variant_part<'a>(
         elements,
         headings::OVERRIDE,
         "One policy with and without the collision override, on the same evaluation shifts: \
-         the deployed policy of each override agent at its θ*, and every trained PPO-CL seed \
+         the controller to install of each override agent at its θ*, and every trained PPO-CL seed \
          (where PPO-CL's population ran the same seeds and shifts). Each cell is the figure \
          without → with the override, then the paired difference (with minus without) and its \
          95% interval: an interval below 0 means the override lowers the figure on that policy.",
@@ -606,7 +598,7 @@ fn variant_part<'a>(
         elements,
         headings::TRACES,
         &format!(
-            "One evaluation shift per agent's deployed policy on the largest layout. Each line \
+            "One evaluation shift per agent's controller to install on the largest layout. Each line \
              is a container's volume minus its higher peak: 0 is the higher peak, +{} the \
              critical limit. In colour the {TRACE_PICKED} containers that came closest to their \
              capacity, the legend says how close; the others in grey.",
@@ -675,7 +667,7 @@ fn appendix_part<'a>(
             elements,
             headings::PRESS_TIME,
             "Layouts of several presses: each press's hours within the shift under the \
-             deployed policy (a request goes to the free press of lowest number), busy and free \
+             controller to install (a request goes to the free press of lowest number), busy and free \
              adding up to the shift, as means per shift with a Student-t interval. The tables \
              above give the mean press.",
         );

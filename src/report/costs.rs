@@ -193,7 +193,7 @@ pub(crate) fn note(costs: &CostSettings) -> String {
          containers × container_per_year) / shifts_per_year + overflow_stop × (1 if the \
          shift overflowed) + queue_hour × hours of collision queueing − the volume's value \
          (higher-peak volume × value_higher_peak + lower-peak volume × value_lower_peak + \
-         the rest × value_other): its mean over the deployed policy's evaluation shifts with \
+         the rest × value_other): its mean over the controller to install's evaluation shifts with \
          a 95% Student-t interval, and per year × shifts_per_year, in {}. A layout meets \
          every target when its sizing evaluation passes; the cheapest is the lowest \
          estimate among those, and where two intervals overlap the shifts do not show which \

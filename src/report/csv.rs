@@ -8,7 +8,6 @@ use crate::metrics::Metric;
 use crate::report::analysis::{Analysis, ConfigAnalysis, VariantAnalysis};
 use crate::report::costs::{cheapest, CostRow};
 use crate::report::format::csv_float;
-use crate::report::wording::verdict_word;
 
 /// Statistics `summary.csv` gives for every metric, as column suffixes.
 /// `estimate` is the figure the interval is of (a rate, pooled ratio or
@@ -135,7 +134,7 @@ pub(crate) fn costs(analysis: &Analysis) -> String {
                 row.presses.to_string(),
                 row.agent.to_string(),
                 row.shifts.to_string(),
-                verdict_word(row.verdict).to_string(),
+                row.verdict.name().to_string(),
                 row.meets_targets().to_string(),
                 csv_float(figure.fixed_per_shift),
                 csv_float(figure.per_shift.estimate),

@@ -85,7 +85,7 @@ impl fmt::Display for ReportSummary {
                 "  {} / {} / {}: {}; {}; {}",
                 answer.variant,
                 answer.agent,
-                answer.answer.name(),
+                answer.answer.label(),
                 answer.verdict.largest_text(),
                 answer.verdict.margin_text(),
                 answer.verdict.stop_text()

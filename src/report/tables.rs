@@ -143,7 +143,12 @@ pub(crate) fn summary(analysis: &Analysis) -> Option<Table> {
                         .theta_range(&e.layout, agent)
                         .filter(|r| r.alike.0 != r.alike.1)
                         .map_or(String::new(), |r| {
-                            format!("\n(alike: {} on {})", r.text(), r.target.name())
+                            format!(
+                                "\n(alike: {} on {}, {} shifts)",
+                                r.text(),
+                                r.target.name(),
+                                r.shifts
+                            )
                         });
                     format!("{}{alike}", theta_text(e.theta))
                 }),
@@ -178,7 +183,7 @@ pub(crate) fn sizing(analysis: &Analysis) -> Option<Table> {
                 vec![
                     variant.name.clone(),
                     sizing.agent.to_string(),
-                    sizing.answer.name().to_string(),
+                    sizing.answer.label().to_string(),
                     sizing.verdict.largest_text(),
                     sizing.verdict.kind_text().replacen(": ", ":\n", 1),
                     sizing.verdict.margin_text(),
@@ -248,7 +253,7 @@ pub(crate) fn evaluations(variant: &VariantAnalysis) -> Option<Table> {
             vec![
                 e.layout.clone(),
                 sizing.agent.to_string(),
-                sizing.answer.name().to_string(),
+                sizing.answer.label().to_string(),
                 seed_text(e.seed),
                 theta_text(e.theta),
                 e.race.map_or("—".to_string(), |r| {
@@ -399,8 +404,10 @@ pub(crate) fn override_effects(variant: &VariantAnalysis) -> Vec<Table> {
                 .iter()
                 .map(|effect| {
                     let policies = match effect.pairs {
-                        Pairs::Deployed { seed: Some(seed) } => format!("deployed (seed {seed})"),
-                        Pairs::Deployed { seed: None } => "deployed".to_string(),
+                        Pairs::Deployed { seed: Some(seed) } => {
+                            format!("controller to install (seed {seed})")
+                        }
+                        Pairs::Deployed { seed: None } => "controller to install".to_string(),
                         Pairs::EverySeed { seeds } => format!("every seed ({seeds})"),
                     };
                     [

@@ -124,7 +124,6 @@ fn alike_run(
         if a.is_empty() {
             return false;
         }
-        fewest = fewest.min(a.len());
         let stream = format!("{stream}/{}/{theta}", target.name());
         let (_, ci) = difference(
             target.metric(),
@@ -135,7 +134,11 @@ fn alike_run(
             scenario.file.sweep.bootstrap_resamples,
             derive_seed(scenario.file.seed, &stream, theta_star.to_bits()),
         );
-        ci.lo <= 0.0 && 0.0 <= ci.hi
+        let alike = ci.lo <= 0.0 && 0.0 <= ci.hi;
+        if alike {
+            fewest = fewest.min(a.len());
+        }
+        alike
     };
     let mut low = star;
     while low > 0 && alike(grid[low - 1]) {
@@ -262,5 +265,6 @@ mod tests {
         let from_half = theta_ranges(&scenario, &refs, &[sizing(0.50)]);
         assert_eq!(from_half[0].alike, (0.50, 0.50));
         assert_eq!(from_half[0].text(), "0.50");
+        assert_eq!(from_half[0].shifts, 120, "θ* alone: its own shifts");
     }
 }

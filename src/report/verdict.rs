@@ -10,7 +10,7 @@ use crate::agent_kind::{Composition, LearnedAgent, OverrideBase, SweepAgent};
 use crate::decision::Verdict;
 use crate::report::analysis::VariantAnalysis;
 use crate::report::sizing::AgentSizing;
-use crate::report::wording::VerdictWording;
+use crate::report::wording::{self, VerdictWording};
 use crate::scenario::Scenario;
 use crate::sweep::Answer;
 
@@ -150,14 +150,7 @@ pub fn study_verdict(scenario: &Scenario, variant: &VariantAnalysis) -> StudyVer
             .iter()
             .map(|s| format!("{} serves {}", Family::of(s.agent).words(), serves(s)))
             .collect();
-        let joined = parts.join("; ");
-        let mut letters = joined.chars();
-        let first = letters.next().map(|c| c.to_uppercase().to_string());
-        text.push_str(&format!(
-            " {}{}.",
-            first.unwrap_or_default(),
-            letters.as_str()
-        ));
+        text.push_str(&format!(" {}.", wording::capitalised(&parts.join("; "))));
     }
     text.push_str(&format!(
         " Beyond {n} with {}: {}.",

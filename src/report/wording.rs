@@ -5,7 +5,7 @@
 use crate::decision::{RangeEnd, Side, SizingVerdict, Target, TargetCheck, Verdict};
 use crate::metrics::Metric;
 use crate::report::format;
-use crate::scenario::Scenario;
+use crate::scenario::{parse_prefix_layout, Scenario};
 use crate::sim::hours;
 
 /// E.g. `overflow rate ≤ 0.050`; the collision target also in hours of
@@ -38,18 +38,27 @@ pub(crate) fn verdict_word(verdict: Verdict) -> &'static str {
     }
 }
 
+/// `text` with its first letter upper case.
+pub(crate) fn capitalised(text: &str) -> String {
+    let mut chars = text.chars();
+    chars.next().map_or(String::new(), |first| {
+        first.to_uppercase().chain(chars).collect()
+    })
+}
+
+/// `n` things, e.g. `1 press`, `2 presses`.
+pub(crate) fn counted(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
 /// A layout by its counts, e.g. `12 containers, 2 presses` for `12b2p`;
 /// a name not of that form as it is.
 pub(crate) fn layout_words(layout: &str) -> String {
-    let counts = layout
-        .strip_suffix('p')
-        .and_then(|rest| rest.split_once('b'))
-        .and_then(|(n, m)| Some((n.parse::<usize>().ok()?, m.parse::<usize>().ok()?)));
-    match counts {
+    match parse_prefix_layout(layout) {
         Some((n, m)) => format!(
-            "{n} container{}, {m} press{}",
-            if n == 1 { "" } else { "s" },
-            if m == 1 { "" } else { "es" }
+            "{}, {}",
+            counted(n, "container", "containers"),
+            counted(m, "press", "presses")
         ),
         None => layout.to_string(),
     }

@@ -465,7 +465,7 @@ fn models_tabulates_the_seeds_and_charts_their_convergence() {
     );
     // The rule itself is tested in ppo::convergence; three seeds give a verdict.
     assert!(
-        ["levelled off", "still rising", "falling", "undecided"].contains(&cells[7]),
+        ["levelled off", "still rising", "falling", "not settled"].contains(&cells[7]),
         "{row}"
     );
     assert!(!table.contains("Warning"), "{table}");

@@ -865,7 +865,7 @@ fn every_output_file_has_its_expected_content() {
             "| {} | {} | {} | {} | {} | {} | {} |",
             answer.variant,
             answer.agent,
-            answer.answer.name(),
+            answer.answer.label(),
             answer.verdict.largest_text(),
             answer.verdict.kind_text(),
             answer.verdict.margin_text(),
