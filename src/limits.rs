@@ -6,6 +6,9 @@
 //! was built for (the paper's values are in brackets) and small enough that
 //! every product of them fits in memory and in 64 bits.
 
+/// Characters of a unit's name: the roster's `volume_unit`, a `[costs]`
+/// `currency`.
+pub const MAX_UNIT_NAME_CHARS: usize = 16;
 /// Containers in the roster and in a layout [12]: the observation has
 /// 3n + M entries and the override asks the model about n² pairs a step.
 pub const MAX_CONTAINERS: usize = 64;

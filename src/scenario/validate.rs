@@ -112,13 +112,16 @@ impl<'a> Checker<'a> {
     pub(crate) fn unit_name(&mut self, key: &str, unit: &str, example: &str) {
         let trimmed = unit.trim();
         if trimmed.is_empty()
-            || trimmed.chars().count() > 16
+            || trimmed.chars().count() > limits::MAX_UNIT_NAME_CHARS
             || trimmed.chars().any(char::is_control)
         {
             self.fail(
                 key,
                 format!("{unit:?}"),
-                &format!("must be 1 to 16 printable characters, e.g. {example}"),
+                &format!(
+                    "must be 1 to {} printable characters, e.g. {example}",
+                    limits::MAX_UNIT_NAME_CHARS
+                ),
             );
         }
     }
