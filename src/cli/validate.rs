@@ -46,15 +46,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     if let Some(costs) = &f.costs {
         let given: Vec<String> = costs
-            .costs()
+            .entries()
             .into_iter()
-            .chain(costs.values())
             .filter_map(|(key, amount)| Some(format!("{key} {}", amount?)))
-            .chain(
-                costs
-                    .shifts_per_year
-                    .map(|n| format!("shifts_per_year {n}")),
-            )
             .collect();
         println!("  costs ({}): {}", costs.currency, given.join(", "));
     }

@@ -172,14 +172,7 @@ pub(crate) fn tables(variant: &VariantAnalysis, costs: &CostSettings) -> Vec<Tab
 /// Which keys the scenario gave and how the cost is made of them.
 pub(crate) fn note(costs: &CostSettings) -> String {
     let given = costs.given();
-    let missing: Vec<&str> = costs
-        .costs()
-        .into_iter()
-        .chain(costs.values())
-        .map(|(key, _)| key)
-        .chain(["shifts_per_year"])
-        .filter(|key| !given.contains(key))
-        .collect();
+    let missing = costs.missing();
     let missing = if missing.is_empty() {
         String::new()
     } else {

@@ -63,14 +63,32 @@ impl CostSettings {
         ]
     }
 
-    /// The keys the scenario gives: amounts, then `shifts_per_year`.
-    pub fn given(&self) -> Vec<&'static str> {
-        let shifts = self.shifts_per_year.map(|_| "shifts_per_year");
+    /// Every key of the table with its value where given: the amounts,
+    /// then `shifts_per_year`.
+    pub fn entries(&self) -> Vec<(&'static str, Option<f64>)> {
+        let shifts = ("shifts_per_year", self.shifts_per_year.map(f64::from));
         self.costs()
             .into_iter()
             .chain(self.values())
-            .filter_map(|(key, amount)| amount.map(|_| key))
-            .chain(shifts)
+            .chain([shifts])
+            .collect()
+    }
+
+    /// The keys the scenario gives, in [`CostSettings::entries`] order.
+    pub fn given(&self) -> Vec<&'static str> {
+        self.keys(true)
+    }
+
+    /// The keys it leaves out, counted 0 (or no yearly figure).
+    pub fn missing(&self) -> Vec<&'static str> {
+        self.keys(false)
+    }
+
+    fn keys(&self, given: bool) -> Vec<&'static str> {
+        self.entries()
+            .into_iter()
+            .filter(|(_, value)| value.is_some() == given)
+            .map(|(key, _)| key)
             .collect()
     }
 
