@@ -159,8 +159,11 @@ fn alike_run(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::decision::{Assessment, EvaluationState, LayoutEvaluation, SizingVerdict, Verdict};
+    use crate::decision::{
+        Assessment, EvaluationState, LayoutEvaluation, SizingVerdict, TargetCheck, Verdict,
+    };
     use crate::metrics::Metric;
+    use crate::stats::ConfidenceInterval;
     use crate::sweep::CellKey;
 
     /// Two seeds on the same 60 shifts: θ 0.05, 0.20 and 0.50 overflow on
@@ -212,7 +215,26 @@ mod tests {
         records
     }
 
+    /// θ* = `theta` deployed on 9b1p, passing; its binding target the one
+    /// check given, overflow when none.
     fn sizing(theta: f64) -> AgentSizing {
+        sizing_bound_by(theta, None)
+    }
+
+    fn sizing_bound_by(theta: f64, binding: Option<Target>) -> AgentSizing {
+        let checks = binding
+            .map(|target| TargetCheck {
+                target,
+                limit: 140.0,
+                estimate: 180.0,
+                interval: ConfidenceInterval {
+                    lo: 170.0,
+                    hi: 190.0,
+                },
+                verdict: Verdict::Pass,
+            })
+            .into_iter()
+            .collect();
         AgentSizing {
             agent: SweepAgent::PpoClCm,
             answer: Answer::Deployed,
@@ -227,7 +249,7 @@ mod tests {
                     assessment: Assessment {
                         shifts: 0,
                         level: CONFIDENCE_LEVEL,
-                        checks: Vec::new(),
+                        checks,
                         verdict: Verdict::Pass,
                     },
                 },
@@ -266,5 +288,26 @@ mod tests {
         assert_eq!(from_half[0].alike, (0.50, 0.50));
         assert_eq!(from_half[0].text(), "0.50");
         assert_eq!(from_half[0].shifts, 120, "θ* alone: its own shifts");
+    }
+
+    #[test]
+    fn the_run_is_judged_on_the_binding_target_and_counts_the_shifts_it_shares() {
+        let scenario = Scenario::embedded();
+        let mut records = records();
+        // Every θ has the same throughput: on it, the whole grid is alike.
+        let refs: Vec<&EpisodeRecord> = records.iter().collect();
+        let on_throughput = theta_ranges(
+            &scenario,
+            &refs,
+            &[sizing_bound_by(0.20, Some(Target::Throughput))],
+        );
+        assert_eq!(on_throughput[0].target, Target::Throughput);
+        assert_eq!(on_throughput[0].alike, (0.05, 0.50), "{on_throughput:?}");
+        // θ 0.05 left the race at once: it shares only its tuning shifts.
+        records.retain(|r| !(r.cell.theta == Some(0.05) && r.cell.stage != Stage::Tuning));
+        let refs: Vec<&EpisodeRecord> = records.iter().collect();
+        let short = theta_ranges(&scenario, &refs, &[sizing(0.20)]);
+        assert_eq!(short[0].alike, (0.05, 0.20));
+        assert_eq!(short[0].shifts, 20, "two seeds × 10 tuning shifts");
     }
 }
