@@ -96,12 +96,12 @@ impl Matching {
         }
     }
 
-    /// The value of `compare --match`.
-    fn flag(self) -> &'static str {
-        match self {
-            Matching::PerPress => "per-press",
-            Matching::Containers => "containers",
-        }
+    /// The value of `compare --match`, as clap spells it.
+    fn flag(self) -> String {
+        clap::ValueEnum::to_possible_value(&self)
+            .expect("every matching is a --match value")
+            .get_name()
+            .to_string()
     }
 
     /// The size axis, as tables and charts name it.
