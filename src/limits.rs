@@ -34,15 +34,24 @@ pub const MAX_PLANNER_ROLLOUTS: usize = 4_096;
 /// Steps per planner rollout, `planner.horizon` [30].
 pub const MAX_PLANNER_HORIZON: usize = 10_000;
 /// Shifts a sweep may hold in memory at once: every tuning shift plus
-/// every group's evaluation cap, grown layouts up to the cap counted
-/// [the paper's grid: about 0.85 million, 3.4 million grown to its cap].
-pub const MAX_SWEEP_SHIFTS: u64 = 4_000_000;
+/// every group's evaluation cap, grown layouts up to the cap counted, and
+/// the most multipliers a headroom search evaluates [the paper's grid:
+/// about 0.85 million, 3.4 million grown to its cap, 7.1 million with its
+/// headroom search].
+pub const MAX_SWEEP_SHIFTS: u64 = 8_000_000;
 /// Hours of a leap year, which bound `costs.shifts_per_year` by the
 /// shift's length [500 shifts of 10 hours in the example plant]: more would
 /// be a typo, and would shrink every yearly cost per shift.
 pub const HOURS_PER_YEAR: f64 = 8_784.0;
 /// Evaluation shifts per answer, `sizing.max_episodes` [2000].
 pub const MAX_SIZING_EPISODES: usize = 100_000;
+/// The largest inflow multiplier a headroom search tries,
+/// `sizing.headroom.to` [2]: ten times the roster's drift is far past any
+/// layout's limit.
+pub const MAX_HEADROOM: f64 = 10.0;
+/// Multipliers a headroom search may try, from `sizing.headroom.from` to
+/// `to` by `step` [31]: the search tries about log2 of them per layout.
+pub const MAX_HEADROOM_MULTIPLIERS: usize = 1_000;
 /// Bootstrap resamples, `sweep.bootstrap_resamples` [2000].
 pub const MAX_BOOTSTRAP_RESAMPLES: usize = 100_000;
 /// Shifts of one `simulate` run [400]: each keeps its metrics.

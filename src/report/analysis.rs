@@ -26,6 +26,7 @@ use crate::decision::{
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
 use crate::report::costs::{variant_costs, CostRow};
+use crate::report::headroom::{variant_headroom, Headroom};
 use crate::report::order::Order;
 use crate::report::override_effect::{override_effects, OverrideEffect};
 use crate::report::press_time::{press_times, PressTime};
@@ -163,6 +164,9 @@ pub struct VariantAnalysis {
     pub theta_ranges: Vec<ThetaRange>,
     /// Every deployed policy's cost, when the scenario has `[costs]`.
     pub costs: Vec<CostRow>,
+    /// The inflow each layout holds its targets at, when the scenario has
+    /// `[sizing.headroom]`.
+    pub headroom: Vec<Headroom>,
 }
 
 impl VariantAnalysis {
@@ -305,6 +309,7 @@ impl Analysis {
                 analysis.override_effects = override_effects(scenario, &all);
                 analysis.theta_ranges = theta_ranges(scenario, &all, &analysis.sizing);
                 analysis.costs = variant_costs(&analysis);
+                analysis.headroom = variant_headroom(scenario, grid, &statuses, variant);
                 analysis
             })
             .collect();
@@ -396,6 +401,7 @@ fn analyse_variant(
         override_effects: Vec::new(),
         theta_ranges: Vec::new(),
         costs: Vec::new(),
+        headroom: Vec::new(),
     }
 }
 

@@ -10,6 +10,7 @@ use crate::render::chart::{
     self, Context, GridCell, GridRow, LineSeries, Mark, Panel, Series, Zoom,
 };
 use crate::report::analysis::{ConfigAnalysis, LayoutSize, VariantAnalysis};
+use crate::report::headroom;
 use crate::report::override_effect::Pairs;
 use crate::report::verdict::{presses_phrase, study_verdict};
 use crate::report::wording::{self, describe_target};
@@ -40,6 +41,8 @@ pub(crate) struct VariantCharts {
     /// The threshold study, one chart per layout.
     pub threshold: Vec<Chart>,
     pub traces: Vec<Chart>,
+    /// Containers per press against the inflow each layout holds.
+    pub headroom: Option<Chart>,
 }
 
 impl VariantCharts {
@@ -52,6 +55,7 @@ impl VariantCharts {
             .chain(&self.threshold)
             .chain(&self.cv_theta)
             .chain(&self.traces)
+            .chain(&self.headroom)
     }
 }
 
@@ -105,6 +109,11 @@ pub(crate) fn variant_charts(
         override_effect: override_effect_chart(variant, &namer)?,
         threshold: threshold_charts(variant, &namer, scenario)?,
         traces: trace_charts(variant, &namer, scenario, traces, trace_steps)?,
+        headroom: headroom::capacity_chart(
+            &variant.headroom,
+            format!("headroom{file_suffix}.svg"),
+            namer.title("Growth headroom: the most material each layout holds"),
+        )?,
     })
 }
 

@@ -11,6 +11,7 @@ use crate::report::beside::{self, Beside};
 use crate::report::charts::{Chart, VariantCharts, TRACE_PICKED};
 use crate::report::costs;
 use crate::report::format;
+use crate::report::headroom;
 use crate::report::press_time;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
 use crate::report::verdict::{presses_phrase, study_verdict};
@@ -52,6 +53,7 @@ pub(crate) mod headings {
     pub const THROUGHPUT_TABLE: &str = "Throughput and press time: every layout";
     pub const PRESS_TIME: &str = "Press time per press";
     pub const COSTS: &str = "Costs";
+    pub const HEADROOM: &str = "Growth headroom: how much more material each layout holds";
     pub const TRACES: &str = "Sample volume traces";
     pub const TRAINING: &str = "Training of the policies";
     pub const BESIDE: &str = "Sizing answers";
@@ -504,6 +506,26 @@ fn interval_note(scenario: &Scenario) -> String {
     )
 }
 
+/// How the headroom table reads, and which of its agents are judged on
+/// inflow their training did not see.
+fn headroom_note(scenario: &Scenario, variant: &VariantAnalysis) -> String {
+    let which = match scenario.file.sizing.headroom.as_ref() {
+        Some(h) if !h.containers.is_empty() => format!("the drift of {}", h.containers.join(", ")),
+        _ => "every container's fill drift".to_string(),
+    };
+    format!(
+        "Each controller to install, as chosen at today's inflow, on the same evaluation shifts \
+         with {which} times k. \"holds – fails\" brackets the limit: the largest k shown to \
+         meet every sizing target, and the smallest above it shown to fail one (\"what \
+         fails\"); each k is judged like a layout, with the same looks and cap, and k between \
+         them that the cap could not decide are too close to call. The search bisects the \
+         multipliers, assuming more material never helps. {}",
+        headroom::training_note(&variant.headroom)
+    )
+    .trim_end()
+    .to_string()
+}
+
 /// What a reader needs of a variant: the deployed policies' table and
 /// every chart; the other tables are in its appendix.
 fn variant_part<'a>(
@@ -534,6 +556,16 @@ fn variant_part<'a>(
             costs::tables(variant, settings),
             "No controller to install was evaluated in this variant.",
         );
+    }
+
+    if let Some(table) = headroom::table(&variant.headroom) {
+        section(
+            elements,
+            headings::HEADROOM,
+            &headroom_note(scenario, variant),
+        );
+        elements.push(Element::Table(table));
+        elements.extend(charts.headroom.iter().map(Element::Chart));
     }
 
     section(

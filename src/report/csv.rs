@@ -91,6 +91,54 @@ pub(crate) fn summary(analysis: &Analysis) -> String {
     document(header.collect(), rows)
 }
 
+/// Per variant, agent, layout and inflow multiplier tried: the verdict of
+/// the controller to install there, and the layout's bracket of the limit.
+pub(crate) fn headroom(analysis: &Analysis) -> String {
+    let header = [
+        "variant",
+        "agent",
+        "layout",
+        "containers",
+        "presses",
+        "multiplier",
+        "verdict",
+        "shifts",
+        "deciding_targets",
+        "holds",
+        "fails",
+        "search_finished",
+    ]
+    .map(String::from)
+    .to_vec();
+    let optional = |k: Option<f64>| k.map_or_else(String::new, csv_float);
+    let rows = analysis.variants.iter().flat_map(|variant| {
+        variant.headroom.iter().flat_map(move |row| {
+            row.tried.iter().map(move |point| {
+                vec![
+                    variant.name.clone(),
+                    row.agent.to_string(),
+                    row.layout.clone(),
+                    row.containers.to_string(),
+                    row.presses.to_string(),
+                    csv_float(point.multiplier),
+                    point.verdict.name().to_string(),
+                    point.shifts.to_string(),
+                    point
+                        .deciding
+                        .iter()
+                        .map(|t| t.name())
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                    optional(row.holds),
+                    optional(row.fails),
+                    (!row.searching).to_string(),
+                ]
+            })
+        })
+    });
+    document(header, rows)
+}
+
 /// Per variant, layout and agent: the deployed policy's cost per shift and
 /// per year with their intervals, whether the layout meets every target,
 /// and whether it is the cheapest doing so for its agent and over all.

@@ -13,6 +13,7 @@ use crate::ppo::convergence::TrainingConvergence;
 use crate::report::analysis::{Analysis, VariantAnalysis};
 use crate::report::beside::Beside;
 use crate::report::costs::{cheapest, CostRow};
+use crate::report::headroom::Headroom;
 use crate::report::override_effect::Pairs;
 use crate::report::press_time::PressTime;
 use crate::report::verdict::{study_verdict, StudyVerdict};
@@ -42,11 +43,22 @@ struct SummaryFile<'a> {
     /// scenario has `[costs]`; else absent.
     #[serde(skip_serializing_if = "Option::is_none")]
     costs: Option<CostsSummary<'a>>,
+    /// The inflow each layout holds its targets at, per variant, agent and
+    /// layout, when the scenario has `[sizing.headroom]`; else absent.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    headroom: Vec<HeadroomEntry<'a>>,
     /// Another study's sizing answers beside these (`--beside`), else absent.
     #[serde(skip_serializing_if = "Option::is_none")]
     beside: Option<&'a Beside>,
     /// One object per variant, layout, agent and θ.
     summary: Vec<ConfigSummary<'a>>,
+}
+
+#[derive(Serialize)]
+struct HeadroomEntry<'a> {
+    variant: &'a str,
+    #[serde(flatten)]
+    headroom: &'a Headroom,
 }
 
 #[derive(Serialize)]
@@ -448,6 +460,16 @@ pub(crate) fn summary(
         sizing,
         override_effects,
         costs: costs_summary(file.costs.as_ref(), analysis),
+        headroom: analysis
+            .variants
+            .iter()
+            .flat_map(|v| {
+                v.headroom.iter().map(|headroom| HeadroomEntry {
+                    variant: &v.name,
+                    headroom,
+                })
+            })
+            .collect(),
         beside,
         summary,
     };

@@ -18,6 +18,7 @@ mod content;
 mod costs;
 mod csv;
 mod format;
+mod headroom;
 mod html;
 mod json;
 mod markdown;
@@ -48,6 +49,7 @@ pub use crate::sweep::SweepResults;
 pub use beside::{Beside, BesideRow, BesideStudy, Ratio, RatioBound, SizeAnswer};
 pub use comparison::{write_comparison, ComparisonSummary, Matching, Study};
 pub use costs::CostRow;
+pub use headroom::{Headroom, HeadroomPoint};
 pub use press_time::PressTime;
 pub use sizing::AgentSizing;
 pub use wording::VerdictWording;
@@ -196,6 +198,13 @@ or add --incomplete to write a report marked incomplete",
         .costs
         .as_ref()
         .map(|_| Export::new("costs.csv", |_| Ok(csv::costs(&analysis).into_bytes())));
+    let searched = analysis.variants.iter().any(|v| !v.headroom.is_empty());
+    let headroom = searched.then(|| {
+        Export::new(
+            "headroom.csv",
+            |_| Ok(csv::headroom(&analysis).into_bytes()),
+        )
+    });
     let charts = variant_charts
         .iter()
         .flat_map(charts::VariantCharts::all)
@@ -203,7 +212,10 @@ or add --incomplete to write a report marked incomplete",
     let files = write_exports(
         dir,
         &document,
-        exports("report", data.into_iter().chain(costs).chain(charts)),
+        exports(
+            "report",
+            data.into_iter().chain(costs).chain(headroom).chain(charts),
+        ),
     )?;
 
     let sizing = analysis

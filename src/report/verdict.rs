@@ -157,6 +157,15 @@ pub fn study_verdict(scenario: &Scenario, variant: &VariantAnalysis) -> StudyVer
         best.agent.name(),
         best.verdict.stop_text()
     ));
+    if let Some(sentence) = variant
+        .headroom
+        .iter()
+        .find(|h| h.agent == best.agent && best.verdict.layouts.contains(&h.layout))
+        .and_then(|h| h.sentence())
+    {
+        text.push(' ');
+        text.push_str(&sentence);
+    }
     StudyVerdict {
         agent: Some(best.agent.name()),
         containers: Some(n),

@@ -2,6 +2,7 @@
 
 mod costs;
 mod grid;
+mod headroom;
 mod planner;
 pub mod schema;
 mod validate;
@@ -13,6 +14,9 @@ use sha2::{Digest, Sha256};
 
 pub use costs::{CostSettings, DEFAULT_CURRENCY};
 pub use grid::{tuning_seeds, tuning_thetas};
+pub use headroom::{
+    headroom_variant_name, parse_headroom_variant, shift_stream_variant, HeadroomSettings,
+};
 pub use planner::{CheckedPlanner, TerminalValue};
 pub use schema::*;
 pub use validate::Violation;
@@ -204,6 +208,9 @@ impl Scenario {
                     ),
                 }),
             }
+        }
+        if let Some(headroom) = &file.sizing.headroom {
+            violations.extend(headroom::unknown_containers(&source, headroom, &roster));
         }
         if let Some(planner) = &checked.planner {
             violations.extend(planner::unreachable_min_fill(

@@ -6,9 +6,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::costs::CostSettings;
+use super::headroom::HeadroomSettings;
 use crate::agent_kind::SweepAgent;
 use crate::reward::RewardParams;
-use crate::sim::FillVariant;
+use crate::sim::{ContainerScale, FillVariant};
 
 /// The facility's container data (`roster.toml`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -381,6 +382,11 @@ pub struct VariantSettings {
     /// the shift, e.g. lower during breaks (empty = flat).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub drift_by_hour: Vec<f64>,
+    /// Named containers' drift times a factor: how a headroom search
+    /// (`sizing.headroom.containers`) grows a subset's inflow. Not a key
+    /// of a scenario's own variants.
+    #[serde(skip)]
+    pub mu_scale_of: Option<ContainerScale>,
 }
 
 impl VariantSettings {
@@ -392,6 +398,7 @@ impl VariantSettings {
             mu_cv: self.mu_cv,
             sigma_cv: self.sigma_cv,
             drift_by_hour: self.drift_by_hour.clone(),
+            mu_scale_of: self.mu_scale_of.clone(),
         }
     }
 
@@ -403,6 +410,7 @@ impl VariantSettings {
             mu_cv: 0.0,
             sigma_cv: 0.0,
             drift_by_hour: Vec::new(),
+            mu_scale_of: None,
         }
     }
 }
@@ -764,6 +772,10 @@ pub struct SizingSettings {
     /// The cap of the grown layouts, in containers per press.
     #[serde(default = "default_max_per_press")]
     pub max_per_press: usize,
+    /// The largest inflow each layout holds its targets at (docs/sweep.md,
+    /// "Growth headroom"); absent = not searched.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub headroom: Option<HeadroomSettings>,
 }
 
 impl Default for SizingSettings {
@@ -780,6 +792,7 @@ impl Default for SizingSettings {
             max_episodes: default_max_episodes(),
             grow: false,
             max_per_press: default_max_per_press(),
+            headroom: None,
         }
     }
 }

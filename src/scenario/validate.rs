@@ -8,6 +8,7 @@ use std::fmt;
 
 use super::costs::check_costs;
 use super::grid::{tuning_seeds, tuning_thetas};
+use super::headroom::check_headroom;
 use super::parse_prefix_layout;
 use super::planner::{check_planner, CheckedPlanner};
 use super::schema::{
@@ -627,6 +628,25 @@ fn check_sizing(c: &mut Checker, sizing: &SizingSettings) {
         1,
         limits::MAX_CONTAINERS,
     );
+    if let Some(headroom) = &sizing.headroom {
+        check_headroom(c, headroom);
+    }
+}
+
+/// The most multipliers a headroom search evaluates on one layout: each
+/// evaluation halves one of its two open gaps (docs/sweep.md, "Growth
+/// headroom").
+fn headroom_evaluations(s: &ScenarioFile) -> u64 {
+    s.sizing.headroom.as_ref().map_or(0, |h| {
+        // Settings refused above still give a bounded count here.
+        let spans = ((h.to - h.from) / h.step).round();
+        let count = if spans.is_finite() && spans >= 0.0 {
+            (spans as u64 + 1).min(limits::MAX_HEADROOM_MULTIPLIERS as u64)
+        } else {
+            1
+        };
+        2 * u64::from(count.ilog2() + 1) + 1
+    })
 }
 
 /// The most shifts the scenario's full grid can store: every tuning shift,
@@ -644,7 +664,8 @@ fn sweep_shifts(s: &ScenarioFile) -> u64 {
             let seeds = tuning_seeds(agent, s.evaluation.policy_seeds as u64);
             let shifts = s.evaluation.rollouts.max(s.sweep.race_budget) as u64;
             let tuning = cells.saturating_mul(seeds).saturating_mul(shifts);
-            tuning.saturating_add(2u64.saturating_mul(s.sizing.max_episodes as u64))
+            let evaluations = 2 + headroom_evaluations(s);
+            tuning.saturating_add(evaluations.saturating_mul(s.sizing.max_episodes as u64))
         })
         .fold(0, u64::saturating_add);
     // Growth adds at most a layout per container per press up to the cap.

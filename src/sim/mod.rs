@@ -59,9 +59,39 @@ pub struct FillVariant {
     /// "Fill-rate variants"); empty = 1 throughout, and a run longer than
     /// the list starts it again.
     pub drift_by_hour: Vec<f64>,
+    /// Named containers' drift times a factor, after `mu_scale`.
+    pub mu_scale_of: Option<ContainerScale>,
+}
+
+/// A factor on the drift of the containers named (a copy `NAME#2` of a
+/// layout counts as `NAME`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ContainerScale {
+    pub names: Vec<String>,
+    pub scale: f64,
+}
+
+impl ContainerScale {
+    /// The factor on container `name`'s drift: `scale` if it is named, else 1.
+    pub fn of(&self, name: &str) -> f64 {
+        let roster_name = name.split_once('#').map_or(name, |(base, _)| base);
+        if self.names.iter().any(|n| n == roster_name) {
+            self.scale
+        } else {
+            1.0
+        }
+    }
 }
 
 impl FillVariant {
+    /// Container `name`'s drift multiplier before the per-episode draw.
+    pub fn mu_scale_for(&self, name: &str) -> f64 {
+        match &self.mu_scale_of {
+            None => self.mu_scale,
+            Some(named) => self.mu_scale * named.of(name),
+        }
+    }
+
     /// The drift's multiplier during step `t` of `dt` seconds: that of the
     /// hour the step begins in.
     pub fn drift_scale(&self, t: usize, dt: f64) -> f64 {
@@ -299,7 +329,11 @@ impl Env {
         let dt = config.dt;
         let variant = &config.fill;
         for (i, k) in self.layout.containers.iter().enumerate() {
-            let mu = draw_around(k.mu * variant.mu_scale, variant.mu_cv, &mut self.rng);
+            let mu = draw_around(
+                k.mu * variant.mu_scale_for(&k.name),
+                variant.mu_cv,
+                &mut self.rng,
+            );
             let sigma = draw_around(
                 k.sigma * variant.sigma_scale,
                 variant.sigma_cv,

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::record::GroupKey;
 use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::ppo::Schedule;
-use crate::scenario::Scenario;
+use crate::scenario::{parse_headroom_variant, HeadroomSettings, Scenario};
 
 /// What to sweep; stored with the results, so that a report knows what a
 /// complete store holds.
@@ -29,6 +29,10 @@ pub struct Grid {
     /// (`sizing.grow`); absent when the study keeps to its list.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub growth: Option<Growth>,
+    /// The inflow multipliers a headroom search may try on each group
+    /// (`sizing.headroom`); absent when none is searched.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub headroom: Option<HeadroomSettings>,
 }
 
 /// The layouts past a grid's listed ones (docs/sweep.md, "Growing the
@@ -120,6 +124,7 @@ impl Grid {
             seeds: f.evaluation.policy_seeds as u64,
             training_budget: None,
             growth,
+            headroom: f.sizing.headroom.clone(),
         })
     }
 
@@ -132,6 +137,20 @@ impl Grid {
                 .growth
                 .as_ref()
                 .is_some_and(|g| g.holds(name, containers))
+    }
+
+    /// Whether the grid studies variant `name`: listed, or one of a listed
+    /// variant's headroom multipliers.
+    pub fn holds_variant(&self, name: &str) -> bool {
+        if self.variants.iter().any(|v| v == name) {
+            return true;
+        }
+        match (parse_headroom_variant(name), &self.headroom) {
+            (Some((base, k)), Some(headroom)) => {
+                self.variants.iter().any(|v| v == base) && headroom.multipliers().contains(&k)
+            }
+            _ => false,
+        }
     }
 
     /// Trains the grid's policies with `budget` env steps per seed, if every

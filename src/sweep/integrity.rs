@@ -93,7 +93,7 @@ fn outside_grid(grid: &Grid, looks: &Looks, rounds: &Looks, cell: &CellKey) -> O
             cell.layout, cell.containers
         ));
     }
-    if !grid.variants.contains(&cell.variant) {
+    if !grid.holds_variant(&cell.variant) {
         return Some(format!("variant {}", cell.variant));
     }
     if !grid.agents.contains(&cell.agent) {

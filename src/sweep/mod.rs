@@ -3,6 +3,7 @@
 
 pub mod grid;
 pub mod growth;
+pub mod headroom;
 pub mod integrity;
 pub mod make;
 pub mod plan;

@@ -11,12 +11,16 @@ use serde::Serialize;
 
 use super::grid::Grid;
 use super::growth::{grown_groups, MissingForGrowth};
+use super::headroom::headroom_groups;
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage};
 use crate::decision::{
     race, select, Assessment, Candidate, Looks, Outcome, Race, RaceSettings, Sequential,
 };
 use crate::rng::derive_seed;
-use crate::scenario::{tuning_seeds, tuning_thetas, Scenario, ThetaCriterion};
+use crate::scenario::{
+    parse_headroom_variant, shift_stream_variant, tuning_seeds, tuning_thetas, Scenario,
+    ThetaCriterion,
+};
 
 /// The two sizing answers (docs/sweep.md, "Two answers").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -83,6 +87,10 @@ pub struct RaceRecord {
 /// The cells of the grid's tuning stage for `group`, in canonical order:
 /// every θ and tuning seed on the same shifts.
 pub fn tuning_cells(grid: &Grid, group: &GroupKey) -> Vec<CellKey> {
+    if is_headroom(group) {
+        // Its choice is its base group's.
+        return Vec::new();
+    }
     let seeds = tuning_seeds(group.agent, grid.seeds);
     tuning_thetas(group.agent, &grid.thetas)
         .into_iter()
@@ -209,9 +217,16 @@ fn candidates(scenario: &Scenario, tuning: &[&EpisodeRecord], by_seed: bool) -> 
         .collect()
 }
 
-/// The answers a group is evaluated for: a rule is its own population.
+/// Whether `group` evaluates a base group's choice at another inflow
+/// (docs/sweep.md, "Growth headroom").
+fn is_headroom(group: &GroupKey) -> bool {
+    parse_headroom_variant(&group.variant).is_some()
+}
+
+/// The answers a group is evaluated for: a rule is its own population,
+/// and the headroom of a layout is that of the policy it installs.
 pub fn answers(group: &GroupKey) -> &'static [Answer] {
-    if group.agent.learned().is_some() {
+    if group.agent.learned().is_some() && !is_headroom(group) {
         &Answer::ALL
     } else {
         &Answer::ALL[..1]
@@ -230,7 +245,7 @@ fn batch_cells(
 ) -> Vec<CellKey> {
     let cell = |seed: u64, theta: Option<f64>| group.cell(answer.stage(k), theta, seed);
     match answer {
-        Answer::Deployed if group.agent.uses_override() => vec![
+        Answer::Deployed if group.agent.uses_override() && !is_headroom(group) => vec![
             cell(choice.deployed.seed, choice.deployed.theta),
             group.cell(Stage::WithoutOverride(k), None, choice.deployed.seed),
         ],
@@ -261,8 +276,10 @@ pub fn cell_shifts(scenario: &Scenario, seeds: u64, cell: &CellKey) -> Vec<u64> 
 }
 
 /// The root of a stage's shift stream in a variant: tuning and evaluation
-/// shifts never share a seed.
+/// shifts never share a seed, and every inflow multiplier of a headroom
+/// search meets its base variant's shifts.
 pub fn stage_root_seed(scenario: &Scenario, stage: Stage, variant: &str) -> u64 {
+    let variant = shift_stream_variant(variant);
     let purpose = match stage {
         Stage::Tuning | Stage::Race(_) => "tuning",
         Stage::Deployed(_) | Stage::Population(_) | Stage::WithoutOverride(_) => "evaluation",
@@ -459,9 +476,24 @@ pub fn statuses(
     loop {
         let grown = grown_groups(grid, &statuses, missing);
         if grown.is_empty() {
-            return statuses;
+            break;
         }
         statuses.extend(status_of(grown));
+    }
+    loop {
+        let searched = headroom_groups(grid, &statuses);
+        if searched.is_empty() {
+            return statuses;
+        }
+        let searched: Vec<(GroupKey, GroupStatus)> = searched
+            .into_par_iter()
+            .map(|(group, choice)| {
+                let records = by_group.get(&group).map_or(&[][..], Vec::as_slice);
+                let status = GroupStatus::after(scenario, grid, &group, records, Some(&choice));
+                (group, status)
+            })
+            .collect();
+        statuses.extend(searched);
     }
 }
 

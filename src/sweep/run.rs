@@ -14,6 +14,7 @@ use rayon::prelude::*;
 
 use super::grid::Grid;
 use super::growth::{grown_groups, MissingForGrowth};
+use super::headroom::headroom_groups;
 use super::make::{make_growth_inputs, GrowthInputs};
 use super::plan::{cell_shifts, stage_root_seed, Answer, Choice, GroupStatus};
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage, TraceContainer, TraceRecord};
@@ -28,7 +29,7 @@ use crate::ppo::artifacts::{load_policy_and_meta, policy_dir, SeedFiles, Trainin
 use crate::ppo::convergence::TrainingConvergence;
 use crate::ppo::seeds::SeedStatuses;
 use crate::progress::Bars;
-use crate::scenario::Scenario;
+use crate::scenario::{parse_headroom_variant, Scenario};
 use crate::sim::{Env, EnvConfig};
 
 /// How to run a sweep.
@@ -294,6 +295,10 @@ pub fn run_sweep(
                 pending.extend(new_pending);
             }
         }
+        let (searched, searched_pending) =
+            open_headroom_groups(scenario, grid, &records, &mut statuses);
+        open.extend(searched);
+        pending.extend(searched_pending);
         if pending.is_empty() {
             break;
         }
@@ -346,20 +351,51 @@ fn add_records(records: &mut RecordsByGroup, new: Vec<EpisodeRecord>) {
     }
 }
 
-/// The episode rules of every variant of the grid.
+/// The episode rules of every variant of the grid, and of each at every
+/// inflow multiplier of its headroom search.
 fn variant_configs(
     scenario: &Scenario,
     grid: &Grid,
 ) -> anyhow::Result<BTreeMap<String, Arc<EnvConfig>>> {
-    grid.variants
-        .iter()
-        .map(|v| {
-            Ok((
-                v.clone(),
-                Arc::new(scenario.env_config(&scenario.variant(Some(v))?)),
-            ))
-        })
-        .collect()
+    let mut configs = BTreeMap::new();
+    for name in &grid.variants {
+        let variant = scenario.variant(Some(name))?;
+        for k in grid.headroom.iter().flat_map(|h| h.multipliers()) {
+            let at_k = grid
+                .headroom
+                .as_ref()
+                .expect("multipliers come from the settings")
+                .variant_at(&variant, k);
+            configs.insert(at_k.name.clone(), Arc::new(scenario.env_config(&at_k)));
+        }
+        configs.insert(name.clone(), Arc::new(scenario.env_config(&variant)));
+    }
+    Ok(configs)
+}
+
+/// The headroom groups the searches open after `statuses` (every status
+/// written to it), until none opens: a group whose shifts are all stored
+/// is decided at once and the search moves on. Those with cells to run,
+/// and the cells.
+fn open_headroom_groups(
+    scenario: &Scenario,
+    grid: &Grid,
+    records: &RecordsByGroup,
+    statuses: &mut BTreeMap<GroupKey, GroupStatus>,
+) -> (Vec<OpenGroup>, Vec<CellKey>) {
+    let (mut open, mut pending) = (Vec::new(), Vec::new());
+    loop {
+        let searched: Vec<OpenGroup> = headroom_groups(grid, statuses)
+            .into_iter()
+            .map(|(group, choice)| (group, Some(choice)))
+            .collect();
+        if searched.is_empty() {
+            return (open, pending);
+        }
+        let (still_open, cells) = next_round(scenario, grid, searched, records, statuses);
+        open.extend(still_open);
+        pending.extend(cells);
+    }
 }
 
 /// A group with cells still to run, and its choice once made.
@@ -551,6 +587,7 @@ impl Cells<'_> {
         let runs = evaluation.run(policy.as_ref(), shifts.clone());
         let trace = (trace_layout
             && cell.stage == Stage::Deployed(0)
+            && parse_headroom_variant(&cell.variant).is_none()
             && shifts.first() == Some(&0))
         .then(|| {
             // Shift 0 once more, recording its volumes: the same seed gives

@@ -16,6 +16,7 @@ mod fit;
 mod fit_checks;
 mod growth;
 mod hardening;
+mod headroom;
 mod intervals;
 mod layers;
 mod metrics;

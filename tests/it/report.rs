@@ -66,6 +66,7 @@ fn grid_on(layouts: &[(&str, usize)], variants: &[&str]) -> Grid {
         seeds: SEEDS,
         training_budget: None,
         growth: None,
+        headroom: None,
     }
 }
 
@@ -483,6 +484,7 @@ fn the_published_protocol_picks_the_lowest_cv_and_best_and_median_seeds() {
         seeds: SEEDS,
         training_budget: None,
         growth: None,
+        headroom: None,
     };
     let analysis = Analysis::new(&scenario(), &grid, &episodes, &[], None);
     let variant = &analysis.variants[0];
@@ -1030,6 +1032,7 @@ fn a_partial_sweep_still_makes_a_report() {
         seeds: 1,
         training_budget: None,
         growth: None,
+        headroom: None,
     };
     let results = SweepResults {
         scenario,
