@@ -21,6 +21,13 @@ pub const MAX_VARIANTS: usize = 64;
 /// Hours of a variant's daily inflow profile, `drift_by_hour` [none; 10 in
 /// the example plant].
 pub const MAX_PROFILE_HOURS: usize = 10_000;
+/// Maintenance windows of a variant, `[[variant.maintenance]]` [none; 1 in
+/// `scenarios/two-presses.toml`].
+pub const MAX_MAINTENANCE_WINDOWS: usize = 256;
+/// The least mean time between a press's failures, in hours, of
+/// `[[variant.breakdown]]` `between_failures` [none]: it bounds the
+/// breakdowns drawn per shift (0.01 h = 36 s).
+pub const MIN_MEAN_HOURS_BETWEEN_FAILURES: f64 = 0.01;
 /// Thresholds in `collision.theta_grid` [9].
 pub const MAX_THETAS: usize = 64;
 /// Steps of a shift, `episode.steps` [600]: a trace holds steps × containers.

@@ -54,6 +54,12 @@ pub struct EpisodeMetrics {
     pub invalid_per_container: Vec<usize>,
     /// Decisions an override wrapper changed.
     pub overrides: usize,
+    /// Press-steps a press was down (docs/model.md, "Outages").
+    pub down_press_steps: usize,
+    /// Collision steps that began with a press down.
+    pub down_collisions: usize,
+    /// The shift overflowed in a step with a press down.
+    pub down_overflow: bool,
 }
 
 impl EpisodeMetrics {
@@ -82,6 +88,9 @@ impl EpisodeMetrics {
             valid_per_container: vec![0; containers],
             invalid_per_container: vec![0; containers],
             overrides: 0,
+            down_press_steps: 0,
+            down_collisions: 0,
+            down_overflow: false,
         }
     }
 
@@ -106,6 +115,9 @@ impl EpisodeMetrics {
             *total += busy;
         }
         self.collisions += usize::from(events.collision);
+        let down = events.down_presses();
+        self.down_press_steps += down;
+        self.down_collisions += usize::from(events.collision && down > 0);
         if let Some((i, e)) = events.emptied {
             let k = &layout.containers[i];
             let tolerance = config.reward.tolerance;
@@ -134,6 +146,7 @@ impl EpisodeMetrics {
         }
         if events.overflow.is_some() {
             self.overflow_step = Some(self.steps);
+            self.down_overflow = down > 0;
         }
     }
 
@@ -192,6 +205,9 @@ impl EpisodeMetrics {
             Metric::RewardPerEmpty => ratio(self.request_reward, empties),
             Metric::InvalidRequests => self.invalid_requests as f64,
             Metric::Overrides => self.overrides as f64,
+            Metric::DownHours => step_hours(self.down_press_steps),
+            Metric::DownOverflow => f64::from(u8::from(self.down_overflow)),
+            Metric::DownCollisions => self.down_collisions as f64,
         }
     }
 }
@@ -248,6 +264,12 @@ pub enum Metric {
     RewardPerEmpty,
     InvalidRequests,
     Overrides,
+    /// Press outages (docs/model.md, "Outages"): hours down summed over
+    /// presses, whether the overflow came with a press down, and collision
+    /// steps with a press down.
+    DownHours,
+    DownOverflow,
+    DownCollisions,
 }
 
 /// Everything the store, the reports, `simulate` and `bunkerlab models`
@@ -325,7 +347,7 @@ impl MetricInfo {
 impl Metric {
     /// In declaration order, which is the order of the store's columns and
     /// of the CSV files.
-    pub const ALL: [Metric; 27] = [
+    pub const ALL: [Metric; 30] = [
         Metric::Steps,
         Metric::Idle,
         Metric::BusyHours,
@@ -353,6 +375,9 @@ impl Metric {
         Metric::RewardPerEmpty,
         Metric::InvalidRequests,
         Metric::Overrides,
+        Metric::DownHours,
+        Metric::DownOverflow,
+        Metric::DownCollisions,
     ];
 
     /// The metric's descriptor. The match has no default arm, so a new
@@ -386,6 +411,9 @@ impl Metric {
             Metric::RewardPerEmpty => REWARD_PER_EMPTY,
             Metric::InvalidRequests => INVALID_REQUESTS,
             Metric::Overrides => OVERRIDES,
+            Metric::DownHours => DOWN_HOURS,
+            Metric::DownOverflow => DOWN_OVERFLOW,
+            Metric::DownCollisions => DOWN_COLLISIONS,
         }
     }
 
@@ -691,6 +719,32 @@ const OVERRIDES: MetricInfo = MetricInfo {
     decimals: 1,
     aggregation: Aggregation::Mean,
     direction: Direction::Neutral,
+};
+
+// Downtime is the variant's, not the controller's: neutral.
+const DOWN_HOURS: MetricInfo = MetricInfo {
+    name: "down_hours",
+    label: "press downtime",
+    unit: Unit::Fixed("press-hours per shift"),
+    decimals: 2,
+    aggregation: Aggregation::Mean,
+    direction: Direction::Neutral,
+};
+const DOWN_OVERFLOW: MetricInfo = MetricInfo {
+    name: "down_overflow",
+    label: "overflow rate with a press down",
+    unit: Unit::InWords,
+    decimals: 3,
+    aggregation: Aggregation::Mean,
+    direction: Direction::LowerIsBetter,
+};
+const DOWN_COLLISIONS: MetricInfo = MetricInfo {
+    name: "down_collisions",
+    label: "collision steps with a press down",
+    unit: Unit::InWords,
+    decimals: 1,
+    aggregation: Aggregation::Mean,
+    direction: Direction::LowerIsBetter,
 };
 
 /// Summaries of every metric over a set of episodes.

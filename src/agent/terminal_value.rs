@@ -26,7 +26,7 @@ use statrs::function::erf::erfc;
 
 use super::planner::PlanningObjective;
 use crate::scenario::TerminalValue;
-use crate::sim::Env;
+use crate::sim::{Env, Press};
 
 /// Which terminal value, its weight in a rollout's score, and its discount
 /// per step (the scenario's `planner.terminal_*`).
@@ -91,7 +91,7 @@ pub fn terminal_value(
     scratch.free_in.clear();
     scratch
         .free_in
-        .extend(env.presses().iter().map(|p| p.remaining));
+        .extend(env.presses().iter().map(Press::free_in));
     let steps_left = config.steps.saturating_sub(env.t()) as f64;
     // γ^(s/dt) as one exp per container.
     let log_discount_per_second = settings.discount.ln() / dt;
@@ -156,7 +156,7 @@ mod tests {
     use crate::facility::{ContainerSpec, Layout};
     use crate::reward::RewardPhase;
     use crate::scenario::Scenario;
-    use crate::sim::Press;
+
 
     /// A container of capacity 40 with peaks 20 and 10 filling `mu` per
     /// second (0.6 per 60 s step at 0.01), with noise `sigma`.
@@ -214,6 +214,7 @@ mod tests {
     const FREE: [Press; 1] = [Press {
         remaining: 0.0,
         pressing: None,
+        down: 0.0,
     }];
 
     #[test]

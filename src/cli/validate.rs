@@ -38,6 +38,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "  variant {}: mu ×{} (cv {}), sigma ×{} (cv {}){profile}",
             v.name, v.mu_scale, v.mu_cv, v.sigma_scale, v.sigma_cv
         );
+        if let Some(outages) = v.outages_text() {
+            println!("    outages: {outages}");
+        }
     }
     println!("  theta grid: {:?}", f.collision.theta_grid);
     println!(

@@ -504,6 +504,20 @@ fn interval_note(scenario: &Scenario) -> String {
     )
 }
 
+/// What a variant's press outages are and what each kind of agent knows
+/// of them, from the variant's settings; `None` without outages.
+fn outages_note(scenario: &Scenario, variant: &str) -> Option<String> {
+    let settings = scenario.variant(Some(variant)).ok()?;
+    let outages = settings.outages_text()?;
+    Some(format!(
+        "Press outages in this variant: {outages}. A press that is down takes no request, and \
+         a job it was pressing resumes after the outage (docs/model.md, \"Outages\"). The rule \
+         agents and the override see which presses are down; the planner also knows the \
+         maintenance schedule but not the breakdowns to come; the learned policies were trained \
+         without outages and are evaluated as they are (they see a down press's timer only)."
+    ))
+}
+
 /// What a reader needs of a variant: the deployed policies' table and
 /// every chart; the other tables are in its appendix.
 fn variant_part<'a>(
@@ -518,6 +532,9 @@ fn variant_part<'a>(
         2,
         format!("Variant {}{main_note}", variant.name),
     ));
+    if let Some(note) = outages_note(scenario, &variant.name) {
+        elements.push(Element::Paragraph(note));
+    }
     let interval_note = interval_note(scenario);
 
     section(elements, headings::DEPLOYED, &interval_note);

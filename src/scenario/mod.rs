@@ -2,6 +2,7 @@
 
 mod costs;
 mod grid;
+mod outages;
 mod planner;
 pub mod schema;
 mod validate;
@@ -13,6 +14,7 @@ use sha2::{Digest, Sha256};
 
 pub use costs::{CostSettings, DEFAULT_CURRENCY};
 pub use grid::{tuning_seeds, tuning_thetas};
+pub use outages::{BreakdownSettings, DurationSettings, MaintenanceSettings};
 pub use planner::{CheckedPlanner, TerminalValue};
 pub use schema::*;
 pub use validate::Violation;
@@ -317,6 +319,7 @@ impl Scenario {
             delta: f.collision.delta,
             collision_min_waiting: f.collision.min_waiting,
             fill: variant.fill(),
+            outages: variant.outages(),
         }
     }
 

@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::costs::CostSettings;
+use super::outages::{BreakdownSettings, MaintenanceSettings};
 use crate::agent_kind::SweepAgent;
 use crate::reward::RewardParams;
 use crate::sim::FillVariant;
@@ -381,6 +382,12 @@ pub struct VariantSettings {
     /// the shift, e.g. lower during breaks (empty = flat).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub drift_by_hour: Vec<f64>,
+    /// Scheduled maintenance windows, `[[variant.maintenance]]` (none = none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub maintenance: Vec<MaintenanceSettings>,
+    /// Random breakdowns, `[[variant.breakdown]]` (none = none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub breakdown: Vec<BreakdownSettings>,
 }
 
 impl VariantSettings {
@@ -403,6 +410,8 @@ impl VariantSettings {
             mu_cv: 0.0,
             sigma_cv: 0.0,
             drift_by_hour: Vec::new(),
+            maintenance: Vec::new(),
+            breakdown: Vec::new(),
         }
     }
 }

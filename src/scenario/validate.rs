@@ -8,6 +8,7 @@ use std::fmt;
 
 use super::costs::check_costs;
 use super::grid::{tuning_seeds, tuning_thetas};
+use super::outages::check_outages;
 use super::parse_prefix_layout;
 use super::planner::{check_planner, CheckedPlanner};
 use super::schema::{
@@ -392,6 +393,7 @@ fn check_variants(c: &mut Checker, s: &ScenarioFile) {
         c.non_negative(key("mu_cv"), v.mu_cv);
         c.non_negative(key("sigma_cv"), v.sigma_cv);
         check_drift_by_hour(c, &key("drift_by_hour"), &v.drift_by_hour, &s.episode);
+        check_outages(c, i, v, s);
     }
 }
 

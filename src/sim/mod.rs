@@ -6,6 +6,7 @@
 //! the episode `terminated` (overflow) or was `truncated` (time limit), and
 //! what happened. A step allocates nothing.
 
+mod outages;
 mod vec_env;
 
 use std::sync::Arc;
@@ -18,7 +19,10 @@ use crate::limits::MAX_PRESSES;
 use crate::reward::{RewardParams, RewardPhase};
 use crate::rng::{seeded, SimRng};
 
+pub use outages::{breakdown_seed, Breakdowns, DurationLaw, MaintenanceWindow, Outages};
 pub use vec_env::{FinishedEpisode, VecEnv};
+
+use outages::Schedule;
 
 /// Everything about an episode's rules that is not the layout.
 #[derive(Debug, Clone)]
@@ -34,6 +38,8 @@ pub struct EnvConfig {
     pub delta: f64,
     pub collision_min_waiting: usize,
     pub fill: FillVariant,
+    /// The variant's press outages (docs/model.md, "Outages"); empty = none.
+    pub outages: Outages,
 }
 
 impl EnvConfig {
@@ -87,8 +93,11 @@ pub struct StepEvents {
     pub emptied: Option<(usize, f64)>,
     /// The request was lost: every press busy, or the container was empty.
     pub invalid_request: bool,
-    /// Presses free at the start of the step.
+    /// Presses free (idle and up) at the start of the step.
     pub idle_presses: usize,
+    /// The presses down (in maintenance or broken down) during the step,
+    /// one bit per press index (docs/model.md, "Outages").
+    pub presses_down: u32,
     /// Seconds each press (by index; 0 past the layout's presses) pressed
     /// during the step: a job started in it counts from the step's start,
     /// and no press time runs past the step (docs/model.md, "Metrics"). A
@@ -106,7 +115,20 @@ impl StepEvents {
     pub fn busy_seconds(&self) -> f64 {
         self.press_busy_seconds.iter().sum()
     }
+
+    /// How many presses were down during the step.
+    pub fn down_presses(&self) -> usize {
+        self.presses_down.count_ones() as usize
+    }
+
+    /// Whether press `j` (from 0) was down during the step.
+    pub fn is_down(&self, j: usize) -> bool {
+        self.presses_down >> j & 1 == 1
+    }
 }
+
+// One bit of `StepEvents::presses_down` per press.
+const _: () = assert!(MAX_PRESSES <= 32);
 
 /// The outcome of [`Env::step`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -123,13 +145,15 @@ impl Step {
     }
 }
 
-/// A press: its remaining busy time and the container it works on while
+/// A press: its remaining busy time, the container it works on while
 /// busy (`None` for a container outside the simulated set, as at the start
-/// of a collision-model pair simulation).
+/// of a collision-model pair simulation), and the seconds it stays down
+/// (docs/model.md, "Outages"): a job it holds resumes after the downtime.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Press {
     pub remaining: f64,
     pub pressing: Option<usize>,
+    pub down: f64,
 }
 
 impl Press {
@@ -138,11 +162,24 @@ impl Press {
         Self {
             remaining,
             pressing: pressing.filter(|_| remaining > 0.0),
+            down: 0.0,
         }
     }
 
+    /// Idle and up: it takes a request now.
     pub fn is_free(&self) -> bool {
-        self.remaining <= 0.0
+        self.free_in() <= 0.0
+    }
+
+    /// Whether the press is down (in maintenance or broken down).
+    pub fn is_down(&self) -> bool {
+        self.down > 0.0
+    }
+
+    /// Seconds until the press takes a request: its downtime left, then
+    /// its job's (0 without outages: exactly `remaining`).
+    pub fn free_in(&self) -> f64 {
+        self.down + self.remaining
     }
 
     /// Takes container `i` for `seconds`.
@@ -151,8 +188,18 @@ impl Press {
         self.pressing = Some(i);
     }
 
-    /// One step of `dt` seconds; the seconds of it the press was busy.
+    /// One step of `dt` seconds; the seconds of it the press was busy. A
+    /// press down at the step's start stays down through it and its job
+    /// waits.
     pub fn count_down(&mut self, dt: f64) -> f64 {
+        if self.down > 0.0 {
+            self.down -= dt;
+            // Downtimes are whole steps: a rounding residue is no downtime.
+            if self.down <= 1e-9 * dt {
+                self.down = 0.0;
+            }
+            return 0.0;
+        }
         let busy = self.remaining.clamp(0.0, dt);
         self.remaining = (self.remaining - dt).max(0.0);
         if self.remaining == 0.0 {
@@ -221,11 +268,12 @@ pub fn in_collision(
         && waiting_count(volumes, waiting_levels, presses) >= min_waiting
 }
 
-/// Seconds until the first of `presses` is free (0 when one is).
+/// Seconds until the first of `presses` is free (0 when one is); a down
+/// press's downtime counts.
 pub fn first_free_in(presses: &[Press]) -> f64 {
     presses
         .iter()
-        .map(|p| p.remaining)
+        .map(Press::free_in)
         .fold(f64::INFINITY, f64::min)
 }
 
@@ -234,12 +282,12 @@ pub fn first_free_in(presses: &[Press]) -> f64 {
 /// press).
 pub fn second_free_in(presses: &[Press]) -> f64 {
     let (mut first, mut second) = (f64::INFINITY, f64::INFINITY);
-    for p in presses {
-        if p.remaining < first {
+    for p in presses.iter().map(Press::free_in) {
+        if p < first {
             second = first;
-            first = p.remaining;
-        } else if p.remaining < second {
-            second = p.remaining;
+            first = p;
+        } else if p < second {
+            second = p;
         }
     }
     second
@@ -263,13 +311,26 @@ pub struct Env {
     /// One per press of the layout, in index order: a request goes to the
     /// lowest-index free one.
     presses: Vec<Press>,
+    /// This episode's outages of each press (inactive without outages).
+    schedule: Schedule,
     t: usize,
     rng: SimRng,
 }
 
 impl Env {
+    /// Panics if the variant's outages name a press the layout lacks (the
+    /// scenario checker refuses such a variant for the scenario's layouts).
     pub fn new(layout: Arc<Layout>, config: Arc<EnvConfig>) -> Self {
         let n = layout.len();
+        if let Some(j) = config.outages.highest_press() {
+            assert!(
+                j < layout.presses,
+                "the variant's outages name press {} but layout {} has {} press(es)",
+                j + 1,
+                layout.name,
+                layout.presses
+            );
+        }
         let mut env = Self {
             presses: vec![Press::default(); layout.presses],
             waiting_levels: layout
@@ -284,6 +345,7 @@ impl Env {
             previous_volumes: vec![0.0; n],
             drift_per_step: vec![0.0; n],
             noise_per_step: vec![0.0; n],
+            schedule: Schedule::default(),
             t: 0,
             rng: seeded(0),
         };
@@ -316,6 +378,11 @@ impl Env {
         self.previous_volumes.copy_from_slice(&self.volumes);
         self.presses.fill(Press::default());
         self.t = 0;
+        let rules = (config.dt, config.steps);
+        let presses = self.presses.len();
+        self.schedule
+            .draw(&config.outages, presses, rules, seed, true);
+        start_outages(&mut self.schedule, &mut self.presses, 0, config.dt);
     }
 
     /// Applies `action` (0 = wait, `i` = empty container `i - 1`).
@@ -323,10 +390,13 @@ impl Env {
         debug_assert!(action <= self.layout.len(), "action {action} out of range");
         let config = &*self.config;
         let mut events = StepEvents {
-            idle_presses: self.presses.iter().filter(|p| p.is_free()).count(),
             collision: self.in_collision(),
             ..StepEvents::default()
         };
+        for (j, press) in self.presses.iter().enumerate() {
+            events.idle_presses += usize::from(press.is_free());
+            events.presses_down |= u32::from(press.is_down()) << j;
+        }
         self.previous_volumes.copy_from_slice(&self.volumes);
 
         let mut reward = 0.0;
@@ -359,6 +429,7 @@ impl Env {
             *busy = press.count_down(config.dt);
         }
         self.t += 1;
+        start_outages(&mut self.schedule, &mut self.presses, self.t, config.dt);
 
         events.overflow = first_above(&self.volumes, &self.capacities);
         let terminated = events.overflow.is_some();
@@ -376,7 +447,8 @@ impl Env {
     /// Writes the observation (docs/model.md, "Agents"): volumes / capacity,
     /// each press's timer / the layout's longest press time (sorted
     /// ascending: presses are interchangeable), higher peaks / capacity,
-    /// lower peaks / capacity.
+    /// lower peaks / capacity. A down press's timer is its time until it
+    /// takes a job (downtime, then its job), clipped to 1.
     pub fn observe(&self, out: &mut [f32]) {
         let (n, m) = (self.layout.len(), self.presses.len());
         assert_eq!(out.len(), 3 * n + m, "observation buffer size");
@@ -387,7 +459,11 @@ impl Env {
         }
         let timers = &mut out[n..n + m];
         for (timer, press) in timers.iter_mut().zip(&self.presses) {
-            *timer = (press.remaining / self.layout.max_press_time) as f32;
+            *timer = if press.is_down() {
+                (press.free_in() / self.layout.max_press_time).min(1.0) as f32
+            } else {
+                (press.remaining / self.layout.max_press_time) as f32
+            };
         }
         timers.sort_unstable_by(f32::total_cmp);
     }
@@ -460,9 +536,16 @@ impl Env {
 
     /// A facility for planning from this one's states: the same layout and
     /// rules, but the roster's nominal fill rates (an operator knows those,
-    /// not an episode's draw of a variant) and a generator of its own.
+    /// not an episode's draw of a variant), the maintenance schedule but no
+    /// breakdown to come (a breakdown in progress is in the presses' state)
+    /// and a generator of its own.
     pub fn planning_twin(&self) -> Env {
         let mut twin = self.clone();
+        let config = &self.config;
+        let rules = (config.dt, config.steps);
+        twin.schedule
+            .draw(&config.outages, self.presses.len(), rules, 0, false);
+        twin.schedule.seek(self.t);
         for (i, k) in self.layout.containers.iter().enumerate() {
             (twin.drift_per_step[i], twin.noise_per_step[i]) =
                 per_step(k.mu, k.sigma, self.config.dt);
@@ -486,6 +569,9 @@ impl Env {
         self.presses.copy_from_slice(&from.presses);
         self.t = from.t;
         self.rng = seeded(seed);
+        if self.schedule.active {
+            self.schedule.seek(from.t);
+        }
     }
 
     /// Puts the facility in a given state (tests and constructed cases):
@@ -495,9 +581,31 @@ impl Env {
         self.volumes.copy_from_slice(volumes);
         self.previous_volumes.copy_from_slice(volumes);
         for (press, given) in self.presses.iter_mut().zip(presses) {
-            *press = Press::busy(given.remaining, given.pressing);
+            *press = Press {
+                down: given.down.max(0.0),
+                ..Press::busy(given.remaining, given.pressing)
+            };
         }
     }
+
+    /// This episode's outages of press `j` (from 0) as step ranges
+    /// `[start, end)`: the press is down in each step of one.
+    pub fn outage_steps(&self, j: usize) -> &[(usize, usize)] {
+        self.schedule.ranges(j)
+    }
+}
+
+/// Puts down the presses whose outage starts at step `t` (nothing without
+/// outages).
+#[inline]
+fn start_outages(schedule: &mut Schedule, presses: &mut [Press], t: usize, dt: f64) {
+    if !schedule.active {
+        return;
+    }
+    schedule.start_due(t, |j, steps| {
+        let press = &mut presses[j];
+        press.down = press.down.max(steps as f64 * dt);
+    });
 }
 
 /// The first index where `values` exceeds `limits`. Overflows are rare:

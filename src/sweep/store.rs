@@ -21,7 +21,7 @@ pub const STORE_FILE: &str = "results.sqlite";
 /// Bumped whenever the tables change (8 added each press's busy seconds
 /// and the volume of higher- and lower-peak empties); a store of another
 /// format is refused.
-const STORE_FORMAT: &str = "8";
+const STORE_FORMAT: &str = "9";
 
 /// The store of `dir`.
 pub fn store_path(dir: &Path) -> PathBuf {
