@@ -19,6 +19,7 @@ mod hardening;
 mod intervals;
 mod layers;
 mod metrics;
+mod outages;
 mod planner;
 mod ppo;
 mod presses;

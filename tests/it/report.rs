@@ -172,6 +172,8 @@ fn synthetic_metrics(cell: &CellKey, rng: &mut impl Rng) -> impl Fn(Metric) -> f
         Metric::RewardPerEmpty => reward,
         Metric::InvalidRequests => n,
         Metric::Overrides => overrides,
+        // The synthetic study has no outages.
+        Metric::DownHours | Metric::DownOverflow | Metric::DownCollisions => 0.0,
     }
 }
 
