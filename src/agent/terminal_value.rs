@@ -157,7 +157,6 @@ mod tests {
     use crate::reward::RewardPhase;
     use crate::scenario::Scenario;
 
-
     /// A container of capacity 40 with peaks 20 and 10 filling `mu` per
     /// second (0.6 per 60 s step at 0.01), with noise `sigma`.
     fn container(name: &str, mu: f64, sigma: f64) -> ContainerSpec {

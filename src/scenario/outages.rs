@@ -7,9 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::schema::{LayoutEntry, ScenarioFile, VariantSettings};
 use super::validate::Checker;
 use crate::limits;
-use crate::sim::{
-    hours, Breakdowns, DurationLaw, MaintenanceWindow, Outages, SECONDS_PER_HOUR,
-};
+use crate::sim::{hours, Breakdowns, DurationLaw, MaintenanceWindow, Outages, SECONDS_PER_HOUR};
 
 /// A scheduled maintenance window: press `press` (from 1) is down from
 /// `start_hour` for `duration_hours` of every shift.
@@ -187,7 +185,9 @@ pub(crate) fn check_outages(c: &mut Checker, i: usize, v: &VariantSettings, s: &
             );
         }
         let overlapping = v.maintenance[..k].iter().find(|o| {
-            o.press == w.press && o.start_hour < end && w.start_hour < o.start_hour + o.duration_hours
+            o.press == w.press
+                && o.start_hour < end
+                && w.start_hour < o.start_hour + o.duration_hours
         });
         if let Some(o) = overlapping {
             c.fail(
@@ -219,7 +219,12 @@ pub(crate) fn check_outages(c: &mut Checker, i: usize, v: &VariantSettings, s: &
                 "one [[variant.breakdown]] per press: another entry already covers it (leaving `press` out covers every press)",
             );
         }
-        check_duration(c, &at("between_failures"), &b.between_failures, limits::MIN_MEAN_HOURS_BETWEEN_FAILURES);
+        check_duration(
+            c,
+            &at("between_failures"),
+            &b.between_failures,
+            limits::MIN_MEAN_HOURS_BETWEEN_FAILURES,
+        );
         check_duration(c, &at("repair"), &b.repair, 0.0);
     }
 }

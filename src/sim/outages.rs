@@ -26,7 +26,7 @@ impl DurationLaw {
             DurationLaw::Exponential { mean } => Exp::new(1.0 / mean)
                 .expect("a positive mean gives a valid exponential")
                 .sample(rng),
-            DurationLaw::Lognormal { mean, cv } if cv == 0.0 => mean,
+            DurationLaw::Lognormal { mean, cv: 0.0 } => mean,
             DurationLaw::Lognormal { mean, cv } => {
                 let log_var = (1.0 + cv * cv).ln();
                 LogNormal::new(mean.ln() - 0.5 * log_var, log_var.sqrt())

@@ -64,7 +64,10 @@ fn a_down_press_takes_no_request_and_the_downtime_counts_its_steps() {
         assert_eq!(step.events.is_down(0), down, "step {t}");
         if down {
             down_steps.push(t);
-            assert!(step.events.invalid_request, "step {t}: a request to a down press is lost");
+            assert!(
+                step.events.invalid_request,
+                "step {t}: a request to a down press is lost"
+            );
             assert_eq!(step.events.emptied, None);
             assert_eq!(step.events.idle_presses, 0);
             assert!(env.volumes()[0] > before, "the container keeps filling");
@@ -104,7 +107,7 @@ fn a_maintenance_window_is_honoured_and_the_job_resumes_after_it() {
     let mut busy = Vec::new();
     let mut remaining = Vec::new();
     for _ in 0..9 {
-        let step = env.step(0_usize.max(usize::from(env.t() == 0)));
+        let step = env.step(usize::from(env.t() == 0));
         busy.push(step.events.press_busy_seconds[0]);
         remaining.push(env.presses()[0].remaining);
     }
@@ -161,8 +164,11 @@ fn breakdowns_are_reproducible_and_leave_the_fill_noise_alone() {
         let layout = Layout::new("test".into(), specs).with_presses(2);
         Env::new(Arc::new(layout), Arc::new(config))
     };
-    let (mut plain, mut broken, mut again) =
-        (noisy(Outages::default()), noisy(breakdowns()), noisy(breakdowns()));
+    let (mut plain, mut broken, mut again) = (
+        noisy(Outages::default()),
+        noisy(breakdowns()),
+        noisy(breakdowns()),
+    );
     for seed in [11, 12] {
         plain.reset(seed);
         broken.reset(seed);
@@ -200,7 +206,10 @@ fn the_planning_twin_knows_the_maintenance_but_no_breakdown_to_come() {
     let twin = env.planning_twin();
     assert!(twin.outage_steps(0).is_empty());
     assert_eq!(twin.outage_steps(1), [(120, 150)]);
-    assert!(!env.outage_steps(0).is_empty(), "the real shift breaks down");
+    assert!(
+        !env.outage_steps(0).is_empty(),
+        "the real shift breaks down"
+    );
     // A rollout from the real state at step 130 sees the window's rest.
     let mut real = env.clone();
     while real.t() < 131 {
@@ -231,6 +240,13 @@ fn with_variant(lines: &str) -> String {
 
 fn load(text: &str) -> Result<Scenario, ScenarioError> {
     Scenario::from_texts("bad.toml", text, "roster.toml", EMBEDDED_ROSTER)
+}
+
+fn refusal(text: &str) -> String {
+    match load(text) {
+        Ok(_) => panic!("a bad variant was accepted"),
+        Err(e) => e.to_string(),
+    }
 }
 
 #[test]
@@ -278,7 +294,7 @@ breakdown = [
   { press = 1, between_failures = { distribution = "fixed", hours = 2.0 }, repair = { distribution = "exponential", mean_hours = -1.0 } },
 ]"#,
     );
-    let message = load(&text).err().expect("refused").to_string();
+    let message = refusal(&text);
     let needles = [
         "bad.toml: `variant[3].maintenance[0].press` = 2: must be a press of every layout of the scenario: from 1 to 1",
         "`variant[3].maintenance[1].start_hour` = 11: must be an hour of the shift",
@@ -297,7 +313,7 @@ breakdown = [
     let unknown = with_variant(
         "[[variant.breakdown]]\nbetween_failures = { distribution = \"weibull\", mean_hours = 8.0 }\nrepair = { distribution = \"fixed\", hours = 1.0 }",
     );
-    let message = load(&unknown).err().expect("refused").to_string();
+    let message = refusal(&unknown);
     assert!(message.contains("weibull"), "{message}");
 
     let shipped = Scenario::load(&repo("scenarios/two-presses.toml")).unwrap();
