@@ -69,6 +69,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let facility = scenario.facility(&layout);
     let variant = scenario.variant(args.variant.as_deref())?;
     let mut config = scenario.env_config(&variant);
+    if let Some(j) = config.outages.highest_press() {
+        anyhow::ensure!(
+            j < layout.presses,
+            "variant `{}` takes press {} out of service, but layout {} has {} press(es)",
+            variant.name,
+            j + 1,
+            layout.name,
+            layout.presses
+        );
+    }
     if let Some(max) = args.init_max {
         anyhow::ensure!(
             max.is_finite() && max >= 0.0,

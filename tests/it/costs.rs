@@ -301,17 +301,17 @@ fn the_costs_are_the_stored_shifts_costs(dir: &Path, results: &SweepResults, sum
     );
 }
 
-/// A store of the format before each press's time was kept.
+/// A store of the format before the outage metrics were kept.
 fn an_older_store_is_refused(dir: &Path) {
     std::fs::create_dir_all(dir.join("old")).unwrap();
     std::fs::copy(store_path(&dir.join("study")), store_path(&dir.join("old"))).unwrap();
     let connection = rusqlite::Connection::open(store_path(&dir.join("old"))).unwrap();
     connection
-        .execute("UPDATE meta SET value = '7' WHERE key = 'store_format'", [])
+        .execute("UPDATE meta SET value = '8' WHERE key = 'store_format'", [])
         .unwrap();
     drop(connection);
     refused(
         bunkerlab(dir, &["report", "old"]),
-        "a result store of format 7, made by another version of bunkerlab (this one reads format 8)",
+        "a result store of format 8, made by another version of bunkerlab (this one reads format 9)",
     );
 }
