@@ -3,6 +3,7 @@
 mod costs;
 mod grid;
 mod headroom;
+mod outages;
 mod planner;
 pub mod schema;
 mod validate;
@@ -17,6 +18,7 @@ pub use grid::{tuning_seeds, tuning_thetas};
 pub use headroom::{
     headroom_variant_name, parse_headroom_variant, shift_stream_variant, HeadroomSettings,
 };
+pub use outages::{BreakdownSettings, DurationSettings, MaintenanceSettings};
 pub use planner::{CheckedPlanner, TerminalValue};
 pub use schema::*;
 pub use validate::Violation;
@@ -324,6 +326,7 @@ impl Scenario {
             delta: f.collision.delta,
             collision_min_waiting: f.collision.min_waiting,
             fill: variant.fill(),
+            outages: variant.outages(),
         }
     }
 

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::costs::CostSettings;
 use super::headroom::HeadroomSettings;
+use super::outages::{BreakdownSettings, MaintenanceSettings};
 use crate::agent_kind::SweepAgent;
 use crate::reward::RewardParams;
 use crate::sim::{ContainerScale, FillVariant};
@@ -387,6 +388,12 @@ pub struct VariantSettings {
     /// of a scenario's own variants.
     #[serde(skip)]
     pub mu_scale_of: Option<ContainerScale>,
+    /// Scheduled maintenance windows, `[[variant.maintenance]]` (none = none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub maintenance: Vec<MaintenanceSettings>,
+    /// Random breakdowns, `[[variant.breakdown]]` (none = none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub breakdown: Vec<BreakdownSettings>,
 }
 
 impl VariantSettings {
@@ -411,6 +418,8 @@ impl VariantSettings {
             sigma_cv: 0.0,
             drift_by_hour: Vec::new(),
             mu_scale_of: None,
+            maintenance: Vec::new(),
+            breakdown: Vec::new(),
         }
     }
 }

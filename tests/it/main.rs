@@ -20,6 +20,7 @@ mod headroom;
 mod intervals;
 mod layers;
 mod metrics;
+mod outages;
 mod planner;
 mod ppo;
 mod presses;
