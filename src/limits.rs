@@ -23,6 +23,10 @@ pub const MAX_VARIANTS: usize = 64;
 pub const MAX_PROFILE_HOURS: usize = 10_000;
 /// Thresholds in `collision.theta_grid` [9].
 pub const MAX_THETAS: usize = 64;
+/// Blocks of hours of a θ schedule, `collision.theta_blocks_hours` and
+/// `simulate --theta-by-hour` [5 for the example plant's day]: the tuning
+/// runs every block × θ of the grid per pass.
+pub const MAX_THETA_BLOCKS: usize = 24;
 /// Steps of a shift, `episode.steps` [600]: a trace holds steps × containers.
 pub const MAX_STEPS: usize = 100_000;
 /// Trained seeds per layout and agent, `evaluation.policy_seeds` [15] and `train --seeds`.

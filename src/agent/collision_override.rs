@@ -7,7 +7,7 @@ use std::sync::Arc;
 use super::Policy;
 use crate::collision::features::{write_features, FeatureSet, PairSide, PressTimes, MAX_FEATURES};
 use crate::collision::PairRisk;
-use crate::scenario::RiskScore;
+use crate::scenario::{RiskScore, ThetaBlocks};
 use crate::sim::Env;
 
 /// The override's settings.
@@ -33,12 +33,105 @@ impl OverrideSettings {
     }
 }
 
+/// One override threshold per block of hours of the shift
+/// (docs/theta-by-hour.md): step `t` uses the θ of the block of the hour it
+/// begins in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThetaSchedule {
+    blocks: ThetaBlocks,
+    thetas: Vec<f64>,
+}
+
+impl ThetaSchedule {
+    /// A θ per block, each in (0, 1].
+    pub fn new(blocks: ThetaBlocks, thetas: Vec<f64>) -> anyhow::Result<Self> {
+        anyhow::ensure!(
+            thetas.len() == blocks.len(),
+            "{} θ for {} blocks ({blocks}): one θ per block",
+            thetas.len(),
+            blocks.len()
+        );
+        if let Some(theta) = thetas.iter().find(|t| !(**t > 0.0 && **t <= 1.0)) {
+            anyhow::bail!("θ = {theta}: each block's threshold must lie in (0, 1]");
+        }
+        Ok(Self { blocks, thetas })
+    }
+
+    /// The same θ in every block.
+    pub fn uniform(blocks: ThetaBlocks, theta: f64) -> anyhow::Result<Self> {
+        let thetas = vec![theta; blocks.len()];
+        Self::new(blocks, thetas)
+    }
+
+    /// A schedule written `0-4:0.1,4-6:0.3,6-10:0.2` (hours `a` to `b` at
+    /// θ), whose blocks follow each other from hour 0 to the shift's
+    /// `shift_hours`; the error says what is wrong and what is allowed.
+    pub fn parse(text: &str, shift_hours: usize) -> anyhow::Result<Self> {
+        let mut bounds = vec![];
+        let mut thetas = vec![];
+        for part in text.split(',').map(str::trim) {
+            let parsed = part.split_once(':').and_then(|(span, theta)| {
+                let (from, to) = span.split_once('-')?;
+                let hour = |h: &str| h.trim().parse::<u32>().ok().map(f64::from);
+                Some((hour(from)?, hour(to)?, theta.trim().parse::<f64>().ok()?))
+            });
+            let Some((from, to, theta)) = parsed else {
+                anyhow::bail!(
+                    "`{part}`: write each block as FROM-TO:θ in whole hours, e.g. 0-4:0.1,4-6:0.3,6-10:0.2"
+                );
+            };
+            anyhow::ensure!(
+                bounds.last().map_or(true, |&end| end == from),
+                "`{part}`: each block starts where the one before ends (hour {}), in order",
+                bounds.last().copied().unwrap_or(0.0)
+            );
+            if bounds.is_empty() {
+                bounds.push(from);
+            }
+            bounds.push(to);
+            thetas.push(theta);
+        }
+        let blocks = ThetaBlocks::new(&bounds, shift_hours)
+            .map_err(|allowed| anyhow::anyhow!("`{text}`: the blocks must have {allowed}"))?;
+        Self::new(blocks, thetas)
+    }
+
+    pub fn blocks(&self) -> &ThetaBlocks {
+        &self.blocks
+    }
+
+    pub fn thetas(&self) -> &[f64] {
+        &self.thetas
+    }
+
+    /// The threshold of step `t` of `dt` seconds.
+    pub fn theta_at(&self, t: usize, dt: f64) -> f64 {
+        self.thetas[self.blocks.block_of_step(t, dt)]
+    }
+}
+
+impl std::fmt::Display for ThetaSchedule {
+    /// As `--theta-by-hour` takes it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let parts: Vec<String> = self
+            .blocks
+            .bounds()
+            .windows(2)
+            .zip(&self.thetas)
+            .map(|(w, theta)| format!("{}-{}:{theta}", w[0], w[1]))
+            .collect();
+        write!(f, "{}", parts.join(","))
+    }
+}
+
 /// A policy with a collision-model override.
 #[derive(Clone)]
 pub struct CollisionOverride {
     base: Box<dyn Policy>,
     model: Arc<dyn PairRisk>,
     settings: OverrideSettings,
+    /// θ by hour instead of `settings.theta`.
+    schedule: Option<Arc<ThetaSchedule>>,
     overridden: bool,
 }
 
@@ -52,7 +145,22 @@ impl CollisionOverride {
             base,
             model,
             settings,
+            schedule: None,
             overridden: false,
+        }
+    }
+
+    /// The override with θ by hour from `schedule` instead of one θ.
+    pub fn with_schedule(mut self, schedule: Option<Arc<ThetaSchedule>>) -> Self {
+        self.schedule = schedule;
+        self
+    }
+
+    /// The threshold of the step the facility is at.
+    fn theta(&self, env: &Env) -> f64 {
+        match &self.schedule {
+            None => self.settings.theta,
+            Some(schedule) => schedule.theta_at(env.t(), env.config().dt),
         }
     }
 
@@ -106,7 +214,8 @@ impl Policy for CollisionOverride {
     fn act(&mut self, env: &Env) -> usize {
         self.overridden = false;
         let action = self.base.act(env);
-        if action != 0 || !env.a_press_is_free() || self.settings.theta >= 1.0 {
+        let theta = self.theta(env);
+        if action != 0 || !env.a_press_is_free() || theta >= 1.0 {
             return action;
         }
         let delta = self.settings.delta;
@@ -126,7 +235,7 @@ impl Policy for CollisionOverride {
                 }
             }
         }
-        if best.0 != 0 && best.1 >= self.settings.theta {
+        if best.0 != 0 && best.1 >= theta {
             self.overridden = true;
             return best.0;
         }

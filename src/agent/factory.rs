@@ -5,7 +5,9 @@
 use std::sync::Arc;
 
 use super::PpoPolicy;
-use super::{Baseline, CollisionOverride, McPlanner, OverrideSettings, PlannerConfig, Policy};
+use super::{
+    Baseline, CollisionOverride, McPlanner, OverrideSettings, PlannerConfig, Policy, ThetaSchedule,
+};
 use crate::agent_kind::{BaselineKind, Composition, LearnedAgent, OverrideBase, SweepAgent};
 use crate::collision::PairRisk;
 use crate::scenario::Scenario;
@@ -15,6 +17,19 @@ use crate::scenario::Scenario;
 pub struct Override {
     pub model: Arc<dyn PairRisk>,
     pub settings: OverrideSettings,
+    /// θ by block of hours instead of `settings.theta` (docs/theta-by-hour.md).
+    pub schedule: Option<Arc<ThetaSchedule>>,
+}
+
+impl Override {
+    /// The override with one θ (`settings.theta`) all shift.
+    pub fn constant(model: Arc<dyn PairRisk>, settings: OverrideSettings) -> Self {
+        Self {
+            model,
+            settings,
+            schedule: None,
+        }
+    }
 }
 
 /// What a policy is made of.
@@ -91,11 +106,10 @@ pub fn build(spec: PolicySpec, scenario: &Scenario) -> anyhow::Result<Box<dyn Po
             };
             Box::new(McPlanner::new(build(base, scenario)?, config)?)
         }
-        PolicySpec::Overridden { base, with } => Box::new(CollisionOverride::new(
-            build(*base, scenario)?,
-            with.model,
-            with.settings,
-        )),
+        PolicySpec::Overridden { base, with } => Box::new(
+            CollisionOverride::new(build(*base, scenario)?, with.model, with.settings)
+                .with_schedule(with.schedule),
+        ),
     })
 }
 
@@ -131,10 +145,10 @@ mod tests {
     }
 
     fn always_overriding() -> Override {
-        Override {
-            model: Arc::new(Constant(1.0)),
-            settings: OverrideSettings::new(0.5, 1.0, RiskScore::Max).unwrap(),
-        }
+        Override::constant(
+            Arc::new(Constant(1.0)),
+            OverrideSettings::new(0.5, 1.0, RiskScore::Max).unwrap(),
+        )
     }
 
     fn name(spec: PolicySpec, scenario: &Scenario) -> String {

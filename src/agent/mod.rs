@@ -9,7 +9,7 @@ mod ppo_policy;
 mod terminal_value;
 
 pub use baseline::Baseline;
-pub use collision_override::{pair_features, CollisionOverride, OverrideSettings};
+pub use collision_override::{pair_features, CollisionOverride, OverrideSettings, ThetaSchedule};
 pub use factory::{build, Override, PolicySpec};
 pub use planner::{McPlanner, PlannerConfig, PlanningObjective};
 pub use ppo_policy::PpoPolicy;

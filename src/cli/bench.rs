@@ -207,7 +207,10 @@ fn bench_override(scenario: &Scenario, args: &Args, model: &std::path::Path) -> 
     .context("in --theta")?;
     let model = Arc::new(CollisionModel::load_for(model, &facility)?);
     let unwrapped = agent::build(base.clone(), scenario)?;
-    let wrapped = agent::build(base.overridden(Override { model, settings }), scenario)?;
+    let wrapped = agent::build(
+        base.overridden(Override::constant(model, settings)),
+        scenario,
+    )?;
     let evaluation = Evaluation {
         layout: layout.clone(),
         config,

@@ -4,7 +4,7 @@ use std::sync::Arc;
 use anyhow::Context;
 use serde_json::json;
 
-use crate::agent::{self, Override, OverrideSettings, Policy, PolicySpec};
+use crate::agent::{self, Override, OverrideSettings, Policy, PolicySpec, ThetaSchedule};
 use crate::agent_kind::BaselineKind;
 use crate::collision::CollisionModel;
 use crate::evaluate::Evaluation;
@@ -52,6 +52,16 @@ pub struct Args {
     /// Override threshold θ in [0, 1] (default 0.5); 1 disables the override.
     #[arg(long, requires = "override_model")]
     theta: Option<f64>,
+    /// One θ per block of hours of the shift instead of --theta, written
+    /// FROM-TO:θ in whole hours from 0 to the shift's end, each θ in (0, 1]:
+    /// `0-4:0.1,4-5:0.3,5-10:0.2` (docs/theta-by-hour.md).
+    #[arg(
+        long,
+        value_name = "SCHEDULE",
+        requires = "override_model",
+        conflicts_with = "theta"
+    )]
+    theta_by_hour: Option<String>,
     /// How a candidate's pair risks combine (default: the scenario's).
     #[arg(long, value_enum, requires = "override_model")]
     risk: Option<RiskArg>,
@@ -105,8 +115,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .map_or(scenario.file.collision.risk, RiskArg::into),
         )
         .context("in --theta")?;
+        let schedule = args
+            .theta_by_hour
+            .as_deref()
+            .map(|text| ThetaSchedule::parse(text, scenario.shift_hours()))
+            .transpose()
+            .context("in --theta-by-hour")?;
         let model = Arc::new(CollisionModel::load_for(path, &facility)?);
-        spec = spec.overridden(Override { model, settings });
+        spec = spec.overridden(Override {
+            model,
+            settings,
+            schedule: schedule.map(Arc::new),
+        });
     }
     let policy = agent::build(spec, &scenario)?;
     let seed = args.seed.unwrap_or(scenario.file.seed);
@@ -131,8 +151,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "seed": seed,
             "metrics": EpisodeSummaries::of(&episodes),
         });
+        let mut report = report;
+        if let Some(schedule) = &args.theta_by_hour {
+            report["theta_by_hour"] = json!(schedule);
+        }
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
+        if let Some(schedule) = &args.theta_by_hour {
+            println!("θ by hour: {schedule}");
+        }
         print_table(
             &layout,
             &policy.name(),

@@ -4,6 +4,7 @@ mod costs;
 mod grid;
 mod planner;
 pub mod schema;
+mod theta_blocks;
 mod validate;
 
 use std::fmt;
@@ -15,6 +16,7 @@ pub use costs::{CostSettings, DEFAULT_CURRENCY};
 pub use grid::{tuning_seeds, tuning_thetas};
 pub use planner::{CheckedPlanner, TerminalValue};
 pub use schema::*;
+pub use theta_blocks::{shift_hours, ThetaBlocks};
 pub use validate::Violation;
 
 use crate::facility::{ContainerSpec, FacilityRecord, Layout};
@@ -317,6 +319,29 @@ impl Scenario {
             delta: f.collision.delta,
             collision_min_waiting: f.collision.min_waiting,
             fill: variant.fill(),
+        }
+    }
+
+    /// The whole hours of a shift.
+    pub fn shift_hours(&self) -> usize {
+        shift_hours(self.file.episode.steps, self.file.episode.dt)
+    }
+
+    /// The blocks of a θ schedule under `variant` (docs/theta-by-hour.md):
+    /// `collision.theta_blocks_hours` when given (the checker passed them),
+    /// else grouped from the variant's inflow profile.
+    pub fn theta_blocks(&self, variant: &VariantSettings) -> ThetaBlocks {
+        let collision = &self.file.collision;
+        let hours = self.shift_hours();
+        if collision.theta_blocks_hours.is_empty() {
+            ThetaBlocks::from_profile(
+                &variant.drift_by_hour,
+                collision.theta_block_tolerance,
+                hours,
+            )
+        } else {
+            ThetaBlocks::new(&collision.theta_blocks_hours, hours)
+                .expect("the scenario checker passed collision.theta_blocks_hours")
         }
     }
 

@@ -263,6 +263,14 @@ pub struct CollisionSettings {
     /// How a candidate's pairwise risks combine.
     #[serde(default)]
     pub risk: RiskScore,
+    /// The bounds in hours of a θ schedule's blocks (docs/theta-by-hour.md);
+    /// empty = derived from each variant's `drift_by_hour`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub theta_blocks_hours: Vec<f64>,
+    /// Hours whose inflow multipliers differ by at most this from their
+    /// block's first hour share a block, when the blocks are derived.
+    #[serde(default = "default_theta_block_tolerance")]
+    pub theta_block_tolerance: f64,
     /// The offline pairwise model's data and training settings.
     #[serde(default)]
     pub model: CollisionModelSettings,
@@ -275,6 +283,8 @@ impl Default for CollisionSettings {
             min_waiting: default_min_waiting(),
             theta_grid: default_theta_grid(),
             risk: RiskScore::default(),
+            theta_blocks_hours: Vec::new(),
+            theta_block_tolerance: default_theta_block_tolerance(),
             model: CollisionModelSettings::default(),
         }
     }
@@ -427,6 +437,9 @@ fn default_delta() -> f64 {
 }
 fn default_min_waiting() -> usize {
     1
+}
+fn default_theta_block_tolerance() -> f64 {
+    0.15
 }
 fn default_theta_grid() -> Vec<f64> {
     vec![0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 0.9]

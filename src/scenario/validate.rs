@@ -15,6 +15,7 @@ use super::schema::{
     EvaluationSettings, ExplicitLayout, LayoutEntry, PhaseSettings, PpoSettings, RewardSettings,
     RosterFile, ScenarioFile, SizingSettings,
 };
+use super::theta_blocks::{shift_hours, ThetaBlocks};
 use crate::limits;
 use crate::sim::hours;
 
@@ -203,6 +204,7 @@ pub(crate) fn check_scenario(file: &str, s: &ScenarioFile) -> ScenarioCheck {
     check_episode(&mut c, s);
     check_reward(&mut c, &s.reward);
     check_collision(&mut c, &s.collision);
+    check_theta_blocks(&mut c, s);
     check_ppo(&mut c, &s.ppo);
     check_curriculum(&mut c, &s.curriculum);
     check_sweep(&mut c, s);
@@ -263,6 +265,28 @@ fn check_collision(c: &mut Checker, collision: &CollisionSettings) {
         c.unit_interval(format!("collision.theta_grid[{i}]"), *theta);
     }
     check_collision_model(c, &collision.model);
+}
+
+/// The θ schedule's blocks: explicit bounds covering the shift in whole
+/// hours, or a tolerance to group the inflow profile's hours by.
+fn check_theta_blocks(c: &mut Checker, s: &ScenarioFile) {
+    let collision = &s.collision;
+    c.non_negative(
+        "collision.theta_block_tolerance",
+        collision.theta_block_tolerance,
+    );
+    let bounds = &collision.theta_blocks_hours;
+    if bounds.is_empty() || !(s.episode.dt.is_finite() && s.episode.dt > 0.0) {
+        return;
+    }
+    let hours = shift_hours(s.episode.steps, s.episode.dt);
+    if let Err(allowed) = ThetaBlocks::new(bounds, hours) {
+        c.fail(
+            "collision.theta_blocks_hours",
+            format!("{bounds:?}"),
+            &format!("must list {allowed}"),
+        );
+    }
 }
 
 fn check_collision_model(c: &mut Checker, m: &CollisionModelSettings) {

@@ -615,7 +615,7 @@ fn cell_policy(
                 scenario.file.collision.delta,
                 scenario.file.collision.risk,
             )?;
-            Ok(Override { model, settings })
+            Ok(Override::constant(model, settings))
         },
     )?;
     agent::build(spec, scenario)
