@@ -10,6 +10,7 @@ mod models;
 pub use bench::{steps_per_second, BestAndMedian};
 mod simulate;
 mod sweep;
+mod theta_by_hour;
 mod train;
 mod validate;
 
@@ -47,6 +48,8 @@ enum Command {
     Compare(compare::Args),
     /// Run a policy on one layout and print its metrics.
     Simulate(simulate::Args),
+    /// Tune one override θ per block of hours against the best constant θ and judge both.
+    ThetaByHour(theta_by_hour::Args),
     /// Check a scenario file and print what it defines.
     Validate(validate::Args),
     /// Measure simulator throughput (environment steps per second).
@@ -82,6 +85,7 @@ pub fn main() -> ExitCode {
         Command::Merge(args) => sweep::merge(args),
         Command::Compare(args) => compare::run(args),
         Command::Simulate(args) => simulate::run(args),
+        Command::ThetaByHour(args) => theta_by_hour::run(args),
         Command::Validate(args) => validate::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Train(args) => train::run(args),

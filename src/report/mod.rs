@@ -27,6 +27,7 @@ mod pdf_report;
 mod press_time;
 mod sizing;
 mod tables;
+mod theta_by_hour;
 mod theta_range;
 mod verdict;
 mod wording;
@@ -50,6 +51,7 @@ pub use comparison::{write_comparison, ComparisonSummary, Matching, Study};
 pub use costs::CostRow;
 pub use press_time::PressTime;
 pub use sizing::AgentSizing;
+pub use theta_by_hour::theta_hour_files;
 pub use wording::VerdictWording;
 
 /// What a command prints once the report is written.

@@ -152,9 +152,12 @@ mod tests {
         let blocks = ThetaBlocks::from_profile(&DAILY, 0.15, 10);
         assert_eq!(blocks.bounds(), &[0, 1, 4, 5, 9, 10]);
         assert_eq!(blocks.to_string(), "0-1, 1-4, 4-5, 5-9, 9-10 h");
-        // A wider tolerance joins the start with the morning.
+        // Compared with the block's first hour, not the last: at 0.25 the
+        // start (0.9) takes hour 1 (1.1) but not hour 2 (1.2).
         let wide = ThetaBlocks::from_profile(&DAILY, 0.25, 10);
-        assert_eq!(wide.bounds(), &[0, 4, 5, 9, 10]);
+        assert_eq!(wide.bounds(), &[0, 2, 4, 5, 9, 10]);
+        let wider = ThetaBlocks::from_profile(&DAILY, 0.35, 10);
+        assert_eq!(wider.bounds(), &[0, 4, 5, 10]);
         assert_eq!(ThetaBlocks::from_profile(&[], 0.15, 10).bounds(), &[0, 10]);
     }
 

@@ -9,6 +9,7 @@ pub mod plan;
 pub mod record;
 pub mod run;
 pub mod store;
+pub mod theta_hour;
 
 pub use grid::{Grid, Growth, Shard};
 pub use growth::MissingForGrowth;

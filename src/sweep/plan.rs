@@ -267,7 +267,13 @@ pub fn stage_root_seed(scenario: &Scenario, stage: Stage, variant: &str) -> u64 
         Stage::Tuning | Stage::Race(_) => "tuning",
         Stage::Deployed(_) | Stage::Population(_) | Stage::WithoutOverride(_) => "evaluation",
     };
-    derive_seed(scenario.file.seed, &format!("{purpose}/{variant}"), 0)
+    stream_root(scenario.file.seed, purpose, variant)
+}
+
+/// The root of the shift stream `purpose` of a variant in a study seeded
+/// `seed`: `tuning` and `evaluation` are the sweep's.
+pub fn stream_root(seed: u64, purpose: &str, variant: &str) -> u64 {
+    derive_seed(seed, &format!("{purpose}/{variant}"), 0)
 }
 
 /// The facility seed of shift `index` of a cell's stream.

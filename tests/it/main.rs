@@ -28,3 +28,4 @@ mod simulator;
 mod sizing;
 mod slurm;
 mod sweep;
+mod theta_by_hour;

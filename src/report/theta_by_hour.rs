@@ -1,0 +1,341 @@
+//! The θ-by-hour study's report directory (docs/theta-by-hour.md):
+//! `README.md`, `summary.json`, `differences.csv` (the paired differences)
+//! and `theta-by-hour.svg` (θ by hour, constant and schedule, with the
+//! inflow profile), from the studies alone.
+
+use serde_json::json;
+
+use super::format::{csv_float, metric_value, theta};
+use crate::metrics::Metric;
+use crate::render::chart::{panel_grid, LineSeries, Panel};
+use crate::render::markdown::{table, Align, Rule};
+use crate::scenario::Scenario;
+use crate::sweep::theta_hour::{Reading, ThetaHourStudy, THETA_HOUR_METRICS};
+
+/// The report's files, by name, in writing order.
+pub fn theta_hour_files(
+    studies: &[ThetaHourStudy],
+    scenario: &Scenario,
+    command: &str,
+) -> anyhow::Result<Vec<(&'static str, String)>> {
+    Ok(vec![
+        ("README.md", readme(studies, scenario, command)),
+        ("summary.json", summary(studies, scenario, command)?),
+        ("differences.csv", differences_csv(studies)),
+        ("theta-by-hour.svg", chart(studies)?),
+    ])
+}
+
+fn metric_of(name: &str) -> Metric {
+    THETA_HOUR_METRICS
+        .into_iter()
+        .find(|m| m.name() == name)
+        .expect("a study's figures are of THETA_HOUR_METRICS")
+}
+
+/// `0-1 h: 0.20, 1-4 h: 0.10, …`.
+fn schedule_words(bounds: &[usize], thetas: &[f64]) -> String {
+    bounds
+        .windows(2)
+        .zip(thetas)
+        .map(|(w, t)| format!("{}-{} h: {}", w[0], w[1], theta(*t)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn reading_words(reading: Reading) -> &'static str {
+    match reading {
+        Reading::Better => "better",
+        Reading::Worse => "worse",
+        Reading::Unclear => "holds 0",
+    }
+}
+
+fn readme(studies: &[ThetaHourStudy], scenario: &Scenario, command: &str) -> String {
+    let unit = &scenario.volume_unit;
+    let mut out = format!(
+        "# θ by hour: {}\n\nShould the collision-model override's threshold θ follow the time of day? \
+For each layout the best constant θ of `collision.theta_grid` and a schedule of one θ per block \
+of hours are tuned on the same common tuning shifts by `sweep.theta_star = \"{}\"`, then run on \
+fresh evaluation shifts that both share; the differences are schedule minus constant, paired \
+shift by shift, each with the interval of its figure's kind. How it searches and decides: \
+[docs/theta-by-hour.md](../../docs/theta-by-hour.md).\n\nMade by:\n\n```sh\n{command}\n```\n",
+        scenario.file.name,
+        theta_star_name(scenario),
+    );
+    if let Some(first) = studies.first() {
+        let s = &first.settings;
+        out.push_str(&format!(
+            "\nVariant `{}`, blocks {} (hours; {}). Tuning: {} shifts of the sweep's tuning stream, \
+at most {} passes over the blocks; evaluation: {} shifts of a stream of their own; intervals at \
+{:.2}% each (95% over the six figures, Bonferroni); root seed {}.\n",
+            first.variant,
+            blocks_words(&first.blocks),
+            blocks_source(scenario),
+            s.tuning_shifts,
+            s.passes,
+            s.evaluation_shifts,
+            100.0 * first.level,
+            s.seed,
+        ));
+    }
+    out.push_str("\n## Verdicts\n\n");
+    let rows: Vec<Vec<String>> = studies
+        .iter()
+        .map(|st| {
+            vec![
+                st.layout.clone(),
+                st.agent.to_string(),
+                theta(st.tuning.constant.thetas[0]),
+                schedule_words(&st.blocks, &st.tuning.schedule.thetas),
+                st.verdict.words().to_string(),
+                st.reason.clone(),
+            ]
+        })
+        .collect();
+    let header = [
+        "layout",
+        "agent",
+        "constant θ",
+        "schedule",
+        "verdict",
+        "why",
+    ];
+    out.push_str(&table(&header, &rows, Rule::Plain));
+    out.push_str("\n\n![θ by hour](theta-by-hour.svg)\n");
+    for st in studies {
+        out.push_str(&study_section(st, unit));
+    }
+    out
+}
+
+fn theta_star_name(scenario: &Scenario) -> String {
+    serde_json::to_value(scenario.file.sweep.theta_star)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
+
+fn blocks_words(bounds: &[usize]) -> String {
+    bounds
+        .windows(2)
+        .map(|w| format!("{}-{}", w[0], w[1]))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn blocks_source(scenario: &Scenario) -> String {
+    let collision = &scenario.file.collision;
+    if collision.theta_blocks_hours.is_empty() {
+        format!(
+            "grouped from the variant's drift_by_hour, tolerance {}",
+            collision.theta_block_tolerance
+        )
+    } else {
+        "collision.theta_blocks_hours".to_string()
+    }
+}
+
+/// One layout: the tuning's figures and moves, then the paired figures.
+fn study_section(st: &ThetaHourStudy, unit: &str) -> String {
+    let t = &st.tuning;
+    let mut out = format!("\n## {} ({})\n\n", st.layout, st.agent);
+    out.push_str(&format!(
+        "Tuning on {} shifts: {} schedules scored in {} pass(es); ",
+        st.settings.tuning_shifts, t.scored, t.passes
+    ));
+    if t.steps.is_empty() {
+        out.push_str("no block moved from the constant θ.\n\n");
+    } else {
+        let moves: Vec<String> = t
+            .steps
+            .iter()
+            .map(|s| {
+                format!(
+                    "pass {}, block {}-{} h: {} → {}",
+                    s.pass + 1,
+                    st.blocks[s.block],
+                    st.blocks[s.block + 1],
+                    theta(s.from),
+                    theta(s.theta)
+                )
+            })
+            .collect();
+        out.push_str(&format!("moves: {}.\n\n", moves.join("; ")));
+    }
+    let tuned = |label: &str, f: &crate::sweep::theta_hour::TunedFigures| {
+        vec![
+            label.to_string(),
+            f.misses.to_string(),
+            metric_value(Metric::Volume, f.volume),
+            metric_value(Metric::Collisions, f.mean_collisions),
+        ]
+    };
+    let header = [
+        "on the tuning shifts",
+        "targets missed",
+        &format!("volume ({unit})"),
+        "collision steps",
+    ];
+    let rows = vec![
+        tuned(
+            &format!("constant θ = {}", theta(t.constant.thetas[0])),
+            &t.constant,
+        ),
+        tuned("schedule", &t.schedule),
+    ];
+    out.push_str(&table(&header, &rows, Rule::Plain));
+    out.push_str(&format!(
+        "\n\nOn {} evaluation shifts (schedule − constant, {:.2}% intervals):\n\n",
+        st.settings.evaluation_shifts,
+        100.0 * st.level
+    ));
+    let rows: Vec<Vec<String>> = st
+        .figures
+        .iter()
+        .map(|f| {
+            let metric = metric_of(f.metric);
+            vec![
+                metric.label(unit),
+                metric_value(metric, f.constant),
+                metric_value(metric, f.schedule),
+                format!(
+                    "{} [{}, {}]",
+                    metric_value(metric, f.difference),
+                    metric_value(metric, f.lo),
+                    metric_value(metric, f.hi)
+                ),
+                reading_words(f.reading).to_string(),
+            ]
+        })
+        .collect();
+    let aligns = [
+        Align::Default,
+        Align::Right,
+        Align::Right,
+        Align::Right,
+        Align::Default,
+    ];
+    let header = ["figure", "constant", "schedule", "difference", "reading"];
+    out.push_str(&table(&header, &rows, Rule::Aligned(&aligns)));
+    out.push_str(&format!(
+        "\n\nVerdict: **{}** ({}).\n",
+        st.verdict.words(),
+        st.reason
+    ));
+    out
+}
+
+fn summary(
+    studies: &[ThetaHourStudy],
+    scenario: &Scenario,
+    command: &str,
+) -> anyhow::Result<String> {
+    let value = json!({
+        "scenario": scenario.file.name,
+        "scenario_hash": scenario.hash,
+        "command": command,
+        "theta_star": theta_star_name(scenario),
+        "theta_grid": scenario.file.collision.theta_grid,
+        "blocks_from": blocks_source(scenario),
+        "volume_unit": scenario.volume_unit,
+        "studies": studies,
+    });
+    let mut text = serde_json::to_string_pretty(&value)?;
+    text.push('\n');
+    Ok(text)
+}
+
+fn differences_csv(studies: &[ThetaHourStudy]) -> String {
+    let mut out = String::from(
+        "variant,layout,containers,agent,metric,constant_theta,schedule,constant,with_schedule,difference,ci_lo,ci_hi,level,reading,shifts\n",
+    );
+    for st in studies {
+        let schedule: Vec<String> = st
+            .tuning
+            .schedule
+            .thetas
+            .iter()
+            .map(|t| theta(*t))
+            .collect();
+        for f in &st.figures {
+            out.push_str(&format!(
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                st.variant,
+                st.layout,
+                st.containers,
+                st.agent,
+                f.metric,
+                theta(st.tuning.constant.thetas[0]),
+                schedule.join(" "),
+                csv_float(f.constant),
+                csv_float(f.schedule),
+                csv_float(f.difference),
+                csv_float(f.lo),
+                csv_float(f.hi),
+                csv_float(st.level),
+                serde_json::to_value(f.reading)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_string))
+                    .unwrap_or_default(),
+                st.settings.evaluation_shifts,
+            ));
+        }
+    }
+    out
+}
+
+/// A step line: `values[k]` held from `bounds[k]` to `bounds[k + 1]`.
+fn steps(bounds: &[usize], values: &[f64]) -> Vec<(f64, f64)> {
+    bounds
+        .windows(2)
+        .zip(values)
+        .flat_map(|(w, v)| [(w[0] as f64, *v), (w[1] as f64, *v)])
+        .collect()
+}
+
+/// One panel per study: the constant θ, the schedule and the inflow.
+fn chart(studies: &[ThetaHourStudy]) -> anyhow::Result<String> {
+    let panels: Vec<Panel> = studies
+        .iter()
+        .map(|st| {
+            let hours: Vec<usize> = (0..=st.inflow_by_hour.len()).collect();
+            let constant = st.tuning.constant.thetas[0];
+            Panel {
+                title: format!("{} ({})", st.layout, st.verdict.words()),
+                series: vec![
+                    LineSeries {
+                        name: "constant θ".to_string(),
+                        points: steps(&[0, *st.blocks.last().unwrap_or(&0)], &[constant]),
+                        err: None,
+                    },
+                    LineSeries {
+                        name: "θ schedule".to_string(),
+                        points: steps(&st.blocks, &st.tuning.schedule.thetas),
+                        err: None,
+                    },
+                    LineSeries {
+                        name: "inflow multiplier".to_string(),
+                        points: steps(&hours, &st.inflow_by_hour),
+                        err: None,
+                    },
+                ],
+                reference: vec![],
+                zoom: None,
+            }
+        })
+        .collect();
+    let title = match studies.first() {
+        Some(st) => format!(
+            "θ by hour of the shift, variant {}: tuned on common shifts",
+            st.variant
+        ),
+        None => "θ by hour of the shift".to_string(),
+    };
+    panel_grid(
+        &title,
+        "hour of the shift",
+        &panels,
+        panels.len().clamp(1, 3),
+    )
+}
