@@ -81,7 +81,7 @@ impl ThetaSchedule {
                 );
             };
             anyhow::ensure!(
-                bounds.last().map_or(true, |&end| end == from),
+                bounds.last().is_none_or(|&end| end == from),
                 "`{part}`: each block starts where the one before ends (hour {}), in order",
                 bounds.last().copied().unwrap_or(0.0)
             );

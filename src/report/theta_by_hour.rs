@@ -206,6 +206,9 @@ fn study_section(st: &ThetaHourStudy, unit: &str) -> String {
                     metric_value(metric, f.hi)
                 ),
                 reading_words(f.reading).to_string(),
+                f.target.map_or_else(String::new, |(relation, limit)| {
+                    format!("{relation} {}", metric_value(metric, limit))
+                }),
             ]
         })
         .collect();
@@ -215,8 +218,16 @@ fn study_section(st: &ThetaHourStudy, unit: &str) -> String {
         Align::Right,
         Align::Right,
         Align::Default,
+        Align::Right,
     ];
-    let header = ["figure", "constant", "schedule", "difference", "reading"];
+    let header = [
+        "figure",
+        "constant",
+        "schedule",
+        "difference",
+        "reading",
+        "sizing target",
+    ];
     out.push_str(&table(&header, &rows, Rule::Aligned(&aligns)));
     out.push_str(&format!(
         "\n\nVerdict: **{}** ({}).\n",

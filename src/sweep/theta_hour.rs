@@ -19,7 +19,7 @@ use super::plan::stream_root;
 use crate::agent::{self, Override, OverrideSettings, PolicySpec, PpoPolicy, ThetaSchedule};
 use crate::agent_kind::SweepAgent;
 use crate::collision::PairRisk;
-use crate::decision::{difference, select, Candidate, Figure, Pairing};
+use crate::decision::{difference, select, Candidate, Figure, Pairing, Target};
 use crate::evaluate::Evaluation;
 use crate::facility::Layout;
 use crate::metrics::{Direction, EpisodeMetrics, Metric};
@@ -240,6 +240,8 @@ pub struct PairedFigure {
     pub lo: f64,
     pub hi: f64,
     pub reading: Reading,
+    /// The sizing target on the figure, if any: `≤` or `≥` and its limit.
+    pub target: Option<(&'static str, f64)>,
 }
 
 /// What the study concludes.
@@ -420,6 +422,10 @@ pub fn theta_hour_study(
                 lo: ci.lo,
                 hi: ci.hi,
                 reading: Reading::of(metric, ci.lo, ci.hi),
+                target: Target::ALL
+                    .into_iter()
+                    .find(|t| t.metric() == metric)
+                    .map(|t| (t.relation(), t.limit(&file.sizing))),
             }
         })
         .collect();
@@ -570,6 +576,7 @@ mod tests {
             lo: -1.0,
             hi: 1.0,
             reading,
+            target: None,
         };
         let better = figure("collisions", Reading::Better);
         let worse = figure("volume", Reading::Worse);
