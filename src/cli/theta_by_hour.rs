@@ -137,7 +137,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     overall.finish_and_clear();
     let command = documented_command(&args, &scenario);
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    for (name, text) in theta_hour_files(&studies, &scenario, &command)? {
+    for (name, text) in theta_hour_files(&studies, &scenario, &command, &models)? {
         crate::io::write_atomic(&out.join(name), text.as_bytes())?;
     }
     for st in &studies {

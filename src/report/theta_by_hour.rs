@@ -3,6 +3,8 @@
 //! and `theta-by-hour.svg` (θ by hour, constant and schedule, with the
 //! inflow profile), from the studies alone.
 
+use std::path::Path;
+
 use serde_json::json;
 
 use super::format::{csv_float, metric_value, theta};
@@ -17,9 +19,10 @@ pub fn theta_hour_files(
     studies: &[ThetaHourStudy],
     scenario: &Scenario,
     command: &str,
+    models: &Path,
 ) -> anyhow::Result<Vec<(&'static str, String)>> {
     Ok(vec![
-        ("README.md", readme(studies, scenario, command)),
+        ("README.md", readme(studies, scenario, command, models)),
         ("summary.json", summary(studies, scenario, command)?),
         ("differences.csv", differences_csv(studies)),
         ("theta-by-hour.svg", chart(studies)?),
@@ -51,7 +54,7 @@ fn reading_words(reading: Reading) -> &'static str {
     }
 }
 
-fn readme(studies: &[ThetaHourStudy], scenario: &Scenario, command: &str) -> String {
+fn readme(studies: &[ThetaHourStudy], scenario: &Scenario, command: &str, models: &Path) -> String {
     let unit = &scenario.volume_unit;
     let mut out = format!(
         "# θ by hour: {}\n\nShould the collision-model override's threshold θ follow the time of day? \
@@ -59,9 +62,12 @@ For each layout the best constant θ of `collision.theta_grid` and a schedule of
 of hours are tuned on the same common tuning shifts by `sweep.theta_star = \"{}\"`, then run on \
 fresh evaluation shifts that both share; the differences are schedule minus constant, paired \
 shift by shift, each with the interval of its figure's kind. How it searches and decides: \
-[docs/theta-by-hour.md](../../docs/theta-by-hour.md).\n\nMade by:\n\n```sh\n{command}\n```\n",
+[docs/theta-by-hour.md](../../docs/theta-by-hour.md).\n\nMade by:\n\n```sh\n{command}\n```\n\n\
+The collision models are `{}/cm-<layout>.json`; docs/theta-by-hour.md gives the commands that \
+make the example plant's.\n",
         scenario.file.name,
         theta_star_name(scenario),
+        models.display(),
     );
     if let Some(first) = studies.first() {
         let s = &first.settings;
@@ -343,10 +349,6 @@ fn chart(studies: &[ThetaHourStudy]) -> anyhow::Result<String> {
         ),
         None => "θ by hour of the shift".to_string(),
     };
-    panel_grid(
-        &title,
-        "hour of the shift",
-        &panels,
-        panels.len().clamp(1, 3),
-    )
+    // One panel a row: the hours need the chart's width.
+    panel_grid(&title, "hour of the shift", &panels, 1)
 }
