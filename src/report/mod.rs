@@ -28,6 +28,7 @@ mod pdf_report;
 mod press_time;
 mod sizing;
 mod tables;
+mod theta_by_hour;
 mod theta_range;
 mod verdict;
 mod wording;
@@ -52,6 +53,7 @@ pub use costs::CostRow;
 pub use headroom::{Headroom, HeadroomPoint};
 pub use press_time::PressTime;
 pub use sizing::AgentSizing;
+pub use theta_by_hour::theta_hour_files;
 pub use wording::VerdictWording;
 
 /// What a command prints once the report is written.

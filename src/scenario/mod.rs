@@ -6,6 +6,7 @@ mod headroom;
 mod outages;
 mod planner;
 pub mod schema;
+mod theta_blocks;
 mod validate;
 
 use std::fmt;
@@ -21,6 +22,7 @@ pub use headroom::{
 pub use outages::{BreakdownSettings, DurationSettings, MaintenanceSettings};
 pub use planner::{CheckedPlanner, TerminalValue};
 pub use schema::*;
+pub use theta_blocks::{shift_hours, ThetaBlocks};
 pub use validate::Violation;
 
 use crate::facility::{ContainerSpec, FacilityRecord, Layout};
@@ -327,6 +329,29 @@ impl Scenario {
             collision_min_waiting: f.collision.min_waiting,
             fill: variant.fill(),
             outages: variant.outages(),
+        }
+    }
+
+    /// The whole hours of a shift.
+    pub fn shift_hours(&self) -> usize {
+        shift_hours(self.file.episode.steps, self.file.episode.dt)
+    }
+
+    /// The blocks of a θ schedule under `variant` (docs/theta-by-hour.md):
+    /// `collision.theta_blocks_hours` when given (the checker passed them),
+    /// else grouped from the variant's inflow profile.
+    pub fn theta_blocks(&self, variant: &VariantSettings) -> ThetaBlocks {
+        let collision = &self.file.collision;
+        let hours = self.shift_hours();
+        if collision.theta_blocks_hours.is_empty() {
+            ThetaBlocks::from_profile(
+                &variant.drift_by_hour,
+                collision.theta_block_tolerance,
+                hours,
+            )
+        } else {
+            ThetaBlocks::new(&collision.theta_blocks_hours, hours)
+                .expect("the scenario checker passed collision.theta_blocks_hours")
         }
     }
 
