@@ -449,6 +449,16 @@ fn document<'a>(
                 .into(),
         ),
     ];
+    if let Some(table) = headroom_answers(columns, matching) {
+        elements.push(Element::Heading(2, "Growth headroom side by side".into()));
+        elements.push(table);
+        elements.push(Element::Note(format!(
+            "Each study's bracket of the inflow multiplier its controller to install holds its \
+             targets at (holds – fails), by its own headroom search, on its layouts of the same \
+             {}; n/a where the study did not search it.",
+            matching.axis()
+        )));
+    }
     let base = &columns[0].label;
     elements.push(Element::Heading(2, format!("Differences from {base}")));
     elements.push(Element::Chart(chart));
@@ -524,6 +534,60 @@ fn sizing_answers<'a>(columns: &[Column]) -> Element<'a> {
         })
         .collect();
     Element::Table(Table { header, rows })
+}
+
+/// Every (agent, size) a column searched the headroom of, with each
+/// column's bracket there; `None` when no column searched any.
+fn headroom_answers<'a>(columns: &[Column], matching: Matching) -> Option<Element<'a>> {
+    let bracket = |column: &Column, agent: SweepAgent, size: f64| {
+        column
+            .variant
+            .headroom
+            .iter()
+            .find(|h| {
+                h.agent == agent
+                    && column
+                        .layouts
+                        .iter()
+                        .any(|l| l.name == h.layout && matching.size(l) == size)
+            })
+            .map(|h| h.bracket_text())
+    };
+    let mut rows: Vec<(SweepAgent, f64)> = Vec::new();
+    for column in columns {
+        for shape in &column.layouts {
+            for headroom in column
+                .variant
+                .headroom
+                .iter()
+                .filter(|h| h.layout == shape.name)
+            {
+                let row = (headroom.agent, matching.size(shape));
+                if !rows.contains(&row) {
+                    rows.push(row);
+                }
+            }
+        }
+    }
+    if rows.is_empty() {
+        return None;
+    }
+    rows.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let header = ["agent".to_string(), matching.column_header().to_string()]
+        .into_iter()
+        .chain(columns.iter().map(|c| c.label.clone()))
+        .collect();
+    let rows =
+        rows.iter()
+            .map(|&(agent, size)| {
+                let mut row = vec![agent.to_string(), size_text(size)];
+                row.extend(columns.iter().map(|c| {
+                    bracket(c, agent, size).unwrap_or_else(|| format::MISSING.to_string())
+                }));
+                row
+            })
+            .collect();
+    Some(Element::Table(Table { header, rows }))
 }
 
 /// One row per difference of `metric`, with a study column when more than

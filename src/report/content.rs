@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 
 use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::decision::{Looks, Target, Verdict};
+use crate::metrics::Metric;
 use crate::ppo::convergence::LEVELLED_OFF_SHARE;
 use crate::report::analysis::{Analysis, VariantAnalysis};
 use crate::report::beside::{self, Beside};
@@ -540,6 +541,43 @@ fn outages_note(scenario: &Scenario, variant: &str) -> Option<String> {
     ))
 }
 
+/// A variant's press outages and what they cost, when it has any.
+fn outages_part(elements: &mut Vec<Element>, scenario: &Scenario, variant: &VariantAnalysis) {
+    let Some(note) = outages_note(scenario, &variant.name) else {
+        return;
+    };
+    elements.push(Element::Paragraph(note));
+    if let Some(table) = tables::evaluated(
+        variant,
+        Answer::Deployed,
+        &[
+            Metric::DownHours,
+            Metric::DownOverflow,
+            Metric::DownCollisions,
+        ],
+    ) {
+        elements.push(Element::Table(table));
+    }
+}
+
+/// The growth headroom's table and capacity chart, when it was searched.
+fn headroom_part<'a>(
+    elements: &mut Vec<Element<'a>>,
+    scenario: &Scenario,
+    variant: &VariantAnalysis,
+    charts: &'a VariantCharts,
+) {
+    if let Some(table) = headroom::table(&variant.headroom) {
+        section(
+            elements,
+            headings::HEADROOM,
+            &headroom_note(scenario, variant),
+        );
+        elements.push(Element::Table(table));
+        elements.extend(charts.headroom.iter().map(Element::Chart));
+    }
+}
+
 /// What a reader needs of a variant: the deployed policies' table and
 /// every chart; the other tables are in its appendix.
 fn variant_part<'a>(
@@ -554,9 +592,7 @@ fn variant_part<'a>(
         2,
         format!("Variant {}{main_note}", variant.name),
     ));
-    if let Some(note) = outages_note(scenario, &variant.name) {
-        elements.push(Element::Paragraph(note));
-    }
+    outages_part(elements, scenario, variant);
     let interval_note = interval_note(scenario);
 
     section(elements, headings::DEPLOYED, &interval_note);
@@ -575,15 +611,7 @@ fn variant_part<'a>(
         );
     }
 
-    if let Some(table) = headroom::table(&variant.headroom) {
-        section(
-            elements,
-            headings::HEADROOM,
-            &headroom_note(scenario, variant),
-        );
-        elements.push(Element::Table(table));
-        elements.extend(charts.headroom.iter().map(Element::Chart));
-    }
+    headroom_part(elements, scenario, variant, charts);
 
     section(
         elements,

@@ -61,6 +61,20 @@ struct HeadroomEntry<'a> {
     headroom: &'a Headroom,
 }
 
+/// Every variant's headroom, per agent and layout.
+fn headroom_entries(analysis: &Analysis) -> Vec<HeadroomEntry<'_>> {
+    analysis
+        .variants
+        .iter()
+        .flat_map(|v| {
+            v.headroom.iter().map(|headroom| HeadroomEntry {
+                variant: &v.name,
+                headroom,
+            })
+        })
+        .collect()
+}
+
 #[derive(Serialize)]
 struct EffectSummary<'a> {
     variant: &'a str,
@@ -460,16 +474,7 @@ pub(crate) fn summary(
         sizing,
         override_effects,
         costs: costs_summary(file.costs.as_ref(), analysis),
-        headroom: analysis
-            .variants
-            .iter()
-            .flat_map(|v| {
-                v.headroom.iter().map(|headroom| HeadroomEntry {
-                    variant: &v.name,
-                    headroom,
-                })
-            })
-            .collect(),
+        headroom: headroom_entries(analysis),
         beside,
         summary,
     };

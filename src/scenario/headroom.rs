@@ -24,6 +24,11 @@ pub struct HeadroomSettings {
     /// The spacing of the multipliers; 1 is one of them.
     #[serde(default = "default_step")]
     pub step: f64,
+    /// Evaluation shifts after which a verdict at a multiplier is "too
+    /// close to call"; absent = `sizing.max_episodes`, and never more. The
+    /// looks are the sizing's up to it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_episodes: Option<usize>,
     /// The roster containers whose drift k scales; empty = every one.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub containers: Vec<String>,
@@ -88,8 +93,16 @@ pub fn shift_stream_variant(name: &str) -> &str {
     parse_headroom_variant(name).map_or(name, |(base, _)| base)
 }
 
-pub(super) fn check_headroom(c: &mut Checker, headroom: &HeadroomSettings) {
+pub(super) fn check_headroom(c: &mut Checker, headroom: &HeadroomSettings, first_look: usize) {
     let key = |k: &str| format!("sizing.headroom.{k}");
+    if let Some(cap) = headroom.max_episodes {
+        c.within(
+            key("max_episodes"),
+            cap,
+            first_look.max(10),
+            limits::MAX_SIZING_EPISODES,
+        );
+    }
     c.positive(key("from"), headroom.from);
     c.positive(key("step"), headroom.step);
     if !(headroom.from.is_finite() && headroom.from <= 1.0) {

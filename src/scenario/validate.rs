@@ -655,14 +655,14 @@ fn check_sizing(c: &mut Checker, sizing: &SizingSettings) {
         limits::MAX_CONTAINERS,
     );
     if let Some(headroom) = &sizing.headroom {
-        check_headroom(c, headroom);
+        check_headroom(c, headroom, sizing.first_look);
     }
 }
 
-/// The most multipliers a headroom search evaluates on one layout: each
+/// The most shifts a headroom search evaluates on one layout: each
 /// evaluation halves one of its two open gaps (docs/sweep.md, "Growth
-/// headroom").
-fn headroom_evaluations(s: &ScenarioFile) -> u64 {
+/// headroom"), and each stops at the headroom's cap.
+fn headroom_shifts(s: &ScenarioFile) -> u64 {
     s.sizing.headroom.as_ref().map_or(0, |h| {
         // Settings refused above still give a bounded count here.
         let spans = ((h.to - h.from) / h.step).round();
@@ -671,7 +671,9 @@ fn headroom_evaluations(s: &ScenarioFile) -> u64 {
         } else {
             1
         };
-        2 * u64::from(count.ilog2() + 1) + 1
+        let evaluations = 2 * u64::from(count.ilog2() + 1) + 1;
+        let cap = h.max_episodes.unwrap_or(s.sizing.max_episodes) as u64;
+        evaluations.saturating_mul(cap)
     })
 }
 
@@ -690,8 +692,10 @@ fn sweep_shifts(s: &ScenarioFile) -> u64 {
             let seeds = tuning_seeds(agent, s.evaluation.policy_seeds as u64);
             let shifts = s.evaluation.rollouts.max(s.sweep.race_budget) as u64;
             let tuning = cells.saturating_mul(seeds).saturating_mul(shifts);
-            let evaluations = 2 + headroom_evaluations(s);
-            tuning.saturating_add(evaluations.saturating_mul(s.sizing.max_episodes as u64))
+            let sizing = 2u64.saturating_mul(s.sizing.max_episodes as u64);
+            tuning
+                .saturating_add(sizing)
+                .saturating_add(headroom_shifts(s))
         })
         .fold(0, u64::saturating_add);
     // Growth adds at most a layout per container per press up to the cap.

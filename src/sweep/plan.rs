@@ -264,7 +264,7 @@ fn batch_cells(
 /// the override) the shifts between looks `k − 1` and `k`; population
 /// batch `k`, seed `s`, those of them with index ≡ `s` (mod `seeds`).
 pub fn cell_shifts(scenario: &Scenario, seeds: u64, cell: &CellKey) -> Vec<u64> {
-    let looks = Looks::new(&scenario.file.sizing);
+    let looks = looks_of(scenario, &cell.variant);
     match cell.stage {
         Stage::Tuning => range(&race_rounds(scenario), 0).collect(),
         Stage::Race(r) => range(&race_rounds(scenario), r).collect(),
@@ -272,6 +272,22 @@ pub fn cell_shifts(scenario: &Scenario, seeds: u64, cell: &CellKey) -> Vec<u64> 
         Stage::Population(k) => range(&looks, k)
             .filter(|j| j % seeds.max(1) == cell.seed)
             .collect(),
+    }
+}
+
+/// The looks of an evaluation in `variant`: the sizing's, or up to
+/// `sizing.headroom.max_episodes` (never past the sizing's cap) at a
+/// headroom multiplier (docs/sweep.md, "Growth headroom").
+pub fn looks_of(scenario: &Scenario, variant: &str) -> Looks {
+    let sizing = &scenario.file.sizing;
+    match (&sizing.headroom, parse_headroom_variant(variant)) {
+        (Some(headroom), Some(_)) => Looks::doubling(
+            sizing.first_look,
+            headroom
+                .max_episodes
+                .map_or(sizing.max_episodes, |cap| cap.min(sizing.max_episodes)),
+        ),
+        _ => Looks::new(sizing),
     }
 }
 
@@ -327,7 +343,7 @@ fn assess(
     look: usize,
 ) -> Assessment {
     let file = &scenario.file;
-    let looks = Looks::new(&file.sizing);
+    let looks = looks_of(scenario, &group.variant);
     let stream = format!(
         "sizing/{}/{}/{}/{}",
         group.variant,
@@ -405,7 +421,7 @@ impl GroupStatus {
                 }
             }
         };
-        let looks = Looks::new(&scenario.file.sizing);
+        let looks = looks_of(scenario, &group.variant);
         let answers: Vec<(Answer, Sequential)> = answers(group)
             .iter()
             .map(|&answer| {

@@ -6,6 +6,7 @@ use std::process::{Command, Output};
 use std::sync::Arc;
 
 use bunkerlab::facility::{ContainerSpec, Layout};
+use bunkerlab::metrics::{Metric, ShiftMetrics};
 use bunkerlab::scenario::Scenario;
 use bunkerlab::sim::{Env, EnvConfig};
 
@@ -227,5 +228,28 @@ pub fn fixed_cases(cases: u32) -> proptest::test_runner::Config {
         failure_persistence: None,
         rng_seed,
         ..default
+    }
+}
+
+/// A shift of a synthetic agent that meets every sizing target but
+/// overflow comfortably, for the sequential rules' tests.
+pub struct SyntheticShift {
+    pub overflow: bool,
+    pub collisions: f64,
+}
+
+impl ShiftMetrics for SyntheticShift {
+    fn metric(&self, metric: Metric) -> f64 {
+        match metric {
+            Metric::Overflow => f64::from(u8::from(self.overflow)),
+            Metric::Collisions => self.collisions,
+            Metric::Empties => 60.0,
+            Metric::SafetyViolations => 0.0,
+            Metric::Volume => 1200.0,
+            Metric::Deviation => 120.0,
+            Metric::PressHours => 6.0,
+            Metric::HitsHi => 30.0,
+            _ => f64::NAN,
+        }
     }
 }

@@ -204,11 +204,14 @@ fn the_costs_are_the_stored_shifts_costs(dir: &Path, results: &SweepResults, sum
         "8b1p" => 132.0,
         other => panic!("layout {other}"),
     };
-    // Every term of the cost is at work in some shift.
+    // Every term of the cost is at work in some shift (of today's inflow:
+    // the headroom search's shifts are costed nowhere).
     let deployed: Vec<&EpisodeRecord> = results
         .episodes
         .iter()
-        .filter(|r| Answer::of(r.cell.stage) == Some(Answer::Deployed))
+        .filter(|r| {
+            Answer::of(r.cell.stage) == Some(Answer::Deployed) && r.cell.variant == "nominal"
+        })
         .collect();
     let some = |metric: fn(&EpisodeRecord) -> f64| deployed.iter().any(|r| metric(r) > 0.0);
     assert!(some(|r| r.metric(Metric::VolumeLo)) && some(|r| r.metric(Metric::QueueHours)));

@@ -165,7 +165,8 @@ fn the_range_grows_to_the_cap_and_stops_where_policies_are_missing_until_they_ar
         "Recommended: the rule-based controller (greedy-high) with one press serves at least 4 \
          containers of this plant's mix within every target. The trained PPO-CL controller \
          serves at least 2 (ppo-cl; lower bound: no trained policies for 3b1p). Beyond 4 with \
-         greedy-high: not studied past the cap of 4 containers per press (sizing.max_per_press)."
+         greedy-high: not studied past the cap of 4 containers per press (sizing.max_per_press). \
+         On 4b1p it meets every target with 100% more material, the most tried (growth headroom)."
     );
     let summary_at = report.find("## Summary").unwrap();
     assert!(

@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 
 use bunkerlab::decision::{sequential, Assessment, Looks, Sequential, Verdict};
-use bunkerlab::metrics::{Metric, ShiftMetrics};
+use bunkerlab::metrics::Metric;
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::scenario::{parse_headroom_variant, HeadroomSettings, SizingSettings};
 use bunkerlab::sim::{ContainerScale, Env};
@@ -17,29 +17,8 @@ use rand::Rng;
 
 use crate::common::{
     bunkerlab_in as bunkerlab, container, env_with, ok, paper_config, refused, rule_study_edits,
-    scenario_dir,
+    scenario_dir, SyntheticShift,
 };
-
-/// A shift of a synthetic agent that meets every target but overflow.
-struct Shift {
-    overflow: bool,
-}
-
-impl ShiftMetrics for Shift {
-    fn metric(&self, metric: Metric) -> f64 {
-        match metric {
-            Metric::Overflow => f64::from(u8::from(self.overflow)),
-            Metric::Collisions => 60.0,
-            Metric::Empties => 60.0,
-            Metric::SafetyViolations => 0.0,
-            Metric::Volume => 1200.0,
-            Metric::Deviation => 120.0,
-            Metric::PressHours => 6.0,
-            Metric::HitsHi => 30.0,
-            _ => f64::NAN,
-        }
-    }
-}
 
 /// The synthetic agent's overflow rate at inflow multiplier `k`: 2% today,
 /// growing with the cube of k, so its limit (5%) is at 2.5^(1/3) ≈ 1.357.
@@ -52,9 +31,12 @@ fn overflow_rate(k: f64) -> f64 {
 fn verdict_at(k: f64, draws: &[f64], targets: &SizingSettings, agent: u64) -> Verdict {
     let looks = Looks::new(targets);
     let rate = overflow_rate(k);
-    let shifts: Vec<Shift> = draws
+    let shifts: Vec<SyntheticShift> = draws
         .iter()
-        .map(|&u| Shift { overflow: u < rate })
+        .map(|&u| SyntheticShift {
+            overflow: u < rate,
+            collisions: 60.0,
+        })
         .collect();
     let mut seen = 0;
     loop {
@@ -145,13 +127,17 @@ fn a_headroom_variant_scales_the_named_containers_drift_alone() {
     assert!((volumes[1] - 0.02 * 1.5 * dt).abs() < 1e-12, "{volumes:?}");
 }
 
+/// paper.toml's headroom table, which the tests replace.
+const HEADROOM: &str = "[sizing.headroom]\nfrom = 0.5\nto = 2.0\nstep = 0.1\n\
+                        max_episodes = 300   # a k still open after 300 shifts is too close to call\n";
+
 /// The quick rule study on 7b1p with one look of 80 shifts (enough for a
 /// shift-free of overflows to pass) and a coarse headroom search.
 fn study() -> tempfile::TempDir {
     let mut edits = rule_study_edits(r#""7b1p""#, 80);
     edits.push((
-        "max_per_press = 30\n",
-        "max_per_press = 30\n\n[sizing.headroom]\nfrom = 0.5\nto = 2.5\nstep = 0.25\n".into(),
+        HEADROOM,
+        "[sizing.headroom]\nfrom = 0.5\nto = 2.5\nstep = 0.25\n".into(),
     ));
     let edits: Vec<(&str, &str)> = edits.iter().map(|(k, v)| (*k, v.as_str())).collect();
     scenario_dir(&edits)
@@ -253,8 +239,8 @@ fn a_sweep_searches_the_headroom_on_common_shifts_resumes_it_and_reports_it() {
 #[test]
 fn headroom_settings_out_of_range_are_refused_naming_the_key() {
     let dir = scenario_dir(&[(
-        "max_per_press = 30\n",
-        "max_per_press = 30\n\n[sizing.headroom]\nfrom = 1.2\nto = 20.0\nstep = 0.07\n\
+        HEADROOM,
+        "[sizing.headroom]\nfrom = 1.2\nto = 20.0\nstep = 0.07\n\
          containers = [\"C1-20\", \"no-such-container\"]\n",
     )]);
     let out = bunkerlab(dir.path(), &["validate", "s.toml"]);
@@ -270,17 +256,14 @@ fn headroom_settings_out_of_range_are_refused_naming_the_key() {
         );
     }
     let steps = scenario_dir(&[(
-        "max_per_press = 30\n",
-        "max_per_press = 30\n\n[sizing.headroom]\nfrom = 0.5\nto = 2.0\nstep = 0.07\n",
+        HEADROOM,
+        "[sizing.headroom]\nfrom = 0.5\nto = 2.0\nstep = 0.07\n",
     )]);
     refused(
         bunkerlab(steps.path(), &["validate", "s.toml"]),
         "`sizing.headroom.step` = 0.07: must divide both 1 - from and to - from",
     );
-    let unknown = scenario_dir(&[(
-        "max_per_press = 30\n",
-        "max_per_press = 30\n\n[sizing.headroom]\nlargest = 2.0\n",
-    )]);
+    let unknown = scenario_dir(&[(HEADROOM, "[sizing.headroom]\nlargest = 2.0\n")]);
     refused(
         bunkerlab(unknown.path(), &["validate", "s.toml"]),
         "largest",

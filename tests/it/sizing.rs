@@ -3,32 +3,11 @@
 //! the limit stays undecided at the cap, never a pass.
 
 use bunkerlab::decision::{sequential, Assessment, Looks, Sequential, Target, Verdict};
-use bunkerlab::metrics::{Metric, ShiftMetrics};
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::scenario::SizingSettings;
 use rand::Rng;
 
-/// A shift of an agent that meets every target but overflow comfortably.
-struct Shift {
-    overflow: bool,
-    collisions: f64,
-}
-
-impl ShiftMetrics for Shift {
-    fn metric(&self, metric: Metric) -> f64 {
-        match metric {
-            Metric::Overflow => f64::from(u8::from(self.overflow)),
-            Metric::Collisions => self.collisions,
-            Metric::Empties => 60.0,
-            Metric::SafetyViolations => 0.0,
-            Metric::Volume => 1200.0,
-            Metric::Deviation => 120.0,
-            Metric::PressHours => 6.0,
-            Metric::HitsHi => 30.0,
-            _ => f64::NAN,
-        }
-    }
-}
+use crate::common::SyntheticShift as Shift;
 
 /// Runs the rule as the sweep does: batch by batch until it stops.
 fn evaluate(rate: f64, agent: u64, targets: &SizingSettings) -> Assessment {
