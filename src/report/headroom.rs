@@ -53,12 +53,13 @@ pub struct Headroom {
 }
 
 impl Headroom {
-    /// E.g. `×1.25–×1.30`, `at least ×2.00`, `below ×0.50`: where the
-    /// limit lies.
+    /// E.g. `×1.25 (+25%)–×1.30 (+30%)`, `at least ×2.00 (+100%)`,
+    /// `below ×1.10 (+10%)`: where the limit lies.
     pub fn bracket_text(&self) -> String {
         match (self.holds, self.fails) {
             (Some(holds), Some(fails)) => format!("{}–{}", times(holds), times(fails)),
             (Some(holds), None) => format!("at least {}", times(holds)),
+            (None, Some(1.0)) => "none: fails at today's inflow".to_string(),
             (None, Some(fails)) => format!("below {}", times(fails)),
             (None, None) => "none decided".to_string(),
         }
@@ -286,7 +287,9 @@ pub(crate) fn capacity_chart(
         .enumerate()
         .map(|(index, &agent)| {
             let offset = (index as f64 - (agents.len() as f64 - 1.0) / 2.0) * spread;
-            let (points, err): (Vec<(f64, f64)>, Vec<(f64, f64)>) = rows
+            /// Points and their error bars, as (x, y) and (lo, hi).
+            type Bars = (Vec<(f64, f64)>, Vec<(f64, f64)>);
+            let (points, err): Bars = rows
                 .iter()
                 .filter(|r| r.agent == agent)
                 .filter_map(|r| {

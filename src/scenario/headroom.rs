@@ -14,8 +14,10 @@ use crate::sim::ContainerScale;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HeadroomSettings {
-    /// The smallest multiplier tried (below 1: how far a failing layout
-    /// is from holding).
+    /// The smallest multiplier tried: 1 (today's inflow) by default. Below
+    /// 1 the controllers that act on the roster's rates (the override's
+    /// model, the planner) empty too early and can fail the bale targets
+    /// with less material (docs/sweep.md, "Growth headroom").
     #[serde(default = "default_from")]
     pub from: f64,
     /// The largest multiplier tried.
@@ -35,7 +37,7 @@ pub struct HeadroomSettings {
 }
 
 fn default_from() -> f64 {
-    0.5
+    1.0
 }
 fn default_to() -> f64 {
     2.0

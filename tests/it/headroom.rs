@@ -61,7 +61,7 @@ fn a_search_over_k_on_a_synthetic_agent_with_a_known_limit_brackets_it() {
     let targets = SizingSettings::default();
     let settings: HeadroomSettings = toml::from_str("").unwrap();
     let multipliers = settings.multipliers();
-    assert_eq!((multipliers[0], *multipliers.last().unwrap()), (0.5, 2.0));
+    assert_eq!((multipliers[0], *multipliers.last().unwrap()), (1.0, 2.0));
     let limit = 2.5_f64.powf(1.0 / 3.0);
     let start = multipliers.iter().position(|&k| k == 1.0).unwrap();
     // A sequential test errs with a small probability: one of these
@@ -128,7 +128,7 @@ fn a_headroom_variant_scales_the_named_containers_drift_alone() {
 }
 
 /// paper.toml's headroom table, which the tests replace.
-const HEADROOM: &str = "[sizing.headroom]\nfrom = 0.5\nto = 2.0\nstep = 0.1\n\
+const HEADROOM: &str = "[sizing.headroom]\nfrom = 1.0\nto = 2.0\nstep = 0.1\n\
                         max_episodes = 300   # a k still open after 300 shifts is too close to call\n";
 
 /// The quick rule study on 7b1p with one look of 80 shifts (enough for a
