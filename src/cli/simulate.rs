@@ -12,7 +12,7 @@ use crate::facility::{FacilityRecord, Layout};
 use crate::limits;
 use crate::metrics::{summarize_all, EpisodeMetrics, EpisodeSummaries};
 use crate::ppo::artifacts::load_policy;
-use crate::scenario::RiskScore;
+use crate::scenario::{variant_at_inflow, RiskScore};
 use crate::sim::{Env, Step};
 
 #[derive(clap::Args)]
@@ -46,6 +46,10 @@ pub struct Args {
     /// Fill-rate variant of the scenario (default: its first).
     #[arg(long)]
     variant: Option<String>,
+    /// Every container's fill drift times K, on top of the variant's: a
+    /// multiplier of the growth headroom (docs/sweep.md, "Growth headroom").
+    #[arg(long, value_name = "K")]
+    inflow: Option<f64>,
     /// Wrap the policy in the collision-model override with this model file.
     #[arg(long = "override", value_name = "MODEL.json")]
     override_model: Option<PathBuf>,
@@ -77,7 +81,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = super::load_scenario(args.scenario.as_ref())?;
     let layout = Arc::new(scenario.layout(&args.layout)?);
     let facility = scenario.facility(&layout);
-    let variant = scenario.variant(args.variant.as_deref())?;
+    let mut variant = scenario.variant(args.variant.as_deref())?;
+    if let Some(k) = args.inflow {
+        anyhow::ensure!(
+            k.is_finite() && k > 0.0 && k <= limits::MAX_HEADROOM,
+            "--inflow {k}: must be a multiplier > 0 and at most {}",
+            limits::MAX_HEADROOM
+        );
+        variant = variant_at_inflow(&variant, k, &[]);
+    }
     let mut config = scenario.env_config(&variant);
     if let Some(j) = config.outages.highest_press() {
         anyhow::ensure!(

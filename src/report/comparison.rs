@@ -52,6 +52,13 @@ const SHOWN: [Metric; 11] = [
     Metric::InvalidRequests,
 ];
 
+/// The figures of a press that is down, shown when a study has outages.
+const OUTAGE_METRICS: [Metric; 3] = [
+    Metric::DownHours,
+    Metric::DownOverflow,
+    Metric::DownCollisions,
+];
+
 /// What `compare` prints once it has written its files.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ComparisonSummary {
@@ -472,7 +479,13 @@ fn document<'a>(
         matching.shared(),
         CONFIDENCE_LEVEL * 100.0
     )));
-    for metric in SHOWN {
+    // The outage figures only where a study takes presses out: elsewhere
+    // they are 0 on both sides.
+    let outages = differences
+        .iter()
+        .any(|d| d.metric == Metric::DownHours && d.figures.iter().any(|f| f.0 > 0.0));
+    let outage_metrics = outages.then_some(OUTAGE_METRICS).into_iter().flatten();
+    for metric in SHOWN.into_iter().chain(outage_metrics) {
         if let Some(table) = difference_table(columns, differences, metric, matching) {
             elements.push(Element::Heading(
                 3,

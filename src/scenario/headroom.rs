@@ -59,18 +59,25 @@ impl HeadroomSettings {
     /// `base` with every named container's drift (every container's, when
     /// none is named) times `k`, named as [`headroom_variant_name`] says.
     pub fn variant_at(&self, base: &VariantSettings, k: f64) -> VariantSettings {
-        let mut variant = base.clone();
-        variant.name = headroom_variant_name(&base.name, k);
-        if self.containers.is_empty() {
-            variant.mu_scale *= k;
-        } else {
-            variant.mu_scale_of = Some(ContainerScale {
-                names: self.containers.clone(),
-                scale: k,
-            });
-        }
-        variant
+        variant_at_inflow(base, k, &self.containers)
     }
+}
+
+/// `base` with the drift of the `containers` named (of every container,
+/// when none is) times `k`, named as [`headroom_variant_name`] says: a
+/// headroom search's variant, and `simulate --inflow`'s.
+pub fn variant_at_inflow(base: &VariantSettings, k: f64, containers: &[String]) -> VariantSettings {
+    let mut variant = base.clone();
+    variant.name = headroom_variant_name(&base.name, k);
+    if containers.is_empty() {
+        variant.mu_scale *= k;
+    } else {
+        variant.mu_scale_of = Some(ContainerScale {
+            names: containers.to_vec(),
+            scale: k,
+        });
+    }
+    variant
 }
 
 /// What a variant at inflow multiplier `k` of `base` is called in a

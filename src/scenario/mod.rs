@@ -17,7 +17,8 @@ use sha2::{Digest, Sha256};
 pub use costs::{CostSettings, DEFAULT_CURRENCY};
 pub use grid::{tuning_seeds, tuning_thetas};
 pub use headroom::{
-    headroom_variant_name, parse_headroom_variant, shift_stream_variant, HeadroomSettings,
+    headroom_variant_name, parse_headroom_variant, shift_stream_variant, variant_at_inflow,
+    HeadroomSettings,
 };
 pub use outages::{BreakdownSettings, DurationSettings, MaintenanceSettings};
 pub use planner::{CheckedPlanner, TerminalValue};

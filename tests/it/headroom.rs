@@ -269,3 +269,55 @@ fn headroom_settings_out_of_range_are_refused_naming_the_key() {
         "largest",
     );
 }
+
+#[test]
+fn simulate_at_an_inflow_multiplier_is_the_variant_of_that_drift() {
+    let dir = scenario_dir(&[]);
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "simulate",
+            "--scenario",
+            "s.toml",
+            "--layout",
+            "7b1p",
+            "--policy",
+            "greedy-dual",
+            "--episodes",
+            "30",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let out = bunkerlab(dir.path(), &args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let scaled = run(&["--inflow", "1.2"]);
+    let variant = run(&["--variant", "mu-x1.2"]);
+    let today = run(&[]);
+    assert_eq!(scaled["variant"], "nominal@x1.2");
+    assert_eq!(
+        scaled["metrics"], variant["metrics"],
+        "×1.2 is mu-x1.2's drift"
+    );
+    let mean = |v: &serde_json::Value, m: &str| v["metrics"][m]["mean"].as_f64().unwrap();
+    assert!(mean(&scaled, "volume") > mean(&today, "volume"));
+    refused(
+        bunkerlab(
+            dir.path(),
+            &[
+                "simulate",
+                "--layout",
+                "7b1p",
+                "--policy",
+                "greedy-dual",
+                "--inflow",
+                "0",
+            ],
+        ),
+        "--inflow 0: must be a multiplier > 0",
+    );
+}
