@@ -8,12 +8,12 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::agent_kind::SweepAgent;
-use crate::decision::{Assessment, Sequential, Target, Verdict};
+use crate::decision::{Assessment, Target, Verdict};
 use crate::render::chart::{self, LineSeries};
 use crate::report::charts::Chart;
 use crate::report::tables::Table;
-use crate::scenario::{headroom_variant_name, Scenario};
-use crate::sweep::headroom::{search, verdicts};
+use crate::scenario::Scenario;
+use crate::sweep::headroom::{group_at, search, verdicts};
 use crate::sweep::{Answer, Grid, GroupKey, GroupStatus};
 
 /// One multiplier a search tried on a layout, and what its evaluation found.
@@ -117,17 +117,6 @@ fn targets_text(targets: &[Target]) -> String {
         .join(", ")
 }
 
-/// The deployed answer's assessment of a group, once decided.
-fn deployed(status: Option<&GroupStatus>) -> Option<&Assessment> {
-    let Some(GroupStatus::Evaluating { answers, .. }) = status else {
-        return None;
-    };
-    answers.iter().find_map(|(answer, state)| match state {
-        Sequential::Done(assessment) if *answer == Answer::Deployed => Some(assessment),
-        _ => None,
-    })
-}
-
 fn point(multiplier: f64, assessment: &Assessment) -> HeadroomPoint {
     let deciding = match assessment.verdict {
         Verdict::Pass => Vec::new(),
@@ -169,12 +158,8 @@ pub(crate) fn variant_headroom(
                 .keys()
                 .filter_map(|&i| {
                     let k = multipliers[i];
-                    let group = GroupKey {
-                        variant: headroom_variant_name(&base.variant, k),
-                        ..base.clone()
-                    };
-                    let key = if k == 1.0 { base } else { &group };
-                    deployed(statuses.get(key)).map(|a| point(k, a))
+                    let status = statuses.get(&group_at(base, k))?;
+                    status.decided(Answer::Deployed).map(|a| point(k, a))
                 })
                 .collect();
             Some(Headroom {

@@ -50,10 +50,17 @@ impl HeadroomSettings {
     /// The multipliers, ascending: `from`, `from + step`, … up to `to`,
     /// each rounded to a millionth so that 1 is exactly 1.
     pub fn multipliers(&self) -> Vec<f64> {
-        let count = ((self.to - self.from) / self.step).round() as usize;
-        (0..=count)
+        (0..self.count().unwrap_or(0))
             .map(|i| ((self.from + i as f64 * self.step) * 1e6).round() / 1e6)
             .collect()
+    }
+
+    /// How many multipliers the settings hold; `None` for settings the
+    /// checker refuses without a count (a zero step, `to` below `from`,
+    /// a value not finite).
+    pub fn count(&self) -> Option<usize> {
+        let spans = ((self.to - self.from) / self.step).round();
+        (spans.is_finite() && spans >= 0.0).then(|| spans as usize + 1)
     }
 
     /// `base` with every named container's drift (every container's, when
@@ -145,13 +152,13 @@ pub(super) fn check_headroom(c: &mut Checker, headroom: &HeadroomSettings, first
             "must divide both 1 - from and to - from (1 and `to` are multipliers tried)",
         );
     }
-    let count = (headroom.to - headroom.from) / headroom.step + 1.0;
-    if count > limits::MAX_HEADROOM_MULTIPLIERS as f64 {
+    let count = headroom.count().unwrap_or(usize::MAX);
+    if count > limits::MAX_HEADROOM_MULTIPLIERS {
         c.fail(
             key("step"),
             headroom.step,
             &format!(
-                "gives {count:.0} multipliers from `from` to `to`: at most {} (a larger step)",
+                "gives {count} multipliers from `from` to `to`: at most {} (a larger step)",
                 limits::MAX_HEADROOM_MULTIPLIERS
             ),
         );

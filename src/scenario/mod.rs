@@ -386,6 +386,17 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
         .collect()
 }
 
+impl LayoutEntry {
+    /// Its containers and presses as written, before any check; `None` for
+    /// a prefix that does not parse.
+    pub(crate) fn shape(&self) -> Option<(usize, usize)> {
+        match self {
+            LayoutEntry::Prefix(text) => parse_prefix_layout(text),
+            LayoutEntry::Explicit(named) => Some((named.containers.len(), named.presses)),
+        }
+    }
+}
+
 /// `"12b1p"` → (12, 1), `"24b2p"` → (24, 2).
 pub(crate) fn parse_prefix_layout(text: &str) -> Option<(usize, usize)> {
     let (containers, presses) = text.strip_suffix('p')?.split_once('b')?;

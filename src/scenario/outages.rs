@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::schema::{LayoutEntry, ScenarioFile, VariantSettings};
+use super::schema::{ScenarioFile, VariantSettings};
 use super::validate::Checker;
 use crate::limits;
 use crate::sim::{hours, Breakdowns, DurationLaw, MaintenanceWindow, Outages, SECONDS_PER_HOUR};
@@ -139,10 +139,7 @@ impl VariantSettings {
 fn fewest_presses(s: &ScenarioFile) -> Option<usize> {
     s.layouts
         .iter()
-        .filter_map(|entry| match entry {
-            LayoutEntry::Prefix(text) => super::parse_prefix_layout(text).map(|(_, m)| m),
-            LayoutEntry::Explicit(named) => Some(named.presses),
-        })
+        .filter_map(|entry| entry.shape().map(|(_, presses)| presses))
         .min()
 }
 

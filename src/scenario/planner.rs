@@ -76,17 +76,15 @@ pub(super) fn check_planner(c: &mut Checker, p: &PlannerSettings) -> Option<Chec
         limits::MAX_PLANNER_ROLLOUTS,
     );
     c.within("planner.horizon", p.horizon, 1, limits::MAX_PLANNER_HORIZON);
-    let base = BaselineKind::from_name(&p.base);
-    if base.is_none() {
-        c.fail(
-            "planner.base",
-            format!("\"{}\"", p.base),
-            &format!(
-                "must be a rule-based agent: {}",
-                BaselineKind::ALL.map(BaselineKind::name).join(", ")
-            ),
-        );
-    }
+    let base = c.name_among(
+        "planner.base",
+        &p.base,
+        BaselineKind::from_name(&p.base),
+        &format!(
+            "must be a rule-based agent: {}",
+            BaselineKind::ALL.map(BaselineKind::name).join(", ")
+        ),
+    );
     c.non_negative("planner.min_fill", p.min_fill);
     let reward_phase = RewardPhase::from_number(p.reward_phase);
     if reward_phase.is_none() {
@@ -99,17 +97,15 @@ pub(super) fn check_planner(c: &mut Checker, p: &PlannerSettings) -> Option<Chec
     c.non_negative("planner.overflow_penalty", p.overflow_penalty);
     c.non_negative("planner.safety_penalty", p.safety_penalty);
     c.non_negative("planner.collision_penalty", p.collision_penalty);
-    let terminal_value = TerminalValue::from_name(&p.terminal_value);
-    if terminal_value.is_none() {
-        c.fail(
-            "planner.terminal_value",
-            format!("\"{}\"", p.terminal_value),
-            &format!(
-                "must be one of {}",
-                TerminalValue::ALL.map(TerminalValue::name).join(", ")
-            ),
-        );
-    }
+    let terminal_value = c.name_among(
+        "planner.terminal_value",
+        &p.terminal_value,
+        TerminalValue::from_name(&p.terminal_value),
+        &format!(
+            "must be one of {}",
+            TerminalValue::ALL.map(TerminalValue::name).join(", ")
+        ),
+    );
     c.non_negative("planner.terminal_weight", p.terminal_weight);
     if !(p.terminal_discount > 0.0 && p.terminal_discount <= 1.0) {
         c.fail(

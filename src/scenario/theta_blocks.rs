@@ -7,7 +7,7 @@
 use std::fmt;
 
 use crate::limits;
-use crate::sim::{hours, SECONDS_PER_HOUR};
+use crate::sim::{hour_of_step, hours};
 
 /// Consecutive blocks of whole hours covering a shift: block `k` holds the
 /// hours `bounds[k] ..< bounds[k + 1]`. A step belongs to the block of the
@@ -125,7 +125,7 @@ impl ThetaBlocks {
 
     /// The block of step `t` of `dt` seconds: that of the hour it begins in.
     pub fn block_of_step(&self, t: usize, dt: f64) -> usize {
-        self.block_of_hour((t as f64 * dt / SECONDS_PER_HOUR) as usize)
+        self.block_of_hour(hour_of_step(t, dt))
     }
 }
 

@@ -10,7 +10,6 @@ use super::costs::check_costs;
 use super::grid::{tuning_seeds, tuning_thetas};
 use super::headroom::check_headroom;
 use super::outages::check_outages;
-use super::parse_prefix_layout;
 use super::planner::{check_planner, CheckedPlanner};
 use super::schema::{
     CollisionModelSettings, CollisionSettings, CurriculumSettings, EpisodeSettings,
@@ -85,6 +84,21 @@ impl<'a> Checker<'a> {
         if !(0.0..=1.0).contains(&value) {
             self.fail(key, value, "must lie in [0, 1]");
         }
+    }
+
+    /// What `name` parsed to, or a violation quoting it when it parsed to
+    /// nothing, saying what is `allowed`.
+    pub(crate) fn name_among<T>(
+        &mut self,
+        key: &str,
+        name: &str,
+        parsed: Option<T>,
+        allowed: &str,
+    ) -> Option<T> {
+        if parsed.is_none() {
+            self.fail(key, format!("{name:?}"), allowed);
+        }
+        parsed
     }
 
     /// A count within `min ..= max` (see [`crate::limits`]).
@@ -665,12 +679,7 @@ fn check_sizing(c: &mut Checker, sizing: &SizingSettings) {
 fn headroom_shifts(s: &ScenarioFile) -> u64 {
     s.sizing.headroom.as_ref().map_or(0, |h| {
         // Settings refused above still give a bounded count here.
-        let spans = ((h.to - h.from) / h.step).round();
-        let count = if spans.is_finite() && spans >= 0.0 {
-            (spans as u64 + 1).min(limits::MAX_HEADROOM_MULTIPLIERS as u64)
-        } else {
-            1
-        };
+        let count = h.count().unwrap_or(1).min(limits::MAX_HEADROOM_MULTIPLIERS) as u64;
         let evaluations = 2 * u64::from(count.ilog2() + 1) + 1;
         let cap = h.max_episodes.unwrap_or(s.sizing.max_episodes) as u64;
         evaluations.saturating_mul(cap)
@@ -702,10 +711,7 @@ fn sweep_shifts(s: &ScenarioFile) -> u64 {
     let largest_per_press = s
         .layouts
         .iter()
-        .map(|entry| match entry {
-            LayoutEntry::Prefix(text) => parse_prefix_layout(text).map_or(0, |(n, m)| n / m.max(1)),
-            LayoutEntry::Explicit(named) => named.containers.len() / named.presses.max(1),
-        })
+        .map(|entry| entry.shape().map_or(0, |(n, m)| n / m.max(1)))
         .max()
         .unwrap_or(0);
     let grown = if s.sizing.grow {

@@ -104,12 +104,17 @@ impl FillVariant {
         if self.drift_by_hour.is_empty() {
             return 1.0;
         }
-        let hour = (t as f64 * dt / SECONDS_PER_HOUR) as usize;
-        self.drift_by_hour[hour % self.drift_by_hour.len()]
+        self.drift_by_hour[hour_of_step(t, dt) % self.drift_by_hour.len()]
     }
 }
 
 pub const SECONDS_PER_HOUR: f64 = 3600.0;
+
+/// The hour of the shift (from 0) that step `t` of `dt` seconds begins
+/// in: what the hour's inflow and the override's θ by hour follow.
+pub fn hour_of_step(t: usize, dt: f64) -> usize {
+    (t as f64 * dt / SECONDS_PER_HOUR) as usize
+}
 
 /// The hours `steps` steps of `step_seconds` each last.
 pub fn hours(steps: f64, step_seconds: f64) -> f64 {

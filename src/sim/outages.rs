@@ -2,7 +2,7 @@
 //! and random breakdowns, turned at each reset into the episode's outages
 //! of every press on the step grid.
 
-use rand_distr::{Distribution, Exp, LogNormal};
+use rand_distr::{Distribution, Exp};
 
 use crate::rng::{derive_seed, seeded, SimRng};
 
@@ -26,13 +26,7 @@ impl DurationLaw {
             DurationLaw::Exponential { mean } => Exp::new(1.0 / mean)
                 .expect("a positive mean gives a valid exponential")
                 .sample(rng),
-            DurationLaw::Lognormal { mean, cv: 0.0 } => mean,
-            DurationLaw::Lognormal { mean, cv } => {
-                let log_var = (1.0 + cv * cv).ln();
-                LogNormal::new(mean.ln() - 0.5 * log_var, log_var.sqrt())
-                    .expect("a positive mean and a finite cv give a valid lognormal")
-                    .sample(rng)
-            }
+            DurationLaw::Lognormal { mean, cv } => super::draw_around(mean, cv, rng),
         }
     }
 }

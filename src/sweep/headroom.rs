@@ -13,7 +13,7 @@ use serde::Serialize;
 use super::grid::Grid;
 use super::plan::{Answer, Choice, GroupStatus};
 use super::record::GroupKey;
-use crate::decision::{Sequential, Verdict};
+use crate::decision::Verdict;
 use crate::scenario::{headroom_variant_name, parse_headroom_variant};
 
 /// Where a search over the multipliers `0..len` (indices, ascending k)
@@ -78,24 +78,16 @@ pub fn search(verdicts: &BTreeMap<usize, Verdict>, len: usize) -> Search {
     }
 }
 
-/// The headroom groups of a base group: its layout and agent under the
-/// variant at multiplier `k`.
-fn group_at(base: &GroupKey, k: f64) -> GroupKey {
+/// The headroom group of a base group at multiplier `k`: its layout and
+/// agent under the variant at `k`; the base group itself at `k` = 1.
+pub fn group_at(base: &GroupKey, k: f64) -> GroupKey {
+    if k == 1.0 {
+        return base.clone();
+    }
     GroupKey {
         variant: headroom_variant_name(&base.variant, k),
         ..base.clone()
     }
-}
-
-/// The deployed answer's verdict of a group, once decided.
-fn deployed_verdict(status: &GroupStatus) -> Option<Verdict> {
-    let GroupStatus::Evaluating { answers, .. } = status else {
-        return None;
-    };
-    answers.iter().find_map(|(answer, state)| match state {
-        Sequential::Done(assessment) if *answer == Answer::Deployed => Some(assessment.verdict),
-        _ => None,
-    })
 }
 
 /// One base group's search as `statuses` stand: the verdict at each
@@ -109,13 +101,14 @@ pub fn verdicts(
 ) -> Option<(BTreeMap<usize, Verdict>, bool)> {
     let multipliers = grid.headroom.as_ref()?.multipliers();
     let start = multipliers.iter().position(|&k| k == 1.0)?;
-    let mut decided = BTreeMap::from([(start, deployed_verdict(statuses.get(base)?)?)]);
+    let verdict_of = |status: &GroupStatus| status.decided(Answer::Deployed).map(|a| a.verdict);
+    let mut decided = BTreeMap::from([(start, verdict_of(statuses.get(base)?)?)]);
     let mut running = false;
     for (i, &k) in multipliers.iter().enumerate() {
         if i == start {
             continue;
         }
-        match statuses.get(&group_at(base, k)).map(deployed_verdict) {
+        match statuses.get(&group_at(base, k)).map(verdict_of) {
             Some(Some(verdict)) => {
                 decided.insert(i, verdict);
             }

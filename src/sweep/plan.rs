@@ -450,6 +450,17 @@ impl GroupStatus {
         }
     }
 
+    /// The assessment that decided `answer`, once it is decided.
+    pub fn decided(&self, answer: Answer) -> Option<&Assessment> {
+        let GroupStatus::Evaluating { answers, .. } = self else {
+            return None;
+        };
+        answers.iter().find_map(|(a, state)| match state {
+            Sequential::Done(assessment) if *a == answer => Some(assessment),
+            _ => None,
+        })
+    }
+
     /// What the tuning shifts chose, once they have.
     pub fn choice(&self) -> Option<&Choice> {
         match self {
@@ -483,39 +494,35 @@ pub fn statuses(
             .or_default()
             .push(record);
     }
-    let status_of = |groups: Vec<GroupKey>| -> Vec<(GroupKey, GroupStatus)> {
+    // Each group with the choice it inherits, if any (a headroom group's
+    // is its base group's).
+    let status_of = |groups: Vec<(GroupKey, Option<Choice>)>| -> Vec<(GroupKey, GroupStatus)> {
         groups
             .into_par_iter()
-            .map(|group| {
+            .map(|(group, chosen)| {
                 let records = by_group.get(&group).map_or(&[][..], Vec::as_slice);
-                let status = GroupStatus::new(scenario, grid, &group, records);
+                let status = GroupStatus::after(scenario, grid, &group, records, chosen.as_ref());
                 (group, status)
             })
             .collect()
     };
+    let fresh = |groups: Vec<GroupKey>| groups.into_iter().map(|g| (g, None)).collect();
     let mut statuses: BTreeMap<GroupKey, GroupStatus> =
-        status_of(grid.groups()).into_iter().collect();
+        status_of(fresh(grid.groups())).into_iter().collect();
     loop {
         let grown = grown_groups(grid, &statuses, missing);
         if grown.is_empty() {
             break;
         }
-        statuses.extend(status_of(grown));
+        statuses.extend(status_of(fresh(grown)));
     }
     loop {
         let searched = headroom_groups(grid, &statuses);
         if searched.is_empty() {
             return statuses;
         }
-        let searched: Vec<(GroupKey, GroupStatus)> = searched
-            .into_par_iter()
-            .map(|(group, choice)| {
-                let records = by_group.get(&group).map_or(&[][..], Vec::as_slice);
-                let status = GroupStatus::after(scenario, grid, &group, records, Some(&choice));
-                (group, status)
-            })
-            .collect();
-        statuses.extend(searched);
+        let searched = searched.into_iter().map(|(g, c)| (g, Some(c))).collect();
+        statuses.extend(status_of(searched));
     }
 }
 

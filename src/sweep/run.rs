@@ -360,12 +360,13 @@ fn variant_configs(
     let mut configs = BTreeMap::new();
     for name in &grid.variants {
         let variant = scenario.variant(Some(name))?;
-        for k in grid.headroom.iter().flat_map(|h| h.multipliers()) {
-            let at_k = grid
-                .headroom
-                .as_ref()
-                .expect("multipliers come from the settings")
-                .variant_at(&variant, k);
+        let searched = grid.headroom.iter().flat_map(|h| {
+            h.multipliers()
+                .into_iter()
+                .filter(|&k| k != 1.0)
+                .map(|k| h.variant_at(&variant, k))
+        });
+        for at_k in searched {
             configs.insert(at_k.name.clone(), Arc::new(scenario.env_config(&at_k)));
         }
         configs.insert(name.clone(), Arc::new(scenario.env_config(&variant)));

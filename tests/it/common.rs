@@ -5,9 +5,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::Arc;
 
+use bunkerlab::decision::{sequential, Assessment, Looks, Sequential};
 use bunkerlab::facility::{ContainerSpec, Layout};
 use bunkerlab::metrics::{Metric, ShiftMetrics};
+use bunkerlab::rng::derive_seed;
 use bunkerlab::scenario::Scenario;
+use bunkerlab::scenario::SizingSettings;
 use bunkerlab::sim::{Env, EnvConfig};
 
 /// A container with round numbers: press time = 100 + 100·e/10 seconds.
@@ -250,6 +253,33 @@ impl ShiftMetrics for SyntheticShift {
             Metric::PressHours => 6.0,
             Metric::HitsHi => 30.0,
             _ => f64::NAN,
+        }
+    }
+}
+
+/// The sequential sizing rule run as the sweep runs it, batch by batch
+/// until it stops, on shifts `shift(0)`, `shift(1)`, … made in that order;
+/// the looks' bootstrap streams are `agent`'s.
+pub fn sequential_assessment(
+    targets: &SizingSettings,
+    agent: u64,
+    mut shift: impl FnMut(usize) -> SyntheticShift,
+) -> Assessment {
+    let looks = Looks::new(targets);
+    let mut shifts: Vec<SyntheticShift> = Vec::new();
+    loop {
+        let state = sequential(&looks, &shifts, |prefix, look| {
+            Assessment::new(
+                prefix,
+                targets,
+                looks.level(),
+                200,
+                derive_seed(agent, "look", look as u64),
+            )
+        });
+        match state {
+            Sequential::Run(k) => shifts.extend(looks.batch(k).map(&mut shift)),
+            Sequential::Done(assessment) => return assessment,
         }
     }
 }

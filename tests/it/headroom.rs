@@ -6,7 +6,7 @@
 
 use std::collections::BTreeMap;
 
-use bunkerlab::decision::{sequential, Assessment, Looks, Sequential, Verdict};
+use bunkerlab::decision::Verdict;
 use bunkerlab::metrics::Metric;
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::scenario::{parse_headroom_variant, HeadroomSettings, SizingSettings};
@@ -17,7 +17,7 @@ use rand::Rng;
 
 use crate::common::{
     bunkerlab_in as bunkerlab, container, env_with, ok, paper_config, refused, rule_study_edits,
-    scenario_dir, SyntheticShift,
+    scenario_dir, sequential_assessment, SyntheticShift,
 };
 
 /// The synthetic agent's overflow rate at inflow multiplier `k`: 2% today,
@@ -29,31 +29,12 @@ fn overflow_rate(k: f64) -> f64 {
 /// The sequential verdict at `k` on common shifts: shift j overflows when
 /// its uniform draw `u[j]` (the same at every k) is below the rate.
 fn verdict_at(k: f64, draws: &[f64], targets: &SizingSettings, agent: u64) -> Verdict {
-    let looks = Looks::new(targets);
     let rate = overflow_rate(k);
-    let shifts: Vec<SyntheticShift> = draws
-        .iter()
-        .map(|&u| SyntheticShift {
-            overflow: u < rate,
-            collisions: 60.0,
-        })
-        .collect();
-    let mut seen = 0;
-    loop {
-        let state = sequential(&looks, &shifts[..seen], |prefix, look| {
-            Assessment::new(
-                prefix,
-                targets,
-                looks.level(),
-                200,
-                derive_seed(agent, "look", look as u64),
-            )
-        });
-        match state {
-            Sequential::Run(look) => seen = looks.batch(look).end,
-            Sequential::Done(assessment) => return assessment.verdict,
-        }
-    }
+    let shift = |j: usize| SyntheticShift {
+        overflow: draws[j] < rate,
+        collisions: 60.0,
+    };
+    sequential_assessment(targets, agent, shift).verdict
 }
 
 #[test]

@@ -2,40 +2,20 @@
 //! known: a clearly good agent passes, a clearly bad one fails, and one at
 //! the limit stays undecided at the cap, never a pass.
 
-use bunkerlab::decision::{sequential, Assessment, Looks, Sequential, Target, Verdict};
+use bunkerlab::decision::{Assessment, Target, Verdict};
 use bunkerlab::rng::{derive_seed, seeded};
 use bunkerlab::scenario::SizingSettings;
 use rand::Rng;
 
-use crate::common::SyntheticShift as Shift;
+use crate::common::{sequential_assessment, SyntheticShift as Shift};
 
-/// Runs the rule as the sweep does: batch by batch until it stops.
+/// Runs the rule as the sweep does, on an agent overflowing at `rate`.
 fn evaluate(rate: f64, agent: u64, targets: &SizingSettings) -> Assessment {
-    let looks = Looks::new(targets);
     let mut rng = seeded(derive_seed(11, "synthetic-agent", agent));
-    let mut shifts: Vec<Shift> = Vec::new();
-    loop {
-        let state = sequential(&looks, &shifts, |prefix, look| {
-            Assessment::new(
-                prefix,
-                targets,
-                looks.level(),
-                200,
-                derive_seed(agent, "look", look as u64),
-            )
-        });
-        match state {
-            Sequential::Run(k) => {
-                for _ in looks.batch(k) {
-                    shifts.push(Shift {
-                        overflow: rng.gen_bool(rate),
-                        collisions: 60.0 + rng.gen_range(-20.0..20.0),
-                    });
-                }
-            }
-            Sequential::Done(assessment) => return assessment,
-        }
-    }
+    sequential_assessment(targets, agent, |_| Shift {
+        overflow: rng.gen_bool(rate),
+        collisions: 60.0 + rng.gen_range(-20.0..20.0),
+    })
 }
 
 #[test]
