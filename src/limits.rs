@@ -34,6 +34,9 @@ pub const MAX_THETAS: usize = 64;
 /// `simulate --theta-by-hour` [5 for the example plant's day]: the tuning
 /// runs every block × θ of the grid per pass.
 pub const MAX_THETA_BLOCKS: usize = 24;
+/// Passes of θ by hour's coordinate descent over the blocks [3]
+/// (`sweep.theta_by_hour.passes`, `theta-by-hour --passes`).
+pub const MAX_THETA_HOUR_PASSES: usize = 10;
 /// Steps of a shift, `episode.steps` [600]: a trace holds steps × containers.
 pub const MAX_STEPS: usize = 100_000;
 /// Trained seeds per layout and agent, `evaluation.policy_seeds` [15] and `train --seeds`.

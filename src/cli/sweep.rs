@@ -158,8 +158,13 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     });
     let outcome =
         pool.install(|| run_sweep(&scenario, &grid, groups, &options, growing.as_ref()))?;
+    let studies = if outcome.studied > 0 {
+        format!(" and {} θ-by-hour studies", outcome.studied)
+    } else {
+        String::new()
+    };
     eprintln!(
-        "{}: ran {} cells, kept {} finished ones, in {:.1} s",
+        "{}: ran {} cells{studies}, kept {} finished cells, in {:.1} s",
         outcome.store.display(),
         outcome.ran,
         outcome.skipped,

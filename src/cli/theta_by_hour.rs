@@ -7,7 +7,6 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::Context;
-use indicatif::ProgressBar;
 
 use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::collision::CollisionModel;
@@ -15,11 +14,9 @@ use crate::limits;
 use crate::ppo::artifacts::{load_policy, policy_dir};
 use crate::progress::Bars;
 use crate::report::theta_hour_files;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, DEFAULT_THETA_HOUR_PASSES};
 use crate::sweep::run::collision_model_path;
-use crate::sweep::theta_hour::{
-    planned_shifts, theta_hour_study, StudyInputs, StudyProgress, StudySettings,
-};
+use crate::sweep::theta_hour::{planned_shifts, theta_hour_study, StudyInputs, StudySettings};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -56,20 +53,11 @@ pub struct Args {
     #[arg(long, value_name = "N")]
     shifts: Option<u64>,
     /// Passes of the coordinate descent over the blocks.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = DEFAULT_THETA_HOUR_PASSES)]
     passes: usize,
     /// Worker threads, 1 to 256 (default: one per core).
     #[arg(long, value_parser = crate::limits::parse_jobs)]
     jobs: Option<usize>,
-}
-
-/// The overall bar, advanced by the shifts each run finishes.
-struct Progress(ProgressBar);
-
-impl StudyProgress for Progress {
-    fn shifts_done(&self, shifts: u64) {
-        self.0.inc(shifts);
-    }
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -82,16 +70,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.agent
     );
     let file = &scenario.file;
-    let settings = StudySettings {
-        seed: args.seed.unwrap_or(file.seed),
-        tuning_shifts: args.tuning_shifts.unwrap_or(file.sweep.race_budget as u64),
-        evaluation_shifts: args.shifts.unwrap_or(file.sizing.max_episodes as u64),
-        passes: args.passes,
-    };
+    let settings = StudySettings::with_defaults(
+        file,
+        args.seed,
+        args.tuning_shifts,
+        args.shifts,
+        args.passes,
+    );
     let max = limits::MAX_EPISODES;
     limits::check_flag("--tuning-shifts", settings.tuning_shifts, 1, max)?;
     limits::check_flag("--shifts", settings.evaluation_shifts, 1, max)?;
-    limits::check_flag("--passes", settings.passes as u64, 1, 10)?;
+    limits::check_flag(
+        "--passes",
+        settings.passes as u64,
+        1,
+        limits::MAX_THETA_HOUR_PASSES as u64,
+    )?;
     let out = args
         .out
         .clone()
@@ -122,12 +116,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "{prefix} [{bar:40}] {pos}/{len} shifts, {elapsed} elapsed, ETA {eta}",
         "θ by hour",
     );
-    let progress = Progress(overall.clone());
     let mut studies = Vec::new();
     for input in &inputs {
         let before = overall.position();
         let study = pool
-            .install(|| theta_hour_study(&scenario, &variant, input, settings, &progress))
+            .install(|| theta_hour_study(&scenario, &variant, input, settings, &overall))
             .with_context(|| format!("on {}", input.layout.name))?;
         // The descent may stop early: the bar jumps to this layout's share.
         let planned = planned_shifts(&settings, blocks.len(), grid);
@@ -187,9 +180,10 @@ fn layout_inputs(
                 Some(learned @ LearnedAgent::PpoCl) | Some(learned @ LearnedAgent::NaivePpo) => {
                     let file = policy_dir(models, name, learned)
                         .join(format!("seed{}.safetensors", args.policy_seed));
-                    Some(load_policy(&file, &layout, &facility, false).with_context(|| {
+                    let policy = load_policy(&file, &layout, &facility, false).with_context(|| {
                         format!("{} needs the trained policy {}", args.agent, file.display())
-                    })?)
+                    })?;
+                    Some((policy, args.policy_seed))
                 }
                 None => None,
             };
@@ -233,7 +227,7 @@ fn documented_command(args: &Args, scenario: &Scenario) -> String {
             words.push(format!("{flag} {value}"));
         }
     }
-    if args.passes != 3 {
+    if args.passes != DEFAULT_THETA_HOUR_PASSES {
         words.push(format!("--passes {}", args.passes));
     }
     if let Some(out) = &args.out {

@@ -37,6 +37,7 @@ use crate::scenario::{Scenario, ThetaCriterion};
 use crate::stats::{summarize, ConfidenceInterval, Summary};
 use crate::sweep::growth::range_end;
 use crate::sweep::plan::Completeness;
+use crate::sweep::theta_hour::ThetaHourStudy;
 use crate::sweep::{
     Answer, CellKey, EpisodeRecord, Grid, GroupKey, GroupStatus, MissingForGrowth, Stage,
     SweepResults,
@@ -167,6 +168,9 @@ pub struct VariantAnalysis {
     /// The inflow each layout holds its targets at, when the scenario has
     /// `[sizing.headroom]`.
     pub headroom: Vec<Headroom>,
+    /// θ by hour against the best constant θ, per layout and override
+    /// agent, when the scenario has `[sweep.theta_by_hour]`.
+    pub theta_by_hour: Vec<ThetaHourStudy>,
 }
 
 impl VariantAnalysis {
@@ -334,11 +338,28 @@ impl Analysis {
             known,
         )
         .with_training(&results.training)
+        .with_theta_by_hour(&results.theta_by_hour)
     }
 
     /// With how the evaluated policies' training ended (the store's record).
     pub fn with_training(mut self, training: &[TrainingConvergence]) -> Self {
         self.training = training.to_vec();
+        self
+    }
+
+    /// With the θ-by-hour studies (the store's record), each under its
+    /// variant, by layout size then agent.
+    pub fn with_theta_by_hour(mut self, studies: &[ThetaHourStudy]) -> Self {
+        for variant in &mut self.variants {
+            variant.theta_by_hour = studies
+                .iter()
+                .filter(|s| s.variant == variant.name)
+                .cloned()
+                .collect();
+            variant.theta_by_hour.sort_by(|a, b| {
+                (a.containers, &a.layout, a.agent).cmp(&(b.containers, &b.layout, b.agent))
+            });
+        }
         self
     }
 }
@@ -402,6 +423,7 @@ fn analyse_variant(
         theta_ranges: Vec::new(),
         costs: Vec::new(),
         headroom: Vec::new(),
+        theta_by_hour: Vec::new(),
     }
 }
 

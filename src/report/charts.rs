@@ -12,6 +12,7 @@ use crate::render::chart::{
 use crate::report::analysis::{ConfigAnalysis, LayoutSize, VariantAnalysis};
 use crate::report::headroom;
 use crate::report::override_effect::Pairs;
+use crate::report::theta_by_hour;
 use crate::report::verdict::{presses_phrase, study_verdict};
 use crate::report::wording::{self, describe_target};
 use crate::scenario::Scenario;
@@ -43,6 +44,8 @@ pub(crate) struct VariantCharts {
     pub traces: Vec<Chart>,
     /// Containers per press against the inflow each layout holds.
     pub headroom: Option<Chart>,
+    /// The θ schedules tuned against the best constant θ, with the inflow.
+    pub theta_by_hour: Option<Chart>,
 }
 
 impl VariantCharts {
@@ -56,6 +59,7 @@ impl VariantCharts {
             .chain(&self.cv_theta)
             .chain(&self.traces)
             .chain(&self.headroom)
+            .chain(&self.theta_by_hour)
     }
 }
 
@@ -113,6 +117,11 @@ pub(crate) fn variant_charts(
             &variant.headroom,
             format!("headroom{file_suffix}.svg"),
             namer.title("Growth headroom: the most material each layout holds"),
+        )?,
+        theta_by_hour: theta_by_hour::schedule_chart(
+            &variant.theta_by_hour,
+            format!("theta-by-hour{file_suffix}.svg"),
+            namer.title("θ by hour: a threshold that follows the day"),
         )?,
     })
 }

@@ -466,6 +466,16 @@ fn document<'a>(
             matching.axis()
         )));
     }
+    if let Some(table) = theta_by_hour_answers(columns, matching) {
+        elements.push(Element::Heading(2, "θ by hour side by side".into()));
+        elements.push(table);
+        elements.push(Element::Note(format!(
+            "Each study's verdict on a θ schedule that follows the day against its best \
+             constant θ, with the schedule it tuned, on its layouts of the same {}; n/a where the \
+             study did not run it (docs/theta-by-hour.md).",
+            matching.axis()
+        )));
+    }
     let base = &columns[0].label;
     elements.push(Element::Heading(2, format!("Differences from {base}")));
     elements.push(Element::Chart(chart));
@@ -552,34 +562,60 @@ fn sizing_answers<'a>(columns: &[Column]) -> Element<'a> {
 /// Every (agent, size) a column searched the headroom of, with each
 /// column's bracket there; `None` when no column searched any.
 fn headroom_answers<'a>(columns: &[Column], matching: Matching) -> Option<Element<'a>> {
-    let bracket = |column: &Column, agent: SweepAgent, size: f64| {
-        column
-            .variant
+    side_by_side(columns, matching, |variant| {
+        variant
             .headroom
             .iter()
-            .find(|h| {
-                h.agent == agent
-                    && column
-                        .layouts
-                        .iter()
-                        .any(|l| l.name == h.layout && matching.size(l) == size)
+            .map(|h| (h.agent, h.layout.as_str(), h.bracket_text()))
+            .collect()
+    })
+}
+
+/// Every (override agent, size) a column studied θ by hour on, with each
+/// column's verdict and schedule; `None` when no column studied any.
+fn theta_by_hour_answers<'a>(columns: &[Column], matching: Matching) -> Option<Element<'a>> {
+    side_by_side(columns, matching, |variant| {
+        variant
+            .theta_by_hour
+            .iter()
+            .map(|st| {
+                let thetas: Vec<String> = st
+                    .tuning
+                    .schedule
+                    .thetas
+                    .iter()
+                    .map(|&t| format::theta(t))
+                    .collect();
+                let text = format!("{} (θ {})", st.verdict.words(), thetas.join(" / "));
+                (st.agent, st.layout.as_str(), text)
             })
-            .map(|h| h.bracket_text())
-    };
+            .collect()
+    })
+}
+
+/// A table of one text per (agent, size) per column, from each column's
+/// (agent, layout, text) entries; `None` without any.
+fn side_by_side<'a, 'v>(
+    columns: &[Column<'v>],
+    matching: Matching,
+    entries: impl Fn(&'v VariantAnalysis) -> Vec<(SweepAgent, &'v str, String)>,
+) -> Option<Element<'a>> {
+    let sized: Vec<Vec<(SweepAgent, f64, String)>> = columns
+        .iter()
+        .map(|column| {
+            entries(column.variant)
+                .into_iter()
+                .filter_map(|(agent, layout, text)| {
+                    let shape = column.layouts.iter().find(|l| l.name == layout)?;
+                    Some((agent, matching.size(shape), text))
+                })
+                .collect()
+        })
+        .collect();
     let mut rows: Vec<(SweepAgent, f64)> = Vec::new();
-    for column in columns {
-        for shape in &column.layouts {
-            for headroom in column
-                .variant
-                .headroom
-                .iter()
-                .filter(|h| h.layout == shape.name)
-            {
-                let row = (headroom.agent, matching.size(shape));
-                if !rows.contains(&row) {
-                    rows.push(row);
-                }
-            }
+    for &(agent, size, _) in sized.iter().flatten() {
+        if !rows.contains(&(agent, size)) {
+            rows.push((agent, size));
         }
     }
     if rows.is_empty() {
@@ -590,16 +626,19 @@ fn headroom_answers<'a>(columns: &[Column], matching: Matching) -> Option<Elemen
         .into_iter()
         .chain(columns.iter().map(|c| c.label.clone()))
         .collect();
-    let rows =
-        rows.iter()
-            .map(|&(agent, size)| {
-                let mut row = vec![agent.to_string(), size_text(size)];
-                row.extend(columns.iter().map(|c| {
-                    bracket(c, agent, size).unwrap_or_else(|| format::MISSING.to_string())
-                }));
-                row
-            })
-            .collect();
+    let rows = rows
+        .iter()
+        .map(|&(agent, size)| {
+            let mut row = vec![agent.to_string(), size_text(size)];
+            row.extend(sized.iter().map(|column| {
+                column
+                    .iter()
+                    .find(|(a, s, _)| (*a, *s) == (agent, size))
+                    .map_or_else(|| format::MISSING.to_string(), |(_, _, text)| text.clone())
+            }));
+            row
+        })
+        .collect();
     Some(Element::Table(Table { header, rows }))
 }
 

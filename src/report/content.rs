@@ -15,6 +15,7 @@ use crate::report::format;
 use crate::report::headroom;
 use crate::report::press_time;
 use crate::report::tables::{self, Table, BASELINE_AGENTS, MAIN_AGENTS, PEAK_AGENTS};
+use crate::report::theta_by_hour;
 use crate::report::verdict::{presses_phrase, study_verdict};
 use crate::report::wording::{self, describe_target};
 use crate::scenario::{RateInterval, Scenario, ScenarioFile, ThetaCriterion};
@@ -55,6 +56,8 @@ pub(crate) mod headings {
     pub const PRESS_TIME: &str = "Press time per press";
     pub const COSTS: &str = "Costs";
     pub const HEADROOM: &str = "Growth headroom: how much more material each layout holds";
+    pub const THETA_BY_HOUR: &str = "θ by hour: a threshold that follows the day";
+    pub const THETA_BY_HOUR_FIGURES: &str = "θ by hour: every paired figure";
     pub const TRACES: &str = "Sample volume traces";
     pub const TRAINING: &str = "Training of the policies";
     pub const BESIDE: &str = "Sizing answers";
@@ -578,6 +581,27 @@ fn headroom_part<'a>(
     }
 }
 
+/// The θ-by-hour studies' verdicts and schedule chart, when they ran.
+fn theta_by_hour_part<'a>(
+    elements: &mut Vec<Element<'a>>,
+    scenario: &Scenario,
+    variant: &VariantAnalysis,
+    charts: &'a VariantCharts,
+) {
+    if variant.theta_by_hour.is_empty() {
+        return;
+    }
+    section(
+        elements,
+        headings::THETA_BY_HOUR,
+        &theta_by_hour::sweep_note(&variant.theta_by_hour, scenario),
+    );
+    elements.push(Element::Table(theta_by_hour::verdict_table(
+        &variant.theta_by_hour,
+    )));
+    elements.extend(charts.theta_by_hour.iter().map(Element::Chart));
+}
+
 /// What a reader needs of a variant: the deployed policies' table and
 /// every chart; the other tables are in its appendix.
 fn variant_part<'a>(
@@ -670,6 +694,8 @@ fn variant_part<'a>(
         elements.push(Element::Table(table));
     }
     elements.extend(charts.threshold.iter().map(Element::Chart));
+
+    theta_by_hour_part(elements, scenario, variant, charts);
 
     section(
         elements,
@@ -766,6 +792,29 @@ fn appendix_part<'a>(
         tables::theta_curve(variant),
         "No override agent in this variant.",
     );
+    if let Some(first) = variant.theta_by_hour.first() {
+        section(
+            elements,
+            headings::THETA_BY_HOUR_FIGURES,
+            &format!(
+                "Per layout and override agent, on {} evaluation shifts that the constant θ and \
+                 the schedule share: schedule − constant, paired shift by shift, with {:.2}% \
+                 intervals (95% over the six figures together).",
+                first.settings.evaluation_shifts,
+                100.0 * first.level
+            ),
+        );
+        for study in &variant.theta_by_hour {
+            elements.push(Element::Paragraph(format!(
+                "{} ({}):",
+                study.layout, study.agent
+            )));
+            elements.push(Element::Table(theta_by_hour::figure_table(
+                study,
+                &scenario.volume_unit,
+            )));
+        }
+    }
 
     let seed_note = format!(
         "The published method's protocol, kept for comparison with the paper: {} seeds × {} \

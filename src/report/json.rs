@@ -21,6 +21,7 @@ use crate::report::wording::VerdictWording;
 use crate::scenario::{CostSettings, Scenario, SizingSettings};
 use crate::stats::CONFIDENCE_LEVEL;
 use crate::sweep::plan::Completeness;
+use crate::sweep::theta_hour::ThetaHourStudy;
 use crate::sweep::Answer;
 
 #[derive(Serialize)]
@@ -47,6 +48,11 @@ struct SummaryFile<'a> {
     /// layout, when the scenario has `[sizing.headroom]`; else absent.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     headroom: Vec<HeadroomEntry<'a>>,
+    /// θ by hour against the best constant θ, per variant, layout and
+    /// override agent, when the scenario has `[sweep.theta_by_hour]`;
+    /// else absent.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    theta_by_hour: Vec<&'a ThetaHourStudy>,
     /// Another study's sizing answers beside these (`--beside`), else absent.
     #[serde(skip_serializing_if = "Option::is_none")]
     beside: Option<&'a Beside>,
@@ -475,6 +481,11 @@ pub(crate) fn summary(
         override_effects,
         costs: costs_summary(file.costs.as_ref(), analysis),
         headroom: headroom_entries(analysis),
+        theta_by_hour: analysis
+            .variants
+            .iter()
+            .flat_map(|v| &v.theta_by_hour)
+            .collect(),
         beside,
         summary,
     };

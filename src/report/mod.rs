@@ -41,6 +41,7 @@ use crate::agent_kind::SweepAgent;
 use crate::decision::SizingVerdict;
 use crate::io::write_atomic;
 use crate::sweep::plan::Completeness;
+use crate::sweep::theta_hour::ThetaHourStudy;
 use crate::sweep::{Answer, GroupKey, GroupStatus};
 use analysis::Analysis;
 use charts::Chart;
@@ -207,6 +208,16 @@ or add --incomplete to write a report marked incomplete",
             |_| Ok(csv::headroom(&analysis).into_bytes()),
         )
     });
+    let studies: Vec<ThetaHourStudy> = analysis
+        .variants
+        .iter()
+        .flat_map(|v| v.theta_by_hour.iter().cloned())
+        .collect();
+    let theta_by_hour = (!studies.is_empty()).then(|| {
+        Export::new("theta-by-hour.csv", |_| {
+            Ok(theta_by_hour::differences_csv(&studies).into_bytes())
+        })
+    });
     let charts = variant_charts
         .iter()
         .flat_map(charts::VariantCharts::all)
@@ -216,7 +227,11 @@ or add --incomplete to write a report marked incomplete",
         &document,
         exports(
             "report",
-            data.into_iter().chain(costs).chain(headroom).chain(charts),
+            data.into_iter()
+                .chain(costs)
+                .chain(headroom)
+                .chain(theta_by_hour)
+                .chain(charts),
         ),
     )?;
 

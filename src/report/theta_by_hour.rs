@@ -11,6 +11,8 @@ use super::format::{csv_float, metric_value, theta};
 use crate::metrics::Metric;
 use crate::render::chart::{panel_grid, LineSeries, Panel};
 use crate::render::markdown::{table, Align, Rule};
+use crate::report::charts::Chart;
+use crate::report::tables::Table;
 use crate::scenario::Scenario;
 use crate::sweep::theta_hour::{Reading, ThetaHourStudy, THETA_HOUR_METRICS};
 
@@ -25,7 +27,10 @@ pub fn theta_hour_files(
         ("README.md", readme(studies, scenario, command, models)),
         ("summary.json", summary(studies, scenario, command)?),
         ("differences.csv", differences_csv(studies)),
-        ("theta-by-hour.svg", chart(studies)?),
+        (
+            "theta-by-hour.svg",
+            chart(studies, &default_title(studies))?,
+        ),
     ])
 }
 
@@ -86,28 +91,8 @@ at most {} passes over the blocks; evaluation: {} shifts of a stream of their ow
         ));
     }
     out.push_str("\n## Verdicts\n\n");
-    let rows: Vec<Vec<String>> = studies
-        .iter()
-        .map(|st| {
-            vec![
-                st.layout.clone(),
-                st.agent.to_string(),
-                theta(st.tuning.constant.thetas[0]),
-                schedule_words(&st.blocks, &st.tuning.schedule.thetas),
-                st.verdict.words().to_string(),
-                st.reason.clone(),
-            ]
-        })
-        .collect();
-    let header = [
-        "layout",
-        "agent",
-        "constant θ",
-        "schedule",
-        "verdict",
-        "why",
-    ];
-    out.push_str(&table(&header, &rows, Rule::Plain));
+    let verdicts = verdict_table(studies);
+    out.push_str(&table(&verdicts.header, &verdicts.rows, Rule::Plain));
     out.push_str("\n\n![θ by hour](theta-by-hour.svg)\n");
     for st in studies {
         out.push_str(&study_section(st, unit));
@@ -196,11 +181,99 @@ fn study_section(st: &ThetaHourStudy, unit: &str) -> String {
         st.settings.evaluation_shifts,
         100.0 * st.level
     ));
-    let rows: Vec<Vec<String>> = st
+    let figures = figure_table(st, unit);
+    let aligns = [
+        Align::Default,
+        Align::Right,
+        Align::Right,
+        Align::Right,
+        Align::Default,
+        Align::Right,
+    ];
+    out.push_str(&table(
+        &figures.header,
+        &figures.rows,
+        Rule::Aligned(&aligns),
+    ));
+    out.push_str(&format!(
+        "\n\nVerdict: **{}** ({}).\n",
+        st.verdict.words(),
+        st.reason
+    ));
+    out
+}
+
+/// How the sweep report's θ-by-hour table was made and reads, from the
+/// studies' own settings.
+pub(crate) fn sweep_note(studies: &[ThetaHourStudy], scenario: &Scenario) -> String {
+    let Some(first) = studies.first() else {
+        return String::new();
+    };
+    let s = &first.settings;
+    let learned = studies
+        .iter()
+        .find_map(|st| st.policy_seed.map(|seed| (st, seed)))
+        .map_or(String::new(), |(st, seed)| {
+            format!(
+                " A learned base runs the seed the sweep deploys (e.g. seed {seed} of {} on {}).",
+                st.agent, st.layout
+            )
+        });
+    format!(
+        "Should the override's θ follow the time of day? For each override agent's controller to \
+         install, the best constant θ of collision.theta_grid and one θ per block of hours \
+         (blocks {}, {}) are tuned by sweep.theta_star = \"{}\" on the same {} common tuning \
+         shifts (at most {} passes of coordinate descent), then both run {} fresh evaluation \
+         shifts of a stream of their own. A schedule helps when some figure's paired interval \
+         (at {:.2}%, 95% over six figures) lies on its good side and none on its bad side; a \
+         trade, or no interval away from 0, is undecided (docs/theta-by-hour.md).{learned}",
+        blocks_words(&first.blocks),
+        blocks_source(scenario),
+        theta_star_name(scenario),
+        s.tuning_shifts,
+        s.passes,
+        s.evaluation_shifts,
+        100.0 * first.level,
+    )
+}
+
+/// Per study its layout, agent, constant θ, schedule, verdict and why.
+pub(crate) fn verdict_table(studies: &[ThetaHourStudy]) -> Table {
+    let rows = studies
+        .iter()
+        .map(|st| {
+            vec![
+                st.layout.clone(),
+                st.agent.to_string(),
+                theta(st.tuning.constant.thetas[0]),
+                schedule_words(&st.blocks, &st.tuning.schedule.thetas),
+                st.verdict.words().to_string(),
+                st.reason.clone(),
+            ]
+        })
+        .collect();
+    let header = [
+        "layout",
+        "agent",
+        "constant θ",
+        "schedule",
+        "verdict",
+        "why",
+    ];
+    Table {
+        header: header.map(String::from).to_vec(),
+        rows,
+    }
+}
+
+/// A study's figures on the evaluation shifts: constant, schedule, their
+/// paired difference with its interval, how it reads, the sizing target.
+pub(crate) fn figure_table(st: &ThetaHourStudy, unit: &str) -> Table {
+    let rows = st
         .figures
         .iter()
         .map(|f| {
-            let metric = metric_of(f.metric);
+            let metric = metric_of(&f.metric);
             vec![
                 metric.label(unit),
                 metric_value(metric, f.constant),
@@ -212,20 +285,14 @@ fn study_section(st: &ThetaHourStudy, unit: &str) -> String {
                     metric_value(metric, f.hi)
                 ),
                 reading_words(f.reading).to_string(),
-                f.target.map_or_else(String::new, |(relation, limit)| {
-                    format!("{relation} {}", metric_value(metric, limit))
-                }),
+                f.target
+                    .as_ref()
+                    .map_or_else(String::new, |(relation, limit)| {
+                        format!("{relation} {}", metric_value(metric, *limit))
+                    }),
             ]
         })
         .collect();
-    let aligns = [
-        Align::Default,
-        Align::Right,
-        Align::Right,
-        Align::Right,
-        Align::Default,
-        Align::Right,
-    ];
     let header = [
         "figure",
         "constant",
@@ -234,13 +301,10 @@ fn study_section(st: &ThetaHourStudy, unit: &str) -> String {
         "reading",
         "sizing target",
     ];
-    out.push_str(&table(&header, &rows, Rule::Aligned(&aligns)));
-    out.push_str(&format!(
-        "\n\nVerdict: **{}** ({}).\n",
-        st.verdict.words(),
-        st.reason
-    ));
-    out
+    Table {
+        header: header.map(String::from).to_vec(),
+        rows,
+    }
 }
 
 fn summary(
@@ -263,7 +327,7 @@ fn summary(
     Ok(text)
 }
 
-fn differences_csv(studies: &[ThetaHourStudy]) -> String {
+pub(crate) fn differences_csv(studies: &[ThetaHourStudy]) -> String {
     let mut out = String::from(
         "variant,layout,containers,agent,metric,constant_theta,schedule,constant,with_schedule,difference,ci_lo,ci_hi,level,reading,shifts\n",
     );
@@ -311,15 +375,41 @@ fn steps(bounds: &[usize], values: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The sweep report's chart of a variant's studies; `None` without any.
+pub(crate) fn schedule_chart(
+    studies: &[ThetaHourStudy],
+    file_name: String,
+    title: String,
+) -> anyhow::Result<Option<Chart>> {
+    if studies.is_empty() {
+        return Ok(None);
+    }
+    Ok(Some(Chart {
+        svg: chart(studies, &title)?,
+        file_name,
+        title,
+    }))
+}
+
+fn default_title(studies: &[ThetaHourStudy]) -> String {
+    match studies.first() {
+        Some(st) => format!(
+            "θ by hour of the shift, variant {}: tuned on common shifts",
+            st.variant
+        ),
+        None => "θ by hour of the shift".to_string(),
+    }
+}
+
 /// One panel per study: the constant θ, the schedule and the inflow.
-fn chart(studies: &[ThetaHourStudy]) -> anyhow::Result<String> {
+fn chart(studies: &[ThetaHourStudy], title: &str) -> anyhow::Result<String> {
     let panels: Vec<Panel> = studies
         .iter()
         .map(|st| {
             let hours: Vec<usize> = (0..=st.inflow_by_hour.len()).collect();
             let constant = st.tuning.constant.thetas[0];
             Panel {
-                title: format!("{} ({})", st.layout, st.verdict.words()),
+                title: format!("{}, {} ({})", st.layout, st.agent, st.verdict.words()),
                 series: vec![
                     LineSeries {
                         name: "constant θ".to_string(),
@@ -342,13 +432,6 @@ fn chart(studies: &[ThetaHourStudy]) -> anyhow::Result<String> {
             }
         })
         .collect();
-    let title = match studies.first() {
-        Some(st) => format!(
-            "θ by hour of the shift, variant {}: tuned on common shifts",
-            st.variant
-        ),
-        None => "θ by hour of the shift".to_string(),
-    };
     // One panel a row: the hours need the chart's width.
-    panel_grid(&title, "hour of the shift", &panels, 1)
+    panel_grid(title, "hour of the shift", &panels, 1)
 }

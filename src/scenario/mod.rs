@@ -23,7 +23,7 @@ pub use headroom::{
 pub use outages::{BreakdownSettings, DurationSettings, MaintenanceSettings};
 pub use planner::{CheckedPlanner, TerminalValue};
 pub use schema::*;
-pub use theta_blocks::{shift_hours, ThetaBlocks};
+pub use theta_blocks::{shift_hours, ThetaBlocks, ThetaByHourSettings, DEFAULT_THETA_HOUR_PASSES};
 pub use validate::Violation;
 
 use crate::facility::{ContainerSpec, FacilityRecord, Layout};

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::costs::CostSettings;
 use super::headroom::HeadroomSettings;
 use super::outages::{BreakdownSettings, MaintenanceSettings};
+use super::theta_blocks::ThetaByHourSettings;
 use crate::agent_kind::SweepAgent;
 use crate::reward::RewardParams;
 use crate::sim::{ContainerScale, FillVariant};
@@ -626,6 +627,10 @@ pub struct SweepSettings {
     /// it (docs/sweep.md, "The race").
     #[serde(default = "default_race_budget")]
     pub race_budget: usize,
+    /// θ by hour after the sizing (docs/theta-by-hour.md, "In a sweep");
+    /// absent = not studied.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta_by_hour: Option<ThetaByHourSettings>,
 }
 
 /// The online Monte Carlo planner (docs/planner.md): at each decision with
@@ -747,6 +752,7 @@ impl Default for SweepSettings {
             bootstrap_resamples: default_bootstrap_resamples(),
             theta_star: ThetaCriterion::default(),
             race_budget: default_race_budget(),
+            theta_by_hour: None,
         }
     }
 }

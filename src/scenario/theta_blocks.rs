@@ -6,8 +6,41 @@
 
 use std::fmt;
 
+use serde::{Deserialize, Serialize};
+
+use crate::agent_kind::SweepAgent;
 use crate::limits;
 use crate::sim::{hour_of_step, hours};
+
+/// `[sweep.theta_by_hour]`: after the sizing, a θ schedule tuned and judged
+/// against the best constant θ for each override agent's controller to
+/// install, on every layout, under every variant whose day makes more than
+/// one block of hours (docs/theta-by-hour.md, "In a sweep").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThetaByHourSettings {
+    /// Override agents of `sweep.agents` to study; empty = every one.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub agents: Vec<SweepAgent>,
+    /// Common tuning shifts; absent = `sweep.race_budget`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tuning_shifts: Option<usize>,
+    /// Evaluation shifts of the study's own stream; absent =
+    /// `sizing.max_episodes`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evaluation_shifts: Option<usize>,
+    /// Passes of the coordinate descent over the blocks.
+    #[serde(default = "default_theta_hour_passes")]
+    pub passes: usize,
+}
+
+/// The coordinate descent's passes when none are given, also
+/// `theta-by-hour --passes`'s default.
+pub const DEFAULT_THETA_HOUR_PASSES: usize = 3;
+
+fn default_theta_hour_passes() -> usize {
+    DEFAULT_THETA_HOUR_PASSES
+}
 
 /// Consecutive blocks of whole hours covering a shift: block `k` holds the
 /// hours `bounds[k] ..< bounds[k + 1]`. A step belongs to the block of the

@@ -16,7 +16,7 @@ use super::schema::{
     EvaluationSettings, ExplicitLayout, LayoutEntry, PhaseSettings, PpoSettings, RewardSettings,
     RosterFile, ScenarioFile, SizingSettings,
 };
-use super::theta_blocks::{shift_hours, ThetaBlocks};
+use super::theta_blocks::{shift_hours, ThetaBlocks, ThetaByHourSettings};
 use crate::limits;
 use crate::sim::hours;
 
@@ -631,6 +631,48 @@ fn check_sweep(c: &mut Checker, s: &ScenarioFile) {
         s.sweep.bootstrap_resamples,
         100,
         limits::MAX_BOOTSTRAP_RESAMPLES,
+    );
+    if let Some(study) = &s.sweep.theta_by_hour {
+        check_theta_by_hour(c, s, study);
+    }
+}
+
+/// `[sweep.theta_by_hour]`: override agents of the grid, and shifts and
+/// passes within the `theta-by-hour` command's own limits.
+fn check_theta_by_hour(c: &mut Checker, s: &ScenarioFile, study: &ThetaByHourSettings) {
+    for (i, agent) in study.agents.iter().enumerate() {
+        if !agent.uses_override() || !s.sweep.agents.contains(agent) {
+            c.fail(
+                format!("sweep.theta_by_hour.agents[{i}]"),
+                format!("\"{agent}\""),
+                "must name an override agent (BASE+cm) of sweep.agents",
+            );
+        }
+    }
+    if study.agents.is_empty() && !s.sweep.agents.iter().any(|a| a.uses_override()) {
+        c.fail(
+            "sweep.theta_by_hour",
+            "a table",
+            "needs an override agent (BASE+cm) in sweep.agents: θ by hour tunes the override's threshold",
+        );
+    }
+    let most = limits::MAX_EPISODES as usize;
+    for (key, shifts) in [
+        ("sweep.theta_by_hour.tuning_shifts", study.tuning_shifts),
+        (
+            "sweep.theta_by_hour.evaluation_shifts",
+            study.evaluation_shifts,
+        ),
+    ] {
+        if let Some(shifts) = shifts {
+            c.within(key, shifts, 1, most);
+        }
+    }
+    c.within(
+        "sweep.theta_by_hour.passes",
+        study.passes,
+        1,
+        limits::MAX_THETA_HOUR_PASSES,
     );
 }
 

@@ -210,4 +210,7 @@ pub struct SweepResults {
     /// The inputs the last run lacked to grow the range (docs/sweep.md,
     /// "Growing the range").
     pub growth_missing: Vec<super::growth::MissingForGrowth>,
+    /// The θ-by-hour studies run so far (docs/theta-by-hour.md, "In a
+    /// sweep"), in the order they finished.
+    pub theta_by_hour: Vec<super::theta_hour::ThetaHourStudy>,
 }

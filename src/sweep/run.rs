@@ -19,6 +19,9 @@ use super::make::{make_growth_inputs, GrowthInputs};
 use super::plan::{cell_shifts, stage_root_seed, Answer, Choice, GroupStatus};
 use super::record::{CellKey, EpisodeRecord, GroupKey, Stage, TraceContainer, TraceRecord};
 use super::store::{store_path, Store};
+use super::theta_hour::{
+    planned_shifts, sweep_studies, theta_hour_study, StudyInputs, StudySettings,
+};
 use crate::agent::{self, Override, OverrideSettings, Policy, PolicySpec, PpoPolicy};
 use crate::agent_kind::{LearnedAgent, SweepAgent};
 use crate::collision::CollisionModel;
@@ -49,6 +52,8 @@ pub struct SweepOutcome {
     /// Cells already in the store.
     pub skipped: usize,
     pub ran: usize,
+    /// θ-by-hour studies run (those already stored are not run again).
+    pub studied: usize,
     pub store: PathBuf,
     /// Where every group it ran stands (a report of the store need not
     /// work them out again).
@@ -308,6 +313,7 @@ pub fn run_sweep(
         );
         ran += pending.len();
     }
+    let studied = cells.run_theta_by_hour(&statuses)?;
     drop(cells);
     if growing.is_some() {
         store.record_training(&training)?;
@@ -316,6 +322,7 @@ pub fn run_sweep(
     Ok(SweepOutcome {
         skipped,
         ran,
+        studied,
         store: path,
         statuses,
     })
@@ -462,7 +469,7 @@ struct Cells<'a> {
     committed: AtomicUsize,
 }
 
-impl Cells<'_> {
+impl<'a> Cells<'a> {
     /// Makes and loads the inputs of `grown` groups as `growing` allows;
     /// those ready to run, and what the others lack. The loaded policies'
     /// training is added to `training`.
@@ -525,6 +532,65 @@ impl Cells<'_> {
         Ok((ready, missing))
     }
 
+    /// Runs the θ-by-hour studies of `[sweep.theta_by_hour]` that the store
+    /// does not hold yet, one after the other (each runs its shifts in
+    /// parallel), recording each as it finishes; how many it ran.
+    fn run_theta_by_hour(
+        &self,
+        statuses: &BTreeMap<GroupKey, GroupStatus>,
+    ) -> anyhow::Result<usize> {
+        let Some(settings) = StudySettings::of_sweep(&self.scenario.file) else {
+            return Ok(0);
+        };
+        let mut studies = self.locked_store().theta_by_hour()?;
+        let todo: Vec<(GroupKey, u64)> = sweep_studies(self.scenario, statuses)
+            .into_iter()
+            .filter(|(group, _)| !studies.iter().any(|s| s.is_of(group)))
+            .collect();
+        let grid = self.scenario.file.collision.theta_grid.len();
+        let mut planned = Vec::new();
+        for (group, _) in &todo {
+            let variant = self.scenario.variant(Some(&group.variant))?;
+            let blocks = self.scenario.theta_blocks(&variant).len();
+            planned.push((variant, planned_shifts(&settings, blocks, grid)));
+        }
+        let bars = Bars::new(self.options.progress);
+        let overall = bars.overall(
+            planned.iter().map(|(_, shifts)| shifts).sum(),
+            "{prefix} [{bar:30}] {pos}/{len} shifts, ETA {eta}",
+            "θ by hour",
+        );
+        for ((group, seed), (variant, shifts)) in todo.iter().zip(&planned) {
+            let input = &self.inputs[&group.layout];
+            let inputs = StudyInputs {
+                layout: input.layout.clone(),
+                agent: group.agent,
+                model: input
+                    .collision
+                    .clone()
+                    .context("override agent without a collision model")?,
+                trained: group
+                    .agent
+                    .without_override()
+                    .learned()
+                    .map(|learned| (input.policies[&(learned, *seed)].clone(), *seed)),
+            };
+            let before = overall.position();
+            let study = theta_hour_study(self.scenario, variant, &inputs, settings, &overall)
+                .with_context(|| format!("θ by hour of {} on {}", group.agent, group.layout))?;
+            // The descent may stop early: the bar jumps to this study's share.
+            overall.set_position(before + shifts);
+            studies.push(study);
+            self.locked_store().record_theta_by_hour(&studies)?;
+        }
+        overall.finish_and_clear();
+        Ok(todo.len())
+    }
+
+    fn locked_store(&self) -> std::sync::MutexGuard<'_, &'a mut Store> {
+        self.store.lock().expect("no panic while holding the store")
+    }
+
     /// Runs `pending` in parallel under a progress bar labelled `label`,
     /// committing each cell as it finishes; the records of them all.
     fn run_round(&self, label: &str, pending: &[CellKey]) -> anyhow::Result<Vec<EpisodeRecord>> {
@@ -552,9 +618,7 @@ impl Cells<'_> {
         bars: &Progress,
     ) -> anyhow::Result<Vec<EpisodeRecord>> {
         let (episodes, trace) = self.run_cell(cell)?;
-        self.store
-            .lock()
-            .expect("no panic while holding the store")
+        self.locked_store()
             .commit_cell(cell, &episodes, trace.as_ref())?;
         bars.finish_cell(cell);
         let done = self.committed.fetch_add(1, Ordering::SeqCst) + 1;

@@ -13,6 +13,7 @@ use super::grid::Grid;
 use super::growth::MissingForGrowth;
 use super::integrity;
 use super::record::{CellKey, EpisodeRecord, Stage, SweepResults, TraceRecord};
+use super::theta_hour::ThetaHourStudy;
 use crate::metrics::Metric;
 use crate::ppo::convergence::TrainingConvergence;
 use crate::scenario::Scenario;
@@ -327,6 +328,16 @@ impl Store {
         self.json_list("growth_missing")
     }
 
+    /// Records the θ-by-hour studies finished so far.
+    pub fn record_theta_by_hour(&self, studies: &[ThetaHourStudy]) -> anyhow::Result<()> {
+        self.record_json("theta_by_hour", &studies)
+    }
+
+    /// What [`Store::record_theta_by_hour`] recorded.
+    pub fn theta_by_hour(&self) -> anyhow::Result<Vec<ThetaHourStudy>> {
+        self.json_list("theta_by_hour")
+    }
+
     /// Ids of the cells already committed.
     pub fn finished_cells(&self) -> anyhow::Result<BTreeSet<String>> {
         let mut statement = self.connection.prepare("SELECT id FROM cells")?;
@@ -456,6 +467,7 @@ impl Store {
             traces,
             training: self.training()?,
             growth_missing: self.growth_missing()?,
+            theta_by_hour: self.theta_by_hour()?,
         };
         Ok((results, cells))
     }
@@ -576,6 +588,17 @@ impl Store {
         if self.growth_missing()?.is_empty() {
             self.record_growth_missing(&theirs.growth_missing)?;
         }
+        // Shards study the groups they ran: the merge keeps each study once.
+        let mut studies = self.theta_by_hour()?;
+        let before = studies.len();
+        for study in theirs.theta_by_hour {
+            if !studies.iter().any(|s| s.key() == study.key()) {
+                studies.push(study);
+            }
+        }
+        if studies.len() > before {
+            self.record_theta_by_hour(&studies)?;
+        }
         Ok(added)
     }
 
@@ -587,6 +610,9 @@ impl Store {
         let store = Self::create(path, &scenario, &contents.grid)?;
         store.record_training(&contents.training)?;
         store.record_growth_missing(&contents.growth_missing)?;
+        if !contents.theta_by_hour.is_empty() {
+            store.record_theta_by_hour(&contents.theta_by_hour)?;
+        }
         Ok(store)
     }
 }

@@ -10,12 +10,13 @@
 //! interval of each figure's kind ([`crate::decision::difference`]) decide
 //! whether the schedule helps.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use super::plan::stream_root;
+use super::plan::{stream_root, GroupStatus};
+use super::record::GroupKey;
 use crate::agent::{self, Override, OverrideSettings, PolicySpec, PpoPolicy, ThetaSchedule};
 use crate::agent_kind::SweepAgent;
 use crate::collision::PairRisk;
@@ -24,7 +25,9 @@ use crate::evaluate::Evaluation;
 use crate::facility::Layout;
 use crate::metrics::{Direction, EpisodeMetrics, Metric};
 use crate::rng::derive_seed;
-use crate::scenario::{Scenario, ThetaBlocks, ThetaCriterion, VariantSettings};
+use crate::scenario::{
+    parse_headroom_variant, Scenario, ScenarioFile, ThetaBlocks, ThetaCriterion, VariantSettings,
+};
 use crate::stats::CONFIDENCE_LEVEL;
 
 /// The figures the schedule is judged by, risk first.
@@ -45,7 +48,7 @@ pub fn interval_level() -> f64 {
 }
 
 /// How much the study runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StudySettings {
     /// Root of the random streams (the scenario's seed by default).
     pub seed: u64,
@@ -55,6 +58,65 @@ pub struct StudySettings {
     pub evaluation_shifts: u64,
     /// Passes of the coordinate descent over the blocks.
     pub passes: usize,
+}
+
+impl StudySettings {
+    /// The settings given, each absent one the scenario's default: its
+    /// seed, `sweep.race_budget` tuning shifts, `sizing.max_episodes`
+    /// evaluation shifts.
+    pub fn with_defaults(
+        file: &ScenarioFile,
+        seed: Option<u64>,
+        tuning_shifts: Option<u64>,
+        evaluation_shifts: Option<u64>,
+        passes: usize,
+    ) -> Self {
+        Self {
+            seed: seed.unwrap_or(file.seed),
+            tuning_shifts: tuning_shifts.unwrap_or(file.sweep.race_budget as u64),
+            evaluation_shifts: evaluation_shifts.unwrap_or(file.sizing.max_episodes as u64),
+            passes,
+        }
+    }
+
+    /// What `[sweep.theta_by_hour]` asks of a sweep; `None` without it.
+    pub fn of_sweep(file: &ScenarioFile) -> Option<Self> {
+        let study = file.sweep.theta_by_hour.as_ref()?;
+        Some(Self::with_defaults(
+            file,
+            None,
+            study.tuning_shifts.map(|n| n as u64),
+            study.evaluation_shifts.map(|n| n as u64),
+            study.passes,
+        ))
+    }
+}
+
+/// The studies `[sweep.theta_by_hour]` asks of a sweep whose groups stand
+/// as `statuses` say, in group order: each chosen group of a studied
+/// override agent under a variant of the grid (not a headroom search's)
+/// whose blocks are more than one, with the seed its tuning deployed.
+pub fn sweep_studies(
+    scenario: &Scenario,
+    statuses: &BTreeMap<GroupKey, GroupStatus>,
+) -> Vec<(GroupKey, u64)> {
+    let Some(study) = scenario.file.sweep.theta_by_hour.as_ref() else {
+        return Vec::new();
+    };
+    let studied = |agent: SweepAgent| {
+        agent.uses_override() && (study.agents.is_empty() || study.agents.contains(&agent))
+    };
+    let several_blocks = |variant: &str| {
+        parse_headroom_variant(variant).is_none()
+            && scenario
+                .variant(Some(variant))
+                .is_ok_and(|v| scenario.theta_blocks(&v).len() > 1)
+    };
+    statuses
+        .iter()
+        .filter(|(group, _)| studied(group.agent) && several_blocks(&group.variant))
+        .filter_map(|(group, status)| Some((group.clone(), status.choice()?.deployed.seed)))
+        .collect()
 }
 
 /// The facility seeds' roots of the tuning shifts (the sweep's: tuning
@@ -69,7 +131,7 @@ pub fn study_roots(seed: u64, variant: &str) -> (u64, u64) {
 
 /// One move of the coordinate descent: in `pass`, block `block` got θ
 /// `theta`, and the schedule's tuning figures became `figures`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TuningStep {
     pub pass: usize,
     pub block: usize,
@@ -79,7 +141,7 @@ pub struct TuningStep {
 }
 
 /// The tuning rule's figures of a schedule on the tuning shifts.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TunedFigures {
     pub thetas: Vec<f64>,
     /// Sizing targets whose estimate misses its limit.
@@ -100,7 +162,7 @@ impl TunedFigures {
 }
 
 /// What the tuning found.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Tuning {
     /// Every θ of the grid held all shift, in grid order.
     pub constants: Vec<TunedFigures>,
@@ -201,7 +263,7 @@ pub fn tune(
 }
 
 /// How a paired difference reads for the plant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Reading {
     /// The interval lies wholly on the metric's good side of 0.
@@ -229,11 +291,11 @@ impl Reading {
 
 /// One figure under the constant θ and the schedule on the same evaluation
 /// shifts, and the paired difference (schedule minus constant).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PairedFigure {
-    pub metric: &'static str,
+    pub metric: String,
     /// What it measures, in words (its descriptor's label).
-    pub label: &'static str,
+    pub label: String,
     pub constant: f64,
     pub schedule: f64,
     pub difference: f64,
@@ -241,11 +303,11 @@ pub struct PairedFigure {
     pub hi: f64,
     pub reading: Reading,
     /// The sizing target on the figure, if any: `≤` or `≥` and its limit.
-    pub target: Option<(&'static str, f64)>,
+    pub target: Option<(String, f64)>,
 }
 
 /// What the study concludes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Verdict {
     /// Better on some figure, worse on none.
@@ -279,7 +341,7 @@ pub fn verdict(same: bool, figures: &[PairedFigure]) -> (Verdict, String) {
         figures
             .iter()
             .filter(|f| f.reading == reading)
-            .map(|f| f.label)
+            .map(|f| f.label.as_str())
             .collect()
     };
     let (better, worse) = (named(Reading::Better), named(Reading::Worse));
@@ -307,12 +369,27 @@ pub fn verdict(same: bool, figures: &[PairedFigure]) -> (Verdict, String) {
     }
 }
 
+impl ThetaHourStudy {
+    /// What the study is of: its variant, layout and agent.
+    pub fn key(&self) -> (&str, &str, SweepAgent) {
+        (&self.variant, &self.layout, self.agent)
+    }
+
+    /// Whether this is `group`'s study.
+    pub fn is_of(&self, group: &GroupKey) -> bool {
+        self.key() == (&group.variant, &group.layout, group.agent)
+    }
+}
+
 /// The study of one layout under one override agent.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ThetaHourStudy {
     pub layout: String,
     pub containers: usize,
     pub agent: SweepAgent,
+    /// The trained seed a learned base ran (the sweep's deployed one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_seed: Option<u64>,
     pub variant: String,
     /// The blocks' bounds in hours.
     pub blocks: Vec<usize>,
@@ -333,13 +410,20 @@ pub struct StudyInputs {
     pub layout: Arc<Layout>,
     pub agent: SweepAgent,
     pub model: Arc<dyn PairRisk>,
-    /// The trained policy an override over PPO-CL wraps.
-    pub trained: Option<PpoPolicy>,
+    /// The trained policy an override over a learned agent wraps, and its
+    /// seed.
+    pub trained: Option<(PpoPolicy, u64)>,
 }
 
 /// Tells how many shifts have run.
 pub trait StudyProgress: Sync {
     fn shifts_done(&self, shifts: u64);
+}
+
+impl StudyProgress for indicatif::ProgressBar {
+    fn shifts_done(&self, shifts: u64) {
+        self.inc(shifts);
+    }
 }
 
 /// The most shifts [`theta_hour_study`] runs for these settings, blocks
@@ -414,8 +498,8 @@ pub fn theta_hour_study(
             );
             let figure = Figure::of(metric);
             PairedFigure {
-                metric: metric.name(),
-                label: metric.info().label,
+                metric: metric.name().to_string(),
+                label: metric.info().label.to_string(),
                 constant: figure.estimate(&constant),
                 schedule: figure.estimate(&schedule),
                 difference: d,
@@ -425,7 +509,7 @@ pub fn theta_hour_study(
                 target: Target::ALL
                     .into_iter()
                     .find(|t| t.metric() == metric)
-                    .map(|t| (t.relation(), t.limit(&file.sizing))),
+                    .map(|t| (t.relation().to_string(), t.limit(&file.sizing))),
             }
         })
         .collect();
@@ -435,6 +519,7 @@ pub fn theta_hour_study(
         layout: inputs.layout.name.clone(),
         containers: inputs.layout.len(),
         agent: inputs.agent,
+        policy_seed: inputs.trained.as_ref().map(|(_, seed)| *seed),
         variant: variant.name.clone(),
         blocks: blocks.bounds().to_vec(),
         inflow_by_hour: (0..hours)
@@ -472,8 +557,9 @@ fn policy(
         |_| {
             inputs
                 .trained
-                .clone()
-                .expect("the command loads the trained policy of a learned base")
+                .as_ref()
+                .map(|(policy, _)| policy.clone())
+                .expect("the caller loads the trained policy of a learned base")
         },
         || {
             Ok(Override {
@@ -567,9 +653,9 @@ mod tests {
 
     #[test]
     fn the_verdict_follows_the_intervals() {
-        let figure = |metric: &'static str, reading| PairedFigure {
-            metric,
-            label: metric,
+        let figure = |metric: &str, reading| PairedFigure {
+            metric: metric.to_string(),
+            label: metric.to_string(),
             constant: 1.0,
             schedule: 1.0,
             difference: 0.0,
@@ -581,16 +667,20 @@ mod tests {
         let better = figure("collisions", Reading::Better);
         let worse = figure("volume", Reading::Worse);
         let unclear = figure("overflow", Reading::Unclear);
-        assert_eq!(verdict(false, &[better, unclear]).0, Verdict::Helps);
-        assert_eq!(verdict(false, &[worse, unclear]).0, Verdict::DoesNotHelp);
+        let v = |figures: &[&PairedFigure]| {
+            let owned: Vec<PairedFigure> = figures.iter().map(|&f| f.clone()).collect();
+            verdict(false, &owned)
+        };
+        assert_eq!(v(&[&better, &unclear]).0, Verdict::Helps);
+        assert_eq!(v(&[&worse, &unclear]).0, Verdict::DoesNotHelp);
         assert_eq!(
-            verdict(false, &[better, worse]),
+            v(&[&better, &worse]),
             (
                 Verdict::Undecided,
                 "a trade: better on collisions, worse on volume".to_string()
             )
         );
-        assert_eq!(verdict(false, &[unclear]).0, Verdict::Undecided);
+        assert_eq!(v(&[&unclear]).0, Verdict::Undecided);
         assert_eq!(verdict(true, &[better]).0, Verdict::DoesNotHelp);
         assert_eq!(Reading::of(Metric::Collisions, -3.0, -1.0), Reading::Better);
         assert_eq!(Reading::of(Metric::Volume, -3.0, -1.0), Reading::Worse);

@@ -251,6 +251,7 @@ fn synthetic_results_on(
         traces,
         training: synthetic_training(),
         growth_missing: Vec::new(),
+        theta_by_hour: Vec::new(),
     }
 }
 
@@ -1043,6 +1044,7 @@ fn a_partial_sweep_still_makes_a_report() {
         traces: Vec::new(),
         training: Vec::new(),
         growth_missing: Vec::new(),
+        theta_by_hour: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
     let summary = write_report(&results, dir.path(), &marked()).unwrap();
@@ -1066,6 +1068,7 @@ fn a_partial_sweep_still_makes_a_report() {
         traces: Vec::new(),
         training: Vec::new(),
         growth_missing: Vec::new(),
+        theta_by_hour: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
     let summary = write_report(&empty, dir.path(), &marked()).unwrap();

@@ -13,7 +13,7 @@ use bunkerlab::metrics::EpisodeMetrics;
 use bunkerlab::scenario::{RiskScore, Scenario, ThetaBlocks, EMBEDDED_SCENARIO};
 use bunkerlab::sim::Env;
 
-use crate::common::{bunkerlab_in, ok, refused, repo, scenario_dir};
+use crate::common::{bunkerlab_in, ok, refused, repo, rule_study_edits, scenario_dir};
 
 fn evaluation() -> (Scenario, Evaluation) {
     let scenario = Scenario::embedded();
@@ -166,6 +166,160 @@ fn bad_theta_block_settings_are_refused_naming_the_key() {
     assert_eq!(plant.theta_blocks(&daily).bounds(), &[0, 1, 4, 5, 9, 10]);
     let flat = plant.variant(Some("nominal")).unwrap();
     assert_eq!(plant.theta_blocks(&flat).bounds(), &[0, 10]);
+}
+
+#[test]
+fn bad_sweep_theta_by_hour_settings_are_refused_naming_the_key() {
+    let with =
+        |table: &str| EMBEDDED_SCENARIO.replacen("[sizing]", &format!("{table}\n\n[sizing]"), 1);
+    let message = scenario_message(&with(
+        "[sweep.theta_by_hour]\nagents = [\"greedy-dual\", \"greedy-high+cm\"]\ntuning_shifts = 0\nevaluation_shifts = 100001\npasses = 11",
+    ));
+    for expected in [
+        "bad.toml: `sweep.theta_by_hour.agents[0]` = \"greedy-dual\": must name an override agent (BASE+cm) of sweep.agents",
+        "bad.toml: `sweep.theta_by_hour.agents[1]` = \"greedy-high+cm\": must name an override agent (BASE+cm) of sweep.agents",
+        "bad.toml: `sweep.theta_by_hour.tuning_shifts` = 0:",
+        "bad.toml: `sweep.theta_by_hour.evaluation_shifts` = 100001:",
+        "bad.toml: `sweep.theta_by_hour.passes` = 11:",
+    ] {
+        assert!(message.contains(expected), "{expected} not in {message}");
+    }
+    let unknown = scenario_message(&with("[sweep.theta_by_hour]\nblocks = 3"));
+    assert!(unknown.contains("blocks"), "{unknown}");
+}
+
+/// The quick rule study on 7b1p with greedy-dual+cm alone, no headroom,
+/// a daily profile, and θ by hour on small budgets.
+fn daily_study() -> tempfile::TempDir {
+    let mut edits = rule_study_edits(r#""7b1p""#, 40);
+    edits.extend([
+        (
+            r#"agents = ["greedy-high", "greedy-dual"]"#,
+            r#"agents = ["greedy-dual+cm"]"#.to_string(),
+        ),
+        (
+            "[sizing.headroom]\nfrom = 1.0\nto = 2.0\nstep = 0.1\n\
+             max_episodes = 300   # a k still open after 300 shifts is too close to call\n",
+            String::new(),
+        ),
+        (
+            "name = \"nominal\"\n",
+            format!("name = \"nominal\"\ndrift_by_hour = {DAY}\n"),
+        ),
+        (
+            "[sizing]",
+            "[sweep.theta_by_hour]\ntuning_shifts = 12\nevaluation_shifts = 30\npasses = 1\n\n[sizing]"
+                .to_string(),
+        ),
+    ]);
+    let edits: Vec<(&str, &str)> = edits.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    scenario_dir(&edits)
+}
+
+const DAY: &str = "[0.9, 1.1, 1.2, 1.2, 0.4, 1.1, 1.2, 1.1, 1.0, 0.8]";
+
+fn json_file(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn a_sweep_runs_theta_by_hour_as_the_command_does_stores_it_and_reports_it() {
+    let dir = daily_study();
+    let models = repo("models");
+    let models = models.to_str().unwrap();
+    let sweep = ["sweep", "s.toml", "--models", models, "--out", "study"];
+    let first = ok(bunkerlab_in(dir.path(), &sweep));
+    assert!(first.contains("and 1 θ-by-hour studies"), "{first}");
+    let study = dir.path().join("study");
+    let summary = json_file(&study.join("summary.json"));
+    let stored = &summary["theta_by_hour"][0];
+    assert_eq!(summary["theta_by_hour"].as_array().unwrap().len(), 1);
+    assert_eq!(stored["blocks"], serde_json::json!([0, 1, 4, 5, 9, 10]));
+    // The command on the same settings: the sweep's tuning shifts, the
+    // same study, figure for figure.
+    let command = [
+        "theta-by-hour",
+        "--scenario",
+        "s.toml",
+        "--layouts",
+        "7b1p",
+        "--models",
+        models,
+        "--tuning-shifts",
+        "12",
+        "--shifts",
+        "30",
+        "--passes",
+        "1",
+        "--out",
+        "alone",
+    ];
+    ok(bunkerlab_in(dir.path(), &command));
+    let alone = json_file(&dir.path().join("alone/summary.json"));
+    assert_eq!(stored, &alone["studies"][0]);
+
+    let report = std::fs::read_to_string(study.join("report.md")).unwrap();
+    let section = report
+        .split("### θ by hour: a threshold that follows the day")
+        .nth(1)
+        .expect("the report has the θ-by-hour section");
+    let verdict = stored["verdict"].as_str().unwrap().replace('_', " ");
+    let row = section
+        .lines()
+        .find(|l| l.starts_with("| 7b1p | greedy-dual+cm |"))
+        .expect("a verdict row");
+    assert!(
+        row.contains(&format!("the schedule {verdict}")) || row.contains("undecided"),
+        "{row}"
+    );
+    assert!(
+        report.contains("### θ by hour: every paired figure"),
+        "{report}"
+    );
+    let svg = std::fs::read_to_string(study.join("theta-by-hour.svg")).unwrap();
+    assert!(svg.contains("θ schedule"));
+    let csv = std::fs::read_to_string(study.join("theta-by-hour.csv")).unwrap();
+    assert_eq!(
+        csv,
+        std::fs::read_to_string(dir.path().join("alone/differences.csv")).unwrap()
+    );
+
+    // A resumed sweep runs no cell and no study again, and reports the same.
+    let again = ok(bunkerlab_in(dir.path(), &sweep));
+    assert!(again.contains("ran 0 cells, kept"), "{again}");
+    assert_eq!(json_file(&study.join("summary.json")), summary);
+
+    // compare puts each study's verdict side by side.
+    copy_dir(&study, &dir.path().join("copy"));
+    ok(bunkerlab_in(
+        dir.path(),
+        &["compare", "study", "copy", "--out", "cmp"],
+    ));
+    let compare = std::fs::read_to_string(dir.path().join("cmp/compare.md")).unwrap();
+    let table = compare
+        .split("## θ by hour side by side")
+        .nth(1)
+        .expect("compare has the θ-by-hour table");
+    let thetas: Vec<String> = stored["tuning"]["schedule"]["thetas"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| format!("{:.2}", t.as_f64().unwrap()))
+        .collect();
+    assert!(
+        table.contains(&format!("(θ {})", thetas.join(" / "))),
+        "{table}"
+    );
+}
+
+fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        if entry.file_type().unwrap().is_file() {
+            std::fs::copy(entry.path(), to.join(entry.file_name())).unwrap();
+        }
+    }
 }
 
 #[test]
