@@ -218,6 +218,28 @@ fn daily_study() -> tempfile::TempDir {
 
 const DAY: &str = "[0.9, 1.1, 1.2, 1.2, 0.4, 1.1, 1.2, 1.1, 1.0, 0.8]";
 
+/// `theta-by-hour` on 7b1p of `s.toml` with 12 tuning shifts, 30
+/// evaluation shifts and one pass, into `out`.
+fn quick_study<'a>(models: &'a str, out: &'a str) -> [&'a str; 15] {
+    [
+        "theta-by-hour",
+        "--scenario",
+        "s.toml",
+        "--layouts",
+        "7b1p",
+        "--models",
+        models,
+        "--tuning-shifts",
+        "12",
+        "--shifts",
+        "30",
+        "--passes",
+        "1",
+        "--out",
+        out,
+    ]
+}
+
 fn json_file(path: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -237,24 +259,7 @@ fn a_sweep_runs_theta_by_hour_as_the_command_does_stores_it_and_reports_it() {
     assert_eq!(stored["blocks"], serde_json::json!([0, 1, 4, 5, 9, 10]));
     // The command on the same settings: the sweep's tuning shifts, the
     // same study, figure for figure.
-    let command = [
-        "theta-by-hour",
-        "--scenario",
-        "s.toml",
-        "--layouts",
-        "7b1p",
-        "--models",
-        models,
-        "--tuning-shifts",
-        "12",
-        "--shifts",
-        "30",
-        "--passes",
-        "1",
-        "--out",
-        "alone",
-    ];
-    ok(bunkerlab_in(dir.path(), &command));
+    ok(bunkerlab_in(dir.path(), &quick_study(models, "alone")));
     let alone = json_file(&dir.path().join("alone/summary.json"));
     assert_eq!(stored, &alone["studies"][0]);
 
@@ -385,28 +390,10 @@ fn bad_theta_by_hour_flags_are_refused_naming_the_flag() {
 
 #[test]
 fn the_study_writes_its_report_and_never_tunes_worse_than_the_constant_theta() {
-    let dir = scenario_dir(&[(
-        "name = \"nominal\"\n",
-        "name = \"nominal\"\ndrift_by_hour = [0.9, 1.1, 1.2, 1.2, 0.4, 1.1, 1.2, 1.1, 1.0, 0.8]\n",
-    )]);
+    let daily = format!("name = \"nominal\"\ndrift_by_hour = {DAY}\n");
+    let dir = scenario_dir(&[("name = \"nominal\"\n", &daily)]);
     let models = repo("models");
-    let args = [
-        "theta-by-hour",
-        "--scenario",
-        "s.toml",
-        "--layouts",
-        "7b1p",
-        "--models",
-        models.to_str().unwrap(),
-        "--tuning-shifts",
-        "12",
-        "--shifts",
-        "30",
-        "--passes",
-        "1",
-        "--out",
-        "out",
-    ];
+    let args = quick_study(models.to_str().unwrap(), "out");
     ok(bunkerlab_in(dir.path(), &args));
     let out = dir.path().join("out");
     let summary: serde_json::Value =
