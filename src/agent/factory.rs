@@ -6,10 +6,12 @@ use std::sync::Arc;
 
 use super::PpoPolicy;
 use super::{
-    Baseline, CollisionOverride, McPlanner, OverrideSettings, PlannerConfig, Policy, ThetaSchedule,
+    Baseline, CollisionOverride, Critic, McPlanner, OverrideSettings, PlannerConfig, Policy,
+    ThetaSchedule,
 };
 use crate::agent_kind::{BaselineKind, Composition, LearnedAgent, OverrideBase, SweepAgent};
 use crate::collision::PairRisk;
+use crate::nn::Mlp;
 use crate::scenario::Scenario;
 
 /// The collision-model override a policy is wrapped in (docs/collision.md).
@@ -44,6 +46,9 @@ pub enum PolicySpec {
     /// `planner.base` rule when there is none (docs/planner.md).
     Planner {
         base: Option<Box<PolicySpec>>,
+        /// A trained policy's value network valuing the state a rollout
+        /// ends in, instead of the scenario's model-based terminal value.
+        critic: Option<Arc<Mlp>>,
     },
     /// `base` wrapped in the collision-model override.
     Overridden {
@@ -65,13 +70,19 @@ impl PolicySpec {
         Ok(match agent.composition() {
             Composition::Rule(kind) => Self::Rule(kind),
             Composition::Learned(learned) => Self::Trained(trained(learned)),
-            Composition::Planner => Self::Planner { base: None },
+            Composition::Planner => Self::Planner {
+                base: None,
+                critic: None,
+            },
             Composition::Overridden(base) => {
                 let with = with()?;
                 let base = match base {
                     OverrideBase::Baseline(kind) => Self::Rule(kind),
                     OverrideBase::PpoCl => Self::Trained(trained(LearnedAgent::PpoCl)),
-                    OverrideBase::Planner => Self::Planner { base: None },
+                    OverrideBase::Planner => Self::Planner {
+                        base: None,
+                        critic: None,
+                    },
                 };
                 base.overridden(with)
             }
@@ -95,7 +106,7 @@ pub fn build(spec: PolicySpec, scenario: &Scenario) -> anyhow::Result<Box<dyn Po
     Ok(match spec {
         PolicySpec::Rule(kind) => Box::new(Baseline::new(kind)),
         PolicySpec::Trained(policy) => Box::new(policy),
-        PolicySpec::Planner { base } => {
+        PolicySpec::Planner { base, critic } => {
             let (config, rule) = PlannerConfig::from_scenario(scenario);
             let base = match base.map(|base| *base) {
                 None => PolicySpec::Rule(rule),
@@ -104,7 +115,10 @@ pub fn build(spec: PolicySpec, scenario: &Scenario) -> anyhow::Result<Box<dyn Po
                     "the planner's rollouts follow a rule or a trained policy (docs/planner.md), not another planner or an overridden policy"
                 ),
             };
-            Box::new(McPlanner::new(build(base, scenario)?, config)?)
+            Box::new(
+                McPlanner::new(build(base, scenario)?, config)?
+                    .with_critic(critic.map(Critic::new)),
+            )
         }
         PolicySpec::Overridden { base, with } => Box::new(
             CollisionOverride::new(build(*base, scenario)?, with.model, with.settings)
@@ -163,6 +177,7 @@ mod tests {
     fn every_kind_is_built_under_its_name() {
         let scenario = Scenario::embedded();
         let planner = |base: Option<PolicySpec>| PolicySpec::Planner {
+            critic: None,
             base: base.map(Box::new),
         };
         for (spec, expected) in [
@@ -237,9 +252,13 @@ mod tests {
     fn bad_planners_are_refused_with_their_reason() {
         let mut scenario = Scenario::embedded();
         let planner_over = |base: PolicySpec| PolicySpec::Planner {
+            critic: None,
             base: Some(Box::new(base)),
         };
-        let nested = planner_over(PolicySpec::Planner { base: None });
+        let nested = planner_over(PolicySpec::Planner {
+            base: None,
+            critic: None,
+        });
         let overridden =
             planner_over(PolicySpec::Rule(BaselineKind::Noop).overridden(always_overriding()));
         for spec in [nested, overridden] {
@@ -252,7 +271,13 @@ mod tests {
         // rule by type); settings changed in code meet the planner's guard.
         scenario.planner.rollouts = 0;
         assert_eq!(
-            refusal(PolicySpec::Planner { base: None }, &scenario),
+            refusal(
+                PolicySpec::Planner {
+                    base: None,
+                    critic: None
+                },
+                &scenario
+            ),
             "the planner needs at least 1 rollout per candidate (planner.rollouts = 0)"
         );
     }

@@ -13,7 +13,7 @@ pub use collision_override::{pair_features, CollisionOverride, OverrideSettings,
 pub use factory::{build, Override, PolicySpec};
 pub use planner::{McPlanner, PlannerConfig, PlanningObjective};
 pub use ppo_policy::PpoPolicy;
-pub use terminal_value::{terminal_value, TerminalScratch, TerminalSettings};
+pub use terminal_value::{terminal_value, Critic, TerminalScratch, TerminalSettings};
 
 use crate::sim::Env;
 

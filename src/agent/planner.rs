@@ -2,7 +2,7 @@
 //! with rollouts of the facility model itself, the upper reference for the
 //! learned agents.
 
-use super::terminal_value::{terminal_value, TerminalScratch, TerminalSettings};
+use super::terminal_value::{terminal_value, Critic, TerminalScratch, TerminalSettings};
 use super::{Baseline, Policy};
 use crate::agent_kind::BaselineKind;
 use crate::reward::RewardPhase;
@@ -97,6 +97,9 @@ pub struct McPlanner {
     candidates: Vec<usize>,
     scores: Vec<f64>,
     terminal: TerminalScratch,
+    /// A trained policy's critic valuing the state a rollout ends in,
+    /// instead of `settings.terminal`'s model-based value.
+    critic: Option<Critic>,
     /// Decisions planned with rollouts so far (the cost benchmark's count).
     planned: u64,
 }
@@ -139,8 +142,16 @@ impl McPlanner {
             candidates: Vec::new(),
             scores: Vec::new(),
             terminal: TerminalScratch::default(),
+            critic: None,
             planned: 0,
         })
+    }
+
+    /// The planner with `critic` valuing the state a rollout ends in,
+    /// weighted by `planner.terminal_weight` (docs/planner.md, "The critic
+    /// of a trained policy").
+    pub fn with_critic(self, critic: Option<Critic>) -> Self {
+        Self { critic, ..self }
     }
 
     /// The planner with a rule-based base policy.
@@ -171,13 +182,12 @@ impl McPlanner {
                 return score;
             }
         }
+        let terminal = &self.settings.terminal;
         score
-            + terminal_value(
-                twin,
-                &self.settings.terminal,
-                &objective,
-                &mut self.terminal,
-            )
+            + match self.critic.as_mut() {
+                Some(critic) => terminal.weight * critic.value(twin),
+                None => terminal_value(twin, terminal, &objective, &mut self.terminal),
+            }
     }
 }
 

@@ -22,9 +22,12 @@
 //! is worth little again. The rollout's own empties are already scored:
 //! this is only for what the containers hold when it stops.
 
+use std::sync::Arc;
+
 use statrs::function::erf::erfc;
 
 use super::planner::PlanningObjective;
+use crate::nn::Mlp;
 use crate::scenario::TerminalValue;
 use crate::sim::{Env, Press};
 
@@ -44,6 +47,38 @@ impl TerminalSettings {
         weight: 1.0,
         discount: 1.0,
     };
+}
+
+/// The critic of a trained policy as a terminal value (docs/planner.md,
+/// "The critic of a trained policy"): its value network's estimate of the
+/// return from the state a rollout ends in, under that policy and the
+/// reward of its last training phase. Buffers kept between rollouts.
+#[derive(Debug, Clone)]
+pub struct Critic {
+    network: Arc<Mlp>,
+    observation: Vec<f32>,
+    scratch: Vec<f32>,
+}
+
+impl Critic {
+    /// A critic over `network`, a value network of one output that reads
+    /// the observation of the layout it was trained for (the loader checks).
+    pub fn new(network: Arc<Mlp>) -> Self {
+        Self {
+            observation: vec![0.0; network.input_size()],
+            network,
+            scratch: Vec::new(),
+        }
+    }
+
+    /// The critic's value of `env`'s current state.
+    pub fn value(&mut self, env: &Env) -> f64 {
+        env.observe(&mut self.observation);
+        f64::from(
+            self.network
+                .forward_one(&self.observation, &mut self.scratch)[0],
+        )
+    }
 }
 
 /// Buffers of the schedule, kept between rollouts (a rollout allocates

@@ -11,7 +11,7 @@ use crate::evaluate::Evaluation;
 use crate::facility::{FacilityRecord, Layout};
 use crate::limits;
 use crate::metrics::{summarize_all, EpisodeMetrics, EpisodeSummaries};
-use crate::ppo::artifacts::load_policy;
+use crate::ppo::artifacts::{load_critic, load_policy};
 use crate::scenario::{variant_at_inflow, RiskScore};
 use crate::sim::{Env, Step};
 
@@ -32,6 +32,11 @@ pub struct Args {
     /// rule or a trained policy file (default: the scenario's planner.base).
     #[arg(long, value_name = "POLICY")]
     planner_base: Option<String>,
+    /// A trained policy file whose critic (value network) values the state
+    /// each mc-planner rollout ends in, times planner.terminal_weight,
+    /// instead of planner.terminal_value (docs/planner.md).
+    #[arg(long, value_name = "FILE.safetensors")]
+    planner_critic: Option<PathBuf>,
     /// Sample a trained policy's actions instead of taking the most likely.
     #[arg(long)]
     sample: bool,
@@ -112,10 +117,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(path) = &args.trace {
         crate::io::check_writable(path).context("in --trace")?;
     }
-    anyhow::ensure!(
-        args.planner_base.is_none() || args.policy == PLANNER,
-        "--planner-base applies to --policy {PLANNER} only"
-    );
+    for (flag, given) in [
+        ("--planner-base", args.planner_base.is_some()),
+        ("--planner-critic", args.planner_critic.is_some()),
+    ] {
+        anyhow::ensure!(
+            !given || args.policy == PLANNER,
+            "{flag} applies to --policy {PLANNER} only"
+        );
+    }
     let mut spec = if args.policy == PLANNER {
         let base = args
             .planner_base
@@ -123,8 +133,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .map(|name| policy_spec(name, &layout, &facility, args.sample))
             .transpose()
             .context("in --planner-base")?;
+        let critic = args
+            .planner_critic
+            .as_deref()
+            .map(|path| load_critic(path, &layout, &facility))
+            .transpose()
+            .context("in --planner-critic")?;
         PolicySpec::Planner {
             base: base.map(Box::new),
+            critic: critic.map(Arc::new),
         }
     } else {
         policy_spec(&args.policy, &layout, &facility, args.sample)?

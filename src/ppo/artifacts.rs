@@ -381,25 +381,63 @@ pub fn load_policy_and_meta(
     if let Some(why) = meta.facility_mismatch(facility) {
         bail!("{} is refused: {why}", path.display());
     }
+    let (network, metadata) = load_network(path, layout, "policy", layout.len() + 1)?;
+    let agent = metadata
+        .get("agent")
+        .cloned()
+        .unwrap_or_else(|| "ppo".to_string());
+    let seed = metadata
+        .get("seed")
+        .map_or(String::new(), |s| format!("/seed{s}"));
+    let policy = PpoPolicy::new(format!("{agent}{seed}"), Arc::new(network), sample);
+    Ok((policy, meta))
+}
+
+/// The value network (the critic) of a trained policy for `facility`, with
+/// the refusals of [`load_policy`]: another facility, other shapes or
+/// containers (docs/planner.md, "The critic of a trained policy").
+pub fn load_critic(path: &Path, layout: &Layout, facility: &FacilityRecord) -> anyhow::Result<Mlp> {
+    let meta_path = sidecar(path);
+    let meta = read_meta(&meta_path).with_context(|| {
+        format!(
+            "{}: a critic is loaded with its metadata {}, which records the facility it was trained on",
+            path.display(),
+            meta_path.display()
+        )
+    })?;
+    if let Some(why) = meta.facility_mismatch(facility) {
+        bail!("{} is refused as a critic: {why}", path.display());
+    }
+    Ok(load_network(path, layout, "value", 1)?.0)
+}
+
+/// The network `name` of a weights file, refused unless it reads
+/// `layout`'s observation and has `outputs` outputs and the file's
+/// containers are the layout's; with the file's metadata.
+fn load_network(
+    path: &Path,
+    layout: &Layout,
+    name: &str,
+    outputs: usize,
+) -> anyhow::Result<(Mlp, std::collections::BTreeMap<String, String>)> {
     let (nets, metadata) = load_safetensors(path)?;
     let network = nets
         .into_iter()
-        .find(|(name, _)| name == "policy")
+        .find(|(net, _)| net == name)
         .map(|(_, net)| net)
-        .with_context(|| format!("{}: no `policy` network in the file", path.display()))?;
+        .with_context(|| format!("{}: no `{name}` network in the file", path.display()))?;
     let trained_for = metadata
         .get("layout")
         .map_or("an unknown layout", String::as_str);
     let expected = layout.observation_size();
-    if network.input_size() != expected || network.output_size() != layout.len() + 1 {
+    if network.input_size() != expected || network.output_size() != outputs {
         bail!(
-            "{} was trained for {trained_for} (observation size {}, {} actions), but layout `{}` has {} containers (observation size {expected}, {} actions)",
+            "{} was trained for {trained_for} (observation size {}, {} outputs of `{name}`), but layout `{}` has {} containers (observation size {expected}, {outputs} outputs)",
             path.display(),
             network.input_size(),
             network.output_size(),
             layout.name,
             layout.len(),
-            layout.len() + 1
         );
     }
     let names: Vec<&str> = layout.containers.iter().map(|k| k.name.as_str()).collect();
@@ -413,15 +451,7 @@ pub fn load_policy_and_meta(
             );
         }
     }
-    let agent = metadata
-        .get("agent")
-        .cloned()
-        .unwrap_or_else(|| "ppo".to_string());
-    let seed = metadata
-        .get("seed")
-        .map_or(String::new(), |s| format!("/seed{s}"));
-    let policy = PpoPolicy::new(format!("{agent}{seed}"), Arc::new(network), sample);
-    Ok((policy, meta))
+    Ok((network, metadata))
 }
 
 /// Reads a seed's metadata JSON.

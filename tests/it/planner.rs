@@ -1,11 +1,14 @@
 //! The Monte Carlo planner in whole shifts: reproducible from a seed on
-//! any number of threads.
+//! any number of threads; the critic route values with a trained critic of
+//! its own facility and refuses another's.
 
 use std::sync::Arc;
 
 use bunkerlab::agent::{McPlanner, PlannerConfig, TerminalSettings};
 use bunkerlab::evaluate::Evaluation;
 use bunkerlab::scenario::{Scenario, TerminalValue};
+
+use crate::common::{bunkerlab_in, ok, refused, repo, scenario_dir};
 
 #[test]
 fn a_seed_gives_the_same_shifts_on_any_number_of_threads() {
@@ -43,4 +46,91 @@ fn a_seed_gives_the_same_shifts_on_any_number_of_threads() {
     }
     // And the terminal value does change the planner's shifts.
     assert_ne!(shifts[0], shifts[1]);
+}
+
+/// `simulate --json` of mc-planner on paper 7b1p for 3 shifts, with `extra` flags.
+fn planner_json(dir: &std::path::Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "simulate",
+        "--scenario",
+        "s.toml",
+        "--layout",
+        "7b1p",
+        "--policy",
+        "mc-planner",
+        "--episodes",
+        "3",
+        "--json",
+    ];
+    args.extend(extra);
+    ok(bunkerlab_in(dir, &args))
+}
+
+#[test]
+fn the_critic_route_values_with_the_trained_critic_and_refuses_one_of_another_facility() {
+    let critic = repo("models/7b1p/ppo-cl/seed0.safetensors");
+    let critic = critic.to_str().unwrap();
+    // Weight 0: the critic adds nothing, and the planner is today's.
+    let quiet = scenario_dir(&[(
+        "collision_penalty = 0.1",
+        "collision_penalty = 0.1\nterminal_weight = 0.0",
+    )]);
+    let today = planner_json(quiet.path(), &[]);
+    assert_eq!(
+        planner_json(quiet.path(), &["--planner-critic", critic]),
+        today
+    );
+    // Weight 1: the critic's values change what the planner does.
+    let plain = scenario_dir(&[]);
+    let valued = planner_json(plain.path(), &["--planner-critic", critic]);
+    assert_ne!(valued, planner_json(plain.path(), &[]));
+    // A critic of another layout, and of another plant, is refused by name.
+    let other_layout = repo("models/12b1p/ppo-cl/seed0.safetensors");
+    let out = bunkerlab_in(
+        plain.path(),
+        &[
+            "simulate",
+            "--scenario",
+            "s.toml",
+            "--layout",
+            "7b1p",
+            "--policy",
+            "mc-planner",
+            "--planner-critic",
+            other_layout.to_str().unwrap(),
+        ],
+    );
+    refused(out, "in --planner-critic");
+    let plant = repo("scenarios/example-plant/plant-study.toml");
+    let out = bunkerlab_in(
+        plain.path(),
+        &[
+            "simulate",
+            "--scenario",
+            plant.to_str().unwrap(),
+            "--layout",
+            "4b1p",
+            "--policy",
+            "mc-planner",
+            "--planner-critic",
+            critic,
+        ],
+    );
+    refused(out, "is refused as a critic");
+    let not_planner = bunkerlab_in(
+        plain.path(),
+        &[
+            "simulate",
+            "--layout",
+            "7b1p",
+            "--policy",
+            "greedy-dual",
+            "--planner-critic",
+            critic,
+        ],
+    );
+    refused(
+        not_planner,
+        "--planner-critic applies to --policy mc-planner only",
+    );
 }
