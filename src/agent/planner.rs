@@ -35,6 +35,9 @@ pub struct PlannerConfig {
     pub objective: PlanningObjective,
     /// What the state a rollout ends in adds to its score.
     pub terminal: TerminalSettings,
+    /// The base rule's own action is kept unless another candidate's mean
+    /// score is at least this much higher (0: the best mean always wins).
+    pub deviation_margin: f64,
 }
 
 impl PlannerConfig {
@@ -59,6 +62,7 @@ impl PlannerConfig {
                 weight: p.terminal_weight,
                 discount: p.terminal_discount,
             },
+            deviation_margin: p.deviation_margin,
         };
         (settings, p.base)
     }
@@ -82,7 +86,9 @@ impl PlannerConfig {
 /// each container from `min_fill` × its lower peak on, `rollouts` rollouts
 /// of `horizon` steps from the current state, the first step taking the
 /// candidate and later steps the base policy; it takes the candidate with
-/// the best mean score (waiting on a tie).
+/// the best mean score (waiting on a tie). With a `deviation_margin` it
+/// keeps the base rule's own action instead unless the best beats it by at
+/// least the margin (docs/planner.md, "Deviation margin").
 ///
 /// Rollouts run on a planning twin of the facility (nominal rates, its own
 /// generator): the k-th rollout of every candidate draws the same noise
@@ -91,6 +97,10 @@ impl PlannerConfig {
 #[derive(Clone)]
 pub struct McPlanner {
     base: Box<dyn Policy>,
+    /// The base rule acting on the real episode, for the deviation margin:
+    /// a copy of its own, because the rollouts reseed `base` before each
+    /// rollout and a sampling base's draws must not depend on them.
+    reference: Box<dyn Policy>,
     settings: PlannerConfig,
     episode_seed: u64,
     twin: Option<Env>,
@@ -131,7 +141,13 @@ impl McPlanner {
             "planner.terminal_discount = {}: must be a number in (0, 1]",
             terminal.discount
         );
+        anyhow::ensure!(
+            settings.deviation_margin.is_finite() && settings.deviation_margin >= 0.0,
+            "planner.deviation_margin = {}: must be a finite number >= 0",
+            settings.deviation_margin
+        );
         Ok(Self {
+            reference: base.clone_box(),
             base,
             settings,
             episode_seed: 0,
@@ -204,6 +220,23 @@ fn step_score(env: &Env, step: &Step, objective: &PlanningObjective) -> f64 {
     score
 }
 
+/// The index of the candidate taken: the best score (the first on a tie, so
+/// waiting wins one), unless the base's own candidate `base` scores less
+/// than `margin` below it. With a margin of 0 nothing is less than 0 below
+/// the best, so the best is taken as without a margin.
+fn choose(scores: &[f64], base: Option<usize>, margin: f64) -> usize {
+    let mut best = 0;
+    for c in 1..scores.len() {
+        if scores[c] > scores[best] {
+            best = c;
+        }
+    }
+    match base {
+        Some(b) if scores[best] - scores[b] < margin => b,
+        _ => best,
+    }
+}
+
 impl Policy for McPlanner {
     fn name(&self) -> String {
         "mc-planner".to_string()
@@ -211,6 +244,7 @@ impl Policy for McPlanner {
 
     fn begin_episode(&mut self, seed: u64) {
         self.episode_seed = seed;
+        self.reference.begin_episode(seed);
     }
 
     fn act(&mut self, env: &Env) -> usize {
@@ -241,6 +275,16 @@ impl Policy for McPlanner {
             self.twin = Some(env.planning_twin());
         }
         self.planned += 1;
+        // Only a margin asks the base: at 0 the planner is what it was,
+        // without the base's call. A base action that is no candidate
+        // (below min_fill) leaves the best mean to decide.
+        let margin = self.settings.deviation_margin;
+        let base_action = if margin > 0.0 {
+            let action = self.reference.act(env);
+            self.candidates.iter().position(|&c| c == action)
+        } else {
+            None
+        };
         let decision = derive_seed(self.episode_seed, "planner-decision", env.t() as u64);
         self.scores.clear();
         self.scores.resize(self.candidates.len(), 0.0);
@@ -251,13 +295,10 @@ impl Policy for McPlanner {
                 self.scores[c] += score;
             }
         }
-        let mut best = 0;
-        for c in 1..self.candidates.len() {
-            if self.scores[c] > self.scores[best] {
-                best = c;
-            }
-        }
-        self.candidates[best]
+        // The scores are sums over the same K rollouts: the margin on the
+        // means is K times the margin on the sums.
+        let margin_sum = margin * self.settings.rollouts as f64;
+        self.candidates[choose(&self.scores, base_action, margin_sum)]
     }
 
     fn clone_box(&self) -> Box<dyn Policy> {
@@ -393,6 +434,101 @@ mod tests {
                 .expect("refused")
                 .to_string();
             assert!(error.contains(key), "{error}");
+        }
+    }
+
+    #[test]
+    fn at_margin_0_the_best_score_wins_whatever_the_base_would_do() {
+        // Ties included: the first best wins, as without a margin.
+        for scores in [[1.0, 2.0, 2.0], [2.0, 2.0, 1.0], [3.0, 1.0, 2.0]] {
+            let best = choose(&scores, None, 0.0);
+            for base in 0..scores.len() {
+                assert_eq!(choose(&scores, Some(base), 0.0), best, "{scores:?}");
+            }
+        }
+        // A margin keeps the base's candidate when it is less than the
+        // margin below the best, and then only.
+        assert_eq!(choose(&[1.0, 2.0, 1.5], Some(2), 0.6), 2);
+        assert_eq!(choose(&[1.0, 2.0, 1.5], Some(2), 0.5), 1);
+        assert_eq!(choose(&[1.0, 2.0, 1.5], None, 10.0), 1);
+    }
+
+    #[test]
+    fn it_leaves_the_base_rules_action_only_for_a_gain_past_the_margin() {
+        // A at its lower peak, B far from both: greedy-dual waits (no
+        // collision foreseen); without a terminal value emptying A scores
+        // about 0.5 (a lower-peak empty) and waiting 0 within 10 steps.
+        let mut env = two_containers(&Scenario::embedded().variant(None).unwrap());
+        env.set_state(&[10.0, 5.0], &[Press::default()]);
+        let (config, base) = defaults();
+        let today = config
+            .with_budget(4, 10)
+            .with_terminal(TerminalSettings::NONE);
+        assert_eq!(Baseline::new(base).act(&env), 0, "the base waits");
+        for (margin, action) in [(0.0, 1), (0.25, 1), (0.75, 0)] {
+            let settings = PlannerConfig {
+                deviation_margin: margin,
+                ..today
+            };
+            let mut p = McPlanner::over_rule(base, settings).unwrap();
+            p.begin_episode(1);
+            assert_eq!(p.act(&env), action, "margin {margin}");
+        }
+    }
+
+    #[test]
+    fn with_a_margin_past_any_gain_it_acts_as_its_base_rule() {
+        // No mean score of 10 steps differs by 1000: wherever greedy-dual's
+        // action is a candidate (waiting always is), the planner takes it.
+        let (config, base) = defaults();
+        let settings = PlannerConfig {
+            deviation_margin: 1000.0,
+            ..config.with_budget(4, 10)
+        };
+        let mut p = McPlanner::over_rule(base, settings).unwrap();
+        let mut rule = Baseline::new(base);
+        let mut env = env("7b1p");
+        env.reset(5);
+        p.begin_episode(5);
+        let (mut followed, mut emptied) = (0, 0);
+        loop {
+            let wanted = rule.act(&env);
+            let a = p.act(&env);
+            let candidate = wanted == 0 || {
+                let (v, k) = (
+                    env.volumes()[wanted - 1],
+                    &env.layout().containers[wanted - 1],
+                );
+                v >= config.min_fill * k.lo
+            };
+            if candidate {
+                assert_eq!(a, wanted, "step {}", env.t());
+                followed += 1;
+                emptied += usize::from(a != 0);
+            }
+            if env.step(a).done() {
+                break;
+            }
+        }
+        assert!(
+            followed > 500 && emptied > 20,
+            "{followed} steps, {emptied} empties"
+        );
+    }
+
+    #[test]
+    fn a_negative_or_infinite_margin_is_refused() {
+        let (config, base) = defaults();
+        for margin in [-0.1, f64::INFINITY, f64::NAN] {
+            let settings = PlannerConfig {
+                deviation_margin: margin,
+                ..config
+            };
+            let error = McPlanner::over_rule(base, settings)
+                .err()
+                .expect("refused")
+                .to_string();
+            assert!(error.contains("planner.deviation_margin"), "{error}");
         }
     }
 

@@ -64,6 +64,9 @@ pub struct CheckedPlanner {
     pub terminal_weight: f64,
     /// Its discount per step, in (0, 1].
     pub terminal_discount: f64,
+    /// How much better than the base rule's own action another candidate
+    /// must score to be taken instead.
+    pub deviation_margin: f64,
 }
 
 /// Fails every rule `[planner]` breaks; its typed form when it breaks none.
@@ -114,6 +117,7 @@ pub(super) fn check_planner(c: &mut Checker, p: &PlannerSettings) -> Option<Chec
             "must be a number in (0, 1]",
         );
     }
+    c.non_negative("planner.deviation_margin", p.deviation_margin);
     if c.violations.len() > broken_before {
         return None;
     }
@@ -129,6 +133,7 @@ pub(super) fn check_planner(c: &mut Checker, p: &PlannerSettings) -> Option<Chec
         terminal_value: terminal_value?,
         terminal_weight: p.terminal_weight,
         terminal_discount: p.terminal_discount,
+        deviation_margin: p.deviation_margin,
     })
 }
 
@@ -195,6 +200,7 @@ mod tests {
                 terminal_value: TerminalValue::None,
                 terminal_weight: 1.0,
                 terminal_discount: 0.99,
+                deviation_margin: 0.0,
             })
         );
     }
@@ -208,6 +214,7 @@ mod tests {
             terminal_value: "far-future".into(),
             terminal_weight: f64::NAN,
             terminal_discount: 0.0,
+            deviation_margin: -0.1,
             ..PlannerSettings::default()
         };
         let (planner, violations) = checked(&p);
@@ -221,6 +228,7 @@ mod tests {
                 "s.toml: `planner.terminal_value` = \"far-future\": must be one of none, next-empty, content",
                 "s.toml: `planner.terminal_weight` = NaN: must be a finite number >= 0",
                 "s.toml: `planner.terminal_discount` = 0: must be a number in (0, 1]",
+                "s.toml: `planner.deviation_margin` = -0.1: must be a finite number >= 0",
             ]
         );
         // A discount above 1 grows with the wait: refused too.

@@ -670,6 +670,10 @@ pub struct PlannerSettings {
     /// The terminal value's discount per step until each next empty.
     #[serde(default = "default_planner_terminal_discount")]
     pub terminal_discount: f64,
+    /// How much better than the base rule's own action another candidate
+    /// must score to be taken instead (docs/planner.md, "Deviation margin").
+    #[serde(default)]
+    pub deviation_margin: f64,
 }
 
 impl Default for PlannerSettings {
@@ -686,6 +690,7 @@ impl Default for PlannerSettings {
             terminal_value: default_planner_terminal_value(),
             terminal_weight: default_planner_terminal_weight(),
             terminal_discount: default_planner_terminal_discount(),
+            deviation_margin: 0.0,
         }
     }
 }

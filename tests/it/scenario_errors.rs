@@ -125,6 +125,16 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
             &["planner.terminal_discount", "= 0", "(0, 1]"],
         ),
         (
+            "collision_penalty = 0.1",
+            "collision_penalty = 0.1\ndeviation_margin = -0.05",
+            &["planner.deviation_margin", "-0.05", ">= 0"],
+        ),
+        (
+            "collision_penalty = 0.1",
+            "collision_penalty = 0.1\ndeviation_margin = inf",
+            &["planner.deviation_margin", "inf", "finite"],
+        ),
+        (
             "\"12b1p\"]",
             "\"65b1p\"]",
             &["layouts[5]", "65b1p", "1 ..= 64"],
