@@ -25,7 +25,9 @@ from pathlib import Path
 
 # A setting's name: "gd" (greedy-dual), "today" (the scenario's planner), or
 # its terminal value ("c1" content at weight 1 and γ 1, "ne2" next-empty at
-# weight 2 and γ 0.99) and margin ("m0.1"), joined by "-": "m0.5-c1".
+# weight 2 and γ 0.99, "v0.5" the --critic's value at weight 0.5), margin
+# ("m0.1") and the reward phase that scores an empty ("p1"), joined by "-":
+# "m0.5-c1". A key the scenario's table has is replaced.
 TERMINAL = {
     "c1": 'terminal_value = "content"\nterminal_weight = 1.0\nterminal_discount = 1.0\n',
     "ne2": 'terminal_value = "next-empty"\nterminal_weight = 2.0\nterminal_discount = 0.99\n',
@@ -41,6 +43,10 @@ def planner_lines(name):
             lines += TERMINAL[part]
         elif part.startswith("m"):
             lines += f"deviation_margin = {float(part[1:])}\n"
+        elif part.startswith("p"):
+            lines += f"reward_phase = {int(part[1:])}\n"
+        elif part.startswith("v"):
+            lines += f"terminal_weight = {float(part[1:])}\n"
         elif part != "today":
             raise SystemExit(f"unknown setting part {part!r} in {name!r}")
     return lines
@@ -52,9 +58,19 @@ def scenario_copy(scenario, name, lines, scratch):
     roster = Path(scenario).resolve().parent / "roster.toml"
     text = text.replace('roster = "roster.toml"', f'roster = "{roster}"', 1)
     if "\n[planner]\n" not in text:
-        raise SystemExit(f"{scenario} has no [planner] table to add to")
+        text = text.rstrip("\n") + "\n\n[planner]\n"  # the defaults, to add to
+    head, table = text.split("\n[planner]\n", 1)
+    table, rest = (table.split("\n[", 1) + [""])[:2]
+    added = ""
+    for line in lines.splitlines(keepends=True):
+        key = line.split("=")[0].strip()
+        kept = [l for l in table.splitlines(keepends=True) if l.split("=")[0].strip() != key]
+        if len(kept) < len(table.splitlines(keepends=True)):
+            table = "".join(kept)
+        added += line
+    text = head + "\n[planner]\n" + added + table + ("\n[" + rest if rest else "")
     path = Path(scratch) / f"{name}.toml"
-    path.write_text(text.replace("\n[planner]\n", "\n[planner]\n" + lines, 1))
+    path.write_text(text)
     return str(path)
 
 
@@ -64,11 +80,16 @@ def shifts(args, name, scratch):
     scenario = args.scenario
     if name != "gd" and planner_lines(name):
         scenario = scenario_copy(args.scenario, name, planner_lines(name), scratch)
+    critic = []
+    if any(part.startswith("v") for part in name.split("-")):
+        if not args.critic:
+            raise SystemExit(f"setting {name!r} values with a critic: pass --critic FILE")
+        critic = ["--planner-critic", args.critic]
     rows = []
     for seed in range(1, args.shifts + 1):
         out = subprocess.run(
             [args.bunkerlab, "simulate", "--scenario", scenario, "--layout", args.layout,
-             "--policy", policy, "--episodes", "1", "--seed", str(seed), "--json"],
+             "--policy", policy, "--episodes", "1", "--seed", str(seed), "--json", *critic],
             capture_output=True, text=True, check=True).stdout
         metrics = json.loads(out)["metrics"]
         rows.append({k: metrics[k]["mean"] for k in METRICS})
@@ -92,6 +113,7 @@ def main():
     p.add_argument("--scenario", required=True)
     p.add_argument("--layout", required=True)
     p.add_argument("--shifts", type=int, default=200)
+    p.add_argument("--critic", help="a trained policy file whose critic the settings v<weight> use")
     p.add_argument("--settings", default="gd,today,c1,ne2,m0.05,m0.1,m0.2,m0.5,m1,m0.5-c1,m1-c1")
     args = p.parse_args()
     names = args.settings.split(",")

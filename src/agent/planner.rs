@@ -329,6 +329,23 @@ mod tests {
         PlannerConfig::from_scenario(&Scenario::embedded())
     }
 
+    /// The defaults scoring with reward phase 2, where a lower-peak empty
+    /// earns half a higher-peak one: the figures the tests below reason with.
+    fn bimodal() -> (PlannerConfig, BaselineKind) {
+        let (config, base) = defaults();
+        let objective = PlanningObjective {
+            reward_phase: RewardPhase::Two,
+            ..config.objective
+        };
+        (
+            PlannerConfig {
+                objective,
+                ..config
+            },
+            base,
+        )
+    }
+
     fn planner(rollouts: usize, horizon: usize) -> McPlanner {
         let (config, base) = defaults();
         McPlanner::over_rule(base, config.with_budget(rollouts, horizon)).unwrap()
@@ -399,7 +416,7 @@ mod tests {
         // peak, against A at 6 after an empty), it waits.
         let mut env = two_containers(&Scenario::embedded().variant(None).unwrap());
         env.set_state(&[10.0, 5.0], &[Press::default()]);
-        let (config, base) = defaults();
+        let (config, base) = bimodal();
         let today = config
             .with_budget(4, 10)
             .with_terminal(TerminalSettings::NONE);
@@ -470,7 +487,7 @@ mod tests {
         // about 0.5 (a lower-peak empty) and waiting 0 within 10 steps.
         let mut env = two_containers(&Scenario::embedded().variant(None).unwrap());
         env.set_state(&[10.0, 5.0], &[Press::default()]);
-        let (config, base) = defaults();
+        let (config, base) = bimodal();
         let today = config
             .with_budget(4, 10)
             .with_terminal(TerminalSettings::NONE);

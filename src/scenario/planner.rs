@@ -193,7 +193,7 @@ mod tests {
                 horizon: 30,
                 base: BaselineKind::GreedyDual,
                 min_fill: 0.75,
-                reward_phase: RewardPhase::Two,
+                reward_phase: RewardPhase::One,
                 overflow_penalty: 10.0,
                 safety_penalty: 1.0,
                 collision_penalty: 0.1,

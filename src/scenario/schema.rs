@@ -713,7 +713,7 @@ fn default_planner_min_fill() -> f64 {
     0.75
 }
 fn default_planner_reward_phase() -> u8 {
-    2
+    1
 }
 fn default_planner_overflow_penalty() -> f64 {
     10.0

@@ -91,8 +91,8 @@ fn invalid_scenario_settings_name_file_key_value_and_rule() {
             &["planner.base", "\"ppo-cl\"", "must be a rule-based agent"],
         ),
         (
-            "reward_phase = 2",
-            "reward_phase = 4",
+            "reward_phase = 1 ",
+            "reward_phase = 4 ",
             &["planner.reward_phase", "from 1 to 3"],
         ),
         (
