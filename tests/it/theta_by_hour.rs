@@ -188,14 +188,14 @@ fn bad_sweep_theta_by_hour_settings_are_refused_naming_the_key() {
     assert!(unknown.contains("blocks"), "{unknown}");
 }
 
-/// The quick rule study on 7b1p with greedy-dual+cm alone, no headroom,
+/// The quick rule study on 7b1p with greedy-dual and greedy-dual+cm, no headroom,
 /// a daily profile, and θ by hour on small budgets.
 fn daily_study() -> tempfile::TempDir {
     let mut edits = rule_study_edits(r#""7b1p""#, 40);
     edits.extend([
         (
             r#"agents = ["greedy-high", "greedy-dual"]"#,
-            r#"agents = ["greedy-dual+cm"]"#.to_string(),
+            r#"agents = ["greedy-dual", "greedy-dual+cm"]"#.to_string(),
         ),
         (
             "[sizing.headroom]\nfrom = 1.0\nto = 2.0\nstep = 0.1\n\
@@ -293,6 +293,30 @@ fn a_sweep_runs_theta_by_hour_as_the_command_does_stores_it_and_reports_it() {
     let again = ok(bunkerlab_in(dir.path(), &sweep));
     assert!(again.contains("ran 0 cells, kept"), "{again}");
     assert_eq!(json_file(&study.join("summary.json")), summary);
+
+    // Shards study the groups they run; their merge holds each study once,
+    // the one-process run's.
+    for k in 0..2 {
+        let shard = format!("shard{k}");
+        let args = [
+            "sweep", "s.toml", "--models", models, "--out", &shard, "--shard",
+        ];
+        ok(bunkerlab_in(
+            dir.path(),
+            &[&args[..], &[&format!("{k}/2")]].concat(),
+        ));
+    }
+    ok(bunkerlab_in(
+        dir.path(),
+        &["merge", "merged", "shard0", "shard1"],
+    ));
+    let resumed = ok(bunkerlab_in(
+        dir.path(),
+        &["sweep", "s.toml", "--models", models, "--out", "merged"],
+    ));
+    assert!(resumed.contains("ran 0 cells, kept"), "{resumed}");
+    let merged = json_file(&dir.path().join("merged/summary.json"));
+    assert_eq!(merged["theta_by_hour"], summary["theta_by_hour"]);
 
     // compare puts each study's verdict side by side.
     copy_dir(&study, &dir.path().join("copy"));
