@@ -117,35 +117,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(path) = &args.trace {
         crate::io::check_writable(path).context("in --trace")?;
     }
-    for (flag, given) in [
-        ("--planner-base", args.planner_base.is_some()),
-        ("--planner-critic", args.planner_critic.is_some()),
-    ] {
-        anyhow::ensure!(
-            !given || args.policy == PLANNER,
-            "{flag} applies to --policy {PLANNER} only"
-        );
-    }
-    let mut spec = if args.policy == PLANNER {
-        let base = args
-            .planner_base
-            .as_deref()
-            .map(|name| policy_spec(name, &layout, &facility, args.sample))
-            .transpose()
-            .context("in --planner-base")?;
-        let critic = args
-            .planner_critic
-            .as_deref()
-            .map(|path| load_critic(path, &layout, &facility))
-            .transpose()
-            .context("in --planner-critic")?;
-        PolicySpec::Planner {
-            base: base.map(Box::new),
-            critic: critic.map(Arc::new),
-        }
-    } else {
-        policy_spec(&args.policy, &layout, &facility, args.sample)?
-    };
+    let mut spec = simulated_policy(&args, &layout, &facility)?;
     if let Some(path) = &args.override_model {
         let settings = OverrideSettings::new(
             args.theta.unwrap_or(0.5),
@@ -231,6 +203,43 @@ const PLANNER: &str = "mc-planner";
 
 /// The policy `name` gives (a rule or a trained policy file), to run on
 /// `layout` of `facility`.
+/// The policy `--policy` names, with the planner's `--planner-base` and
+/// `--planner-critic`, which apply to the planner only.
+fn simulated_policy(
+    args: &Args,
+    layout: &Layout,
+    facility: &FacilityRecord,
+) -> anyhow::Result<PolicySpec> {
+    for (flag, given) in [
+        ("--planner-base", args.planner_base.is_some()),
+        ("--planner-critic", args.planner_critic.is_some()),
+    ] {
+        anyhow::ensure!(
+            !given || args.policy == PLANNER,
+            "{flag} applies to --policy {PLANNER} only"
+        );
+    }
+    if args.policy != PLANNER {
+        return policy_spec(&args.policy, layout, facility, args.sample);
+    }
+    let base = args
+        .planner_base
+        .as_deref()
+        .map(|name| policy_spec(name, layout, facility, args.sample))
+        .transpose()
+        .context("in --planner-base")?;
+    let critic = args
+        .planner_critic
+        .as_deref()
+        .map(|path| load_critic(path, layout, facility))
+        .transpose()
+        .context("in --planner-critic")?;
+    Ok(PolicySpec::Planner {
+        base: base.map(Box::new),
+        critic: critic.map(Arc::new),
+    })
+}
+
 pub(crate) fn policy_spec(
     name: &str,
     layout: &Layout,
