@@ -329,6 +329,19 @@ mod tests {
         PlannerConfig::from_scenario(&Scenario::embedded())
     }
 
+    /// A at its lower peak 10, B at 5, the press free; the planner of the
+    /// defaults scoring with phase 2, 4 rollouts of 10 steps, no terminal
+    /// value; its base rule.
+    fn at_the_lower_peak() -> (Env, PlannerConfig, BaselineKind) {
+        let mut env = two_containers(&Scenario::embedded().variant(None).unwrap());
+        env.set_state(&[10.0, 5.0], &[Press::default()]);
+        let (config, base) = bimodal();
+        let today = config
+            .with_budget(4, 10)
+            .with_terminal(TerminalSettings::NONE);
+        (env, today, base)
+    }
+
     /// The defaults scoring with reward phase 2, where a lower-peak empty
     /// earns half a higher-peak one: the figures the tests below reason with.
     fn bimodal() -> (PlannerConfig, BaselineKind) {
@@ -414,12 +427,7 @@ mod tests {
         // emptying now and nothing for waiting, so it empties at the lower
         // peak. Valuing where the rollouts end (A at 16, 4 from its higher
         // peak, against A at 6 after an empty), it waits.
-        let mut env = two_containers(&Scenario::embedded().variant(None).unwrap());
-        env.set_state(&[10.0, 5.0], &[Press::default()]);
-        let (config, base) = bimodal();
-        let today = config
-            .with_budget(4, 10)
-            .with_terminal(TerminalSettings::NONE);
+        let (env, today, base) = at_the_lower_peak();
         let mut p = McPlanner::over_rule(base, today).unwrap();
         p.begin_episode(1);
         assert_eq!(p.act(&env), 1, "today's planner empties at the lower peak");
@@ -485,12 +493,7 @@ mod tests {
         // A at its lower peak, B far from both: greedy-dual waits (no
         // collision foreseen); without a terminal value emptying A scores
         // about 0.5 (a lower-peak empty) and waiting 0 within 10 steps.
-        let mut env = two_containers(&Scenario::embedded().variant(None).unwrap());
-        env.set_state(&[10.0, 5.0], &[Press::default()]);
-        let (config, base) = bimodal();
-        let today = config
-            .with_budget(4, 10)
-            .with_terminal(TerminalSettings::NONE);
+        let (env, today, base) = at_the_lower_peak();
         assert_eq!(Baseline::new(base).act(&env), 0, "the base waits");
         for (margin, action) in [(0.0, 1), (0.25, 1), (0.75, 0)] {
             let settings = PlannerConfig {

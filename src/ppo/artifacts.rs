@@ -370,17 +370,7 @@ pub fn load_policy_and_meta(
     facility: &FacilityRecord,
     sample: bool,
 ) -> anyhow::Result<(PpoPolicy, PolicyMeta)> {
-    let meta_path = sidecar(path);
-    let meta = read_meta(&meta_path).with_context(|| {
-        format!(
-            "{}: a policy is loaded with its metadata {}, which records the facility it was trained on",
-            path.display(),
-            meta_path.display()
-        )
-    })?;
-    if let Some(why) = meta.facility_mismatch(facility) {
-        bail!("{} is refused: {why}", path.display());
-    }
+    let meta = facility_meta(path, facility, "a policy", "")?;
     let (network, metadata) = load_network(path, layout, "policy", layout.len() + 1)?;
     let agent = metadata
         .get("agent")
@@ -397,18 +387,31 @@ pub fn load_policy_and_meta(
 /// the refusals of [`load_policy`]: another facility, other shapes or
 /// containers (docs/planner.md, "The critic of a trained policy").
 pub fn load_critic(path: &Path, layout: &Layout, facility: &FacilityRecord) -> anyhow::Result<Mlp> {
+    facility_meta(path, facility, "a critic", " as a critic")?;
+    Ok(load_network(path, layout, "value", 1)?.0)
+}
+
+/// The metadata sidecar of the weights at `path`, loaded as `what` ("a
+/// policy", "a critic"), refused (`is refused{as_what}: why`) unless it
+/// records `facility`.
+fn facility_meta(
+    path: &Path,
+    facility: &FacilityRecord,
+    what: &str,
+    as_what: &str,
+) -> anyhow::Result<PolicyMeta> {
     let meta_path = sidecar(path);
     let meta = read_meta(&meta_path).with_context(|| {
         format!(
-            "{}: a critic is loaded with its metadata {}, which records the facility it was trained on",
+            "{}: {what} is loaded with its metadata {}, which records the facility it was trained on",
             path.display(),
             meta_path.display()
         )
     })?;
     if let Some(why) = meta.facility_mismatch(facility) {
-        bail!("{} is refused as a critic: {why}", path.display());
+        bail!("{} is refused{as_what}: {why}", path.display());
     }
-    Ok(load_network(path, layout, "value", 1)?.0)
+    Ok(meta)
 }
 
 /// The network `name` of a weights file, refused unless it reads

@@ -48,22 +48,29 @@ fn a_seed_gives_the_same_shifts_on_any_number_of_threads() {
     assert_ne!(shifts[0], shifts[1]);
 }
 
-/// `simulate --json` of mc-planner on paper 7b1p for 3 shifts, with `extra` flags.
-fn planner_json(dir: &std::path::Path, extra: &[&str]) -> String {
-    let mut args = vec![
+/// `simulate` of mc-planner on `layout` of `scenario`, with `extra` flags.
+fn simulate_planner(
+    dir: &std::path::Path,
+    scenario: &str,
+    layout: &str,
+    extra: &[&str],
+) -> std::process::Output {
+    let args = [
         "simulate",
         "--scenario",
-        "s.toml",
+        scenario,
         "--layout",
-        "7b1p",
+        layout,
         "--policy",
         "mc-planner",
-        "--episodes",
-        "3",
-        "--json",
     ];
-    args.extend(extra);
-    ok(bunkerlab_in(dir, &args))
+    bunkerlab_in(dir, &[&args[..], extra].concat())
+}
+
+/// `simulate --json` of mc-planner on paper 7b1p for 3 shifts, with `extra` flags.
+fn planner_json(dir: &std::path::Path, extra: &[&str]) -> String {
+    let flags = [&["--episodes", "3", "--json"][..], extra].concat();
+    ok(simulate_planner(dir, "s.toml", "7b1p", &flags))
 }
 
 #[test]
@@ -86,36 +93,12 @@ fn the_critic_route_values_with_the_trained_critic_and_refuses_one_of_another_fa
     assert_ne!(valued, planner_json(plain.path(), &[]));
     // A critic of another layout, and of another plant, is refused by name.
     let other_layout = repo("models/12b1p/ppo-cl/seed0.safetensors");
-    let out = bunkerlab_in(
-        plain.path(),
-        &[
-            "simulate",
-            "--scenario",
-            "s.toml",
-            "--layout",
-            "7b1p",
-            "--policy",
-            "mc-planner",
-            "--planner-critic",
-            other_layout.to_str().unwrap(),
-        ],
-    );
+    let other_layout = ["--planner-critic", other_layout.to_str().unwrap()];
+    let out = simulate_planner(plain.path(), "s.toml", "7b1p", &other_layout);
     refused(out, "in --planner-critic");
     let plant = repo("scenarios/example-plant/plant-study.toml");
-    let out = bunkerlab_in(
-        plain.path(),
-        &[
-            "simulate",
-            "--scenario",
-            plant.to_str().unwrap(),
-            "--layout",
-            "4b1p",
-            "--policy",
-            "mc-planner",
-            "--planner-critic",
-            critic,
-        ],
-    );
+    let plant = plant.to_str().unwrap();
+    let out = simulate_planner(plain.path(), plant, "4b1p", &["--planner-critic", critic]);
     refused(out, "is refused as a critic");
     let not_planner = bunkerlab_in(
         plain.path(),
