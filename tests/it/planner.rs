@@ -1,6 +1,7 @@
 //! The Monte Carlo planner in whole shifts: reproducible from a seed on
 //! any number of threads; the critic route values with a trained critic of
-//! its own facility and refuses another's.
+//! its own facility and refuses another's; a model-based terminal value at
+//! weight 0 is today's planner.
 
 use std::sync::Arc;
 
@@ -116,4 +117,35 @@ fn the_critic_route_values_with_the_trained_critic_and_refuses_one_of_another_fa
         not_planner,
         "--planner-critic applies to --policy mc-planner only",
     );
+}
+
+#[test]
+fn a_model_based_terminal_value_at_weight_0_is_todays_planner_shift_for_shift() {
+    let s = Scenario::embedded();
+    let evaluation = Evaluation {
+        layout: Arc::new(s.layout("7b1p").unwrap()),
+        config: Arc::new(s.env_config(&s.variant(None).unwrap())),
+        root_seed: 5,
+        safety_margin: s.file.evaluation.safety_margin,
+    };
+    let (config, base) = PlannerConfig::from_scenario(&s);
+    let today = config
+        .with_budget(4, 30)
+        .with_terminal(TerminalSettings::NONE);
+    let run = |settings: PlannerConfig| {
+        evaluation.run(&McPlanner::over_rule(base, settings).unwrap(), 0..3)
+    };
+    let shifts = run(today);
+    for kind in [TerminalValue::Content, TerminalValue::NextEmpty] {
+        let valued = |weight| {
+            today.with_terminal(TerminalSettings {
+                kind,
+                weight,
+                discount: 0.99,
+            })
+        };
+        assert_eq!(run(valued(0.0)), shifts, "{kind:?} at weight 0");
+        // At weight 1 it does change the shifts: the comparison can fail.
+        assert_ne!(run(valued(1.0)), shifts, "{kind:?} at weight 1");
+    }
 }
