@@ -26,8 +26,9 @@ from pathlib import Path
 # A setting's name: "gd" (greedy-dual), "today" (the scenario's planner), or
 # its terminal value ("c1" content at weight 1 and γ 1, "ne2" next-empty at
 # weight 2 and γ 0.99, "v0.5" the --critic's value at weight 0.5), margin
-# ("m0.1") and the reward phase that scores an empty ("p1"), joined by "-":
-# "m0.5-c1". A key the scenario's table has is replaced.
+# ("m0.1"), the reward phase that scores an empty ("p1") and min_fill
+# ("f1.7"), joined by "-": "m0.5-c1". A key the scenario's table has is
+# replaced.
 TERMINAL = {
     "c1": 'terminal_value = "content"\nterminal_weight = 1.0\nterminal_discount = 1.0\n',
     "ne2": 'terminal_value = "next-empty"\nterminal_weight = 2.0\nterminal_discount = 0.99\n',
@@ -43,6 +44,8 @@ def planner_lines(name):
             lines += TERMINAL[part]
         elif part.startswith("m"):
             lines += f"deviation_margin = {float(part[1:])}\n"
+        elif part.startswith("f"):
+            lines += f"min_fill = {float(part[1:])}\n"
         elif part.startswith("p"):
             lines += f"reward_phase = {int(part[1:])}\n"
         elif part.startswith("v"):
