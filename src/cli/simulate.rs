@@ -201,8 +201,6 @@ impl From<RiskArg> for RiskScore {
 /// The `--policy` name of the online Monte Carlo planner.
 const PLANNER: &str = "mc-planner";
 
-/// The policy `name` gives (a rule or a trained policy file), to run on
-/// `layout` of `facility`.
 /// The policy `--policy` names, with the planner's `--planner-base` and
 /// `--planner-critic`, which apply to the planner only.
 fn simulated_policy(
@@ -240,6 +238,8 @@ fn simulated_policy(
     })
 }
 
+/// The policy `name` gives (a rule or a trained policy file), to run on
+/// `layout` of `facility`.
 pub(crate) fn policy_spec(
     name: &str,
     layout: &Layout,

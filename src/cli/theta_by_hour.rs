@@ -118,13 +118,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let mut studies = Vec::new();
     for input in &inputs {
-        let before = overall.position();
         let study = pool
             .install(|| theta_hour_study(&scenario, &variant, input, settings, &overall))
             .with_context(|| format!("on {}", input.layout.name))?;
-        // The descent may stop early: the bar jumps to this layout's share.
-        let planned = planned_shifts(&settings, blocks.len(), grid);
-        overall.set_position(before + planned);
         studies.push(study);
     }
     overall.finish_and_clear();

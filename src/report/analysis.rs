@@ -347,6 +347,14 @@ impl Analysis {
         self
     }
 
+    /// Every variant's θ-by-hour studies, in analysis order.
+    pub fn theta_by_hour(&self) -> Vec<&ThetaHourStudy> {
+        self.variants
+            .iter()
+            .flat_map(|v| &v.theta_by_hour)
+            .collect()
+    }
+
     /// With the θ-by-hour studies (the store's record), each under its
     /// variant, by layout size then agent.
     pub fn with_theta_by_hour(mut self, studies: &[ThetaHourStudy]) -> Self {

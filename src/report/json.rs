@@ -481,11 +481,7 @@ pub(crate) fn summary(
         override_effects,
         costs: costs_summary(file.costs.as_ref(), analysis),
         headroom: headroom_entries(analysis),
-        theta_by_hour: analysis
-            .variants
-            .iter()
-            .flat_map(|v| &v.theta_by_hour)
-            .collect(),
+        theta_by_hour: analysis.theta_by_hour(),
         beside,
         summary,
     };

@@ -41,7 +41,6 @@ use crate::agent_kind::SweepAgent;
 use crate::decision::SizingVerdict;
 use crate::io::write_atomic;
 use crate::sweep::plan::Completeness;
-use crate::sweep::theta_hour::ThetaHourStudy;
 use crate::sweep::{Answer, GroupKey, GroupStatus};
 use analysis::Analysis;
 use charts::Chart;
@@ -208,14 +207,10 @@ or add --incomplete to write a report marked incomplete",
             |_| Ok(csv::headroom(&analysis).into_bytes()),
         )
     });
-    let studies: Vec<ThetaHourStudy> = analysis
-        .variants
-        .iter()
-        .flat_map(|v| v.theta_by_hour.iter().cloned())
-        .collect();
+    let studies = analysis.theta_by_hour();
     let theta_by_hour = (!studies.is_empty()).then(|| {
         Export::new("theta-by-hour.csv", |_| {
-            Ok(theta_by_hour::differences_csv(&studies).into_bytes())
+            Ok(theta_by_hour::differences_csv(studies.iter().copied()).into_bytes())
         })
     });
     let charts = variant_charts

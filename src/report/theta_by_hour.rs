@@ -327,7 +327,7 @@ fn summary(
     Ok(text)
 }
 
-pub(crate) fn differences_csv(studies: &[ThetaHourStudy]) -> String {
+pub(crate) fn differences_csv<'a>(studies: impl IntoIterator<Item = &'a ThetaHourStudy>) -> String {
     let mut out = String::from(
         "variant,layout,containers,agent,metric,constant_theta,schedule,constant,with_schedule,difference,ci_lo,ci_hi,level,reading,shifts\n",
     );

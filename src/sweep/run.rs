@@ -548,19 +548,19 @@ impl<'a> Cells<'a> {
             .filter(|(group, _)| !studies.iter().any(|s| s.is_of(group)))
             .collect();
         let grid = self.scenario.file.collision.theta_grid.len();
-        let mut planned = Vec::new();
+        let (mut variants, mut total) = (Vec::new(), 0);
         for (group, _) in &todo {
             let variant = self.scenario.variant(Some(&group.variant))?;
-            let blocks = self.scenario.theta_blocks(&variant).len();
-            planned.push((variant, planned_shifts(&settings, blocks, grid)));
+            total += planned_shifts(&settings, self.scenario.theta_blocks(&variant).len(), grid);
+            variants.push(variant);
         }
         let bars = Bars::new(self.options.progress);
         let overall = bars.overall(
-            planned.iter().map(|(_, shifts)| shifts).sum(),
+            total,
             "{prefix} [{bar:30}] {pos}/{len} shifts, ETA {eta}",
             "θ by hour",
         );
-        for ((group, seed), (variant, shifts)) in todo.iter().zip(&planned) {
+        for ((group, seed), variant) in todo.iter().zip(&variants) {
             let input = &self.inputs[&group.layout];
             let inputs = StudyInputs {
                 layout: input.layout.clone(),
@@ -575,11 +575,8 @@ impl<'a> Cells<'a> {
                     .learned()
                     .map(|learned| (input.policies[&(learned, *seed)].clone(), *seed)),
             };
-            let before = overall.position();
             let study = theta_hour_study(self.scenario, variant, &inputs, settings, &overall)
                 .with_context(|| format!("θ by hour of {} on {}", group.agent, group.layout))?;
-            // The descent may stop early: the bar jumps to this study's share.
-            overall.set_position(before + shifts);
             studies.push(study);
             self.locked_store().record_theta_by_hour(&studies)?;
         }

@@ -415,7 +415,8 @@ pub struct StudyInputs {
     pub trained: Option<(PpoPolicy, u64)>,
 }
 
-/// Tells how many shifts have run.
+/// Tells how many shifts have run: by the end of a study, its
+/// [`planned_shifts`] in all, those the descent did not need included.
 pub trait StudyProgress: Sync {
     fn shifts_done(&self, shifts: u64);
 }
@@ -455,10 +456,12 @@ pub fn theta_hour_study(
         root_seed,
         safety_margin: file.evaluation.safety_margin,
     };
+    let ran = std::cell::Cell::new(0);
     let run = |thetas: &[f64], on: &Evaluation, shifts: u64| {
         let episodes = policy(scenario, inputs, &blocks, thetas)
             .map(|policy| on.run(policy.as_ref(), 0..shifts));
         progress.shifts_done(shifts);
+        ran.set(ran.get() + shifts);
         episodes
     };
     let tuning_shifts = evaluation(tuning_root);
@@ -482,6 +485,10 @@ pub fn theta_hour_study(
     let fresh = evaluation(evaluation_root);
     let constant = run(&tuning.constant.thetas, &fresh, settings.evaluation_shifts)?;
     let schedule = run(&tuning.schedule.thetas, &fresh, settings.evaluation_shifts)?;
+    // The descent may stop early or meet a schedule again: the progress
+    // moves on to the study's whole share.
+    let grid = file.collision.theta_grid.len();
+    progress.shifts_done(planned_shifts(&settings, blocks.len(), grid).saturating_sub(ran.get()));
     let level = interval_level();
     let stream = format!("theta-by-hour/{}/{}", inputs.layout.name, inputs.agent);
     let figures: Vec<PairedFigure> = THETA_HOUR_METRICS

@@ -226,17 +226,6 @@ impl PairRisk for Constant {
     }
 }
 
-fn evaluation() -> Evaluation {
-    let s = Scenario::embedded();
-    let config = s.env_config(&s.variant(None).unwrap());
-    Evaluation {
-        layout: Arc::new(s.layout("12b1p").unwrap()),
-        config: Arc::new(config),
-        root_seed: 5,
-        safety_margin: 5.0,
-    }
-}
-
 fn wrap(model: Arc<dyn PairRisk>, theta: f64) -> CollisionOverride {
     let settings = OverrideSettings {
         theta,
@@ -252,7 +241,7 @@ fn wrap(model: Arc<dyn PairRisk>, theta: f64) -> CollisionOverride {
 
 #[test]
 fn the_override_never_fires_while_the_press_is_busy() {
-    let eval = evaluation();
+    let eval = paper_evaluation("12b1p", 5);
     let mut policy = wrap(Arc::new(Constant(1.0)), 0.05);
     let mut env = bunkerlab::sim::Env::new(eval.layout.clone(), eval.config.clone());
     let (mut fired, mut busy_steps) = (0, 0);
@@ -317,7 +306,7 @@ fn the_override_fires_before_an_imminent_collision() {
 #[test]
 fn theta_one_and_a_zero_model_give_the_base_policy_bit_for_bit() {
     let (model, _) = fitted();
-    let eval = evaluation();
+    let eval = paper_evaluation("12b1p", 5);
     let base = eval.run(&Baseline::new(BaselineKind::GreedyHigh), 0..30);
     let real: Arc<dyn PairRisk> = model.clone();
     assert_eq!(eval.run(&wrap(real.clone(), 1.0), 0..30), base);

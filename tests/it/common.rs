@@ -6,6 +6,7 @@ use std::process::{Command, Output};
 use std::sync::Arc;
 
 use bunkerlab::decision::{sequential, Assessment, Looks, Sequential};
+use bunkerlab::evaluate::Evaluation;
 use bunkerlab::facility::{ContainerSpec, Layout};
 use bunkerlab::metrics::{Metric, ShiftMetrics};
 use bunkerlab::rng::derive_seed;
@@ -31,6 +32,18 @@ pub fn container(name: &str, mu: f64, sigma: f64) -> ContainerSpec {
 pub fn paper_config() -> EnvConfig {
     let s = Scenario::embedded();
     s.env_config(&s.variant(None).unwrap())
+}
+
+/// Shifts of the embedded paper study's `layout` under its first variant,
+/// from `root_seed`, judged with its safety margin.
+pub fn paper_evaluation(layout: &str, root_seed: u64) -> Evaluation {
+    let s = Scenario::embedded();
+    Evaluation {
+        layout: Arc::new(s.layout(layout).unwrap()),
+        config: Arc::new(paper_config()),
+        root_seed,
+        safety_margin: s.file.evaluation.safety_margin,
+    }
 }
 
 pub fn env_with(containers: Vec<ContainerSpec>, config: EnvConfig) -> Env {

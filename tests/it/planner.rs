@@ -3,23 +3,15 @@
 //! its own facility and refuses another's; a model-based terminal value at
 //! weight 0 is today's planner.
 
-use std::sync::Arc;
-
 use bunkerlab::agent::{McPlanner, PlannerConfig, TerminalSettings};
-use bunkerlab::evaluate::Evaluation;
 use bunkerlab::scenario::{Scenario, TerminalValue};
 
-use crate::common::{bunkerlab_in, ok, refused, repo, scenario_dir};
+use crate::common::{bunkerlab_in, ok, paper_evaluation, refused, repo, scenario_dir};
 
 #[test]
 fn a_seed_gives_the_same_shifts_on_any_number_of_threads() {
     let s = Scenario::embedded();
-    let evaluation = Evaluation {
-        layout: Arc::new(s.layout("9b1p").unwrap()),
-        config: Arc::new(s.env_config(&s.variant(None).unwrap())),
-        root_seed: 11,
-        safety_margin: s.file.evaluation.safety_margin,
-    };
+    let evaluation = paper_evaluation("9b1p", 11);
     let (config, base) = PlannerConfig::from_scenario(&s);
     let today = config.with_budget(4, 30);
     // With a terminal value too: its schedule reads only the rollout's state.
@@ -122,12 +114,7 @@ fn the_critic_route_values_with_the_trained_critic_and_refuses_one_of_another_fa
 #[test]
 fn a_model_based_terminal_value_at_weight_0_is_todays_planner_shift_for_shift() {
     let s = Scenario::embedded();
-    let evaluation = Evaluation {
-        layout: Arc::new(s.layout("7b1p").unwrap()),
-        config: Arc::new(s.env_config(&s.variant(None).unwrap())),
-        root_seed: 5,
-        safety_margin: s.file.evaluation.safety_margin,
-    };
+    let evaluation = paper_evaluation("7b1p", 5);
     let (config, base) = PlannerConfig::from_scenario(&s);
     let today = config
         .with_budget(4, 30)

@@ -13,18 +13,12 @@ use bunkerlab::metrics::EpisodeMetrics;
 use bunkerlab::scenario::{RiskScore, Scenario, ThetaBlocks, EMBEDDED_SCENARIO};
 use bunkerlab::sim::Env;
 
-use crate::common::{bunkerlab_in, ok, refused, repo, rule_study_edits, scenario_dir};
+use crate::common::{
+    bunkerlab_in, ok, paper_evaluation, refused, repo, rule_study_edits, scenario_dir,
+};
 
 fn evaluation() -> (Scenario, Evaluation) {
-    let scenario = Scenario::embedded();
-    let config = scenario.env_config(&scenario.variant(None).unwrap());
-    let evaluation = Evaluation {
-        layout: Arc::new(scenario.layout("7b1p").unwrap()),
-        config: Arc::new(config),
-        root_seed: 11,
-        safety_margin: 5.0,
-    };
-    (scenario, evaluation)
+    (Scenario::embedded(), paper_evaluation("7b1p", 11))
 }
 
 /// greedy-dual under the committed 7b1p collision model, at one θ or by hour.
